@@ -16,7 +16,7 @@ from cfgheader import fail
 # section -> key -> (type, minimum exclusive?, maximum) ; all values must be finite
 SCHEMA = {
     "board": {"name": str},
-    "timer": {"f_timer_Hz": float, "f_pwm_Hz": float, "dead_time_ns": float},
+    "timer": {"f_timer_Hz": float, "f_pwm_Hz": float, "dead_time_ns": float, "update_event": str},
     "adc": {"bits": int, "vref_V": float, "conversion_delay_ns": float},
     "current_sense": {"shunt_ohm": float, "amp_gain": float, "amp_offset_V": float},
     "bus_sense": {"divider": float},
@@ -38,6 +38,7 @@ def check_physics(path, b):
               "limits.i_trip_A", "limits.i_max_A"):
         need(b[k] > 0, k, "must be > 0")
     need(b["timer.dead_time_ns"] >= 0, "timer.dead_time_ns", "must be >= 0")
+    need(b["timer.update_event"] in ("peak", "valley"), "timer.update_event", "must be \"peak\" or \"valley\"")
     need(b["adc.conversion_delay_ns"] >= 0, "adc.conversion_delay_ns", "must be >= 0")
     need(8 <= b["adc.bits"] <= 16, "adc.bits", "must be 8..16")
     ticks = b["timer.f_timer_Hz"] / (2.0 * b["timer.f_pwm_Hz"])
@@ -94,6 +95,11 @@ def main():
         f"inline constexpr std::uint16_t pwm_arr_ticks = {arr}U;",
         f"inline constexpr double dead_time_ns = {c_double(b['timer.dead_time_ns'])};",
         f"inline constexpr std::uint16_t dead_time_ticks = {dt_ticks}U;",
+        "// Compare preload transfer (update event): at the counter peak (TIM1 RCR = 1, so the values",
+        "// the ISR writes after the peak-triggered sample k act from sample k+1 to k+2: the control",
+        "// laws' one-period delay) or at every valley and peak (RCR = 0: they act half a period after",
+        "// the sample).",
+        f"inline constexpr bool pwm_update_at_peak = {'true' if b['timer.update_event'] == 'peak' else 'false'};",
         "",
         "// ADC (injected channels: i_a, i_b, i_c, v_bus).",
         f"inline constexpr unsigned adc_bits = {b['adc.bits']}U;",

@@ -158,10 +158,15 @@ Board load_board(const std::string& path) {
   s.allow({"name"});
   b.name = s.str("name");
   Section t = section(path, doc, "timer", true);
-  t.allow({"f_timer_Hz", "f_pwm_Hz", "dead_time_ns"});
+  t.allow({"f_timer_Hz", "f_pwm_Hz", "dead_time_ns", "update_event"});
   b.f_timer_Hz = t.positive("f_timer_Hz");
   b.f_pwm_Hz = t.positive("f_pwm_Hz");
   b.dead_time_ns = t.nonneg("dead_time_ns", kNaN);
+  {
+    const std::string u = t.str("update_event");
+    if (u != "peak" && u != "valley") t.fail("update_event", "must be \"peak\" or \"valley\"", t.line_of("update_event"));
+    b.update_at_peak = u == "peak";
+  }
   const double arr = b.f_timer_Hz / (2 * b.f_pwm_Hz);
   if (std::fabs(arr - std::round(arr)) > 1e-9 || arr < 16 || arr > 65535) {
     t.fail("f_pwm_Hz", "f_timer_Hz / (2 f_pwm_Hz) must be an integer auto-reload value in 16..65535", t.line_of("f_pwm_Hz"));
@@ -214,6 +219,9 @@ void check_board_matches_firmware(const Board& b) {
   cmp("timer.f_timer_Hz", b.f_timer_Hz, fw::f_timer_Hz);
   cmp("timer.f_pwm_Hz", b.f_pwm_Hz, fw::f_pwm_Hz);
   cmp("timer.dead_time_ns", b.dead_time_ns, fw::dead_time_ns);
+  if (b.update_at_peak != fw::pwm_update_at_peak)
+    os << "\n  timer.update_event: file '" << (b.update_at_peak ? "peak" : "valley") << "', firmware '"
+       << (fw::pwm_update_at_peak ? "peak" : "valley") << "'";
   cmp("adc.bits", b.adc_bits, fw::adc_bits);
   cmp("adc.vref_V", b.adc_vref_V, fw::adc_vref_V);
   cmp("adc.conversion_delay_ns", b.adc_conversion_delay_ns, fw::adc_conversion_delay_ns);

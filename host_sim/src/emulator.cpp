@@ -80,6 +80,7 @@ Emulator::Emulator(const EmulatorConfig& cfg) : cfg_(cfg), rng_(cfg.seed) {
   gate_cmd_.fill(Gate::low);
   diode_.fill(Diode::open);
   ccr_active_.fill(0.0);
+  ccr_first_.fill(0.0);
   hal::host::reset(arr_);
 }
 
@@ -513,9 +514,14 @@ void Emulator::advance(double dt) {
   }
 }
 
-// Input dead zone / backlash on the differential (phase) part of the pole voltages.
+// Compare preload transfer, evaluated at the valley (the ISR cannot run between the valley and the
+// peak, so the preload seen here is the one transferred at the coming peak): valley mode (RCR = 0)
+// uses it for the whole period; peak mode (RCR = 1) keeps the previous value for the up-count
+// half and uses the new one from the peak on. Then the input dead zone / backlash on the
+// differential (phase) part of the pole voltages.
 void Emulator::update_event() {
   const hal::host::Registers& r = hal::host::regs();
+  ccr_first_ = ccr_active_;
   const double c[3] = {static_cast<double>(r.ccr_preload.a), static_cast<double>(r.ccr_preload.b),
                        static_cast<double>(r.ccr_preload.c)};
   for (int k = 0; k < 3; ++k) ccr_active_[k] = std::clamp(c[k], 0.0, static_cast<double>(arr_));
@@ -538,6 +544,7 @@ void Emulator::update_event() {
       ccr_active_[k] = std::clamp(((y + u0) / vdc + 0.5) * arr_, 0.0, static_cast<double>(arr_));
     }
   }
+  if (!cfg_.board.update_at_peak) ccr_first_ = ccr_active_;
 }
 
 void Emulator::build_events() {
@@ -545,21 +552,30 @@ void Emulator::build_events() {
   const double A = arr_, P = 2.0 * arr_;
   auto push = [&](double t, std::int8_t leg, Gate g) { ev_[n_ev_++] = Ev{t, leg, g}; };
   for (int k = 0; k < 3; ++k) {
-    const double c = ccr_active_[k];
+    // PWM mode 1: the reference is high while the counter is below the compare value; c1 acts
+    // while counting up (valley -> peak), c2 while counting down (equal in valley mode).
+    const double c1 = ccr_first_[k], c2 = ccr_active_[k];
     bool lvl = ref_[k];
     double pend = pending_on_[k];
-    double et[3];
-    bool el[3];
+    double et[4];
+    bool el[4];
     int ne = 0;
-    const bool start = c > 0;
+    const bool start = c1 > 0;
     if (start != lvl) {
       et[ne] = 0;
       el[ne++] = start;
     }
-    if (c > 0 && c < A) {
-      et[ne] = c;
+    if (c1 > 0 && c1 < A) {
+      et[ne] = c1;
       el[ne++] = false;
-      et[ne] = P - c;
+    }
+    const bool up_end = c1 >= A, down_start = c2 >= A;  // level just before / after the peak
+    if (up_end != down_start) {
+      et[ne] = A;
+      el[ne++] = down_start;
+    }
+    if (c2 > 0 && c2 < A) {
+      et[ne] = P - c2;
       el[ne++] = true;
     }
     const auto kk = static_cast<std::int8_t>(k);

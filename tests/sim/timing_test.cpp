@@ -40,10 +40,11 @@ TEST_P(SimTimingPwm, AdcSamplesAtCounterPeakAndIsrAfterConversion) {
 }
 INSTANTIATE_TEST_SUITE_P(PwmFrequencies, SimTimingPwm, ::testing::Values(20e3, 10e3, 40e3));
 
-// A compare value written by the ISR in period k takes effect at the update event that starts
-// period k + 1: the period-averaged voltage changes one period later, not earlier.
+// Valley update (RCR = 0): a compare value written by the ISR in period k takes effect at the
+// update event that starts period k + 1: the period-averaged voltage changes one period later.
 TEST(SimTiming, CompareWrittenInPeriodKAppliesInPeriodKPlus1) {
   EmulatorConfig cfg = base_config();
+  cfg.board.update_at_peak = false;  // timer.update_event = "valley" (RCR = 0): the whole period uses one value
   cfg.dead_time_enabled = false;
   cfg.mech = EmulatorConfig::Mech::locked;
   Emulator emu(cfg);
@@ -64,6 +65,35 @@ TEST(SimTiming, CompareWrittenInPeriodKAppliesInPeriodKPlus1) {
   const double v_new = 2.0 * (c_hi - c_mid) / 3.0 / arr * 48.0;
   for (int k = 0; k <= 10; ++k) EXPECT_NEAR(va[static_cast<std::size_t>(k)], 0.0, 1e-9) << "period " << k;
   for (int k = 11; k < 14; ++k) EXPECT_NEAR(va[static_cast<std::size_t>(k)], v_new, 1e-9) << "period " << k;
+}
+
+// Peak update (timer.update_event = "peak", RCR = 1, the shipped boards): a value written by the
+// ISR of period k (after the peak-triggered sample k) is transferred at the peak of period k + 1:
+// period k + 1 (valley to valley) has the old value in its up-count half and the new one in its
+// down-count half (half the step), period k + 2 the new one throughout. So the voltage computed
+// from sample k acts exactly from sample k + 1 to sample k + 2 (the laws' one-period delay).
+TEST(SimTiming, PeakUpdateAppliesFromTheNextSampleToTheOneAfter) {
+  EmulatorConfig cfg = base_config();
+  cfg.board.update_at_peak = true;
+  cfg.dead_time_enabled = false;
+  cfg.mech = EmulatorConfig::Mech::locked;
+  Emulator emu(cfg);
+  const std::uint16_t arr = emu.arr();
+  const std::uint16_t c_hi = compare_for_duty(0.6, arr), c_mid = compare_for_duty(0.5, arr);
+  emu.isr = [&]() {
+    if (emu.period_index() == 10) hal::pwm_write_compare({c_hi, c_mid, c_mid});
+  };
+  hal::pwm_write_compare({c_mid, c_mid, c_mid});
+  ASSERT_TRUE(hal::gates_enable());
+  std::vector<double> va;
+  for (int k = 0; k < 14; ++k) {
+    emu.step_period();
+    va.push_back(emu.v_alpha_avg_V());
+  }
+  const double v_new = 2.0 * (c_hi - c_mid) / 3.0 / arr * 48.0;
+  for (int k = 1; k <= 10; ++k) EXPECT_NEAR(va[static_cast<std::size_t>(k)], 0.0, 1e-9) << "period " << k;
+  EXPECT_NEAR(va[11], 0.5 * v_new, 1e-9) << "period 11: old value up to the peak, new one after";
+  for (int k = 12; k < 14; ++k) EXPECT_NEAR(va[static_cast<std::size_t>(k)], v_new, 1e-9) << "period " << k;
 }
 
 // gates_disable() from the ISR acts at the ISR instant (not at the next update event): the rest
@@ -141,6 +171,7 @@ TEST(SimTiming, BreakForcesSwitchesOffAndDiodesEndAtZeroCrossing) {
 // Input dead zone (Fig. 6) on the phase part of the pole voltages: |u| <= dz -> 0, else |u| - dz.
 TEST(SimTiming, InputDeadZoneReducesThePhaseVoltages) {
   EmulatorConfig cfg = base_config();
+  cfg.board.update_at_peak = false;  // timer.update_event = "valley" (RCR = 0): the whole period uses one value
   cfg.dead_time_enabled = false;
   cfg.mech = EmulatorConfig::Mech::locked;
   cfg.dead_zone_V = 0.25;
@@ -163,6 +194,7 @@ TEST(SimTiming, InputDeadZoneReducesThePhaseVoltages) {
 // Backlash of width 2 dz: the output follows the input only after the input has moved by dz.
 TEST(SimTiming, InputBacklashHoldsUntilTheInputMovesByTheGap) {
   EmulatorConfig cfg = base_config();
+  cfg.board.update_at_peak = false;  // timer.update_event = "valley" (RCR = 0): the whole period uses one value
   cfg.dead_time_enabled = false;
   cfg.mech = EmulatorConfig::Mech::locked;
   cfg.dead_zone_V = 0.25;

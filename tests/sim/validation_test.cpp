@@ -23,6 +23,7 @@ void set_compare(std::uint16_t a, std::uint16_t b, std::uint16_t c) {
 // analytic first-order RL step i(t) = V/R (1 - exp(-t R/L)) of the period-averaged voltage.
 TEST(SimValidation, LockedRotorStepMatchesAnalyticRL) {
   EmulatorConfig cfg = base_config();
+  cfg.board.update_at_peak = false;  // the step starts at the first valley (t = 0): the analytic reference
   cfg.mech = EmulatorConfig::Mech::locked;
   cfg.dead_time_enabled = false;
   cfg.theta0_rad = 0.7;
@@ -61,6 +62,7 @@ TEST(SimValidation, LockedRotorStepMatchesAnalyticRL) {
 // The printed Table 1 inductance (359 mH, L/R = 83 ms): the exponential step is exact for any L.
 TEST(SimValidation, LockedRotorStepWithThePrinted359mHMotor) {
   EmulatorConfig cfg = base_config();
+  cfg.board.update_at_peak = false;  // the step starts at the first valley (t = 0): the analytic reference
   const Motor m = load_motor(test::source_path("config/motors/table1_L359m.toml"));
   cfg.motor = PlantParams{m.R_ohm, m.L_H, m.phi_Wb, m.J_kgm2, m.F_Nms, m.KT_NmPerA, m.pole_pairs};
   cfg.mech = EmulatorConfig::Mech::locked;

@@ -115,6 +115,25 @@ void clock_init() {
 }
 
 // ---- TIM1: PWM, dead time, TRGO2, break (RM0440 28.3) ----
+// The update event must come at the extremum the board file names (the control laws' delay model
+// depends on it). RM0440 (repetition counter, centre-aligned mode, odd RCR): the update comes at the
+// overflow when RCR was written before the counter was enabled, which tim1_init does. UNCONFIRMED on
+// hardware, so it is checked: wait for the first update flag and read the direction (DIR = 1:
+// counting down, the update was at the peak). A wrong phase keeps the gates disabled for good
+// (gates_enable refuses: the drive reports `gates refused`), never a silently wrong delay.
+bool g_update_phase_ok = false;
+bool tim1_update_phase_ok() {
+  Tim1& t = TIM1();
+  t.SR = ~tim1::SR_UIF;  // rc_w0
+  for (std::uint32_t n = 0; n < 4U * board::pwm_arr_ticks; ++n) {  // > one PWM period of polling
+    if ((t.SR & tim1::SR_UIF) != 0U) {
+      const bool down = (t.CR1 & tim1::CR1_DIR) != 0U;
+      return board::pwm_update_at_peak ? down : true;  // RCR = 0: both extrema update, either is right
+    }
+  }
+  return false;  // no update event at all
+}
+
 void tim1_init() {
   Tim1& t = TIM1();
   RCC().APB2ENR = RCC().APB2ENR | rcc::APB2ENR_TIM1EN;
@@ -122,7 +141,9 @@ void tim1_init() {
   t.CR1 = 0U;
   t.PSC = 0U;
   t.ARR = board::pwm_arr_ticks;
-  t.RCR = 0U;  // update at every overflow and underflow; see the timing note in backend.h
+  // board timer.update_event: "peak" -> RCR = 1 (update every second extremum, phased to the
+  // overflow: see the timing note in backend.h and tim1_update_phase_ok); "valley" -> RCR = 0.
+  t.RCR = board::pwm_update_at_peak ? 1U : 0U;
   t.CCMR1 = tim1::CCMR_OC_A_PWM1 | tim1::CCMR_OC_A_PE | tim1::CCMR_OC_B_PWM1 | tim1::CCMR_OC_B_PE;
   t.CCMR2 = tim1::CCMR_OC_A_PWM1 | tim1::CCMR_OC_A_PE | tim1::CCMR_OC_B_PWM2 | tim1::CCMR_OC_B_PE;
   const std::uint32_t mid = (board::pwm_arr_ticks + 1U) / 2U;
@@ -143,6 +164,7 @@ void tim1_init() {
   t.SR = 0U;
   t.DIER = tim1::DIER_BIE;
   t.CR1 = tim1::CR1_CMS_CENTER1 | tim1::CR1_ARPE | tim1::CR1_CEN;
+  g_update_phase_ok = tim1_update_phase_ok();
 }
 
 // ---- ADC1/ADC2 injected conversions (RM0440 21.4) ----
@@ -381,6 +403,7 @@ __attribute__((section(".ccmram_text"))) AdcInjected adc_read_injected() {
 
 bool gates_enable() {
   Tim1& t = TIM1();
+  if (!g_update_phase_ok) return false;  // update event not at the board's extremum (tim1_init)
   if ((t.SR & tim1::SR_BIF) != 0U) return false;
   t.BDTR = t.BDTR | tim1::BDTR_MOE;
   if ((t.BDTR & tim1::BDTR_MOE) == 0U) return false;  // break input still active

@@ -19,6 +19,7 @@ struct Board {
   std::string file;
   std::string name;
   double f_timer_Hz = 0, f_pwm_Hz = 0, dead_time_ns = 0;
+  bool update_at_peak = true;  // timer.update_event: "peak" (RCR = 1) or "valley" (RCR = 0)
   int adc_bits = 12;
   double adc_vref_V = 0, adc_conversion_delay_ns = 0;
   double shunt_ohm = 0, amp_gain = 0, amp_offset_V = 0;

@@ -171,7 +171,8 @@ class Emulator {
   double t_in_period_ = 0;  // ticks
   PeriodInputs in_;
   // timer / legs
-  std::array<double, 3> ccr_active_{};
+  std::array<double, 3> ccr_active_{};  // compare of the down-count half (from the peak; valley mode: whole period)
+  std::array<double, 3> ccr_first_{};   // compare of the up-count half (valley to peak)
   std::array<bool, 3> ref_{};          // reference level (true = high requested)
   std::array<double, 3> pending_on_{};  // ticks from the period start, < 0 none
   std::array<Gate, 3> gate_cmd_{};      // gate state from the timer

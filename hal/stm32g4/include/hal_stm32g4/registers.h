@@ -172,12 +172,14 @@ static_assert(offsetof(Tim1, AF1) == 0x60 && offsetof(Tim1, AF2) == 0x64, "RM044
 namespace tim1 {
 // CR1: CEN 0, CMS[6:5] (1 = centre-aligned mode 1: compare flags only while counting down), ARPE 7
 inline constexpr std::uint32_t CR1_CEN = 1U << 0, CR1_CMS_CENTER1 = 1U << 5, CR1_ARPE = 1U << 7;
+// CR1: DIR 4 (read-only in centre-aligned mode: 1 = counting down, i.e. just after the peak)
+inline constexpr std::uint32_t CR1_DIR = 1U << 4;
 // CR2: OISx bit 8 + 2(x-1), OISxN bit 9 + 2(x-1) (idle levels when MOE = 0); MMS2[23:20]
 inline constexpr unsigned CR2_MMS2_Pos = 20U;
 inline constexpr std::uint32_t MMS2_OC4REF = 0x7U;  // TRGO2 = OC4REF (RM0440 28.6.2, MMS2 = 0111)
 // DIER: UIE 0, BIE 7. SR: UIF 0, BIF 7, B2IF 8, SBIF 13. EGR: UG 0.
 inline constexpr std::uint32_t DIER_BIE = 1U << 7;
-inline constexpr std::uint32_t SR_BIF = 1U << 7, SR_B2IF = 1U << 8, SR_SBIF = 1U << 13;
+inline constexpr std::uint32_t SR_UIF = 1U << 0, SR_BIF = 1U << 7, SR_B2IF = 1U << 8, SR_SBIF = 1U << 13;
 inline constexpr std::uint32_t EGR_UG = 1U << 0;
 // CCMRx output compare: OCyM bits [6:4] + bit 16 for the first channel of the register, [14:12]
 // + bit 24 for the second; OCyPE bit 3 / bit 11 (preload). PWM mode 1 = 0110, mode 2 = 0111.
