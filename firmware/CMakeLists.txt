@@ -118,17 +118,16 @@ if(HINF_GAIN_TABLES)
   endforeach()
   add_custom_target(hinf_gain_tables DEPENDS ${_hg_outputs})
 
-  set(_hg_sources ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_table.cpp ${CMAKE_CURRENT_SOURCE_DIR}/util/crc32.cpp)
+  # (gain_table.cpp and util/crc32.cpp, the table check, are in hinf_fw_control: the app verifies
+  # its tables at start)
+  set(_hg_sources)
   if("${HINF_TABLES_DIR}/paper_gains.h" IN_LIST _hg_outputs AND "${HINF_TABLES_DIR}/robust_gains.h" IN_LIST _hg_outputs)
     list(APPEND _hg_sources ${CMAKE_CURRENT_SOURCE_DIR}/control/tables_check.cpp)  # includes both headers
-  endif()
-  if("${HINF_TABLES_DIR}/paper_20k_gains.h" IN_LIST _hg_outputs AND "${HINF_TABLES_DIR}/paper_fast_gains.h" IN_LIST _hg_outputs)
-    list(APPEND _hg_sources ${CMAKE_CURRENT_SOURCE_DIR}/control/paper_law.cpp)  # the paper law on both tables
   endif()
   add_library(hinf_fw_tables STATIC ${_hg_sources} ${_hg_outputs})
   add_dependencies(hinf_fw_tables hinf_gain_tables hinf_board_header)
   target_include_directories(hinf_fw_tables PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
-  target_link_libraries(hinf_fw_tables PRIVATE hinf_firmware_options)
+  target_link_libraries(hinf_fw_tables PUBLIC hinf_fw_control PRIVATE hinf_firmware_options)
   if(HINF_TARGET STREQUAL "cm4")
     target_link_libraries(hinf_fw_tables PUBLIC hinf_cpu_cm4)
   endif()
@@ -154,9 +153,10 @@ set(HINF_FW_CONTROL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/control/reference.cpp
 )
 set(HINF_FW_APP_SOURCES)
-foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/pi_law.cpp control/gain_interp.cpp control/robust_law.cpp)
+foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/pi_law.cpp control/gain_interp.cpp control/robust_law.cpp
+        control/paper_law.cpp control/gain_table.cpp util/crc32.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
-    if(_src MATCHES "^control/")
+    if(_src MATCHES "^(control|util)/")
       list(APPEND HINF_FW_CONTROL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
     else()
       list(APPEND HINF_FW_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
@@ -167,7 +167,7 @@ function(hinf_add_control_libraries suffix core cpu)
   add_library(hinf_fw_control${suffix} STATIC ${HINF_FW_CONTROL_SOURCES})
   target_include_directories(hinf_fw_control${suffix} PUBLIC ${CMAKE_CURRENT_FUNCTION_LIST_DIR})
   target_link_libraries(hinf_fw_control${suffix} PUBLIC ${core} hinf_motor_config PRIVATE hinf_firmware_options)
-  if(TARGET hinf_gain_tables)  # control/robust_law.cpp includes generated/tables/robust_gains.h
+  if(TARGET hinf_gain_tables)  # robust_law.cpp, paper_law.cpp include generated/tables/*_gains.h
     add_dependencies(hinf_fw_control${suffix} hinf_gain_tables)
   endif()
   if(HINF_FW_APP_SOURCES)

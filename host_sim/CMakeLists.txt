@@ -20,11 +20,12 @@ target_link_libraries(hinf_sim
   PRIVATE tomlplusplus::tomlplusplus hinf_host_options)
 
 # Stand-in "firmware" application (host test scaffolding, double precision) written only against
-# the HAL contract: PI current loops + speed PI on the position-sensor angle. The control-law
-# issue replaces it by the real firmware app: change HINF_SIM_APP (one line), not the emulator.
+# the HAL contract: PI current loops + speed PI on the position-sensor angle. It validates the
+# emulator independently of the firmware (tests/sim closed-loop tests); `hil` links the real
+# firmware application (hinf_fw_app: designs pi, paper, robust) unless HINF_SIM_APP says otherwise.
 add_library(hinf_standin_app STATIC standin/standin_app.cpp)
 target_link_libraries(hinf_standin_app PRIVATE hinf_hal_contract hinf_board_config hinf_host_options)
-set(HINF_SIM_APP hinf_standin_app CACHE STRING "Library that provides hinf::app::{init,isr_adc_eoc,background} for hil")
+set(HINF_SIM_APP hinf_fw_app CACHE STRING "Library that provides hinf::app::{init,isr_adc_eoc,background} for hil")
 set_property(CACHE HINF_SIM_APP PROPERTY STRINGS hinf_standin_app hinf_fw_app)  # hinf_fw_app: the real firmware (firmware/app)
 
 add_executable(hil app/hil_main.cpp)

@@ -7,11 +7,18 @@
 #include "app/motor_ff.h"
 #include "app/pi_law.h"
 #include "app/scaling.h"
+#include "app/sync.h"
 #include "control/feedforward.h"
+#include "control/gain_interp.h"
+#include "control/paper_designs.h"
+#include "control/paper_law.h"
 #include "control/reference.h"
+#include "control/robust_law.h"
+#include "foc/deadtime.h"
 #include "foc/transforms.h"
 #include "hal/hal.h"
 #include "motor/motor_config.h"
+#include "tables/robust_gains.h"
 
 namespace hinf::app {
 namespace {
@@ -30,7 +37,36 @@ static_assert(kAlignRampPeriods == static_cast<std::uint32_t>(0.05 * board::f_pw
 static_assert((1U << kOffsetLog2Periods) < kRunStartPeriod, "offset calibration ends before the alignment ends");
 
 Drive g_drive;
+
+// ---- The control laws of RUN (one of them is active: Drive::design) ----
 PiLaw g_pi;
+// paper: table paper_20k (20 kHz, L = 359 mH), gains prepared for the ISR in the main loop
+constexpr ctl::PaperConfig kPaperCfg =
+    ctl::make_paper_config(ctl::kPaper20kDesign, ctl::kPaper20kLayout, kIBase_A, kVBase_V, static_cast<double>(kPwmPeriodsPerSecond));
+static_assert(kPaperCfg.ok, "paper_20k fits the law's formats at the app's bases and PWM rate");
+ctl::PaperLaw<kPaperCfg> g_paper;
+ctl::GainBuffer<ctl::kPaperPreparedEntries> g_paper_gains;
+// i* (Q1.31 pu) -> the paper table's grid units
+constexpr ctl::CoefBuild kPaperGrid = ctl::paper_grid_per_pu(kIBase_A, tables::paper_20k::kGridShift);
+static_assert(kPaperGrid.ok, "paper grid coefficient");
+// robust: table robust, scheduled on omega* in the main loop
+ctl::RobustLaw g_robust;
+ctl::GainBuffer<ctl::kRobustWorkWords> g_robust_gains;
+
+// Loss-of-synchronism monitor (app/sync.h) with each design's motor: pi and robust run the
+// compiled-in motor (robust.toml's), paper the 359 mH motor of its table. 60 rad/s electrical
+// minimum speed: phi w = 1.5 V, well above the residual dead-time error after compensation.
+constexpr double kSyncMinSpeed_radps = 60.0;
+constexpr SyncCoefs kSyncMotor = make_sync_coefs(motor::R_ohm, motor::L_H, motor::phi_Wb, kIBase_A, kVBase_V, kSyncMinSpeed_radps);
+constexpr SyncCoefs kSyncPaper = make_sync_coefs(ctl::kPaper20kDesign.R_ohm, ctl::kPaper20kDesign.L_H,
+                                                 ctl::kPaper20kDesign.phi_Wb, kIBase_A, kVBase_V, kSyncMinSpeed_radps);
+static_assert(kSyncMotor.ok && kSyncPaper.ok, "sync monitor coefficients fit");
+SyncMonitor g_sync;
+foc::DQ g_v_applied{0, 0};  // the limited voltage of the previous period (applied during this one)
+
+// Dead-time compensation of the modulator: the board's dead time, 20 mA ramp (foc/deadtime.h).
+constexpr foc::DeadtimeComp kDeadtime = foc::make_deadtime_comp(board::dead_time_ticks, 0.02 / kIBase_A);
+static_assert(kDeadtime.ok, "dead-time compensation coefficients");
 
 // Voltage limit: 0.57 v_bus (0.987 of the linear SVPWM range v_bus / sqrt(3)).
 constexpr q31 kVmaxPerBus = fx::q31_from_double(0.57);
@@ -43,14 +79,18 @@ constexpr ctl::Coef kDthetaToOmega = ctl::make_coef(kTwoPi * board::f_pwm_Hz / 4
 constexpr q31 kOmegaAlpha = fx::q31_from_double((1.0 / board::f_pwm_Hz) / (1.0 / board::f_pwm_Hz + 1.0 / (kTwoPi * 1500.0)));
 static_assert(kOmegaAlpha > 0 && kOmegaAlpha < fx::kQ31Half, "speed filter coefficient in (0, 1/2)");
 static_assert(ctl::coef_value(kDthetaToOmega) < 2.2, "|w_raw| < 2^31 * 2.2 < 2^32.3 keeps dw * alpha in int64");
-// Computation-delay advance: 1.5 Ts of the electrical speed, Q16 rad/s -> angle_q32.
-constexpr ctl::Coef kAdvance = ctl::make_coef(1.5 / board::f_pwm_Hz * 4294967296.0 / kTwoPi / 65536.0).c;
+// Computation-delay advance of the inverse Park, in periods from the sample to the middle of the
+// interval the compare values act on: update at the peak (board timer.update_event): they act
+// from the next sample to the one after, 1.5 Ts; at the valley: from 0.5 to 1.5 Ts, 1.0 Ts.
+constexpr double kAdvancePeriods = board::pwm_update_at_peak ? 1.5 : 1.0;
+// Q16 rad/s (electrical) -> angle_q32.
+constexpr ctl::Coef kAdvance = ctl::make_coef(kAdvancePeriods / board::f_pwm_Hz * 4294967296.0 / kTwoPi / 65536.0).c;
 // Probe units.
 constexpr ctl::Coef kPuToMicroamp = ctl::make_coef(kIBase_A * 1e6 / 2147483648.0).c;
 constexpr ctl::Coef kPuToMillivolt = ctl::make_coef(kVBase_V * 1e3 / 2147483648.0).c;
 constexpr ctl::Coef kQ16ToMilli = ctl::make_coef(1000.0 / 65536.0).c;
 static_assert(ctl::make_coef(kTwoPi * board::f_pwm_Hz / 4294967296.0 / motor::pole_pairs * 65536.0).ok &&
-                  ctl::make_coef(1.5 / board::f_pwm_Hz * 4294967296.0 / kTwoPi / 65536.0).ok,
+                  ctl::make_coef(kAdvancePeriods / board::f_pwm_Hz * 4294967296.0 / kTwoPi / 65536.0).ok,
               "speed and advance coefficients fit");
 
 // Everything the probes publish, latched through the period.
@@ -58,6 +98,7 @@ struct Probes {
   fx::angle_q32 theta = 0U;
   std::int32_t w_ref = 0;
   q31 i_ref = 0, i_d = 0, i_q = 0, v_d = 0, v_q = 0, iq_cmd = 0;
+  std::int32_t w_hat = 0;  // speed of the control frame (mechanical Q16 rad/s): encoder or estimate
 };
 
 // x * c for a coefficient |c| < 1: round(x m / 2^shift), cannot overflow (no saturation).
@@ -77,7 +118,7 @@ void publish(const Drive& d, const Probes& p) {
   hal::probe(hal::Probe::i_q_uA, to_unit<kPuToMicroamp>(p.i_q));
   hal::probe(hal::Probe::v_d_mV, to_unit<kPuToMillivolt>(p.v_d));
   hal::probe(hal::Probe::v_q_mV, to_unit<kPuToMillivolt>(p.v_q));
-  hal::probe(hal::Probe::omega_hat_mrad_s, to_unit<kQ16ToMilli>(d.omega_hat_Q16_radps));
+  hal::probe(hal::Probe::omega_hat_mrad_s, to_unit<kQ16ToMilli>(p.w_hat));
   hal::probe(hal::Probe::drive_state, static_cast<std::int32_t>(d.state));
   hal::probe(hal::Probe::user0, to_unit<kPuToMicroamp>(p.iq_cmd));  // q current command (align: d), uA
 }
@@ -106,14 +147,79 @@ void enter(Drive& d, DriveState s) {
 
 // Voltage (dq, pu) -> compare values, frame at sin/cos sc. v_bus_counts >= kBusUnder_counts > 16
 // (checked before), so the reciprocal 2^31 / counts is in range. CALLED IN INTERRUPT CONTEXT.
-void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts) {
+void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, q31 ia, q31 ib, q31 ic) {
   const foc::AlphaBeta ab = foc::inv_park(v_pu, sc);
   // v / v_bus = v_pu * 2^bits / counts = (v_pu * (2^31 / counts)) >> (31 - bits). One UDIV.
   const std::uint32_t r = 0x80000000U / v_bus_counts;
   const foc::AlphaBeta n{fx::acc_to_q31(std::int64_t{ab.alpha} * r, kAdcToQ31Shift),
                          fx::acc_to_q31(std::int64_t{ab.beta} * r, kAdcToQ31Shift)};
-  const foc::SvpwmOut s = foc::svpwm(n, hal::pwm_arr_ticks());
-  hal::pwm_write_compare(hal::PwmCompare{s.compare.a, s.compare.b, s.compare.c});
+  const std::uint16_t arr = hal::pwm_arr_ticks();
+  const foc::SvpwmOut s = foc::svpwm(n, arr);
+  const foc::Compare3 c = foc::deadtime_compensate(s.compare, ia, ib, ic, kDeadtime, arr);
+  hal::pwm_write_compare(hal::PwmCompare{c.a, c.b, c.c});
+}
+
+
+// What one RUN period of a law leaves for the probes and the sync monitor.
+struct RunResult {
+  fx::angle_q32 theta;
+  foc::DQ i_dq, v;
+  std::int32_t omega_e_Q16;
+};
+
+// One RUN period of any law of control/law.h (static dispatch: the caller's switch picks Law).
+// CALLED IN INTERRUPT CONTEXT.
+template <class Law>
+RunResult run_law(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
+                  fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
+  const fx::angle_q32 th = law.park_angle(theta_s);
+  const fx::SinCos sc_park = fx::sincos(th);
+  const foc::DQ i_dq = foc::park(foc::clarke3(ia, ib, ic), sc_park);
+  const q31 v_max = fx::mul_q31(v_bus_pu, kVmaxPerBus);
+  const ctl::LawInput in{i_dq, ref, iref, gains, v_max, omega_meas};
+  const ctl::LawOutput out = law.step(in);
+  const foc::VoltageLimitOut lim = foc::limit_voltage(out.v_pu, v_max);
+  law.commit(lim.v, lim.limited);
+  // compare values apply from the next update event: advance by kAdvancePeriods of the speed.
+  // The advanced frame is the Park frame rotated by a small angle (the law's correction plus
+  // the advance): rotate_small costs a third of a second sincos; beyond 2.8 deg, sincos.
+  const std::int64_t adv = std::int64_t{fx::angle_diff(out.theta_q32, th)} + ctl::apply(out.omega_e_Q16_radps, kAdvance);
+  const bool small = adv <= fx::kRotateSmallMax && adv >= -fx::kRotateSmallMax;
+  modulate(lim.v,
+           small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
+                 : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv))),  // wraps
+           vb, ia, ib, ic);
+  return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps};
+}
+
+// MAIN LOOP: interpolates the active design's gains at this period's scheduling variable into
+// the buffer the ISR does not read, then publishes it (control/gain_interp.h).
+void schedule_gains(Design des) {
+  const Drive& d = g_drive;
+  if (des == Design::paper || des == Design::paper_without_hinf) {
+    std::int32_t interp[tables::paper_20k::kEntryCount];
+    const q31 i_pu = d.i_ref_published_pu.load(std::memory_order_relaxed);
+    ctl::gain_interp(tables::paper_20k::kTable, ctl::apply(i_pu, kPaperGrid.c), interp);
+    std::int32_t* out = g_paper_gains.begin_write();
+    ctl::paper_prepare_gains(kPaperCfg, interp, out);
+    if (des == Design::paper_without_hinf) {  // u = -Ku xi = 0: the Ku rows (the last 6 entries)
+      for (unsigned e = ctl::kPaperPreparedEntries - 6U; e < ctl::kPaperPreparedEntries; ++e) out[e] = 0;
+    }
+    g_paper_gains.publish();
+  } else if (des == Design::robust) {
+    ctl::robust_schedule(d.omega_ref_published_Q16.load(std::memory_order_relaxed), g_robust_gains.begin_write());
+    g_robust_gains.publish();
+  }
+}
+
+// Resets the active law at ALIGN -> RUN. CALLED IN INTERRUPT CONTEXT.
+void reset_law(const Drive& d) {
+  g_pi.reset();
+  g_paper.reset();
+  g_paper.set_angle_source(d.angle == AngleSource::sensor ? ctl::PaperAngleSource::sensor : ctl::PaperAngleSource::estimated);
+  g_robust.reset();
+  g_sync.reset();
+  g_v_applied = foc::DQ{0, 0};
 }
 
 }  // namespace
@@ -140,13 +246,24 @@ void init() {
   hal::gates_disable();
   g_drive.~Drive();
   new (&g_drive) Drive{};
-  g_pi.reset();
+  reset_law(g_drive);
+  // both buffers hold the gains at omega* = 0 / i* = 0 before anything runs
+  // the tables are checked once at start (CRC-32 over flash, format, grid; paper_20k must carry
+  // the tool's discrete-loop-stability flag); a design whose table fails is refused by `design`
+  g_drive.table_ok_paper =
+      ctl::verify_gain_table(tables::paper_20k::kTable, ctl::kGainTableFlagDiscreteLoopStable) == ctl::GainTableStatus::kOk;
+  g_drive.table_ok_robust = ctl::verify_gain_table(tables::robust::kTable, 0U) == ctl::GainTableStatus::kOk;
+  for (int k = 0; k < 2; ++k) {  // both halves of each buffer
+    if (g_drive.table_ok_paper) schedule_gains(Design::paper);
+    if (g_drive.table_ok_robust) schedule_gains(Design::robust);
+  }
   write_zero_vector();
   poll_commands();
 }
 
 void background() {
   poll_commands();
+  schedule_gains(g_drive.design);
   report_events();
 }
 
@@ -167,9 +284,10 @@ void isr_adc_eoc() {
   const auto vb = static_cast<std::uint16_t>(adc.v_bus_counts & kMask);
   const q31 v_bus_pu = static_cast<q31>(std::uint32_t{vb} << kAdcToQ31Shift);
 
-  // Encoder angle and speed (angle source `true`).
-  const fx::angle_q32 theta_s = hal::position_sensor_q32();
-  if (d.have_theta) {
+  // Encoder angle and speed (angle source `true` only: a sensorless run never reads the sensor).
+  const bool sensor = d.angle == AngleSource::sensor;
+  const fx::angle_q32 theta_s = sensor ? hal::position_sensor_q32() : 0U;
+  if (sensor && d.have_theta) {
     // w += alpha (w_raw - w), w_raw = dtheta * c (Q16 rad/s, |w_raw| < 2^32.1 unsaturated): the
     // difference (< 2^32.6) times alpha (< 2^30) is exact in int64; one saturation at the end.
     // Rounds to nearest.
@@ -262,6 +380,8 @@ void isr_adc_eoc() {
         } else {
           d.id_align_pu = 0;
           g_pi.reset();
+          d.omega_ref_published_Q16.store(0, std::memory_order_relaxed);
+          d.i_ref_published_pu.store(0, std::memory_order_relaxed);
           enter(d, DriveState::align);
         }
       }
@@ -276,10 +396,10 @@ void isr_adc_eoc() {
       const foc::DQ v_req = g_pi.current_step(foc::DQ{d.id_align_pu, 0}, i_dq, v_ff);
       const foc::VoltageLimitOut lim = foc::limit_voltage(v_req, fx::mul_q31(v_bus_pu, kVmaxPerBus));
       g_pi.current_commit(lim.limited);
-      modulate(lim.v, kAxis, vb);
-      pr = Probes{0U, 0, 0, i_dq.d, i_dq.q, lim.v.d, lim.v.q, d.id_align_pu};
+      modulate(lim.v, kAxis, vb, ia, ib, ic);
+      pr = Probes{0U, 0, 0, i_dq.d, i_dq.q, lim.v.d, lim.v.q, d.id_align_pu, d.omega_hat_Q16_radps};
       if (d.n + 1U >= kRunStartPeriod) {
-        g_pi.reset();
+        reset_law(d);
         enter(d, DriveState::run);
       }
       break;
@@ -297,24 +417,34 @@ void isr_adc_eoc() {
       ctl::RefSample ref = ctl::ref_eval(d.profile, d.n, d.cursor);
       if (act < kSlotPlan0 && d.scale_Q24[act] != (1 << 24)) ref = ctl::ref_scale(ref, d.scale_Q24[act]);
       const ctl::CurrentRef iref = ctl::current_reference(ref, kFeedforward);
-      const fx::angle_q32 th = g_pi.park_angle(theta_s);
-      const fx::SinCos sc_park = fx::sincos(th);
-      const foc::DQ i_dq = foc::park(foc::clarke3(ia, ib, ic), sc_park);
-      const q31 v_max = fx::mul_q31(v_bus_pu, kVmaxPerBus);
-      const ctl::LawInput in{i_dq, ref, iref, nullptr, v_max, d.omega_hat_Q16_radps};
-      const ctl::LawOutput out = g_pi.step(in);
-      const foc::VoltageLimitOut lim = foc::limit_voltage(out.v_pu, v_max);
-      g_pi.commit(lim.v, lim.limited);
-      // compare values apply from the next update event: advance by 1.5 periods of the speed.
-      // The advanced frame is the Park frame rotated by a small angle (the law's correction plus
-      // the advance): rotate_small costs a third of a second sincos; beyond 2.8 deg, sincos.
-      const std::int64_t adv = std::int64_t{fx::angle_diff(out.theta_q32, th)} + ctl::apply(out.omega_e_Q16_radps, kAdvance);
-      const bool small = adv <= fx::kRotateSmallMax && adv >= -fx::kRotateSmallMax;
-      modulate(lim.v,
-               small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
-                     : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv))),  // wraps
-               vb);
-      pr = Probes{th, ref.omega_Q16_radps, iref.i_ref_pu, i_dq.d, i_dq.q, lim.v.d, lim.v.q, g_pi.iq_cmd_pu()};
+      d.omega_ref_published_Q16.store(ref.omega_Q16_radps, std::memory_order_relaxed);
+      d.i_ref_published_pu.store(iref.i_ref_pu, std::memory_order_relaxed);
+      RunResult r;
+      q31 user = iref.i_ref_pu;
+      const SyncCoefs* sync = &kSyncMotor;
+      switch (d.design) {
+        case Design::paper:
+        case Design::paper_without_hinf:
+          r = run_law(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
+          sync = &kSyncPaper;
+          break;
+        case Design::robust:
+          r = run_law(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
+          break;
+        case Design::pi:
+        default:
+          r = run_law(g_pi, nullptr, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
+          user = g_pi.iq_cmd_pu();
+          break;
+      }
+      // the frame angle no longer consistent with the back-EMF: gates off, then the fault code
+      // (sensorless only: with the encoder the frame angle is measured, not estimated)
+      const bool lost = d.angle == AngleSource::estimated && g_sync.step(g_v_applied, r.i_dq, r.omega_e_Q16, *sync);
+      g_v_applied = r.v;
+      if (lost) enter_fault(d, FaultCode::loss_of_sync);
+      const std::int32_t w_hat =
+          d.angle == AngleSource::sensor ? d.omega_hat_Q16_radps : r.omega_e_Q16 / static_cast<std::int32_t>(motor::pole_pairs);
+      pr = Probes{r.theta, ref.omega_Q16_radps, iref.i_ref_pu, r.i_dq.d, r.i_dq.q, r.v.d, r.v.q, user, w_hat};
       break;
     }
   }

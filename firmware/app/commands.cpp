@@ -8,8 +8,11 @@
 //   motor R_ohm L_H phi_Wb p J_kgm2 F_Nms KT_NmPerA
 //                                        checks the values against the compiled-in motor file
 //                                        (12 significant digits); "err motor: ..." if different
-//   design pi                            the simple PI law (paper / robust: not implemented yet)
-//   angle true                           encoder angle (estimated: not implemented yet)
+//   design pi|paper|paper_without_hinf|robust   control law of RUN (drive.h: Design); paper and robust are
+//                                        refused if their gain table fails its check. pi sets the
+//                                        angle source `true`, robust `estimated`
+//   angle true|estimated                 encoder angle, or the law's estimate (pi: true only,
+//                                        robust: estimated only, paper: both)
 //   ref paper31 rpm|rad_s [scale]        the paper's (31), C^2-blended, in the stated unit
 //   ref constant rpm|rad_s <value>       jerk-limited ramp from 0 to value when RUN starts (0.3 s)
 //   ref zero
@@ -216,7 +219,8 @@ void command(char* line) {
   if (nt == 0) return;
   const char* c = tok[0];
   if (eq(c, "id")) {
-    Out().s("ok id hinf-fw pi (fixed point: current PI + speed PI, encoder angle; motor ").s(motor::kName).s(")").send();
+    Out().s("ok id hinf-fw ").s(design_text(d.design)).s(" angle ").s(d.angle == AngleSource::sensor ? "true" : "estimated")
+        .s(" (fixed point; compiled-in motor ").s(motor::kName).s("; paper tables: L = 359 mH)").send();
   } else if (eq(c, "motor")) {
     if (nt != 8) return Out().s("err motor: expected 7 values (R_ohm L_H phi_Wb pole_pairs J_kgm2 F_Nms KT_NmPerA)").send();
     for (int k = 0; k < 7; ++k) {
@@ -231,22 +235,41 @@ void command(char* line) {
     }
     Out().s("ok motor (matches the compiled-in motor '").s(motor::kName).s("')").send();
   } else if (eq(c, "design")) {
-    if (nt != 2) return Out().s("err design: expected a name").send();
+    if (nt != 2) return Out().s("err design: expected pi|paper|robust").send();
     if (!configurable(d)) return err_busy(c, d);
+    Design des = Design::pi;
     if (eq(tok[1], "pi")) {
-      d.design = Design::pi;
-      Out().s("ok design pi").send();
-    } else if (eq(tok[1], "paper") || eq(tok[1], "robust")) {
-      Out().s("err design ").s(tok[1]).s(": not implemented in the firmware yet (available: pi)").send();
+      des = Design::pi;
+    } else if (eq(tok[1], "paper") || eq(tok[1], "paper_without_hinf")) {
+      if (!d.table_ok_paper)
+        return Out().s("err design ").s(tok[1]).s(": gain table paper_20k fails its check (CRC, format or loop-stability flag)").send();
+      des = eq(tok[1], "paper") ? Design::paper : Design::paper_without_hinf;
+    } else if (eq(tok[1], "robust")) {
+      if (!d.table_ok_robust) return Out().s("err design robust: gain table robust fails its check (CRC or format)").send();
+      des = Design::robust;
     } else {
-      Out().s("err design ").s(tok[1]).s(": unknown design (available: pi)").send();
+      return Out().s("err design ").s(tok[1]).s(": unknown design (available: pi, paper, paper_without_hinf, robust)").send();
     }
+    // the angle source stays valid: pi needs the encoder, robust is sensorless
+    if (des == Design::pi) d.angle = AngleSource::sensor;
+    if (des == Design::robust) d.angle = AngleSource::estimated;
+    d.design = des;
+    Out().s("ok design ").s(design_text(des)).s(" angle ").s(d.angle == AngleSource::sensor ? "true" : "estimated").send();
   } else if (eq(c, "angle")) {
     if (nt != 2) return Out().s("err angle: expected true|estimated").send();
+    if (!configurable(d)) return err_busy(c, d);
     if (eq(tok[1], "true")) {
+      if (d.design == Design::robust)
+        return Out().s("err angle true: design robust is sensorless (its frame is its own estimate; use paper or pi with the encoder)").send();
+      d.angle = AngleSource::sensor;
       Out().s("ok angle true").send();
+    } else if (eq(tok[1], "estimated")) {
+      if (d.design == Design::pi)
+        return Out().s("err angle estimated: design pi has no angle estimator (use paper or robust)").send();
+      d.angle = AngleSource::estimated;
+      Out().s("ok angle estimated").send();
     } else {
-      Out().s("err angle ").s(tok[1]).s(": no angle estimator in the firmware yet (use the 'true' angle source)").send();
+      Out().s("err angle ").s(tok[1]).s(": expected true|estimated").send();
     }
   } else if (eq(c, "ref")) {
     if (!configurable(d)) return err_busy(c, d);
@@ -343,6 +366,17 @@ const char* fault_text(FaultCode f) {
     case FaultCode::offset_out_of_range: return "current offset out of range";
     case FaultCode::break_input: return "break input (hardware trip)";
     case FaultCode::gates_refused: return "gates refused";
+    case FaultCode::loss_of_sync: return "loss of synchronism (angle estimate inconsistent with the back-EMF)";
+  }
+  return "unknown";
+}
+
+const char* design_text(Design d) {
+  switch (d) {
+    case Design::pi: return "pi";
+    case Design::paper: return "paper";
+    case Design::robust: return "robust";
+    case Design::paper_without_hinf: return "paper_without_hinf";
   }
   return "unknown";
 }

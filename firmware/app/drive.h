@@ -41,11 +41,22 @@ enum class FaultCode : std::uint8_t {
   offset_out_of_range = 4U,
   break_input = 5U,        // hardware trip latched (break input)
   gates_refused = 6U,      // gates_enable() refused when leaving offset calibration
+  loss_of_sync = 7U,       // RUN: the frame angle no longer consistent with the back-EMF (sync.h)
 };
 const char* fault_text(FaultCode f);
 const char* state_text(DriveState s);
 
-enum class Design : std::uint8_t { pi = 0U };  // paper / robust: later (control law parts 3, 4)
+// The control law of the RUN state (command `design`):
+//   pi      current PI + speed PI on the encoder angle (bring-up; angle `true` only)
+//   paper   the paper's (22)/(23) + H-infinity compensator (28)/(29), table paper_20k (20 kHz,
+//           L = 359 mH), angle (30) (`estimated`) or the encoder (`true`)
+//   robust  design.md's sensorless observer-compensator, table robust (angle `estimated` only)
+//   paper_without_hinf  the paper's Fig. 3: (22)/(23) with u_d = u_q = 0 (the compensator's
+//           output rows zeroed in the prepared gains; its state and the angle (30) still run)
+enum class Design : std::uint8_t { pi = 0U, paper = 1U, robust = 2U, paper_without_hinf = 3U };
+const char* design_text(Design d);
+// Angle of the control frame (command `angle`): the encoder, or the law's own estimate.
+enum class AngleSource : std::uint8_t { sensor = 0U, estimated = 1U };
 
 // Reference slots: 0 = paper (31) read in rpm, 1 = read in rad/s (ROM tables, scaled by
 // scale_Q24), 2 and 3 = the run-time plan double buffer.
@@ -78,10 +89,14 @@ struct Drive {
   std::atomic<std::uint8_t> fault{0U};         // FaultCode, stored after gates off
   std::atomic<bool> req_start{false}, req_stop{false}, req_clear{false};
   std::atomic<std::uint8_t> ref_pending{kSlotPaperRpm};
+  // scheduling variables of this period for the main loop's gain interpolation (word stores)
+  std::atomic<std::int32_t> omega_ref_published_Q16{0};  // omega* (Q15.16 rad/s)
+  std::atomic<std::int32_t> i_ref_published_pu{0};       // i* (21), Q1.31 pu
   // main-loop-owned configuration (read by the ISR only while not idle: see top)
   std::int32_t scale_Q24[2] = {1 << 24, 1 << 24};
   std::uint8_t ref_start_slot = kSlotPaperRpm;  // slot selected by `ref`, armed by `run`
   Design design = Design::pi;
+  AngleSource angle = AngleSource::sensor;
   ctl::RefPlan plan[2] = {};
   ctl::RefLimits limits{1000 * 4096, 100000 * 256};  // 1000 rad/s^2, 1e5 rad/s^3 (command `limits`)
   std::int32_t constant_target_Q16 = 0;
@@ -89,6 +104,7 @@ struct Drive {
   std::int32_t speed_cmd_target_Q16 = 0;
   bool constant_ref = false;
   bool fault_reported = false;
+  bool table_ok_paper = false, table_ok_robust = false;  // gain-table checks at init()
 };
 
 Drive& drive();

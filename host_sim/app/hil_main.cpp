@@ -1,7 +1,8 @@
 // hil: run emulator scenarios against the linked firmware application.
 //   hil run <scenario.toml> --out <dir> [--design NAME] [--angle true|estimated] [--duration S]
 //           [--decimation N] [--no-plot]
-//   hil report [--scenarios DIR] --out <dir> [--design NAME] [--angle true|estimated] [--duration S]
+//   hil report [--scenarios DIR] --out <dir> [--designs A,B] [--angle true|estimated] [--duration S]
+//   (and --motor FILE for both)
 #include <unistd.h>
 
 #include <cstdio>
@@ -25,6 +26,9 @@ const char* kUsage =
     "                                                  sources (or the one of --angle), write report.md\n"
     "options:\n"
     "  --design <name>        controller design passed to the firmware (overrides the scenario)\n"
+    "  --designs <a,b,...>    report: run every scenario with each design (default: robust,paper;\n"
+    "                         each on the motor of its gain table, config/designs/*.toml)\n"
+    "  --motor <file>         motor file for the emulated plant (overrides the scenario and the table's)\n"
     "  --angle true|estimated angle source given to the firmware (overrides the scenario)\n"
     "  --duration <s>         emulated time (overrides the scenario)\n"
     "  --decimation <n>       write every n-th PWM period to trace.csv (overrides the scenario)\n"
@@ -66,6 +70,7 @@ int main(int argc, char** argv) {
   opt.progress = true;
   opt.python = python_path();
   opt.plot_script = (fs::path(HINF_SOURCE_DIR) / "host_sim" / "plot" / "plot_run.py").string();
+  std::vector<std::string> designs = {"robust", "paper"};
   std::string scenario, scen_dir = (fs::path(HINF_SOURCE_DIR) / "config" / "scenarios").string();
   for (std::size_t k = 1; k < args.size(); ++k) {
     const std::string& a = args[k];
@@ -80,6 +85,20 @@ int main(int argc, char** argv) {
       opt.out_dir = value();
     } else if (a == "--design") {
       opt.design = value();
+    } else if (a == "--designs" && cmd == "report") {
+      designs.clear();
+      std::string v = value(), cur;
+      for (char ch : v + ",") {
+        if (ch == ',') {
+          if (cur.empty()) usage_error("--designs: empty design name in '" + v + "'");
+          designs.push_back(cur);
+          cur.clear();
+        } else {
+          cur += ch;
+        }
+      }
+    } else if (a == "--motor") {
+      opt.motor_file = value();
     } else if (a == "--angle") {
       opt.angle = value();
       if (opt.angle != "true" && opt.angle != "estimated") usage_error("--angle: expected 'true' or 'estimated', got '" + opt.angle + "'");
@@ -123,7 +142,8 @@ int main(int argc, char** argv) {
       // report: both angle sources unless one is asked for
       std::vector<std::string> angles;
       if (opt.angle.empty()) angles = {"true", "estimated"};
-      const hinf::sim::ReportResult rr = hinf::sim::run_report(files, opt, app, angles);
+      if (!opt.design.empty()) designs = {opt.design};
+      const hinf::sim::ReportResult rr = hinf::sim::run_report(files, opt, app, angles, designs);
       std::fprintf(stderr, "hil: wrote %s (%d runs ok, %d not supported by the controller, %d stopped)\n", rr.path.c_str(),
                    rr.runs_ok, rr.runs_refused, rr.runs_failed);
       if (rr.runs_failed > 0) return 3;

@@ -1,6 +1,8 @@
 // Scenario runner (see sim/runner.h).
 #include "sim/runner.h"
 
+#include <toml++/toml.h>
+
 #include <unistd.h>
 
 #include <algorithm>
@@ -77,6 +79,8 @@ std::string metrics_json(const Metrics& m) {
   o << "  \"scenario\": " << json_str(m.scenario) << ",\n";
   o << "  \"controller\": " << json_str(m.controller) << ",\n";
   o << "  \"design\": " << json_str(m.design) << ",\n";
+  o << "  \"motor\": " << json_str(m.motor) << ",\n";
+  o << "  \"motor_source\": " << json_str(m.motor_source) << ",\n";
   o << "  \"angle_source\": " << json_str(m.angle_source) << ",\n";
   o << "  \"duration_s\": " << num(m.duration_s) << ",\n";
   o << "  \"periods\": " << m.periods << ",\n";
@@ -104,11 +108,41 @@ std::string metrics_json(const Metrics& m) {
   return o.str();
 }
 
-Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& app) {
+std::string design_motor_file(const std::string& design, const Scenario& sc) {
+  std::string table;
+  if (design == "paper" || design == "paper_without_hinf") table = "paper_20k";
+  else if (design == "robust") table = "robust";
+  else return "";
+  const fs::path f = fs::path(sc.file).parent_path() / ".." / "designs" / (table + ".toml");
+  if (!fs::exists(f)) return "";
+  toml::table t;
+  try {
+    t = toml::parse_file(f.string());
+  } catch (const toml::parse_error& e) {
+    throw ConfigError(f.string() + ": TOML syntax error: " + std::string(e.description()));
+  }
+  const auto m = t["design"]["motor"].value<std::string>();
+  if (!m) throw ConfigError(f.string() + ": key 'design.motor' missing (needed to run design '" + design + "')");
+  return (f.parent_path() / *m).lexically_normal().string();
+}
+
+Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHooks& app) {
+  Scenario sc = sc_in;
+  const std::string design = opt.design.empty() ? sc_in.design : opt.design;
+  // the plant is the motor the design's gain table was made for (the scenario's motor for a design
+  // without a table, or when --motor says otherwise)
+  const std::string table_motor = design_motor_file(design, sc_in);
+  const std::string motor_file = !opt.motor_file.empty() ? opt.motor_file : table_motor;
+  if (!motor_file.empty() && fs::path(motor_file).lexically_normal() != fs::path(sc.motor_file).lexically_normal()) {
+    sc.motor_file = motor_file;
+    sc.motor = load_motor(motor_file);
+  }
   check_board_matches_firmware(sc.board);
   Metrics mt;
   mt.scenario = sc.name;
-  mt.design = opt.design.empty() ? sc.design : opt.design;
+  mt.design = design;
+  mt.motor = sc.motor.name;
+  mt.motor_source = !opt.motor_file.empty() ? "--motor" : (!table_motor.empty() ? "design table" : "scenario");
   mt.angle_source = opt.angle.empty() ? sc.angle_source : opt.angle;
   if (mt.angle_source != "true" && mt.angle_source != "estimated") {
     throw ConfigError("--angle: expected 'true' or 'estimated', got '" + mt.angle_source + "'");
@@ -191,10 +225,10 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
     std::ostringstream m;
     m << std::setprecision(12) << "motor " << mo.R_ohm << " " << mo.L_H << " " << mo.phi_Wb << " " << mo.pole_pairs << " "
       << mo.J_kgm2 << " " << mo.F_Nms << " " << mo.KT_NmPerA;
-    link.send("id");
     link.send(m.str());
     link.send("design " + mt.design);
     link.send("angle " + mt.angle_source);
+    link.send("id");  // after the configuration: the reply names the design and angle source in use
     const std::string unit = sc.ref_unit == SpeedUnit::rpm ? "rpm" : "rad_s";
     if (sc.ref_profile == RefProfile::paper31) {
       std::ostringstream r;
@@ -351,11 +385,17 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
   return mt;
 }
 
+namespace {
+std::string row_dir(const std::string& scenario, const std::string& design, const std::string& angle) {
+  return scenario + "_" + design + "_angle_" + (angle == "true" ? "true" : "estimated");
+}
+}  // namespace
+
 ReportResult run_report(const std::vector<std::string>& files, const RunOptions& opt, const AppHooks& app,
-                        const std::vector<std::string>& angles) {
+                        const std::vector<std::string>& angles, const std::vector<std::string>& designs) {
   struct Row {
     Scenario sc;
-    std::string angle;
+    std::string angle, design;
     Metrics m;
     std::string status;  // "" ok, else why there are no numbers
   };
@@ -364,11 +404,14 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
   std::sort(scs.begin(), scs.end(), [](const Scenario& a, const Scenario& b) { return a.figure < b.figure; });
   std::vector<Row> rows;
   for (const Scenario& sc : scs) {
-    if (angles.empty()) {
-      rows.push_back({sc, opt.angle.empty() ? sc.angle_source : opt.angle, {}, ""});
-    } else {
-      for (const std::string& a : angles) rows.push_back({sc, a, {}, ""});
-    }
+    std::vector<std::string> ds = designs;
+    // the scenario's own design runs too (fig3: paper_without_hinf)
+    const std::string own = opt.design.empty() ? sc.design : opt.design;
+    if (std::find(ds.begin(), ds.end(), own) == ds.end()) ds.push_back(own);
+    std::vector<std::string> as = angles;
+    if (as.empty()) as.push_back(opt.angle.empty() ? sc.angle_source : opt.angle);
+    for (const std::string& d : ds)
+      for (const std::string& a : as) rows.push_back({sc, a, d, {}, ""});
   }
   ReportResult res;
   double sim_total = 0, wall_total = 0;
@@ -376,7 +419,8 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
   for (Row& r : rows) {
     RunOptions o = opt;
     o.angle = r.angle;
-    o.out_dir = (fs::path(opt.out_dir) / (r.sc.name + "_" + (r.angle == "true" ? "angle_true" : "angle_estimated"))).string();
+    o.design = r.design;
+    o.out_dir = (fs::path(opt.out_dir) / row_dir(r.sc.name, r.design, r.angle)).string();
     try {
       r.m = run_scenario(r.sc, o, app);
       sim_total += r.m.duration_s;
@@ -421,8 +465,8 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
   for (const Row& r : rows) {
     const Scenario& s = r.sc;
     const Metrics& m = r.m;
-    const std::string dir = s.name + "_" + (r.angle == "true" ? "angle_true" : "angle_estimated");
-    const std::string design = opt.design.empty() ? s.design : opt.design;
+    const std::string dir = row_dir(s.name, r.design, r.angle);
+    const std::string design = r.design;
     const std::string paper_speed = s.paper_text.empty() ? f(s.paper_max_speed_err_rpm) : s.paper_text;
     if (!r.status.empty()) {
       md << "| " << s.figure << " | " << s.name << " (`" << design << "`, `" << r.angle << "`) | " << f(s.paper_max_abs_id_A)
@@ -431,7 +475,7 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
     }
     std::string faults = m.faults.empty() ? "none" : std::to_string(m.faults.size()) + ": " + m.faults.front().kind;
     md << "| " << s.figure << " | [" << s.name << "](" << dir << "/plot.png) (`" << m.design << "`, `" << m.angle_source
-       << "`) | " << f(s.paper_max_abs_id_A) << " | " << f(m.max_abs_id_A) << " | " << f(s.paper_max_abs_iq_err_A) << " | "
+       << "`, " << m.motor << ") | " << f(s.paper_max_abs_id_A) << " | " << f(m.max_abs_id_A) << " | " << f(s.paper_max_abs_iq_err_A) << " | "
        << f(m.max_abs_iq_err_A) << " | " << paper_speed << " | " << f(m.max_speed_err_rpm, 4) << " ("
        << f(m.rms_speed_err_rpm, 3) << ") | " << (m.angle_published ? f(m.max_abs_angle_err_rad) : "—") << " | "
        << f(m.peak_phase_voltage_V) << " / " << f(m.peak_phase_current_A) << " | " << faults << " | "

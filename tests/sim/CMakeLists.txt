@@ -18,7 +18,7 @@ gtest_discover_tests(sim_validation_tests PROPERTIES ${_sim_props} DISCOVERY_TIM
 
 # Closed loop through the runner with the stand-in application linked in (as in `hil`).
 add_executable(sim_closed_loop_tests closed_loop_test.cpp)
-target_link_libraries(sim_closed_loop_tests PRIVATE hinf_sim ${HINF_SIM_APP} hinf_host_options GTest::gtest_main)
+target_link_libraries(sim_closed_loop_tests PRIVATE hinf_sim hinf_standin_app hinf_host_options GTest::gtest_main)
 target_compile_definitions(sim_closed_loop_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(sim_closed_loop_tests PROPERTIES ${_sim_props} DISCOVERY_TIMEOUT 60)
 

@@ -67,16 +67,18 @@ TEST(FwClosedLoop, Fig4ProfileUnderLoadWithTheFirmwarePiLaw) {
   EXPECT_GT(m.peak_phase_current_A, 0.3);  // the load was carried
 }
 
-TEST(FwClosedLoop, FirmwareRefusesWhatItDoesNotImplement) {
+TEST(FwClosedLoop, FirmwareRefusesWhatADesignCannotDo) {
   const Scenario sc = load_scenario(scenario("fig4_hinf_nominal.toml"));
   RunOptions o;
   o.plot = false;
   o.duration_s = 0.01;
   o.design = "pi";
   o.angle = "estimated";
-  EXPECT_THROW(run_scenario(sc, o, kApp), SimError);
+  EXPECT_THROW(run_scenario(sc, o, kApp), SimError);  // pi has no estimator
   o.angle = "true";
-  o.design = "paper";  // the paper law is control-law part 3 (not in the firmware yet)
+  o.design = "robust";  // robust is sensorless: its frame is its own estimate
+  EXPECT_THROW(run_scenario(sc, o, kApp), SimError);
+  o.design = "hinf9000";
   EXPECT_THROW(run_scenario(sc, o, kApp), SimError);
 }
 

@@ -197,11 +197,16 @@ TEST_F(App, CommandsAndErrors) {
   EXPECT_EQ(cmd("motor 4.3 0.00359 0.0245 1 1.1e-06 0.000157 0.03675").at(0).rfind("ok motor", 0), 0U);
   EXPECT_EQ(cmd("motor 4.3 0.359 0.0245 1 1.1e-06 0.000157 0.03675").at(0).rfind("err motor: L_H differs", 0), 0U);
   EXPECT_EQ(cmd("motor 4.3 0.00359").at(0).rfind("err motor: expected 7 values", 0), 0U);
-  EXPECT_EQ(cmd("design pi").at(0), "ok design pi");
-  EXPECT_EQ(cmd("design paper").at(0).rfind("err design paper: not implemented", 0), 0U);
-  EXPECT_EQ(cmd("design foo").at(0).rfind("err design foo: unknown", 0), 0U);
+  // designs and the angle sources each supports (pi: encoder only; robust: sensorless only)
+  EXPECT_EQ(cmd("design robust").at(0), "ok design robust angle estimated");
+  EXPECT_EQ(cmd("angle true").at(0).rfind("err angle true: design robust is sensorless", 0), 0U);
+  EXPECT_EQ(cmd("design paper").at(0), "ok design paper angle estimated");
   EXPECT_EQ(cmd("angle true").at(0), "ok angle true");
-  EXPECT_EQ(cmd("angle estimated").at(0).rfind("err angle estimated", 0), 0U);
+  EXPECT_EQ(cmd("design pi").at(0), "ok design pi angle true");
+  EXPECT_EQ(cmd("angle estimated").at(0).rfind("err angle estimated: design pi has no angle estimator", 0), 0U);
+  EXPECT_EQ(cmd("design foo").at(0).rfind("err design foo: unknown", 0), 0U);
+  EXPECT_EQ(cmd("angle sideways").at(0).rfind("err angle sideways: expected", 0), 0U);
+  EXPECT_EQ(cmd("angle true").at(0), "ok angle true");
   EXPECT_EQ(cmd("ref paper31 rpm 1").at(0), "ok ref paper31 rpm");
   EXPECT_EQ(cmd("ref paper31 furlongs").at(0).rfind("err ref: expected", 0), 0U);
   EXPECT_EQ(cmd("ref paper31 rpm x1").at(0).rfind("err ref: scale 'x1'", 0), 0U);

@@ -20,6 +20,7 @@ struct RunOptions {
   std::string out_dir;      // empty: no files written
   std::string design;       // overrides scenario.design when not empty
   std::string angle;        // overrides scenario.angle_source when not empty ("true" | "estimated")
+  std::string motor_file;   // overrides scenario.motor when not empty (config/motors/*.toml)
   double duration_s = 0;    // overrides scenario.duration_s when > 0
   int decimation = 0;       // overrides output.decimation when > 0
   bool progress = false;    // progress bar on stderr
@@ -35,6 +36,7 @@ struct Fault {
 
 struct Metrics {
   std::string scenario, controller, design, angle_source, iq_ref_source;
+  std::string motor, motor_source;  // the plant's motor file name, and why (scenario, design table, --motor)
   double duration_s = 0, settle_time_s = 0;
   double max_abs_id_A = 0, max_abs_iq_err_A = 0, max_speed_err_rpm = 0, max_abs_angle_err_rad = 0;
   bool angle_published = false;
@@ -47,7 +49,9 @@ struct Metrics {
   double energy_in_J = 0, energy_balance_rel_err = 0;
 };
 
-// Runs one scenario. Throws ConfigError (bad option), SimError (non-finite plant state, the
+// Runs one scenario. The plant is opt.motor_file if set, else the motor of the design's gain table
+// (design_motor_file: `paper` runs on the printed L = 359 mH its tables were made for), else the
+// scenario's motor. Throws ConfigError (bad option), SimError (non-finite plant state, the
 // firmware refusing a command). Writes trace.csv, metrics.json and plot.png into out_dir.
 Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& app);
 
@@ -61,7 +65,15 @@ struct ReportResult {
   std::string path;
   int runs_ok = 0, runs_refused = 0, runs_failed = 0;
 };
+// `designs` (empty: the scenario's own or opt.design): each scenario runs once per design and angle
+// (run_scenario puts each design on the motor its gain table was made for: design_motor_file).
 ReportResult run_report(const std::vector<std::string>& scenario_files, const RunOptions& opt, const AppHooks& app,
-                        const std::vector<std::string>& angles);
+                        const std::vector<std::string>& angles, const std::vector<std::string>& designs = {});
+
+// The motor file of the gain table a firmware design runs with: config/designs/<table>.toml,
+// [design] motor (table: paper -> paper_20k, the 20 kHz table the firmware uses; robust -> robust),
+// found from the scenario file's folder (../designs). Empty when the design has no table (pi).
+// Throws ConfigError when the design file exists but has no readable motor key.
+std::string design_motor_file(const std::string& design, const Scenario& sc);
 
 }  // namespace hinf::sim

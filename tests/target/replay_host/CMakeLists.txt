@@ -8,11 +8,11 @@
 # The recorded run: the paper scenario (Fig. 4 set-up: reference (31) in rpm, load (32),
 # perturbation (33), noise), HINF_REPLAY_DURATION_S from the start through the offset
 # calibration, the alignment and RUN (0.3 s) into the reference's first change (0.5 s), once per
-# design in HINF_REPLAY_DESIGNS that the firmware implements (add paper/robust when they land).
+# entry NAME:ANGLE of HINF_REPLAY_DESIGNS (paper runs on its table's 359 mH motor, see hil).
 if(NOT TARGET hinf_fw_app OR NOT TARGET hinf_sim)
   return()
 endif()
-set(HINF_REPLAY_DESIGNS "pi" CACHE STRING "Firmware designs recorded for the Cortex-M4 ISR replay")
+set(HINF_REPLAY_DESIGNS "pi:true;paper:estimated;robust:estimated" CACHE STRING "Firmware designs recorded for the Cortex-M4 ISR replay")
 set(HINF_REPLAY_ANGLE "true" CACHE STRING "Angle source of the recorded runs")
 set(HINF_REPLAY_DURATION_S "0.56" CACHE STRING "Length of the recorded runs (s)")
 set(HINF_REPLAY_SCENARIO ${PROJECT_SOURCE_DIR}/config/scenarios/fig4_hinf_nominal.toml)

@@ -150,14 +150,19 @@ int main(int argc, char** argv) {
   try {
     const hinf::sim::Scenario sc = hinf::sim::load_scenario(scenario);
     scen_name = sc.name;
-    for (const std::string& d : designs) {
+    for (const std::string& dspec : designs) {
+      // --design NAME or NAME:ANGLE (per-design angle source; default --angle)
+      const std::size_t colon = dspec.find(':');
+      const std::string d = dspec.substr(0, colon);
+      const std::string a = colon == std::string::npos ? angle : dspec.substr(colon + 1);
+      if (a != "true" && a != "estimated") return usage(("bad angle source in --design " + dspec).c_str());
       Rec rc;
       rc.design = d;
-      rc.angle = angle;
+      rc.angle = a;
       g_rec = &rc;
       hinf::sim::RunOptions o;
       o.design = d;
-      o.angle = angle;
+      o.angle = a;
       o.duration_s = duration;
       o.plot = false;
       const hinf::sim::AppHooks hooks{&rec_init, &rec_isr, &rec_background};
