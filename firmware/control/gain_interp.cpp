@@ -9,13 +9,12 @@ namespace hinf::ctl {
 void gain_interp(const GainTable& tab, std::int32_t x, std::int32_t* out) {
   const std::uint16_t np = tab.header.grid_points, ne = tab.header.entry_count;
   const std::int32_t* g = tab.grid_mantissa;
-  const std::int32_t* m = tab.mantissa;
   if (x <= g[0]) {
-    for (std::uint16_t e = 0; e < ne; ++e) out[e] = m[e];
+    for (std::uint16_t e = 0; e < ne; ++e) out[e] = gain_mantissa(tab, e);
     return;
   }
   if (x >= g[np - 1U]) {
-    for (std::uint16_t e = 0; e < ne; ++e) out[e] = m[static_cast<std::uint32_t>(np - 1U) * ne + e];
+    for (std::uint16_t e = 0; e < ne; ++e) out[e] = gain_mantissa(tab, static_cast<std::uint32_t>(np - 1U) * ne + e);
     return;
   }
   // binary search: g[lo] <= x < g[hi], hi = lo + 1
@@ -31,11 +30,11 @@ void gain_interp(const GainTable& tab, std::int32_t x, std::int32_t* out) {
   // t in Q1.31, [0, 1): (x - g_lo) * 2^31 / (g_hi - g_lo); the differences are < 2^32, exact in int64.
   const std::int64_t span = std::int64_t{g[hi]} - g[lo];
   const std::int64_t t = ((std::int64_t{x} - g[lo]) * 2147483648LL + span / 2) / span;
-  const std::int32_t* a = m + static_cast<std::uint32_t>(lo) * ne;
-  const std::int32_t* b = a + ne;
+  const std::uint32_t a = static_cast<std::uint32_t>(lo) * ne, b = a + ne;
   for (std::uint16_t e = 0; e < ne; ++e) {
-    const std::int64_t d = std::int64_t{b[e]} - a[e];  // |d| < 2^32
-    out[e] = static_cast<std::int32_t>(a[e] + fx::rshift_round(d * t, 31U));
+    const std::int32_t ma = gain_mantissa(tab, a + e), mb = gain_mantissa(tab, b + e);
+    const std::int64_t d = std::int64_t{mb} - ma;  // |d| < 2^32
+    out[e] = static_cast<std::int32_t>(ma + fx::rshift_round(d * t, 31U));
   }
 }
 

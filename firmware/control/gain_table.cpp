@@ -34,10 +34,16 @@ std::uint32_t gain_table_payload_crc32(const GainTable& table) {
       c = crc32_update(c, static_cast<std::uint8_t>(table.entry_shift[e]));
     }
   }
+  const std::uint32_t n = std::uint32_t{h.grid_points} * std::uint32_t{h.entry_count};
   if (table.mantissa != nullptr) {
-    const std::uint32_t n = std::uint32_t{h.grid_points} * std::uint32_t{h.entry_count};
     for (std::uint32_t i = 0; i < n; ++i) {
       c = crc32_update_u32(c, static_cast<std::uint32_t>(table.mantissa[i]));
+    }
+  } else if (table.mantissa16 != nullptr) {
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const auto u = static_cast<std::uint16_t>(table.mantissa16[i]);
+      c = crc32_update(c, static_cast<std::uint8_t>(u & 0xFFU));
+      c = crc32_update(c, static_cast<std::uint8_t>(u >> 8U));
     }
   }
   return util::crc32_final(c);
@@ -46,7 +52,7 @@ std::uint32_t gain_table_payload_crc32(const GainTable& table) {
 GainTableStatus verify_gain_table(const GainTable& table, std::uint32_t required_flags) {
   const GainTableHeader& h = table.header;
   if (h.design_name == nullptr || table.grid_mantissa == nullptr || table.entry_shift == nullptr ||
-      table.mantissa == nullptr) {
+      (table.mantissa == nullptr) == (table.mantissa16 == nullptr)) {
     return GainTableStatus::kNullPointer;
   }
   if (h.format_version != kGainTableFormatVersion) return GainTableStatus::kBadVersion;
@@ -74,7 +80,8 @@ GainTableStatus verify_gain_table(const GainTable& table, std::uint32_t required
   }
   const std::uint32_t n = std::uint32_t{h.grid_points} * std::uint32_t{h.entry_count};
   for (std::uint32_t i = 0; i < n; ++i) {
-    if (table.mantissa[i] == INT32_MIN) return GainTableStatus::kBadMantissa;
+    if (table.mantissa != nullptr ? table.mantissa[i] == INT32_MIN : table.mantissa16[i] == INT16_MIN)
+      return GainTableStatus::kBadMantissa;
   }
   if (gain_table_payload_crc32(table) != h.crc32) return GainTableStatus::kCrcMismatch;
   if ((h.flags & required_flags) != required_flags) return GainTableStatus::kMissingFlags;

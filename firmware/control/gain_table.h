@@ -2,7 +2,7 @@
 //
 // A table holds, for each point of a 1-D scheduling grid (i* in A for the `paper` design,
 // omega* in rad/s for `robust`), `entry_count` gains in block floating point:
-//     value = mantissa * 2^-shift        (mantissa int32, symmetric range; shift int8)
+//     value = mantissa * 2^-shift        (mantissa int32 or int16, symmetric range; shift int8)
 // The shift belongs to the ENTRY (the column), shared by every grid point, so the firmware can
 // interpolate mantissas between two grid points with integer arithmetic and apply the shift
 // once. The tool chooses each shift so the largest |mantissa| of that entry over the grid is
@@ -12,14 +12,17 @@
 //   grid_mantissa[k], k = 0..grid_points-1, strictly increasing; grid value = grid_mantissa[k] *
 //       2^-grid_shift (A or rad/s, see `schedule`).
 //   entry_shift[e],  e = 0..entry_count-1.
-//   mantissa[k * entry_count + e]  (point-major: one row of entry_count values per grid point).
+//   mantissa[k * entry_count + e]  (point-major: one row of entry_count values per grid point),
+//       stored as int32 (`mantissa`) or, for a table quantised to <= 16 bits (design file
+//       [table] mantissa_bits), as int16 (`mantissa16`, half the flash); exactly one is set.
 //   The meaning of entry e (matrix and index) is listed in the generated header as
 //   k<Design>EntryNames and k<Design>Entry_<name> index constants.
 //
 // CRC-32 (util/crc32.h, IEEE 802.3) over the payload, serialised little-endian field by field:
 //   format_version u32, schedule u8, grid_points u16, entry_count u16, grid_shift u8 (two's
 //   complement), sample_period_ns u32, flags u32, design_name bytes up to and including its NUL,
-//   grid_mantissa[] (u32 each), entry_shift[] (u8 each), mantissa[] (u32 each, point-major).
+//   grid_mantissa[] (u32 each), entry_shift[] (u8 each), mantissa[] (u32 each, point-major; u16
+//   each for an int16 table).
 // The tool computes the same serialisation; header.crc32 holds the result.
 //
 // Firmware rules: integer only, no heap, no exceptions, no asserts: verify_gain_table returns a
@@ -56,7 +59,7 @@ enum class GainTableStatus : std::uint8_t {
   kBadSchedule = 5U,         // unknown ScheduleVariable
   kGridNotIncreasing = 6U,   // grid_mantissa not strictly increasing
   kBadShift = 7U,            // a shift outside [kGainTableMinShift, kGainTableMaxShift]
-  kBadMantissa = 8U,         // a mantissa equal to INT32_MIN (outside the symmetric range)
+  kBadMantissa = 8U,         // a mantissa equal to INT32_MIN / INT16_MIN (outside the symmetric range)
   kCrcMismatch = 9U,         // payload CRC-32 differs from header.crc32
   kMissingFlags = 10U,       // a flag the caller requires is not set
 };
@@ -77,8 +80,14 @@ struct GainTable {
   GainTableHeader header;
   const std::int32_t* grid_mantissa;  // [grid_points]
   const std::int8_t* entry_shift;     // [entry_count]
-  const std::int32_t* mantissa;       // [grid_points * entry_count], point-major
+  const std::int32_t* mantissa;       // [grid_points * entry_count], point-major (or nullptr)
+  const std::int16_t* mantissa16;     // the same as int16 (or nullptr); exactly one is non-null
 };
+
+// Mantissa i (point-major index) of either storage. Exact. MAIN LOOP (gain_interp).
+inline std::int32_t gain_mantissa(const GainTable& t, std::uint32_t i) {
+  return t.mantissa != nullptr ? t.mantissa[i] : std::int32_t{t.mantissa16[i]};
+}
 
 // CRC-32 of the payload as described above (does not read header.crc32).
 std::uint32_t gain_table_payload_crc32(const GainTable& table);

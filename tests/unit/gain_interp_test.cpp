@@ -19,7 +19,7 @@ struct Synthetic {
   std::int32_t grid[kP];
   std::int8_t shift[kE] = {30, 20, 8, 40, -3};
   std::int32_t mant[kP * kE];
-  GainTable table;
+  GainTable table{};
   Synthetic() {
     const double gx[kP] = {-2.0, -1.25, -0.5, 0.0, 0.1, 1.0, 2.0};  // A, grid_shift 28
     for (int k = 0; k < kP; ++k) grid[k] = static_cast<std::int32_t>(std::lround(gx[k] * (1 << 28)));
@@ -44,6 +44,44 @@ struct Synthetic {
     return mant[k * kE + e] + t * (static_cast<double>(mant[(k + 1) * kE + e]) - mant[k * kE + e]);
   }
 };
+
+// The int16 storage (gain_table.h, mantissa16): the same table with 16-bit mantissas interpolates
+// exactly like its int32 copy, verifies, and the checker rejects a table with both or neither
+// storage, an INT16_MIN mantissa and a flipped bit (CRC over the u16 serialisation).
+TEST(GainInterp, Int16StorageInterpolatesLikeInt32AndIsVerified) {
+  Synthetic s;
+  std::vector<std::int16_t> m16(Synthetic::kP * Synthetic::kE);
+  std::vector<std::int32_t> m32(m16.size());
+  for (std::size_t i = 0; i < m16.size(); ++i) {
+    m16[i] = static_cast<std::int16_t>(s.mant[i] >> 16);
+    m32[i] = m16[i];
+  }
+  GainTable t16 = s.table, t32 = s.table;
+  t16.mantissa = nullptr;
+  t16.mantissa16 = m16.data();
+  t32.mantissa = m32.data();
+  t16.header.crc32 = gain_table_payload_crc32(t16);
+  t32.header.crc32 = gain_table_payload_crc32(t32);
+  EXPECT_NE(t16.header.crc32, t32.header.crc32);  // 2 bytes per mantissa vs 4
+  EXPECT_EQ(verify_gain_table(t16, 0U), GainTableStatus::kOk);
+  std::int32_t a[Synthetic::kE], b[Synthetic::kE];
+  for (double x = -2.5; x <= 2.5; x += 0.01) {
+    const auto xg = static_cast<std::int32_t>(std::lround(x * (1 << 28)));
+    gain_interp(t16, xg, a);
+    gain_interp(t32, xg, b);
+    for (int e = 0; e < Synthetic::kE; ++e) ASSERT_EQ(a[e], b[e]) << "x " << x << " entry " << e;
+  }
+  GainTable both = t16;
+  both.mantissa = m32.data();
+  EXPECT_EQ(verify_gain_table(both, 0U), GainTableStatus::kNullPointer);
+  GainTable neither = t16;
+  neither.mantissa16 = nullptr;
+  EXPECT_EQ(verify_gain_table(neither, 0U), GainTableStatus::kNullPointer);
+  m16[3] ^= 0x0100;
+  EXPECT_EQ(verify_gain_table(t16, 0U), GainTableStatus::kCrcMismatch);
+  m16[3] = INT16_MIN;
+  EXPECT_EQ(verify_gain_table(t16, 0U), GainTableStatus::kBadMantissa);
+}
 
 TEST(GainInterp, MatchesDoubleInterpolationWithin1Lsb) {
   const Synthetic s;

@@ -354,6 +354,6 @@ inline constexpr std::int32_t kMantissa[kGridPoints * kEntryCount] = {
 inline constexpr ctl::GainTable kTable = {
     {ctl::kGainTableFormatVersion, "paper", static_cast<ctl::ScheduleVariable>(1U),
      kGridPoints, kEntryCount, kGridShift, kSamplePeriod_ns, 0U, 0x333903E2U},
-    kGridMantissa, kEntryShift, kMantissa};
+    kGridMantissa, kEntryShift, kMantissa, nullptr};
 
 }  // namespace hinf::tables::paper

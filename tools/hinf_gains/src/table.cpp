@@ -75,7 +75,14 @@ Quantised quantise(const TableSpec& t, const TableFormat& f) {
   g.header.flags = t.flags;
   g.grid_mantissa = q.grid_mantissa.data();
   g.entry_shift = q.shift.data();
-  g.mantissa = q.mantissa.data();
+  std::vector<std::int16_t> m16;
+  if (f.mantissa_bits <= 16) {  // stored as int16 (half the flash)
+    m16.assign(q.mantissa.begin(), q.mantissa.end());
+    g.mantissa16 = m16.data();
+  } else {
+    g.mantissa = q.mantissa.data();
+  }
+  q.int16_storage = f.mantissa_bits <= 16;
   q.crc32 = ctl::gain_table_payload_crc32(g);
   return q;
 }
@@ -102,20 +109,22 @@ std::string write_header(const TableSpec& t, const Quantised& q) {
   for (size_t k = 0; k < np; ++k) o << (k % 6 == 0 ? "\n    " : " ") << q.grid_mantissa[k] << ",";
   o << "\n};\n\ninline constexpr std::int8_t kEntryShift[kEntryCount] = {";
   for (size_t e = 0; e < ne; ++e) o << (e % 12 == 0 ? "\n    " : " ") << int(q.shift[e]) << ",";
-  o << "\n};\n\n// [point][entry], point-major.\ninline constexpr std::int32_t kMantissa[kGridPoints * kEntryCount] = {";
+  o << "\n};\n\n// [point][entry], point-major.\ninline constexpr std::" << (q.int16_storage ? "int16_t" : "int32_t")
+    << " kMantissa[kGridPoints * kEntryCount] = {";
   for (size_t k = 0; k < np; ++k) {
     o << "\n    // point " << k;
     for (size_t e = 0; e < ne; ++e) {
       const std::int32_t m = q.mantissa[k * ne + e];
       o << (e % 6 == 0 ? "\n    " : " ");
-      if (m == INT32_MIN) o << "INT32_MIN,"; else o << m << ",";
+      if (m == INT32_MIN) o << "INT32_MIN,"; else o << m << ",";  // (never: the range is symmetric)
     }
   }
   std::snprintf(buf, sizeof buf, "0x%08XU", q.crc32);
   o << "\n};\n\ninline constexpr ctl::GainTable kTable = {\n"
     << "    {ctl::kGainTableFormatVersion, \"" << t.design_name << "\", static_cast<ctl::ScheduleVariable>("
     << int(t.schedule) << "U),\n     kGridPoints, kEntryCount, kGridShift, kSamplePeriod_ns, "
-    << t.flags << "U, " << buf << "},\n    kGridMantissa, kEntryShift, kMantissa};\n\n"
+    << t.flags << "U, " << buf << "},\n    kGridMantissa, kEntryShift, "
+    << (q.int16_storage ? "nullptr, kMantissa" : "kMantissa, nullptr") << "};\n\n"
     << "}  // namespace hinf::tables::" << t.design_name << "\n";
   return o.str();
 }

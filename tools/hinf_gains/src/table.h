@@ -32,6 +32,7 @@ struct Quantised {
   double grid_worst_err = 0;
   std::uint32_t sample_period_ns = 0;
   std::uint32_t crc32 = 0;
+  bool int16_storage = false;  // mantissa_bits <= 16: the header stores int16 mantissas
 };
 
 Quantised quantise(const TableSpec& t, const TableFormat& f);
