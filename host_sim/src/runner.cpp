@@ -194,8 +194,18 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     double t0 = -1, t1 = -1;
     PeriodInputs a, b;
   } kn;
+  // The measurement perturbation (33)/(34) is the paper's disturbance of the compensator's input:
+  // it acts from the first time the firmware enables the bridge, i.e. after its offset
+  // calibration (gates off), which would otherwise learn its 10 mA as a sensor offset and keep it
+  // as a permanent current-measurement error (design.md: ~17 rpm per 10 mA).
+  bool controlling = false;
+  auto perturbation_gate = [&controlling](PeriodInputs in) {
+    controlling = controlling || hal::host::regs().moe;
+    if (!controlling) in.w_d_A = in.w_q_A = 0.0;
+    return in;
+  };
   emu.inputs = [&, has_step, knot_dt](double t) {
-    if (has_step) return exact_inputs(t);
+    if (has_step) return perturbation_gate(exact_inputs(t));
     if (!(t >= kn.t0 && t < kn.t1 - 1e-12)) {
       const bool next = std::fabs(t - kn.t1) < 1e-9;  // the usual case: continue from the last knot
       kn.a = next ? kn.b : exact_inputs(t);
@@ -211,7 +221,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     in.F_scale = kn.a.F_scale + f * (kn.b.F_scale - kn.a.F_scale);
     in.w_d_A = kn.a.w_d_A + f * (kn.b.w_d_A - kn.a.w_d_A);
     in.w_q_A = kn.a.w_q_A + f * (kn.b.w_q_A - kn.a.w_q_A);
-    return in;
+    return perturbation_gate(in);
   };
   // ISR wrapper: record the true angle at the ISR instant next to the firmware's estimate
   std::uint32_t theta_isr_q32 = 0;
