@@ -160,38 +160,6 @@ void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, q31 ia, q
 }
 
 
-// What one RUN period of a law leaves for the probes and the sync monitor.
-struct RunResult {
-  fx::angle_q32 theta;
-  foc::DQ i_dq, v;
-  std::int32_t omega_e_Q16;
-};
-
-// One RUN period of any law of control/law.h (static dispatch: the caller's switch picks Law).
-// CALLED IN INTERRUPT CONTEXT.
-template <class Law>
-RunResult run_law(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
-                  fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
-  const fx::angle_q32 th = law.park_angle(theta_s);
-  const fx::SinCos sc_park = fx::sincos(th);
-  const foc::DQ i_dq = foc::park(foc::clarke3(ia, ib, ic), sc_park);
-  const q31 v_max = fx::mul_q31(v_bus_pu, kVmaxPerBus);
-  const ctl::LawInput in{i_dq, ref, iref, gains, v_max, omega_meas};
-  const ctl::LawOutput out = law.step(in);
-  const foc::VoltageLimitOut lim = foc::limit_voltage(out.v_pu, v_max);
-  law.commit(lim.v, lim.limited);
-  // compare values apply from the next update event: advance by kAdvancePeriods of the speed.
-  // The advanced frame is the Park frame rotated by a small angle (the law's correction plus
-  // the advance): rotate_small costs a third of a second sincos; beyond 2.8 deg, sincos.
-  const std::int64_t adv = std::int64_t{fx::angle_diff(out.theta_q32, th)} + ctl::apply(out.omega_e_Q16_radps, kAdvance);
-  const bool small = adv <= fx::kRotateSmallMax && adv >= -fx::kRotateSmallMax;
-  modulate(lim.v,
-           small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
-                 : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv))),  // wraps
-           vb, ia, ib, ic);
-  return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps};
-}
-
 // MAIN LOOP: interpolates the active design's gains at this period's scheduling variable into
 // the buffer the ISR does not read, then publishes it (control/gain_interp.h).
 void schedule_gains(Design des) {
@@ -223,6 +191,43 @@ void reset_law(const Drive& d) {
 }
 
 }  // namespace
+
+namespace run {
+// What one RUN period of a law leaves for the probes and the sync monitor.
+struct RunResult {
+  fx::angle_q32 theta;
+  foc::DQ i_dq, v;
+  std::int32_t omega_e_Q16;
+};
+
+// One RUN period of any law of control/law.h (static dispatch: the caller's switch picks Law).
+// CALLED IN INTERRUPT CONTEXT.
+// Not inlined into isr_adc_eoc and outside the anonymous namespace on purpose: the laws' code runs
+// from flash (ART accelerator) and the ISR body from CCM SRAM (hal/stm32g4/stm32g431xb.ld).
+template <class Law>
+[[gnu::noinline]] RunResult run_law(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
+                  fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
+  const fx::angle_q32 th = law.park_angle(theta_s);
+  const fx::SinCos sc_park = fx::sincos(th);
+  const foc::DQ i_dq = foc::park(foc::clarke3(ia, ib, ic), sc_park);
+  const q31 v_max = fx::mul_q31(v_bus_pu, kVmaxPerBus);
+  const ctl::LawInput in{i_dq, ref, iref, gains, v_max, omega_meas};
+  const ctl::LawOutput out = law.step(in);
+  const foc::VoltageLimitOut lim = foc::limit_voltage(out.v_pu, v_max);
+  law.commit(lim.v, lim.limited);
+  // compare values apply from the next update event: advance by kAdvancePeriods of the speed.
+  // The advanced frame is the Park frame rotated by a small angle (the law's correction plus
+  // the advance): rotate_small costs a third of a second sincos; beyond 2.8 deg, sincos.
+  const std::int64_t adv = std::int64_t{fx::angle_diff(out.theta_q32, th)} + ctl::apply(out.omega_e_Q16_radps, kAdvance);
+  const bool small = adv <= fx::kRotateSmallMax && adv >= -fx::kRotateSmallMax;
+  modulate(lim.v,
+           small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
+                 : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv))),  // wraps
+           vb, ia, ib, ic);
+  return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps};
+}
+
+}  // namespace run
 
 Drive& drive() { return g_drive; }
 
@@ -419,21 +424,21 @@ void isr_adc_eoc() {
       const ctl::CurrentRef iref = ctl::current_reference(ref, kFeedforward);
       d.omega_ref_published_Q16.store(ref.omega_Q16_radps, std::memory_order_relaxed);
       d.i_ref_published_pu.store(iref.i_ref_pu, std::memory_order_relaxed);
-      RunResult r;
+      run::RunResult r;
       q31 user = iref.i_ref_pu;
       const SyncCoefs* sync = &kSyncMotor;
       switch (d.design) {
         case Design::paper:
         case Design::paper_without_hinf:
-          r = run_law(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
+          r = run::run_law(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
           sync = &kSyncPaper;
           break;
         case Design::robust:
-          r = run_law(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
+          r = run::run_law(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
           break;
         case Design::pi:
         default:
-          r = run_law(g_pi, nullptr, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
+          r = run::run_law(g_pi, nullptr, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
           user = g_pi.iq_cmd_pu();
           break;
       }

@@ -6,10 +6,14 @@
  *                               0x10000000, where the core fetches it on the I/D buses (no wait
  *                               state: the ISR does not depend on the flash accelerator)
  * 128 KiB + (16 + 6 + 10) KiB = the device's 32 KiB of SRAM.
- * The ISR path (.ccmram_text: the HAL's ISR functions, the firmware's isr_adc_eoc and its helpers, the fixed-
- * point/FOC library, the reference and current-reference functions) and the application's ISR data (.data/.bss of app.cpp: the drive state and the law objects) live
- * in CCM, copied/zeroed by Reset_Handler. Read-only data (tables) stays in flash (.rodata) and
- * is reported separately from code by the size check. */
+ * The ISR path's code (.ccmram_text: the HAL's ISR functions, the firmware's isr_adc_eoc and its
+ * helpers, the fixed-point/FOC library, the reference and current-reference functions) lives in
+ * CCM, copied by Reset_Handler: instruction fetch without flash wait states. The ISR's data (the
+ * drive state, the law objects, the gain double buffers: .data/.bss of app.cpp) is in SRAM1,
+ * which the core also reads with zero wait states at 170 MHz: CCM's 10 KiB are kept for code
+ * (the H-infinity laws' ISR path needs 8.6 KiB). The control laws' own step functions run from
+ * flash (ART accelerator). Read-only data (tables) stays in flash (.rodata) and is reported
+ * separately from code by the size check. */
 
 MEMORY
 {
@@ -49,7 +53,6 @@ SECTIONS
   .ccmram_data : ALIGN(4)
   {
     *(.ccmram_data .ccmram_data.*)
-    *libhinf_fw_app*.a:app.cpp.obj(.data .data.*)
     . = ALIGN(4);
     __ccm_end = .;
   } > CCM AT > FLASH
@@ -59,7 +62,7 @@ SECTIONS
   .ccmram_bss (NOLOAD) : ALIGN(4)
   {
     __ccm_bss_start = .;
-    *libhinf_fw_app*.a:app.cpp.obj(.bss .bss.* COMMON)
+    *(.ccmram_bss .ccmram_bss.*)
     . = ALIGN(4);
     __ccm_bss_end = .;
   } > CCM
