@@ -99,6 +99,7 @@ struct Probes {
   std::int32_t w_ref = 0;
   q31 i_ref = 0, i_d = 0, i_q = 0, v_d = 0, v_q = 0, iq_cmd = 0;
   std::int32_t w_hat = 0;  // speed of the control frame (mechanical Q16 rad/s): encoder or estimate
+  bool limited = false;    // the voltage request was limited this period (RUN)
 };
 
 // x * c for a coefficient |c| < 1: round(x m / 2^shift), cannot overflow (no saturation).
@@ -121,6 +122,7 @@ void publish(const Drive& d, const Probes& p) {
   hal::probe(hal::Probe::omega_hat_mrad_s, to_unit<kQ16ToMilli>(p.w_hat));
   hal::probe(hal::Probe::drive_state, static_cast<std::int32_t>(d.state));
   hal::probe(hal::Probe::user0, to_unit<kPuToMicroamp>(p.iq_cmd));  // q current command (align: d), uA
+  hal::probe(hal::Probe::user1, p.limited ? 1 : 0);                 // voltage limit active (0/1)
 }
 
 // Zero voltage: every leg at 50 % duty. CALLED IN INTERRUPT CONTEXT.
@@ -198,6 +200,7 @@ struct RunResult {
   fx::angle_q32 theta;
   foc::DQ i_dq, v;
   std::int32_t omega_e_Q16;
+  bool limited;
 };
 
 // One RUN period of any law of control/law.h (static dispatch: the caller's switch picks Law).
@@ -224,7 +227,7 @@ template <class Law>
            small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
                  : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv))),  // wraps
            vb, ia, ib, ic);
-  return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps};
+  return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps, lim.limited};
 }
 
 }  // namespace run
@@ -402,7 +405,7 @@ void isr_adc_eoc() {
       const foc::VoltageLimitOut lim = foc::limit_voltage(v_req, fx::mul_q31(v_bus_pu, kVmaxPerBus));
       g_pi.current_commit(lim.limited);
       modulate(lim.v, kAxis, vb, ia, ib, ic);
-      pr = Probes{0U, 0, 0, i_dq.d, i_dq.q, lim.v.d, lim.v.q, d.id_align_pu, d.omega_hat_Q16_radps};
+      pr = Probes{0U, 0, 0, i_dq.d, i_dq.q, lim.v.d, lim.v.q, d.id_align_pu, d.omega_hat_Q16_radps, lim.limited};
       if (d.n + 1U >= kRunStartPeriod) {
         reset_law(d);
         enter(d, DriveState::run);
@@ -449,7 +452,7 @@ void isr_adc_eoc() {
       if (lost) enter_fault(d, FaultCode::loss_of_sync);
       const std::int32_t w_hat =
           d.angle == AngleSource::sensor ? d.omega_hat_Q16_radps : r.omega_e_Q16 / static_cast<std::int32_t>(motor::pole_pairs);
-      pr = Probes{r.theta, ref.omega_Q16_radps, iref.i_ref_pu, r.i_dq.d, r.i_dq.q, r.v.d, r.v.q, user, w_hat};
+      pr = Probes{r.theta, ref.omega_Q16_radps, iref.i_ref_pu, r.i_dq.d, r.i_dq.q, r.v.d, r.v.q, user, w_hat, r.limited};
       break;
     }
   }

@@ -93,6 +93,8 @@ std::string metrics_json(const Metrics& m) {
   o << "  \"rms_speed_err_rpm\": " << num(m.rms_speed_err_rpm) << ",\n";
   o << "  \"max_abs_angle_err_rad\": " << (m.angle_published ? num(m.max_abs_angle_err_rad) : "null") << ",\n";
   o << "  \"peak_phase_voltage_V\": " << num(m.peak_phase_voltage_V) << ",\n";
+  o << "  \"gates_on_at_end\": " << (m.gates_on_at_end ? "true" : "false") << ",\n";
+  o << "  \"voltage_limited_fraction\": " << num(m.voltage_limited_fraction) << ",\n";
   o << "  \"peak_phase_current_A\": " << num(m.peak_phase_current_A) << ",\n";
   o << "  \"energy_in_J\": " << num(m.energy_in_J) << ",\n";
   o << "  \"energy_balance_rel_err\": " << num(m.energy_balance_rel_err) << ",\n";
@@ -284,7 +286,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
   const bool tty = opt.progress && isatty(2);
   int last_pct = -1;
   double sum_e2 = 0;
-  std::uint64_t n_e = 0;
+  std::uint64_t n_e = 0, n_run = 0, n_limited = 0;
   bool broke = false;
   bool iref_from_probe = false;
   const auto wall0 = std::chrono::steady_clock::now();
@@ -323,6 +325,12 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
       if (have_th) mt.max_abs_angle_err_rad = std::max(mt.max_abs_angle_err_rad, std::fabs(aerr));
       sum_e2 += serr * serr;
       ++n_e;
+      // voltage limit active (firmware probe user1, RUN only: drive_state 3 is the app's RUN)
+      if ((regs.probe_written_mask & (1U << static_cast<unsigned>(hal::Probe::user1))) &&
+          regs.probe[static_cast<std::size_t>(hal::Probe::drive_state)] == 3) {
+        ++n_run;
+        if (regs.probe[static_cast<std::size_t>(hal::Probe::user1)] == 1) ++n_limited;
+      }
     }
     mt.angle_published = mt.angle_published || have_th;
     iref_from_probe = have_iref;
@@ -363,7 +371,9 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
   mt.periods = n;
   mt.real_time_factor = mt.wall_s > 0 ? duration / mt.wall_s : 0;
   mt.rms_speed_err_rpm = n_e ? std::sqrt(sum_e2 / static_cast<double>(n_e)) : 0;
+  mt.voltage_limited_fraction = n_run ? static_cast<double>(n_limited) / static_cast<double>(n_run) : 0;
   mt.peak_phase_current_A = emu.peak_abs_phase_current_A();
+  mt.gates_on_at_end = hal::host::regs().moe;
   const PlantState& x = emu.state();
   mt.energy_in_J = x.e_in_J;
   const double out = x.e_cu_J + x.e_fric_J + x.e_load_J + emu.magnetic_energy_J() + emu.kinetic_energy_J() - e0;

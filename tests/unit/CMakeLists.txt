@@ -13,17 +13,22 @@ target_link_libraries(control_tests PRIVATE hinf_fw_control hinf_host_options GT
 gtest_discover_tests(control_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # The firmware application on a test-only HAL back end that records the call order.
-add_executable(app_tests app_test.cpp fake_hal.cpp)
+add_executable(app_tests app_test.cpp sync_test.cpp fake_hal.cpp)
 target_link_libraries(app_tests PRIVATE hinf_fw_app hinf_host_options GTest::gtest_main)
 gtest_discover_tests(app_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # Closed loop in the emulator with the real firmware app (source in tests/sim/, label sim;
 # registered here so tests/sim/CMakeLists.txt, owned by the emulator, stays untouched).
 if(TARGET hinf_sim)
-  add_executable(fw_closed_loop_tests ${PROJECT_SOURCE_DIR}/tests/sim/fw_closed_loop_test.cpp)
+  add_executable(fw_closed_loop_tests ${PROJECT_SOURCE_DIR}/tests/sim/fw_closed_loop_test.cpp
+                                     ${PROJECT_SOURCE_DIR}/tests/sim/fw_hinf_test.cpp)
   target_link_libraries(fw_closed_loop_tests PRIVATE hinf_sim hinf_fw_app hinf_host_options GTest::gtest_main)
   target_compile_definitions(fw_closed_loop_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(fw_closed_loop_tests PROPERTIES LABELS sim DISCOVERY_TIMEOUT 60)
+  set(_fw_sim_props LABELS sim)
+  if(HINF_SANITIZE)  # the long closed-loop runs shortened under the sanitizers (same assertions)
+    list(APPEND _fw_sim_props ENVIRONMENT HINF_SIM_SHORT=1)
+  endif()
+  gtest_discover_tests(fw_closed_loop_tests PROPERTIES ${_fw_sim_props} DISCOVERY_TIMEOUT 60)
 endif()
 
 # The robust control law (firmware/control/robust_law.*) against its double-precision golden model.

@@ -42,6 +42,8 @@ struct Metrics {
   bool angle_published = false;
   double peak_phase_voltage_V = 0, peak_phase_current_A = 0;
   double rms_speed_err_rpm = 0;
+  double voltage_limited_fraction = 0;
+  bool gates_on_at_end = false;  // the bridge was enabled when the run ended (false after a fault trip)  // of the RUN periods after settle_time_s with the limit active (probe user1)
   std::vector<Fault> faults;
   double real_time_factor = 0, wall_s = 0;  // emulated s per wall-clock s of the run loop
   double cpu_s = 0;                          // process CPU time of the run loop (load-independent)

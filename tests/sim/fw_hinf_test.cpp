@@ -1,0 +1,123 @@
+// The H-infinity designs of the firmware (firmware/app, fixed point) in closed loop with the
+// emulator, through the runner as `hil run` does: the issue's acceptance scenarios. Every bound
+// below is what the design reaches today plus a stated margin; where the issue's target is tighter
+// the comment says so (the closing note of the control-law issue has the full table).
+// Label sim. Under the sanitizers (HINF_SIM_SHORT) the runs are shortened to the part that
+// carries the assertion.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <string>
+
+#include "hal/hal.h"
+#include "sim/runner.h"
+
+namespace hinf::sim {
+namespace {
+
+const AppHooks kApp{&hinf::app::init, &hinf::app::isr_adc_eoc, &hinf::app::background};
+
+bool short_mode() {
+  const char* e = std::getenv("HINF_SIM_SHORT");
+  return e && *e && *e != '0';
+}
+std::string scenario(const char* name) { return std::string(HINF_SOURCE_DIR) + "/config/scenarios/" + name; }
+
+Metrics run(const char* file, const char* design, const char* angle, double duration_s = 0, double theta0 = 0) {
+  Scenario sc = load_scenario(scenario(file));
+  sc.theta0_rad = theta0;
+  RunOptions o;
+  o.design = design;
+  o.angle = angle;
+  o.plot = false;
+  o.duration_s = duration_s;
+  return run_scenario(sc, o, kApp);
+}
+std::string faults_text(const Metrics& m) {
+  std::string s;
+  for (const Fault& f : m.faults) s += f.kind + " at t = " + std::to_string(f.t_s) + "; ";
+  return s;
+}
+
+// Robust, sensorless, Fig. 4 (reference (31) in rpm, load (32), perturbation (33)), from three
+// initial rotor angles: the alignment pulls the rotor to the frame whatever its angle.
+// Measured (10 s): max speed error after 0.5 s 48.6 / 40.3 / 46.4 rpm, max angle error 0.28 rad,
+// voltage limit active in 2.1 % of RUN periods. The issue's target (<= 20 rpm) is NOT reached:
+// the bound is a regression bound (measured + 25 %). Angle <= 0.5 rad and <= 5 % saturation are the
+// issue's bounds.
+TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
+  for (const double th0 : {0.0, 2.0, -2.5}) {
+    const Metrics m = run("fig4_hinf_nominal.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0, th0);
+    SCOPED_TRACE("initial angle " + std::to_string(th0) + " rad");
+    EXPECT_TRUE(m.faults.empty()) << faults_text(m);
+    EXPECT_EQ(m.controller.rfind("hinf-fw robust angle estimated", 0), 0U) << m.controller;
+    EXPECT_LT(m.max_speed_err_rpm, 60.0);
+    EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
+    EXPECT_LT(m.voltage_limited_fraction, 0.05);
+    EXPECT_TRUE(m.gates_on_at_end);
+    std::printf("robust fig4 theta0 %+.1f rad: max speed error %.1f rpm (rms %.1f), max angle error %.3f rad, "
+                "limited %.1f %%\n", th0, m.max_speed_err_rpm, m.rms_speed_err_rpm, m.max_abs_angle_err_rad,
+                100 * m.voltage_limited_fraction);
+  }
+}
+
+// Robust, Fig. 5 (non-vanishing perturbation (34): 10 mA at 0.5 Hz on the measured currents).
+// Measured: 58.1 rpm, 0.44 rad, 1.9 %. Target 25 rpm NOT reached (regression bound measured + 20 %).
+TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
+  const Metrics m = run("fig5_nonvanishing.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
+  EXPECT_TRUE(m.faults.empty()) << faults_text(m);
+  EXPECT_LT(m.max_speed_err_rpm, 70.0);
+  EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
+  EXPECT_LT(m.voltage_limited_fraction, 0.05);
+}
+
+// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 47.5 rpm, 0.27 rad.
+TEST(FwHinf, RobustFig9FrictionVariation) {
+  const Metrics m = run("fig9_F_pm25.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
+  EXPECT_TRUE(m.faults.empty()) << faults_text(m);
+  EXPECT_LT(m.max_speed_err_rpm, 60.0);
+  EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
+}
+
+// Figs. 7 (R +40 %) and 8 (L +-50 %) are beyond a fixed-parameter back-EMF design (design.md): the
+// drive must detect it and stop, gates off, with no current beyond 1.2 x the hardware trip level
+// (1.9 A). Measured: Fig. 7 software overcurrent at 0.70 s (peak 1.80 A); Fig. 8 loss of
+// synchronism at 0.33 s (peak 1.14 A).
+TEST(FwHinf, RobustFig7AndFig8StopSafely) {
+  for (const char* f : {"fig7_R_plus40.toml", "fig8_L_pm50.toml"}) {
+    const Metrics m = run(f, "robust", "estimated", 1.5);
+    SCOPED_TRACE(f);
+    ASSERT_FALSE(m.faults.empty()) << "the drive kept running";
+    EXPECT_EQ(m.faults[0].kind.rfind("firmware: fault", 0), 0U) << m.faults[0].kind;
+    EXPECT_FALSE(m.gates_on_at_end);
+    EXPECT_LT(m.peak_phase_current_A, 1.2 * 1.9);
+  }
+}
+
+// Paper, encoder angle (the paper's idealised frame), Fig. 4 on the printed L = 359 mH (the runner
+// puts the design on its table's motor). design.md item 2: the load (32) moves the 1.1e-6 kg m^2
+// rotor by ~900 rpm with or without the H-infinity layer; measured 996 rpm, no fault. At 48 V the
+// 359 mH motor saturates the voltage above ~1000 rpm (w L iq ~ 60 V), so the paper's 2.5 mA max |id|
+// is not reproduced on this board (measured 20 mA below 1000 rpm, 0.16 A saturated).
+TEST(FwHinf, PaperTrueAngleReproducesTheLoadDrivenSpeedError) {
+  const Metrics m = run("fig4_hinf_nominal.toml", "paper", "true", short_mode() ? 2.0 : 0.0);
+  EXPECT_TRUE(m.faults.empty()) << faults_text(m);
+  EXPECT_EQ(m.motor, "table1-L359mH");
+  EXPECT_GT(m.max_speed_err_rpm, 600.0);   // ~900 rpm is the load's own effect (design.md)
+  EXPECT_LT(m.max_speed_err_rpm, 1300.0);  // bounded: the current loops hold
+  EXPECT_LT(m.max_abs_id_A, 0.25);
+}
+
+// Paper, sensorless angle (30): it cannot hold synchronism under load (design.md item 3); the
+// loss-of-synchronism monitor must stop the drive. Measured: detected at 1.29 s, peak 1.05 A.
+TEST(FwHinf, PaperEstimatedAngleLosesSynchronismAndStops) {
+  const Metrics m = run("fig4_hinf_nominal.toml", "paper", "estimated", 3.0);
+  ASSERT_FALSE(m.faults.empty()) << "no fault: the drive ran away or held synchronism";
+  EXPECT_NE(m.faults[0].kind.find("loss of synchronism"), std::string::npos) << m.faults[0].kind;
+  EXPECT_FALSE(m.gates_on_at_end);
+  EXPECT_LT(m.peak_phase_current_A, 1.2 * 1.9);
+}
+
+}  // namespace
+}  // namespace hinf::sim

@@ -1,0 +1,60 @@
+// Loss-of-synchronism monitor (firmware/app/sync.h) on synthetic back-EMF: the voltage the motor
+// equation gives for a frame angle error delta, and the cases that must (not) trip.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "app/scaling.h"
+#include "app/sync.h"
+
+namespace {
+
+using namespace hinf;
+constexpr double kR = 4.3, kL = 3.59e-3, kPhi = 0.0245;
+constexpr app::SyncCoefs kC = app::make_sync_coefs(kR, kL, kPhi, app::kIBase_A, app::kVBase_V, 60.0);
+static_assert(kC.ok, "coefficients");
+
+fx::q31 amps(double a) { return static_cast<fx::q31>(std::lround(a / app::kIBase_A * 2147483648.0)); }
+fx::q31 volts(double v) { return static_cast<fx::q31>(std::lround(v / app::kVBase_V * 2147483648.0)); }
+
+// Steady state in a frame with angle error delta at electrical speed w: v = R i + j w L i + e,
+// e = phi w (-sin delta, cos delta). Returns the number of periods until a trip (or -1).
+int periods_to_trip(double w, double delta, double i_d, double i_q, double emf_scale, int max_periods) {
+  app::SyncMonitor m;
+  const double ed = -kPhi * w * emf_scale * std::sin(delta), eq = kPhi * w * emf_scale * std::cos(delta);
+  const double vd = kR * i_d - w * kL * i_q + ed, vq = kR * i_q + w * kL * i_d + eq;
+  const auto w_q16 = static_cast<std::int32_t>(std::lround(w * 65536.0));
+  for (int k = 0; k < max_periods; ++k) {
+    if (m.step(foc::DQ{volts(vd), volts(vq)}, foc::DQ{amps(i_d), amps(i_q)}, w_q16, kC)) return k + 1;
+  }
+  return -1;
+}
+
+TEST(SyncMonitor, ConsistentFrameNeverTrips) {
+  for (const double w : {80.0, 157.0, -157.0, 500.0})
+    for (const double delta : {0.0, 0.3, -0.5})  // 0.5 rad is inside the 45 deg band
+      EXPECT_EQ(periods_to_trip(w, delta, 0.05, 0.7, 1.0, 20000), -1) << "w " << w << " delta " << delta;
+}
+
+TEST(SyncMonitor, AngleErrorBeyond45DegreesTripsAfterThe20msWindow) {
+  for (const double delta : {1.0, -1.0, 2.5, 3.1}) {
+    const int n = periods_to_trip(157.0, delta, 0.0, 0.5, 1.0, 20000);
+    // the 2^-6 filter needs a few tau (64 periods) to cross, then 400 periods: 400..700
+    EXPECT_GE(n, static_cast<int>(app::kSyncTripPeriods)) << "delta " << delta;
+    EXPECT_LE(n, static_cast<int>(app::kSyncTripPeriods) + 300) << "delta " << delta;
+  }
+}
+
+TEST(SyncMonitor, StalledRotorUnderATurningFrameTrips) {
+  // no back-EMF where 157 rad/s should produce phi w = 3.8 V
+  EXPECT_GT(periods_to_trip(157.0, 0.0, 0.0, 0.5, 0.0, 20000), 0);
+  // a quarter of the expected EMF: still inconsistent (threshold phi w / 4)
+  EXPECT_GT(periods_to_trip(157.0, 0.0, 0.0, 0.5, 0.2, 20000), 0);
+}
+
+TEST(SyncMonitor, BelowTheMinimumSpeedItNeverJudges) {
+  EXPECT_EQ(periods_to_trip(50.0, 2.5, 0.0, 0.5, 1.0, 20000), -1);
+  EXPECT_EQ(periods_to_trip(-50.0, 0.0, 0.0, 0.5, 0.0, 20000), -1);
+}
+
+}  // namespace
