@@ -47,47 +47,80 @@ static_assert(kSinTable[0] == 0 && kSinTable[128] == 0, "sin(0) = sin(pi) = 0 ex
 // pi in Q3.29: converts an angle offset in 2^-32 turns to radians in Q1.31: d = off * pi.
 constexpr std::int64_t kPiQ29 = 1686629713;  // round(pi * 2^29)
 
+// High word of an int64 (bits 63..32) as int32: floor(x / 2^32), exact. Spelled through uint64:
+// GCC folds an arithmetic `x >> 32` back into a 64-bit operand, and the next product of the
+// value then becomes a 64x64 multiply instead of one SMULL/SMLAL.
+inline std::int32_t hi32(std::int64_t x) {
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(x) >> 32U));
+}
+
+// a + b for int32 -> q31, the exact sum saturated to the symmetric range (= add_sat): an
+// overflow takes the sign of a (it can only happen when a and b have the same sign).
+inline q31 add_sat_s32(std::int32_t a, std::int32_t b) {
+  std::int32_t r = 0;
+  if (__builtin_add_overflow(a, b, &r)) return a < 0 ? kQ31Min : kQ31Max;
+  return r < kQ31Min ? kQ31Min : r;
+}
+
+// x * 2^n in int32, wrapping (through uint32: no undefined behaviour). Exact when it fits.
+inline std::int32_t shl_wrap(std::int32_t x, unsigned n) {
+  return static_cast<std::int32_t>(static_cast<std::uint32_t>(x) << n);
+}
+
+// 1/3 in Q0.32 as 2 * round(2^31 / 3) = 2 * 715827883 (< 2^31): hi32(x * k) = floor(x * 715827883 / 2^31).
+constexpr std::int32_t kThirdQ32 = 1431655766;
+
 }  // namespace
 
 // sin/cos: nearest table entry i (theta's top 8 bits, rounded), offset d in radians, Q1.31,
 // |d| <= pi/256. sin(x0+d) = s0 + c0*d - s0*d^2/2 - c0*d^3/6 (+ O(d^4) <= 1e-9), likewise cos.
-// Intermediates are int32 (|d| < 2^25) so every product is one 32x32->64 SMULL/SMLAL; the sum is
-// accumulated in int64 and rounded once. Saturates to the symmetric range.
+// Every product is int32 x int32 -> int64 (one SMULL/SMLAL), every rounding a high word: d =
+// round(off*pi) = hi32(8 off * pi_Q29 + 2^31), h = round(d^2/2^32), hd = round(h d / 2^31) =
+// hi32(2h d + 2^31), t = floor(hd/3) in Q1.31 = hi32(hd * 2^32/3); then
+// sin = s0 + round((c0 (d - t) - s0 h) / 2^31) = s0 + hi32(c0 2(d-t) + s0 (-2h) + 2^31), exactly
+// round((s0 2^31 + c0 d - s0 h - c0 t) / 2^31), likewise cos. |d| < 2^25, |h| < 2^18, |hd| <
+// 2^12: the doubled factors fit int32. Rounds to nearest; saturates to the symmetric range.
 SinCos sincos(angle_q32 theta) {
-  const std::uint32_t idx = (theta + (1U << 23U)) >> 24U;        // nearest entry, 0..255
-  const std::int32_t off = static_cast<std::int32_t>(theta - (idx << 24U));  // [-2^23, 2^23)
+  const std::uint32_t idx = (theta + (1U << 23U)) >> 24U;  // nearest entry, 0..255
+  // 8 * offset from the entry, offset in [-2^23, 2^23) (2^-32 turn): |8 off| < 2^26 fits.
+  const auto off8 = static_cast<std::int32_t>((theta - (idx << 24U)) << 3U);
   const std::int32_t s0 = kSinTable[idx & 255U];
   const std::int32_t c0 = kSinTable[(idx + 64U) & 255U];
-  // d in Q1.31 radians; |d| <= 0.0123 * 2^31 < 2^25.
-  const auto d = static_cast<std::int32_t>(rshift_round(std::int64_t{off} * kPiQ29, 29U));
-  const auto h = static_cast<std::int32_t>(rshift_round(std::int64_t{d} * d, 32U));  // d^2/2 < 2^18
-  const auto hd = static_cast<std::int32_t>(rshift_round(std::int64_t{h} * d, 31U));  // d^3/2 < 2^12
-  const auto t = static_cast<std::int32_t>((std::int64_t{hd} * 715827883) >> 31);     // d^3/6 (1/3 in Q31)
-  // Accumulate in Q2.62: s0*2^31 + c0*d - s0*h - c0*t. |terms| < 2^62, sum < 2^63.
-  // (x * 2^31 written as a product: a left shift of a negative value is undefined in C++17.)
-  constexpr std::int64_t kOne = std::int64_t{1} << 31U;
-  const std::int64_t sin_acc = std::int64_t{s0} * kOne + std::int64_t{c0} * d - std::int64_t{s0} * h -
-                               std::int64_t{c0} * t;
-  const std::int64_t cos_acc = std::int64_t{c0} * kOne - std::int64_t{s0} * d - std::int64_t{c0} * h +
-                               std::int64_t{s0} * t;
-  return SinCos{sat_q31(rshift_round(sin_acc, 31U)), sat_q31(rshift_round(cos_acc, 31U))};
+  constexpr std::int64_t kHalf = std::int64_t{1} << 31U;  // rounding of a high word
+  const std::int32_t d = hi32(std::int64_t{off8} * kPiQ29 + kHalf);  // Q1.31 rad, |d| < 2^25
+  const std::int32_t h = hi32(std::int64_t{d} * d + kHalf);          // d^2/2 in Q1.31, < 2^18
+  const std::int32_t hd = hi32(std::int64_t{2 * h} * d + kHalf);     // d^3/2, < 2^12
+  const std::int32_t t = hi32(std::int64_t{hd} * kThirdQ32);         // d^3/6 (floor)
+  const std::int32_t sn2 = 2 * (d - t);   // 2 (d - d^3/6), |.| < 2^26
+  const std::int32_t nsn2 = 2 * (t - d);  // -2 (d - d^3/6)
+  const std::int32_t nh2 = -2 * h;        // -2 (d^2/2)
+  const std::int32_t ds = hi32(std::int64_t{c0} * sn2 + std::int64_t{s0} * nh2 + kHalf);
+  const std::int32_t dc = hi32(std::int64_t{s0} * nsn2 + std::int64_t{c0} * nh2 + kHalf);
+  return SinCos{add_sat_s32(s0, ds), add_sat_s32(c0, dc)};
 }
 
 // d = delta in Q1.31 radians (|d| <= pi/128 < 2^26); cos(d) - 1 = -d^2/2 (truncation d^4/24 <=
 // 1.6e-8 at the limit), sin(d) = d - d^3/6 (truncation d^5/120 < 1e-10); then the rotation
 // [sin; cos] = [s0 + s0 (c-1) + c0 s; c0 + c0 (c-1) - s0 s], four 32x32 products accumulated in
-// int64 and rounded once. Saturates.
+// int64 and rounded once, as high words like sincos: d = hi32(8 delta pi_Q29 + 2^31), h =
+// floor(d^2/2^32), hd = floor(h d/2^31) = hi32(2h d), t = hi32(hd 2^32/3), sin = s0 +
+// hi32(c0 2(d-t) + s0 (-2h) + 2^31). Saturates. (Outside the precondition the int32 doublings
+// wrap: a wrong result, never undefined behaviour.)
 SinCos rotate_small(SinCos sc, std::int32_t delta) {
-  const auto d = static_cast<std::int32_t>((std::int64_t{delta} * kPiQ29 + (1 << 28)) >> 29);  // Q1.31 rad
-  const auto h = static_cast<std::int32_t>((std::int64_t{d} * d) >> 32);   // d^2/2, < 2^20
-  const auto hd = static_cast<std::int32_t>((std::int64_t{h} * d) >> 31);  // d^3/2, < 2^15
-  const auto t = static_cast<std::int32_t>((std::int64_t{hd} * 715827883) >> 31);  // d^3/6 (1/3 in Q31)
-  const std::int32_t sn = d - t;
-  const std::int64_t sin_acc = std::int64_t{sc.sin} * (std::int64_t{1} << 31) - std::int64_t{sc.sin} * h +
-                               std::int64_t{sc.cos} * sn;
-  const std::int64_t cos_acc = std::int64_t{sc.cos} * (std::int64_t{1} << 31) - std::int64_t{sc.cos} * h -
-                               std::int64_t{sc.sin} * sn;
-  return SinCos{sat_q31(rshift_round(sin_acc, 31U)), sat_q31(rshift_round(cos_acc, 31U))};
+  const q31 s0 = sc.sin;
+  const q31 c0 = sc.cos;
+  constexpr std::int64_t kHalf = std::int64_t{1} << 31U;
+  const std::int32_t d = hi32(std::int64_t{shl_wrap(delta, 3U)} * kPiQ29 + kHalf);  // Q1.31 rad
+  const std::int32_t h = hi32(std::int64_t{d} * d);                                 // d^2/2, < 2^20
+  const std::int32_t hd = hi32(std::int64_t{shl_wrap(h, 1U)} * d);                  // d^3/2, < 2^15
+  const std::int32_t t = hi32(std::int64_t{hd} * kThirdQ32);                        // d^3/6
+  // (t has the sign of d and |t| < |d|: d - t cannot overflow; 0 <= h <= 2^30)
+  const std::int32_t sn2 = shl_wrap(d - t, 1U);   // 2 sin(d)
+  const std::int32_t nsn2 = shl_wrap(t - d, 1U);  // -2 sin(d)
+  const std::int32_t nh2 = shl_wrap(-h, 1U);      // 2 (cos(d) - 1)
+  const std::int32_t ds = hi32(std::int64_t{c0} * sn2 + std::int64_t{s0} * nh2 + kHalf);
+  const std::int32_t dc = hi32(std::int64_t{s0} * nsn2 + std::int64_t{c0} * nh2 + kHalf);
+  return SinCos{add_sat_s32(s0, ds), add_sat_s32(c0, dc)};
 }
 
 // 1/sqrt(X) for X = (k + 0.5)/32, k = 8..31, in UQ2.30: the Newton start of isqrt64.
