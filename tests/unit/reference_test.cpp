@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <random>
 #include <vector>
 
 #include "control/reference.h"
@@ -151,6 +152,81 @@ TEST(Reference, CursorRestartsWhenTimeGoesBack) {
   const RefSample early = ref_eval(p, 30000, a);  // back in time: restarts the search
   EXPECT_EQ(early.omega_Q16_radps, ref_eval(p, 30000, b).omega_Q16_radps);
   EXPECT_NE(late.omega_Q16_radps, early.omega_Q16_radps);
+}
+
+// The blend evaluation in its original all-int64 form (every product rounded to nearest, the
+// sums in int64), for any segment and k: ref_eval's 32-bit fast path (s in [0, 1)) and its
+// general path must both equal it bit for bit.
+RefSample blend_model(const RefSegment& s, std::uint32_t k) {
+  const auto k31 = static_cast<std::int32_t>(k < 0x7FFFFFFFU ? k : 0x7FFFFFFFU);
+  std::int64_t om = std::int64_t{s.omega0_Q16_radps} * 65536 + std::int64_t{s.inc_Q32_radps} * k31;
+  RefSample r{0, s.a0_Q12_radps2, 0};
+  if (s.len_periods > 0U) {
+    const auto x = static_cast<std::int32_t>((k * s.s_step_q52 + (std::uint64_t{1} << 20U)) >> 21U);
+    auto mh = [](std::int32_t a, std::int32_t b) {
+      return static_cast<std::int32_t>((std::int64_t{a} * b + (std::int64_t{1} << 30)) >> 31);
+    };
+    const std::int32_t x2 = mh(x, x), x3 = mh(x2, x), x4 = mh(x2, x2);
+    const std::int32_t p_om = x3 - (x4 >> 1);
+    const std::int64_t p_a64 = 3 * std::int64_t{x2} - 2 * std::int64_t{x3};
+    const auto p_a = static_cast<std::int32_t>(p_a64 > 2147483647 ? 2147483647 : p_a64);
+    const std::int32_t p_j = x - x2;
+    om += (std::int64_t{s.b_Q16_radps} * p_om + (std::int64_t{1} << 14)) >> 15;
+    r.domega_Q12_radps2 = sat_i32(std::int64_t{s.a0_Q12_radps2} + ((std::int64_t{s.da_Q12_radps2} * p_a + (std::int64_t{1} << 30)) >> 31));
+    r.d2omega_Q8_radps3 = static_cast<std::int32_t>((std::int64_t{s.jc6_Q8_radps3} * p_j + (std::int64_t{1} << 30)) >> 31);
+  }
+  r.omega_Q16_radps = sat_i32((om + (std::int64_t{1} << 15)) >> 16);
+  return r;
+}
+
+TEST(Reference, BlendFastPathBitIdenticalToInt64Form) {
+  // s = x / 2^31 set directly (k = 1, s_step = x 2^21): every x below 2^20 and above 2^31 - 2^20,
+  // every 1021st x in between, powers of two +-1; random coefficients with the extremes mixed in.
+  // Then random k and s_step (x < 0: the general path). The whole 2^31 range was checked once
+  // off-line (same comparison, 0 mismatches).
+  std::mt19937_64 g(20261215);
+  auto coef = [&]() {
+    const std::uint64_t v = g();
+    switch (v & 7U) {
+      case 0: return std::int32_t{2147483647};
+      case 1: return static_cast<std::int32_t>(0x80000000U);
+      case 2: return std::int32_t{-2147483647};
+      default: return static_cast<std::int32_t>(v >> 32U);
+    }
+  };
+  auto seg_with = [&](std::uint64_t s_step) {
+    return RefSegment{0U, 400U, coef(), coef(), coef(), coef(), coef(), coef(), s_step};
+  };
+  std::vector<std::uint32_t> xs;
+  for (std::uint32_t x = 0; x < (1U << 20U); ++x) xs.push_back(x);
+  for (std::uint32_t x = 0x7FFFFFFFU - (1U << 20U); x <= 0x7FFFFFFFU; ++x) xs.push_back(x);
+  for (std::uint32_t x = 1U << 20U; x < 0x7FFFFFFFU - (1U << 20U); x += 1021U) xs.push_back(x);
+  for (unsigned b = 0; b < 31; ++b) {
+    xs.push_back((1U << b) - 1U);
+    xs.push_back(1U << b);
+    xs.push_back((1U << b) + 1U);
+  }
+  long mismatches = 0;
+  for (const std::uint32_t x : xs) {
+    const RefSegment seg = seg_with(std::uint64_t{x} << 21U);
+    RefCursor c;
+    const RefSample a = ref_eval(RefProfile{&seg, 1}, 1U, c), m = blend_model(seg, 1U);
+    if (a.omega_Q16_radps != m.omega_Q16_radps || a.domega_Q12_radps2 != m.domega_Q12_radps2 ||
+        a.d2omega_Q8_radps3 != m.d2omega_Q8_radps3) {
+      if (++mismatches < 5) ADD_FAILURE() << "x = " << x;
+    }
+  }
+  for (int i = 0; i < 2000000; ++i) {
+    const RefSegment seg = seg_with(g() >> (g() % 64U));
+    const auto k = static_cast<std::uint32_t>(g() >> (g() % 64U));
+    RefCursor c;
+    const RefSample a = ref_eval(RefProfile{&seg, 1}, k, c), m = blend_model(seg, k);
+    if (a.omega_Q16_radps != m.omega_Q16_radps || a.domega_Q12_radps2 != m.domega_Q12_radps2 ||
+        a.d2omega_Q8_radps3 != m.d2omega_Q8_radps3) {
+      if (++mismatches < 10) ADD_FAILURE() << "k = " << k << ", s_step = " << seg.s_step_q52;
+    }
+  }
+  EXPECT_EQ(mismatches, 0);
 }
 
 TEST(Reference, ScaleIsExactForOneAndCloseOtherwise) {
