@@ -103,15 +103,15 @@ RefSample ref_eval(const RefProfile& p, std::uint32_t n, RefCursor& cursor) {
       om += blend_general(s, x, r);
     }
   }
-  r.omega_Q16_radps = fx::sat_q31(fx::rshift_round(om, 16U));
+  r.omega_Q16_radps = fx::acc_to_q31(om, 16U);
   return r;
 }
 
 // CALLED IN INTERRUPT CONTEXT. Q8.24 scale; rounds to nearest (ties up); saturates.
 RefSample ref_scale(RefSample r, std::int32_t scale_Q24) {
-  return RefSample{fx::sat_q31(fx::rshift_round(std::int64_t{r.omega_Q16_radps} * scale_Q24, 24U)),
-                   fx::sat_q31(fx::rshift_round(std::int64_t{r.domega_Q12_radps2} * scale_Q24, 24U)),
-                   fx::sat_q31(fx::rshift_round(std::int64_t{r.d2omega_Q8_radps3} * scale_Q24, 24U))};
+  return RefSample{fx::acc_to_q31(std::int64_t{r.omega_Q16_radps} * scale_Q24, 24U),
+                   fx::acc_to_q31(std::int64_t{r.domega_Q12_radps2} * scale_Q24, 24U),
+                   fx::acc_to_q31(std::int64_t{r.d2omega_Q8_radps3} * scale_Q24, 24U)};
 }
 
 // MAIN LOOP ONLY. Integer math (int64/uint64 with divisions, isqrt64); see reference.h.

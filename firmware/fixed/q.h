@@ -54,10 +54,25 @@ constexpr q15 add_sat(q15 a, q15 b) { return sat_q15(std::int32_t{a} + b); }
 constexpr q15 sub_sat(q15 a, q15 b) { return sat_q15(std::int32_t{a} - b); }
 constexpr q15 neg_sat(q15 a) { return sat_q15(-std::int32_t{a}); }
 
-// Q1.31 x Q1.31 -> Q1.31. Rounds to nearest (ties up). Saturates (only -1 x -1 can overflow).
-constexpr q31 mul_q31(q31 a, q31 b) {
-  return sat_q31(rshift_round(std::int64_t{a} * b, 31U));
+// int64 accumulator holding a value scaled by 2^shift -> q31: round(acc / 2^shift) (shift 1..62,
+// ties up), saturates; the rounding add as rshift_round. Equals sat_q31(rshift_round(acc, shift)).
+// For a compile-time shift < 32 the rounded accumulator r is compared with the scaled bounds
+// (floor(r / 2^s) < m <=> r < m 2^s) and the quotient is the low word of r >> shift: on
+// Cortex-M4 two 64-bit compares and two shifts instead of the 64-bit quotient and its clamp. (A
+// run-time shift keeps the quotient form: variable 64-bit shifts of the bounds cost more.)
+constexpr q31 acc_to_q31(std::int64_t acc, unsigned shift) {
+  const std::int64_t r = acc + (std::int64_t{1} << (shift - 1U));
+  if (__builtin_constant_p(shift) && shift < 32U) {
+    const std::int64_t scale = std::int64_t{1} << shift;
+    if (r >= (std::int64_t{kQ31Max} + 1) * scale) return kQ31Max;  // quotient >= 2^31
+    if (r < std::int64_t{kQ31Min} * scale) return kQ31Min;          // quotient <= -2^31
+    return static_cast<q31>(r >> shift);
+  }
+  return sat_q31(r >> shift);
 }
+
+// Q1.31 x Q1.31 -> Q1.31. Rounds to nearest (ties up). Saturates (only -1 x -1 can overflow).
+constexpr q31 mul_q31(q31 a, q31 b) { return acc_to_q31(std::int64_t{a} * b, 31U); }
 
 // Q1.15 x Q1.15 -> Q1.15. Rounds to nearest (ties up). Saturates.
 constexpr q15 mul_q15(q15 a, q15 b) {
@@ -72,7 +87,7 @@ constexpr q31 mul_q31_q15(q31 a, q15 b) {
 // General mixed-format product: round(a * b / 2^shift), shift 1..62. Used for block-floating-
 // point gains (mantissa + per-entry shift). Rounds to nearest (ties up). Saturates to q31.
 constexpr q31 mul_shift(std::int32_t a, std::int32_t b, unsigned shift) {
-  return sat_q31(rshift_round(std::int64_t{a} * b, shift));
+  return acc_to_q31(std::int64_t{a} * b, shift);
 }
 
 // Multiply-accumulate: acc + a*b, exact in int64 (SMLAL on Cortex-M4).
@@ -80,11 +95,6 @@ constexpr q31 mul_shift(std::int32_t a, std::int32_t b, unsigned shift) {
 // full-scale terms, or more of smaller magnitude, are exact. The caller documents its bound.
 constexpr std::int64_t mac(std::int64_t acc, std::int32_t a, std::int32_t b) {
   return acc + std::int64_t{a} * b;
-}
-
-// int64 accumulator holding a value scaled by 2^shift -> q31: round(acc / 2^shift), saturates.
-constexpr q31 acc_to_q31(std::int64_t acc, unsigned shift) {
-  return sat_q31(rshift_round(acc, shift));
 }
 
 // q31 << n (0..31) -> q31. Exact when it fits; saturates otherwise.

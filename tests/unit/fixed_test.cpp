@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdint>
 #include <random>
+#include <utility>
+#include <vector>
 
 using namespace hinf::fx;
 
@@ -138,6 +140,42 @@ TEST(Q31, MacIsExactAndAccToQ31Rounds) {
     ASSERT_EQ(static_cast<__int128>(acc), ref);
     ASSERT_EQ(acc_to_q31(acc, 31), clamp_sym(ref_round_shift(ref, 31), kQ31Max));
   }
+}
+
+// acc_to_q31 with a compile-time shift compares the rounded accumulator with the scaled bounds
+// (its Cortex-M4 fast form); a run-time shift forms the quotient. Both must equal the reference
+// at and around every saturation boundary and the rounding ties, for every shift 1..62.
+template <unsigned S>
+void check_acc_to_q31_at_shift(std::mt19937_64& rng) {
+  const __int128 scale = static_cast<__int128>(1) << S, half = scale / 2;
+  const __int128 hi = static_cast<__int128>(2147483648LL) * scale - half;  // rounds to 2^31
+  const __int128 lo = static_cast<__int128>(-2147483647LL) * scale - half;  // rounds to -(2^31 - 1)
+  const __int128 lim = static_cast<__int128>(INT64_MAX) - half;            // the rounding add fits
+  std::vector<__int128> v = {0, 1, -1, half, -half, half - 1, -half - 1, lim, -lim, INT64_MIN + 0, INT64_MIN + 1};
+  for (const __int128 b : {hi, lo, hi - scale, lo + scale, static_cast<__int128>(0)})
+    for (int d = -3; d <= 3; ++d) v.push_back(b + d);
+  for (int i = 0; i < 2000; ++i) {
+    v.push_back(static_cast<std::int64_t>(rng()));
+    v.push_back(static_cast<std::int64_t>(rng()) >> (rng() % 63U));
+  }
+  volatile unsigned s_rt = S;  // run-time shift: the quotient form
+  for (const __int128 x : v) {
+    if (x > lim || x < INT64_MIN) continue;  // outside the caller's bound (rshift_round would overflow)
+    const auto acc = static_cast<std::int64_t>(x);
+    const std::int64_t ref = clamp_sym(ref_round_shift(x, S), kQ31Max);
+    ASSERT_EQ(acc_to_q31(acc, S), ref) << "shift " << S << " acc " << acc;
+    ASSERT_EQ(acc_to_q31(acc, s_rt), ref) << "run-time shift " << S << " acc " << acc;
+    ASSERT_EQ(mul_shift(static_cast<std::int32_t>(acc >> 32), 1, S), clamp_sym(ref_round_shift(acc >> 32, S), kQ31Max));
+  }
+}
+template <unsigned... S>
+void check_acc_to_q31_all(std::integer_sequence<unsigned, S...>, std::mt19937_64& rng) {
+  (check_acc_to_q31_at_shift<S + 1U>(rng), ...);
+}
+
+TEST(Q31, AccToQ31EveryShiftAtTheBounds) {
+  std::mt19937_64 rng(2026);
+  check_acc_to_q31_all(std::make_integer_sequence<unsigned, 62>{}, rng);
 }
 
 TEST(Q31, ShiftsRoundAndSaturate) {
