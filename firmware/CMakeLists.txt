@@ -150,11 +150,29 @@ hinf_config_header(motor ${HINF_MOTOR})
 # no state of its own. hinf_fw_app: the application behind the HAL contract (ISR body, drive state machine,
 # command protocol); it provides hinf::app::{init,isr_adc_eoc,background}. In the cm4 build both
 # are also compiled for the Cortex-M0+ (soft float) and checked for floating-point helpers.
+# --- framed protocol (firmware/proto: COBS, CRC-16/CCITT-FALSE, frame decoder; README there) ---
+# hinf_fw_proto: no HAL, no state outside its objects; also built for the Cortex-M0+ and checked
+# for floating-point helpers in the cm4 build.
+function(hinf_add_proto_library suffix cpu)
+  add_library(hinf_fw_proto${suffix} STATIC ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/proto/proto.cpp)
+  target_include_directories(hinf_fw_proto${suffix} PUBLIC ${CMAKE_CURRENT_FUNCTION_LIST_DIR})
+  target_link_libraries(hinf_fw_proto${suffix} PRIVATE hinf_firmware_options)
+  if(cpu)
+    target_link_libraries(hinf_fw_proto${suffix} PUBLIC ${cpu})
+  endif()
+endfunction()
+if(HINF_TARGET STREQUAL "host")
+  hinf_add_proto_library("" "")
+else()
+  hinf_add_proto_library("" hinf_cpu_cm4)
+  hinf_add_proto_library("_m0plus" hinf_cpu_cm0plus)
+endif()
+# --- end framed protocol ---
 set(HINF_FW_CONTROL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/control/reference.cpp
 )
 set(HINF_FW_APP_SOURCES)
-foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/pi_law.cpp control/gain_interp.cpp control/robust_law.cpp)
+foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/pi_law.cpp control/gain_interp.cpp control/robust_law.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
     if(_src MATCHES "^control/")
       list(APPEND HINF_FW_CONTROL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
@@ -174,6 +192,9 @@ function(hinf_add_control_libraries suffix core cpu)
     add_library(hinf_fw_app${suffix} STATIC ${HINF_FW_APP_SOURCES})
     target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_control${suffix} hinf_hal_contract hinf_board_config
                           PRIVATE hinf_firmware_options)
+    if(TARGET hinf_fw_proto${suffix})  # framed protocol (app/frames.cpp)
+      target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_proto${suffix})
+    endif()
   endif()
   if(cpu)
     target_link_libraries(hinf_fw_control${suffix} PUBLIC ${cpu})
@@ -184,7 +205,7 @@ if(HINF_TARGET STREQUAL "host")
 else()
   hinf_add_control_libraries("" hinf_fw hinf_cpu_cm4)
   hinf_add_control_libraries("_m0plus" hinf_fw_m0plus hinf_cpu_cm0plus)
-  foreach(_lib hinf_fw_control_m0plus hinf_fw_app_m0plus)
+  foreach(_lib hinf_fw_control_m0plus hinf_fw_app_m0plus hinf_fw_proto_m0plus)
     if(TARGET ${_lib})
       add_custom_command(TARGET ${_lib} POST_BUILD
         COMMAND ${CMAKE_COMMAND} -DNM=${HINF_ARM_NM} -DLIB=$<TARGET_FILE:${_lib}>

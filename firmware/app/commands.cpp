@@ -2,7 +2,8 @@
 // speed-command planner handover and event reports. NOT interrupt context.
 //
 // Protocol (one command per line, replies "ok ..." or "err <command>: <why>"; the emulator's
-// `hil` speaks it; a framed binary protocol is a later issue). Numbers are decimals with an
+// `hil` speaks it). The framed binary protocol (frames.cpp, firmware/proto/README.md) shares the
+// stream: a 0x00 byte starts a frame; a line holding a non-text byte is dropped (counted). Numbers are decimals with an
 // optional exponent (parsed to integers: no floating point in the firmware).
 //   id                                   -> ok id hinf-fw <design> ...
 //   motor R_ohm L_H phi_Wb p J_kgm2 F_Nms KT_NmPerA
@@ -23,6 +24,8 @@
 #include <cstdint>
 
 #include "app/drive.h"
+#include "app/executor.h"  // shared with the framed protocol (frames.cpp)
+#include "app/frames.h"
 #include "control/feedforward.h"
 #include "app/scaling.h"
 #include "hal/hal.h"
@@ -173,33 +176,8 @@ bool parse_speed(const char* unit, const char* tok, std::int32_t& w_Q16) {
   return true;
 }
 
-bool configurable(const Drive& d) {
-  const auto s = static_cast<DriveState>(d.state_published.load(std::memory_order_acquire));
-  return s == DriveState::idle || s == DriveState::fault;
-}
-
 void err_busy(const char* cmd, const Drive& d) {
   Out().s("err ").s(cmd).s(": drive is ").s(state_text(static_cast<DriveState>(d.state_published.load()))).s("; send 'stop' first").send();
-}
-
-// Try to hand a pending `speed` command to the ISR (double buffer; see drive.h).
-void service_speed_command(Drive& d) {
-  if (!d.speed_cmd_pending) return;
-  const std::uint8_t act = d.ref_active.load(std::memory_order_acquire);
-  if (d.ref_pending.load(std::memory_order_relaxed) != act) return;  // the ISR has not taken the last one yet
-  const std::uint8_t slot = act == kSlotPlan0 ? kSlotPlan1 : kSlotPlan0;
-  constexpr std::uint32_t kLead = 40U;  // 2 ms: the plan starts in the future, at an exact state
-  const std::uint32_t n_s = d.n_published.load(std::memory_order_acquire) + kLead;
-  ctl::RefCursor c;
-  const ctl::RefSample start = slot_sample(act, n_s, c);
-  const ctl::PlanStatus st =
-      ctl::plan_speed_command(start, n_s, d.speed_cmd_target_Q16, d.limits, kPwmPeriodsPerSecond, d.plan[slot - kSlotPlan0]);
-  d.speed_cmd_pending = false;
-  if (st != ctl::PlanStatus::kOk) {
-    Out().s("err speed: cannot plan the move (limits or range)").send();
-    return;
-  }
-  d.ref_pending.store(slot, std::memory_order_release);
 }
 
 void command(char* line) {
@@ -251,8 +229,7 @@ void command(char* line) {
   } else if (eq(c, "ref")) {
     if (!configurable(d)) return err_busy(c, d);
     if (nt >= 2 && eq(tok[1], "zero") && nt == 2) {
-      d.constant_ref = true;
-      d.constant_target_Q16 = 0;
+      exec_ref_zero(d);
       return Out().s("ok ref zero").send();
     }
     if (nt < 3 || (!eq(tok[2], "rpm") && !eq(tok[2], "rad_s")))
@@ -262,16 +239,12 @@ void command(char* line) {
       Dec v;
       if (nt >= 4 && (!parse_dec(tok[3], v) || !to_fixed(v, 24U, std::int64_t{127} << 24, scale)))
         return Out().s("err ref: scale '").s(tok[3]).s("' is not a number in [-127, 127]").send();
-      const std::uint8_t slot = eq(tok[2], "rpm") ? kSlotPaperRpm : kSlotPaperRad;
-      d.scale_Q24[slot] = static_cast<std::int32_t>(scale);
-      d.ref_start_slot = slot;
-      d.constant_ref = false;
+      exec_ref_paper31(d, eq(tok[2], "rpm"), static_cast<std::int32_t>(scale));
       Out().s("ok ref paper31 ").s(tok[2]).send();
     } else if (eq(tok[1], "constant")) {
       std::int32_t w = 0;
       if (nt != 4 || !parse_speed(tok[2], tok[3], w)) return Out().s("err ref constant: expected a speed value (|v| <= 1e5)").send();
-      d.constant_ref = true;
-      d.constant_target_Q16 = w;
+      exec_ref_constant(d, w);
       Out().s("ok ref constant ").i(ctl::apply(w, ctl::make_coef(1000.0 / 65536.0).c)).s(" mrad/s").send();
     } else {
       Out().s("err ref ").s(tok[1]).s(": unknown profile (paper31, constant, zero)").send();
@@ -283,42 +256,28 @@ void command(char* line) {
     if (nt != 3 || !parse_dec(tok[1], a) || !parse_dec(tok[2], j) || a.neg || j.neg || !to_fixed(a, 12U, 2147483647, aq) ||
         !to_fixed(j, 8U, 2147483647, jq) || aq <= 0 || jq <= 0)
       return Out().s("err limits: expected a_max (0, 524287] rad/s^2 and j_max (0, 8388607] rad/s^3").send();
-    d.limits = ctl::RefLimits{static_cast<std::int32_t>(aq), static_cast<std::int32_t>(jq)};
+    exec_limits(d, ctl::RefLimits{static_cast<std::int32_t>(aq), static_cast<std::int32_t>(jq)});
     Out().s("ok limits").send();
   } else if (eq(c, "speed")) {
     std::int32_t w = 0;
     if (nt != 3 || !parse_speed(tok[1], tok[2], w)) return Out().s("err speed: expected 'speed rpm|rad_s <value>'").send();
-    const auto s = static_cast<DriveState>(d.state_published.load(std::memory_order_acquire));
-    if (s == DriveState::run) {
-      d.speed_cmd_target_Q16 = w;
-      d.speed_cmd_pending = true;
-      service_speed_command(d);
-    } else {
-      if (!configurable(d)) return err_busy(c, d);
-      d.constant_ref = true;
-      d.constant_target_Q16 = w;
-    }
+    const ExecStatus st = exec_speed(d, w);
+    if (st == ExecStatus::bad_state) return err_busy(c, d);
+    if (st == ExecStatus::plan_failed) Out().s("err speed: cannot plan the move (limits or range)").send();
     Out().s("ok speed").send();
   } else if (eq(c, "run")) {
-    const auto s = static_cast<DriveState>(d.state_published.load(std::memory_order_acquire));
-    if (s != DriveState::idle) {
+    const ExecStatus st = exec_start(d);
+    if (st == ExecStatus::bad_state) {
+      const DriveState s = published_state(d);
       return Out().s("err run: drive is ").s(state_text(s)).s(s == DriveState::fault ? " (send 'clear')" : "").send();
     }
-    if (d.constant_ref) {
-      if (ctl::plan_speed_command(ctl::RefSample{0, 0, 0}, kRunStartPeriod, d.constant_target_Q16, d.limits,
-                                  kPwmPeriodsPerSecond, d.plan[0]) != ctl::PlanStatus::kOk)
-        return Out().s("err run: cannot plan the reference (limits or range)").send();
-      d.ref_pending.store(kSlotPlan0, std::memory_order_release);
-    } else {
-      d.ref_pending.store(d.ref_start_slot, std::memory_order_release);
-    }
-    d.req_start.store(true, std::memory_order_release);
+    if (st == ExecStatus::plan_failed) return Out().s("err run: cannot plan the reference (limits or range)").send();
     Out().s("ok run").send();
   } else if (eq(c, "stop")) {
-    d.req_stop.store(true, std::memory_order_release);
+    exec_stop(d);
     Out().s("ok stop").send();
   } else if (eq(c, "clear")) {
-    d.req_clear.store(true, std::memory_order_release);
+    exec_clear(d);
     Out().s("ok clear").send();
   } else if (eq(c, "status")) {
     const auto s = static_cast<DriveState>(d.state_published.load(std::memory_order_acquire));
@@ -331,6 +290,7 @@ void command(char* line) {
 char g_line[128];
 std::size_t g_len = 0;
 bool g_overflow = false;
+bool g_binary = false;  // the line holds a byte that is not console text: dropped, never executed
 
 }  // namespace
 
@@ -365,7 +325,20 @@ void poll_commands() {
   std::size_t n;
   while ((n = hal::stream_read(buf, sizeof buf)) > 0) {
     for (std::size_t k = 0; k < n; ++k) {
+      // --- framed protocol: bytes of a frame go to frames.cpp (the demultiplexing rule: proto/proto.h)
+      const StreamByte sb = frames_feed(buf[k]);
+      if (sb != StreamByte::text) {
+        if (sb == StreamByte::line_discarded) g_len = 0, g_overflow = false, g_binary = false;
+        continue;
+      }
       const char ch = static_cast<char>(buf[k]);
+      if (ch != '\n' && ch != '\t' && ch != '\r' && (ch < ' ' || ch > '~')) g_binary = true;
+      if (ch == '\n' && g_binary) {
+        frames_count_binary_line();
+        g_len = 0, g_overflow = false, g_binary = false;
+        continue;
+      }
+      // --- end framed protocol
       if (ch == '\n') {
         g_line[g_len] = '\0';
         if (g_overflow) {
@@ -395,7 +368,8 @@ void report_events() {
   } else if (f == FaultCode::none) {
     d.fault_reported = false;
   }
-  service_speed_command(d);
+  if (service_speed_command(d) != ctl::PlanStatus::kOk) Out().s("err speed: cannot plan the move (limits or range)").send();
+  frames_background();  // framed protocol: telemetry
 }
 
 }  // namespace hinf::app

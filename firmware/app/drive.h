@@ -17,6 +17,7 @@
 #include <atomic>
 #include <cstdint>
 
+#include "app/frames.h"  // framed protocol state (member `frames`)
 #include "app/scaling.h"
 #include "control/reference.h"
 #include "fixed/angle.h"
@@ -89,6 +90,8 @@ struct Drive {
   std::int32_t speed_cmd_target_Q16 = 0;
   bool constant_ref = false;
   bool fault_reported = false;
+  // framed protocol front end and telemetry snapshot (frames.h: ownership rules there)
+  FramesState frames;
 };
 
 Drive& drive();

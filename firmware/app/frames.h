@@ -1,0 +1,80 @@
+// The framed command/telemetry front end of the firmware application (frames.cpp), beside the
+// ASCII console (commands.cpp) on the same HAL byte stream. Protocol: firmware/proto/README.md.
+// Commands go through the shared executor (executor.h), so a framed `start` and an ASCII `run`
+// have the same effect.
+//
+// Telemetry: the ISR latches raw values into a snapshot (telemetry_isr, a few stores, no
+// formatting, never blocks) every `decimation` PWM periods; the main loop (frames_background)
+// converts the snapshot to the frame's units, encodes and writes the frame. Ownership of the
+// snapshot passes by the `snap_ready` flag (single core, the ISR preempts the main loop):
+//   ISR:       if !snap_ready: write snap, then snap_ready = true (release); else count an overrun
+//   main loop: if snap_ready (acquire): copy snap, then snap_ready = false (release)
+// so neither side ever reads a half-written snapshot. With telemetry off the ISR still latches
+// every kStatusDecimation periods (status replies use the latest snapshot).
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+
+#include "fixed/angle.h"
+#include "fixed/q.h"
+#include "proto/proto.h"
+
+namespace hinf::app {
+
+struct Drive;
+
+// Raw ISR values (formats of the ISR: currents and voltages Q1.31 pu, speeds Q15.16 rad/s).
+struct TelemetrySnapshot {
+  std::uint32_t period = 0U;  // ISR calls since init (wraps modulo 2^32)
+  fx::q31 i_d_pu = 0, i_q_pu = 0, v_d_pu = 0, v_q_pu = 0;
+  std::int32_t w_ref_Q16 = 0, w_hat_Q16 = 0;
+  fx::angle_q32 theta_q32 = 0U;
+  std::uint16_t v_bus_counts = 0U;
+  std::uint8_t state = 0U, fault = 0U;
+};
+
+// Counters of the framed front end (saturating; see also the decoder's RxCounters).
+struct FrameCounters {
+  std::uint32_t unknown_type = 0U, bad_length = 0U, out_of_range = 0U, bad_state = 0U, plan_failed = 0U;
+  std::uint32_t binary_lines = 0U;  // console lines dropped for non-text bytes
+  std::uint32_t tx_short = 0U;      // frames the stream accepted only in part (the receiver drops them)
+};
+
+inline constexpr std::uint16_t kStatusDecimation = 2000U;  // 0.1 s at 20 kHz
+
+// State of the framed front end; a member of Drive, so init() resets it with the drive.
+struct FramesState {
+  proto::FrameDecoder decoder;
+  FrameCounters counters;
+  // telemetry
+  std::atomic<std::uint16_t> decimation{0U};  // written by the main loop, read by the ISR; 0 = off
+  std::uint16_t countdown = 0U;                // ISR-owned
+  std::uint32_t isr_periods = 0U;              // ISR-owned
+  std::uint32_t overruns = 0U;                 // ISR-owned: due, but the main loop had not taken the last one
+  std::atomic<bool> snap_ready{false};
+  TelemetrySnapshot snap;    // ISR writes while !snap_ready; main loop reads while snap_ready
+  TelemetrySnapshot latest;  // main loop: last snapshot taken (status replies)
+  std::uint8_t telemetry_seq = 0U;
+  std::uint32_t telemetry_sent = 0U;
+};
+
+// What the console does with a received byte (frames_feed decides; proto.h has the rule).
+enum class StreamByte : std::uint8_t {
+  text,            // console text: the line reader takes it
+  frame,           // consumed by the framed front end
+  line_discarded,  // a 0x00 began a frame: the console drops its partial line
+};
+// MAIN LOOP: every received byte, in order. Complete frames are executed here and answered.
+StreamByte frames_feed(std::uint8_t byte);
+// MAIN LOOP: the console dropped a line for non-text bytes (counted).
+void frames_count_binary_line();
+// MAIN LOOP: sends the telemetry frame when a snapshot is ready and telemetry is on.
+void frames_background();
+
+// CALLED IN INTERRUPT CONTEXT, once per PWM period after the law: latches the snapshot when due.
+// Formats: currents/voltages Q1.31 pu, speeds Q15.16 rad/s, angle binary (angle_q32).
+void telemetry_isr(Drive& d, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu, fx::q31 v_q_pu, std::int32_t w_ref_Q16,
+                   fx::angle_q32 theta_q32, std::uint16_t v_bus_counts);
+
+}  // namespace hinf::app

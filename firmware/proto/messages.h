@@ -1,0 +1,81 @@
+// Message catalogue of the framed protocol (version kVersion = 1). Layouts (little-endian,
+// offsets in bytes) are in firmware/proto/README.md; tools/hinfproto.py mirrors this file.
+//
+// Requests (host -> drive) have types 0x01..0x7F. The drive answers every request that passed
+// the frame checks with the same seq: the response type is request | 0x80 (kResponseBit), or
+// kError with an error code. Telemetry (0xC0) is sent unsolicited at the configured rate.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace hinf::proto {
+
+enum class Msg : std::uint8_t {
+  get_info = 0x01,        // -> info: protocol version, PWM rate, firmware name
+  start = 0x10,           // as ASCII `run`
+  stop = 0x11,            // as ASCII `stop`
+  clear_faults = 0x12,    // as ASCII `clear`
+  set_speed = 0x13,       // i32 omega_mrad_s: as ASCII `speed rad_s <omega/1000>`
+  select_ref = 0x14,      // u8 profile (RefProfile), i32 arg: as ASCII `ref ...`
+  get_status = 0x15,      // -> status
+  get_params = 0x16,      // -> params
+  set_telemetry = 0x17,   // u16 decimation (0 = off; else every N PWM periods, >= kMinTelemetryDecimation)
+  get_counters = 0x18,    // -> counters (per-reason rejections)
+  telemetry = 0xC0,       // unsolicited, seq = telemetry frame counter mod 256
+  error = 0xFF,           // u8 request type, u8 ErrorCode, u8 detail (drive state for bad_state)
+};
+inline constexpr std::uint8_t kResponseBit = 0x80U;
+
+// Profiles of select_ref. arg: paper31_*: scale in Q8.24 (|scale| <= 127, as the ASCII `ref
+// paper31 <unit> <scale>`); constant: target speed in mrad/s; zero: arg must be 0.
+enum class RefProfile : std::uint8_t { zero = 0U, paper31_rpm = 1U, paper31_rad_s = 2U, constant = 3U };
+
+enum class ErrorCode : std::uint8_t {
+  bad_version = 1U,   // frame version is not kVersion
+  unknown_type = 2U,  // no such request type
+  bad_length = 3U,    // payload length wrong for the type
+  out_of_range = 4U,  // a value outside its documented range
+  bad_state = 5U,     // not allowed in the drive's state (detail: DriveState)
+  plan_failed = 6U,   // the jerk-limited move cannot be planned (limits or range)
+};
+
+// Payload lengths (requests exactly, responses as sent).
+inline constexpr std::size_t kSetSpeedLen = 4U, kSelectRefLen = 5U, kSetTelemetryLen = 2U;
+inline constexpr std::size_t kErrorLen = 3U;
+inline constexpr std::size_t kInfoLen = 8U + 16U;     // u8 version, u8 pole_pairs, u16 min decimation, u32 f_pwm_Hz, char[16] name
+inline constexpr std::size_t kStatusLen = 28U;
+inline constexpr std::size_t kParamsLen = 44U;
+inline constexpr std::size_t kCountersLen = 4U * 14U;
+inline constexpr std::size_t kTelemetryLen = 42U;
+
+// Speeds in mrad/s, |omega| <= 32767 rad/s: the range of the firmware's Q15.16 rad/s (the ASCII
+// console accepts the same: values that do not fit Q15.16 are refused there too).
+inline constexpr std::int32_t kMaxSpeed_mrad_s = 32767000;
+// Telemetry: at most one frame per kMinTelemetryDecimation PWM periods (1 kHz at 20 kHz PWM;
+// a 44-byte wire frame at 1 kHz is 44 kB/s, within a 460800-baud UART).
+inline constexpr std::uint16_t kMinTelemetryDecimation = 20U;
+// Telemetry angle error field when the sender does not know it (the firmware never does; the
+// emulator's bridge fills it in).
+inline constexpr std::int32_t kAngleErrUnknown = INT32_MIN;
+
+// Request payload length, or -1 for a type that is not a request.
+constexpr int request_length(std::uint8_t type) {
+  switch (static_cast<Msg>(type)) {
+    case Msg::get_info:
+    case Msg::start:
+    case Msg::stop:
+    case Msg::clear_faults:
+    case Msg::get_status:
+    case Msg::get_params:
+    case Msg::get_counters: return 0;
+    case Msg::set_speed: return static_cast<int>(kSetSpeedLen);
+    case Msg::select_ref: return static_cast<int>(kSelectRefLen);
+    case Msg::set_telemetry: return static_cast<int>(kSetTelemetryLen);
+    case Msg::telemetry:
+    case Msg::error: return -1;
+  }
+  return -1;
+}
+
+}  // namespace hinf::proto
