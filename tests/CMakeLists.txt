@@ -6,7 +6,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(suite unit gains sim golden)
+foreach(suite unit gains sim golden proto)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
     add_subdirectory(${suite})
   endif()

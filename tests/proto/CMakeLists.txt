@@ -1,0 +1,27 @@
+# The framed protocol (label unit): firmware/proto codec and decoder, the app's framed front end
+# on the fake HAL of tests/unit, the Python codec (tools/hinfproto.py) against the C++ one, and
+# (label sim) the end-to-end test: tools/hinfctl.py driving `hil_fw run --tcp`.
+add_executable(proto_tests proto_test.cpp)
+target_link_libraries(proto_tests PRIVATE hinf_fw_proto hinf_host_options GTest::gtest_main)
+gtest_discover_tests(proto_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+add_executable(frames_tests frames_test.cpp ${PROJECT_SOURCE_DIR}/tests/unit/fake_hal.cpp)
+target_include_directories(frames_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)
+target_link_libraries(frames_tests PRIVATE hinf_fw_app hinf_host_options GTest::gtest_main)
+gtest_discover_tests(frames_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+# C++ <-> Python codec agreement (both directions).
+add_executable(proto_vectors proto_vectors.cpp)
+target_link_libraries(proto_vectors PRIVATE hinf_fw_proto hinf_host_options)
+add_test(NAME proto.python_codec_matches_cpp
+  COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfproto.py $<TARGET_FILE:proto_vectors>)
+set_tests_properties(proto.python_codec_matches_cpp PROPERTIES LABELS unit TIMEOUT 60)
+
+# End to end: hil_fw (the emulator with the real firmware app) exposes the stream on a loopback
+# TCP port; hinfctl stops, sets a speed, starts, records telemetry and changes the speed.
+if(TARGET hil_fw)
+  add_test(NAME sim.hinfctl_end_to_end
+    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --hil $<TARGET_FILE:hil_fw>
+            --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
+  set_tests_properties(sim.hinfctl_end_to_end PROPERTIES LABELS sim TIMEOUT 120)
+endif()

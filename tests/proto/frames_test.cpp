@@ -1,0 +1,372 @@
+// The framed front end of the firmware application (firmware/app/frames.cpp) on the fake HAL of
+// tests/unit: command effects on the Drive (the same as the ASCII console's), error replies with
+// their codes, rejected frames never acted on, ASCII and frames interleaved on one stream, and
+// telemetry at the configured rate (and off).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "app/drive.h"
+#include "app/frames.h"
+#include "fake_hal.h"
+#include "hal/hal.h"
+#include "proto/messages.h"
+#include "proto/proto.h"
+
+namespace {
+
+namespace app = hinf::app;
+namespace proto = hinf::proto;
+using app::DriveState;
+using proto::Msg;
+using Bytes = std::vector<std::uint8_t>;
+
+DriveState state() { return static_cast<DriveState>(app::drive().state_published.load()); }
+void isr(int n = 1) {
+  for (int k = 0; k < n; ++k) app::isr_adc_eoc();
+}
+
+struct Rx {
+  std::vector<proto::Frame> frames;
+  std::vector<std::string> lines;
+};
+// Everything the firmware wrote since the last call, split into frames and text lines by the
+// same decoder a host uses.
+Rx take() {
+  Rx r;
+  proto::FrameDecoder d;
+  std::string line;
+  for (char c : fake_hal::s().tx) {
+    const auto b = static_cast<std::uint8_t>(c);
+    const auto e = d.feed(b);
+    if (e == proto::FrameDecoder::Event::frame) r.frames.push_back(d.frame());
+    if (e == proto::FrameDecoder::Event::text) {
+      if (c == '\n') {
+        r.lines.push_back(line);
+        line.clear();
+      } else {
+        line.push_back(c);
+      }
+    }
+  }
+  fake_hal::s().tx.clear();
+  return r;
+}
+
+void push(const Bytes& b) {
+  for (auto x : b) fake_hal::s().rx.push_back(x);
+}
+Bytes frame(Msg type, std::uint8_t seq, const Bytes& payload = {}) {
+  Bytes w(proto::kMaxWireBytes);
+  w.resize(proto::encode_frame(static_cast<std::uint8_t>(type), seq, payload.data(), payload.size(), w.data(), w.size()));
+  return w;
+}
+Bytes i32(std::int32_t v) {
+  Bytes b(4);
+  proto::put_i32(b.data(), v);
+  return b;
+}
+Bytes u16(std::uint16_t v) {
+  Bytes b(2);
+  proto::put_u16(b.data(), v);
+  return b;
+}
+Bytes ref(proto::RefProfile p, std::int32_t arg) {
+  Bytes b{static_cast<std::uint8_t>(p)};
+  const Bytes a = i32(arg);
+  b.insert(b.end(), a.begin(), a.end());
+  return b;
+}
+
+// Sends one request frame, runs the main loop, returns the single reply frame.
+proto::Frame request(Msg type, std::uint8_t seq, const Bytes& payload = {}) {
+  push(frame(type, seq, payload));
+  app::background();
+  const Rx r = take();
+  EXPECT_EQ(r.frames.size(), 1U);
+  EXPECT_TRUE(r.lines.empty());
+  return r.frames.empty() ? proto::Frame{} : r.frames[0];
+}
+void expect_ok(const proto::Frame& f, Msg req, std::uint8_t seq) {
+  EXPECT_EQ(f.type, static_cast<std::uint8_t>(req) | proto::kResponseBit);
+  EXPECT_EQ(f.seq, seq);
+}
+void expect_error(const proto::Frame& f, Msg req, std::uint8_t seq, proto::ErrorCode code) {
+  ASSERT_EQ(f.type, static_cast<std::uint8_t>(Msg::error));
+  EXPECT_EQ(f.seq, seq);
+  ASSERT_EQ(f.len, proto::kErrorLen);
+  EXPECT_EQ(f.payload[0], static_cast<std::uint8_t>(req));
+  EXPECT_EQ(f.payload[1], static_cast<std::uint8_t>(code));
+}
+
+std::uint32_t counter(int index) {
+  const proto::Frame f = request(Msg::get_counters, 250);
+  EXPECT_EQ(f.len, proto::kCountersLen);
+  return proto::get_u32(f.payload + 4 * index);
+}
+// counters reply layout (README): 0 frames_ok, 1 cobs, 2 truncated, 3 oversized, 4 crc, 5 version,
+// 6 unknown_type, 7 bad_length, 8 out_of_range, 9 bad_state, 10 plan_failed, 11 binary_lines,
+// 12 tx_short, 13 telemetry overruns
+enum { kOk = 0, kCobs, kTrunc, kOver, kCrc, kVer, kUnknown, kLen, kRange, kState, kPlan, kBinary, kTxShort, kOverrun };
+
+class Frames : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    fake_hal::reset();
+    app::init();
+    take();
+  }
+  void to_run() {
+    expect_ok(request(Msg::select_ref, 1, ref(proto::RefProfile::zero, 0)), Msg::select_ref, 1);
+    expect_ok(request(Msg::start, 2), Msg::start, 2);
+    isr(1 + (1 << app::kOffsetLog2Periods) + static_cast<int>(app::kRunStartPeriod));
+    ASSERT_EQ(state(), DriveState::run);
+  }
+};
+
+TEST_F(Frames, StartStopClearActOnTheDriveLikeTheConsole) {
+  to_run();
+  EXPECT_TRUE(fake_hal::s().gates);
+  // start while running: refused with the state as detail, nothing changes
+  const proto::Frame e = request(Msg::start, 3);
+  expect_error(e, Msg::start, 3, proto::ErrorCode::bad_state);
+  EXPECT_EQ(e.payload[2], static_cast<std::uint8_t>(DriveState::run));
+  expect_ok(request(Msg::stop, 4), Msg::stop, 4);
+  EXPECT_TRUE(app::drive().req_stop.load()) << "the same request flag as ASCII `stop`";
+  isr();
+  EXPECT_EQ(state(), DriveState::stop);
+  EXPECT_FALSE(fake_hal::s().gates);
+  isr(static_cast<int>(app::kStopPeriods));
+  EXPECT_EQ(state(), DriveState::idle);
+  // fault, clear through a frame
+  fake_hal::s().break_latched = true;
+  isr();
+  ASSERT_EQ(state(), DriveState::fault);
+  app::background();
+  take();  // the ASCII fault report
+  expect_error(request(Msg::start, 5), Msg::start, 5, proto::ErrorCode::bad_state);
+  expect_ok(request(Msg::clear_faults, 6), Msg::clear_faults, 6);
+  isr();
+  EXPECT_EQ(state(), DriveState::idle);
+  // status reply fields
+  const proto::Frame st = request(Msg::get_status, 7);
+  expect_ok(st, Msg::get_status, 7);
+  ASSERT_EQ(st.len, proto::kStatusLen);
+  EXPECT_EQ(st.payload[0], static_cast<std::uint8_t>(DriveState::idle));
+  EXPECT_EQ(st.payload[1], 0U);
+}
+
+// The same command sequence through the console and through frames gives the same reference,
+// period by period (one executor).
+TEST_F(Frames, SpeedCommandGivesTheSameReferenceAsTheConsole) {
+  auto run_sequence = [](bool framed) {
+    fake_hal::reset();
+    app::init();
+    take();
+    if (framed) {
+      request(Msg::set_speed, 1, i32(20000));  // idle: constant reference 20 rad/s
+      request(Msg::start, 2);
+    } else {
+      fake_hal::send("speed rad_s 20");
+      fake_hal::send("run");
+      app::background();
+      take();
+    }
+    std::vector<std::int32_t> w;
+    for (int k = 0; k < 12000; ++k) {
+      if (k == 9000) {
+        if (framed) {
+          push(frame(Msg::set_speed, 3, i32(-35500)));
+        } else {
+          fake_hal::send("speed rad_s -35.5");
+        }
+      }
+      isr();
+      app::background();
+      w.push_back(fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::omega_ref_mrad_s)]);
+    }
+    take();
+    return w;
+  };
+  const std::vector<std::int32_t> a = run_sequence(false), b = run_sequence(true);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(a, b);
+  EXPECT_EQ(a[8999], 20000) << "the first move reached 20 rad/s";
+  EXPECT_EQ(a.back(), -35500) << "the second move reached -35.5 rad/s";
+}
+
+TEST_F(Frames, ErrorRepliesCarryTheirCodeAndNothingIsActedOn) {
+  // unknown type, wrong length, out of range values
+  expect_error(request(static_cast<Msg>(0x42), 10), static_cast<Msg>(0x42), 10, proto::ErrorCode::unknown_type);
+  expect_error(request(Msg::telemetry, 11), Msg::telemetry, 11, proto::ErrorCode::unknown_type);  // not a request
+  expect_error(request(Msg::set_speed, 12, {1, 2}), Msg::set_speed, 12, proto::ErrorCode::bad_length);
+  expect_error(request(Msg::start, 13, {0}), Msg::start, 13, proto::ErrorCode::bad_length);
+  expect_error(request(Msg::set_speed, 14, i32(proto::kMaxSpeed_mrad_s + 1)), Msg::set_speed, 14, proto::ErrorCode::out_of_range);
+  expect_error(request(Msg::set_speed, 15, i32(INT32_MIN)), Msg::set_speed, 15, proto::ErrorCode::out_of_range);
+  expect_error(request(Msg::set_telemetry, 16, u16(5)), Msg::set_telemetry, 16, proto::ErrorCode::out_of_range);
+  expect_error(request(Msg::select_ref, 17, ref(static_cast<proto::RefProfile>(9), 0)), Msg::select_ref, 17,
+               proto::ErrorCode::out_of_range);
+  expect_error(request(Msg::select_ref, 18, ref(proto::RefProfile::zero, 1)), Msg::select_ref, 18, proto::ErrorCode::out_of_range);
+  expect_error(request(Msg::select_ref, 19, ref(proto::RefProfile::paper31_rpm, 128 << 24)), Msg::select_ref, 19,
+               proto::ErrorCode::out_of_range);
+  EXPECT_FALSE(app::drive().constant_ref) << "no refused select_ref changed the configuration";
+  // wrong version: CRC-valid, answered with bad_version (detail: our version)
+  Bytes raw{2, static_cast<std::uint8_t>(Msg::start), 20, 0};
+  const std::uint16_t c = proto::crc16_ccitt_false(raw.data(), raw.size());
+  raw.push_back(static_cast<std::uint8_t>(c & 0xFF));
+  raw.push_back(static_cast<std::uint8_t>(c >> 8));
+  Bytes enc(raw.size() + 2);
+  enc.resize(proto::cobs_encode(raw.data(), raw.size(), enc.data(), enc.size()));
+  Bytes wire{0};
+  wire.insert(wire.end(), enc.begin(), enc.end());
+  wire.push_back(0);
+  push(wire);
+  app::background();
+  Rx r = take();
+  ASSERT_EQ(r.frames.size(), 1U);
+  expect_error(r.frames[0], Msg::start, 20, proto::ErrorCode::bad_version);
+  EXPECT_EQ(r.frames[0].payload[2], proto::kVersion);
+  EXPECT_FALSE(app::drive().req_start.load()) << "a wrong-version start is not acted on";
+  // wrong CRC: dropped silently, counted
+  Bytes bad = frame(Msg::start, 21);
+  bad[bad.size() - 2] ^= 0x01;  // last COBS data byte (part of the CRC)
+  push(bad);
+  app::background();
+  r = take();
+  EXPECT_TRUE(r.frames.empty());
+  EXPECT_TRUE(r.lines.empty());
+  EXPECT_FALSE(app::drive().req_start.load());
+  isr(3);
+  EXPECT_EQ(state(), DriveState::idle);
+  // truncated start: the frame minus its closing delimiter, then the closing delimiter of a
+  // sender that gave up: CRC/length checks fail, nothing happens
+  Bytes cut = frame(Msg::start, 22);
+  cut.resize(cut.size() - 3);
+  cut.push_back(0);
+  push(cut);
+  app::background();
+  EXPECT_TRUE(take().frames.empty());
+  EXPECT_FALSE(app::drive().req_start.load());
+  EXPECT_EQ(counter(kVer), 1U);
+  EXPECT_EQ(counter(kCrc) + counter(kTrunc) + counter(kCobs), 2U);
+  EXPECT_EQ(counter(kUnknown), 2U);
+  EXPECT_EQ(counter(kLen), 2U);
+  EXPECT_EQ(counter(kRange), 6U);
+  // init() resets the counters with the drive
+  SetUp();
+  EXPECT_EQ(counter(kRange), 0U);
+}
+
+TEST_F(Frames, CountersCountEveryReason) {
+  request(static_cast<Msg>(0x42), 1);
+  request(Msg::set_speed, 2, {1});
+  request(Msg::set_telemetry, 3, u16(1));
+  push({0x00, 0x05, 0x01, 0x00});  // malformed COBS
+  Bytes huge{0x00};
+  huge.insert(huge.end(), 200, 0x41);
+  huge.push_back(0);
+  push(huge);  // oversized
+  app::background();
+  fake_hal::s().rx.push_back('r');
+  fake_hal::s().rx.push_back(0x01);  // a non-text byte: the line is dropped, not executed
+  fake_hal::send("un");
+  app::background();
+  EXPECT_TRUE(take().lines.empty()) << "a line with a binary byte gets no reply";
+  EXPECT_EQ(counter(kUnknown), 1U);
+  EXPECT_EQ(counter(kLen), 1U);
+  EXPECT_EQ(counter(kRange), 1U);
+  EXPECT_EQ(counter(kCobs), 1U);
+  EXPECT_EQ(counter(kOver), 1U);
+  EXPECT_EQ(counter(kBinary), 1U);
+  EXPECT_EQ(counter(kOk), 3U + 7U) << "the three requests, six counters requests before this one, and this one";
+  to_run();
+  expect_error(request(Msg::select_ref, 40, ref(proto::RefProfile::zero, 0)), Msg::select_ref, 40, proto::ErrorCode::bad_state);
+  EXPECT_EQ(counter(kState), 1U);
+}
+
+TEST_F(Frames, AsciiAndFramesInterleavedInOneBurst) {
+  Bytes s;
+  auto text = [&](const std::string& t) { s.insert(s.end(), t.begin(), t.end()); };
+  text("ref constant rad_s 10\n");
+  const Bytes f1 = frame(Msg::get_params, 1);
+  s.insert(s.end(), f1.begin(), f1.end());
+  text("status\n");
+  const Bytes f2 = frame(Msg::get_info, 2);
+  s.insert(s.end(), f2.begin(), f2.end());
+  text("sta");  // a partial line, then a frame: the partial line is discarded
+  const Bytes f3 = frame(Msg::get_status, 3);
+  s.insert(s.end(), f3.begin(), f3.end());
+  text("id\n");
+  push(s);
+  app::background();
+  const Rx r = take();
+  ASSERT_EQ(r.lines.size(), 3U);
+  EXPECT_EQ(r.lines[0], "ok ref constant 10000 mrad/s");
+  EXPECT_EQ(r.lines[1], "ok status idle fault none");
+  EXPECT_EQ(r.lines[2].rfind("ok id hinf-fw", 0), 0U);
+  ASSERT_EQ(r.frames.size(), 3U);
+  expect_ok(r.frames[0], Msg::get_params, 1);
+  ASSERT_EQ(r.frames[0].len, proto::kParamsLen);
+  EXPECT_EQ(proto::get_u32(r.frames[0].payload), 20000U) << "f_pwm_Hz";
+  EXPECT_EQ(r.frames[0].payload[7], 1U) << "constant reference selected by the ASCII line before";
+  EXPECT_EQ(proto::get_i32(r.frames[0].payload + 8), 10000) << "its target in mrad/s";
+  expect_ok(r.frames[1], Msg::get_info, 2);
+  EXPECT_EQ(r.frames[1].payload[0], proto::kVersion);
+  EXPECT_EQ(std::string(reinterpret_cast<const char*>(r.frames[1].payload + 8), 7), "hinf-fw");
+  expect_ok(r.frames[2], Msg::get_status, 3);
+}
+
+TEST_F(Frames, TelemetryAtTheConfiguredRateAndOff) {
+  expect_ok(request(Msg::set_telemetry, 1, u16(100)), Msg::set_telemetry, 1);
+  for (int k = 0; k < 1000; ++k) {
+    isr();
+    app::background();
+  }
+  Rx r = take();
+  ASSERT_EQ(r.frames.size(), 10U);
+  for (std::size_t k = 0; k < r.frames.size(); ++k) {
+    const proto::Frame& f = r.frames[k];
+    ASSERT_EQ(f.type, static_cast<std::uint8_t>(Msg::telemetry));
+    ASSERT_EQ(f.len, proto::kTelemetryLen);
+    EXPECT_EQ(f.seq, k);
+    if (k > 0) {
+      EXPECT_EQ(proto::get_u32(f.payload) - proto::get_u32(r.frames[k - 1].payload), 100U) << "one per 100 periods";
+    }
+    EXPECT_EQ(f.payload[36], static_cast<std::uint8_t>(DriveState::idle));
+    // the fake HAL's bus counts in volts (board file scale); 1 mV: the rounding to mV
+    EXPECT_NEAR(proto::get_i32(f.payload + 32) * 1e-3, fake_hal::s().adc.v_bus_counts * hinf::board::bus_V_per_count, 1e-3);
+    EXPECT_EQ(proto::get_i32(f.payload + 38), proto::kAngleErrUnknown);
+  }
+  // the main loop does not run: the ISR counts overruns instead of overwriting the snapshot
+  isr(500);
+  expect_ok(request(Msg::set_telemetry, 2, u16(0)), Msg::set_telemetry, 2);
+  EXPECT_GE(counter(kOverrun), 3U);
+  take();
+  for (int k = 0; k < 5000; ++k) {
+    isr();
+    app::background();
+  }
+  EXPECT_TRUE(take().frames.empty()) << "telemetry off";
+}
+
+TEST_F(Frames, TelemetryShowsTheRunningDrive) {
+  expect_ok(request(Msg::set_speed, 1, i32(30000)), Msg::set_speed, 1);
+  expect_ok(request(Msg::start, 2), Msg::start, 2);
+  expect_ok(request(Msg::set_telemetry, 3, u16(20)), Msg::set_telemetry, 3);
+  for (int k = 0; k < 10000; ++k) {
+    isr();
+    app::background();
+  }
+  const Rx r = take();
+  ASSERT_GE(r.frames.size(), 400U);
+  const proto::Frame& last = r.frames.back();
+  EXPECT_EQ(last.payload[36], static_cast<std::uint8_t>(DriveState::run));
+  EXPECT_EQ(proto::get_i32(last.payload + 24), 30000) << "reference reached 30 rad/s";
+  // encoder standing still in the fake HAL: the telemetry speed estimate is 0
+  EXPECT_EQ(proto::get_i32(last.payload + 20), 0);
+}
+
+}  // namespace
