@@ -27,11 +27,23 @@ target_link_libraries(hinf_standin_app PRIVATE hinf_hal_contract hinf_board_conf
 set(HINF_SIM_APP hinf_standin_app CACHE STRING "Library that provides hinf::app::{init,isr_adc_eoc,background} for hil")
 set_property(CACHE HINF_SIM_APP PROPERTY STRINGS hinf_standin_app hinf_fw_app)  # hinf_fw_app: the real firmware (firmware/app)
 
+# --tcp/--pty stream bridge (app/stream_bridge.*): uses the firmware's frame codec (hinf_fw_proto).
+add_library(hinf_stream_bridge STATIC app/stream_bridge.cpp)
+target_include_directories(hinf_stream_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/app)
+target_link_libraries(hinf_stream_bridge PUBLIC hinf_sim PRIVATE hinf_fw_proto hinf_host_options)
+
 add_executable(hil app/hil_main.cpp)
-target_link_libraries(hil PRIVATE hinf_sim ${HINF_SIM_APP} hinf_host_options)
+target_link_libraries(hil PRIVATE hinf_sim hinf_stream_bridge ${HINF_SIM_APP} hinf_host_options)
 target_compile_definitions(hil PRIVATE
   HINF_PYTHON_PATH="${HINF_PYTHON}"
   HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# hil_fw: `hil` with the real firmware application (firmware/app, with the framed protocol),
+# whatever HINF_SIM_APP selects; the end-to-end protocol test (tests/proto) runs it.
+if(TARGET hinf_fw_app)
+  add_executable(hil_fw app/hil_main.cpp)
+  target_link_libraries(hil_fw PRIVATE hinf_sim hinf_stream_bridge hinf_fw_app hinf_host_options)
+  target_compile_definitions(hil_fw PRIVATE HINF_PYTHON_PATH="${HINF_PYTHON}" HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
 
 # Benchmark (not a test): the 10 s paper scenario, prints the real-time factor.
 add_executable(hil_bench app/hil_bench.cpp)

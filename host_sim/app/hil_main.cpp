@@ -1,17 +1,19 @@
 // hil: run emulator scenarios against the linked firmware application.
 //   hil run <scenario.toml> --out <dir> [--design NAME] [--angle true|estimated] [--duration S]
-//           [--decimation N] [--no-plot]
+//           [--decimation N] [--no-plot] [--tcp PORT] [--pty] [--realtime F]
 //   hil report [--scenarios DIR] --out <dir> [--design NAME] [--angle true|estimated] [--duration S]
 #include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "hal/hal.h"
 #include "sim/runner.h"
+#include "stream_bridge.h"
 
 namespace {
 
@@ -29,6 +31,10 @@ const char* kUsage =
     "  --duration <s>         emulated time (overrides the scenario)\n"
     "  --decimation <n>       write every n-th PWM period to trace.csv (overrides the scenario)\n"
     "  --no-plot              do not run the plot script\n"
+    "  --tcp <port>           run: expose the firmware's byte stream (console + frames) on\n"
+    "                         127.0.0.1:<port> (0: any free port; the port is printed on stderr)\n"
+    "  --pty                  run: expose it on a pseudo-terminal (the path is printed on stderr)\n"
+    "  --realtime <f>         with --tcp/--pty: emulated s per wall-clock s (default 1; 0 = unpaced)\n"
     "  --help                 this text\n"
     "environment: HINF_PYTHON overrides the Python interpreter used for plots.\n";
 
@@ -66,6 +72,8 @@ int main(int argc, char** argv) {
   opt.progress = true;
   opt.python = python_path();
   opt.plot_script = (fs::path(HINF_SOURCE_DIR) / "host_sim" / "plot" / "plot_run.py").string();
+  hinf::sim::BridgeOptions bridge;
+  bool realtime_given = false;
   std::string scenario, scen_dir = (fs::path(HINF_SOURCE_DIR) / "config" / "scenarios").string();
   for (std::size_t k = 1; k < args.size(); ++k) {
     const std::string& a = args[k];
@@ -91,6 +99,21 @@ int main(int argc, char** argv) {
       const long d = std::strtol(v, &end, 10);
       if (!end || *end || d < 1 || d > 1000000) usage_error("--decimation: expected an integer >= 1, got '" + std::string(v) + "'");
       opt.decimation = static_cast<int>(d);
+    } else if (a == "--tcp" && cmd == "run") {
+      const char* v = value();
+      char* end = nullptr;
+      const long p = std::strtol(v, &end, 10);
+      if (!end || *end || p < 0 || p > 65535) usage_error("--tcp: expected a port number 0..65535, got '" + std::string(v) + "'");
+      bridge.tcp_port = static_cast<int>(p);
+    } else if (a == "--pty" && cmd == "run") {
+      bridge.pty = true;
+    } else if (a == "--realtime" && cmd == "run") {
+      const char* v = value();
+      char* end = nullptr;
+      const double f = std::strtod(v, &end);
+      if (!end || *end || !(f >= 0) || f > 1e6) usage_error("--realtime: expected a factor >= 0 (0 = unpaced), got '" + std::string(v) + "'");
+      bridge.realtime = f;
+      realtime_given = true;
     } else if (a == "--no-plot") {
       opt.plot = false;
     } else if (a == "--scenarios" && cmd == "report") {
@@ -104,12 +127,20 @@ int main(int argc, char** argv) {
     }
   }
   if (opt.out_dir.empty()) usage_error("--out <dir> is required");
+  if (realtime_given && bridge.tcp_port < 0 && !bridge.pty) usage_error("--realtime: only with --tcp or --pty");
   const hinf::sim::AppHooks app{&hinf::app::init, &hinf::app::isr_adc_eoc, &hinf::app::background};
   try {
     if (cmd == "run") {
       if (scenario.empty()) usage_error("run: missing <scenario.toml>");
       const hinf::sim::Scenario sc = hinf::sim::load_scenario(scenario);
+      std::unique_ptr<hinf::sim::StreamBridge> br;
+      if (bridge.tcp_port >= 0 || bridge.pty) {
+        br = hinf::sim::make_stream_bridge(bridge);
+        opt.bridge = br.get();
+        opt.progress = false;  // the progress bar would mix with the stream messages on stderr
+      }
       const hinf::sim::Metrics m = hinf::sim::run_scenario(sc, opt, app);
+      br.reset();  // flushes and closes the clients
       std::fputs(hinf::sim::metrics_json(m).c_str(), stdout);
       std::fprintf(stderr, "hil: wrote %s/{trace.csv,metrics.json%s}\n", opt.out_dir.c_str(), opt.plot ? ",plot.png" : "");
     } else {

@@ -45,10 +45,14 @@ std::string json_str(const std::string& s) {
   return r + "\"";
 }
 
-// Firmware conversation: lines over the HAL byte stream.
+// Firmware conversation: lines over the HAL byte stream. Frames of the framed protocol
+// (0x00 ... 0x00, firmware/proto/proto.h) are skipped here; with a bridge every byte is also
+// copied to `mirror`.
 struct Link {
   std::string partial;
   std::vector<std::string> lines;
+  std::vector<std::uint8_t>* mirror = nullptr;
+  bool in_frame = false, frame_data = false;
   void send(const std::string& s) {
     auto& rx = hal::host::regs().rx;
     for (char c : s) rx.push_back(static_cast<std::uint8_t>(c));
@@ -59,6 +63,17 @@ struct Link {
     while (!tx.empty()) {
       const char c = static_cast<char>(tx.front());
       tx.pop_front();
+      if (mirror) mirror->push_back(static_cast<std::uint8_t>(c));
+      if (c == '\0' || in_frame) {  // a frame: not a console line
+        if (c != '\0') {
+          frame_data = true;
+        } else if (!in_frame) {
+          in_frame = true, frame_data = false, partial.clear();
+        } else if (frame_data) {
+          in_frame = false;
+        }
+        continue;
+      }
       if (c == '\n') {
         lines.push_back(partial);
         partial.clear();
@@ -181,12 +196,17 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
   };
   // ISR wrapper: record the true angle at the ISR instant next to the firmware's estimate
   std::uint32_t theta_isr_q32 = 0;
+  std::uint64_t isr_calls = 0;
   emu.isr = [&]() {
     app.isr();
     theta_isr_q32 = emu.theta_isr_q32();
+    ++isr_calls;
   };
 
   Link link;
+  std::vector<std::uint8_t> bridge_tx;
+  bool setup_done = false;  // with a bridge, later `err` lines answer its client
+  if (opt.bridge) link.mirror = &bridge_tx;
   {
     std::ostringstream m;
     m << std::setprecision(12) << "motor " << mo.R_ohm << " " << mo.L_H << " " << mo.phi_Wb << " " << mo.pole_pairs << " "
@@ -218,6 +238,7 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
       if (l.rfind("err", 0) == 0) {
         // the motor line is informational: a firmware with the motor compiled in may refuse it
         if (l.rfind("err motor", 0) == 0 || l.rfind("err unknown", 0) == 0) continue;
+        if (opt.bridge && setup_done) continue;
         throw SimError("the firmware application refused a command: " + l);
       }
     }
@@ -225,6 +246,7 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
   };
   app.background();
   check_replies(0);
+  setup_done = true;
 
   std::ofstream csv;
   if (!opt.out_dir.empty()) {
@@ -252,6 +274,10 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
     app.background();
     const double t = emu.t_s();
     if (!hal::host::regs().tx.empty()) check_replies(t);
+    if (opt.bridge) {
+      opt.bridge->period(t, isr_calls, theta_isr_q32, bridge_tx);
+      bridge_tx.clear();
+    }
     if (emu.break_event() && !broke) {
       broke = true;
       mt.faults.push_back({emu.break_time_s(), "break: hardware overcurrent trip, all switches off"});

@@ -1,6 +1,7 @@
 // Scenario runner: scenario -> emulator + firmware application, trace CSV, metrics JSON, plots.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -16,6 +17,17 @@ struct AppHooks {
   void (*background)();
 };
 
+// Optional byte-stream bridge (`hil run --tcp/--pty`): called after every PWM period with the
+// emulated time, the number of ISR calls so far, the true electrical angle at the last ISR
+// instant, and every byte the firmware wrote in that period (console text and frames, as
+// written; the runner still reads the console lines itself). The bridge may push bytes into
+// hal::host::regs().rx: the firmware reads them at its next background(). With a bridge, an
+// `err` line after the setup commands answers the bridge's client and does not stop the run.
+struct StreamBridge {
+  virtual ~StreamBridge() = default;
+  virtual void period(double t_s, std::uint64_t isr_calls, std::uint32_t theta_isr_q32, std::vector<std::uint8_t>& tx) = 0;
+};
+
 struct RunOptions {
   std::string out_dir;      // empty: no files written
   std::string design;       // overrides scenario.design when not empty
@@ -26,6 +38,7 @@ struct RunOptions {
   bool plot = true;
   std::string python;       // interpreter for the plot script
   std::string plot_script;  // host_sim/plot/plot_run.py
+  StreamBridge* bridge = nullptr;  // hil --tcp/--pty (not owned)
 };
 
 struct Fault {

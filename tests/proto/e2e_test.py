@@ -1,0 +1,134 @@
+"""End to end: tools/hinfctl.py drives the emulator (`hil_fw run --tcp 0`) through the framed protocol.
+
+usage: e2e_test.py --hil <hil_fw> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir>
+
+hil_fw runs the Fig. 4 scenario (PI law, encoder angle, load (32)) paced at real time and exposes
+its byte stream on a free loopback port (port 0: the kernel picks it, hil prints it). The
+scenario's setup commands start the drive at t = 0 (ASCII). Then, through hinfctl only:
+stop, wait for idle, speed 300 rpm (the next start's target), start, wait for run, record
+telemetry to CSV for 1.6 s while a second hinfctl process changes the speed to 600 rpm.
+Asserts: the CSV shows the reference at 300 rpm, then the change to 600 rpm with the measured
+speed following; the drive reports no fault; the emulator filled in the angle error; a second
+`start` while starting is refused with the bad_state code (exit 1).
+Every wait is bounded.
+"""
+import argparse
+import csv
+import os
+import re
+import subprocess
+import sys
+import threading
+import time
+
+
+def fail(msg):
+    print("FAIL: " + msg)
+    sys.exit(1)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--hil", required=True)
+    ap.add_argument("--hinfctl", required=True)
+    ap.add_argument("--src", required=True)
+    ap.add_argument("--out", required=True)
+    a = ap.parse_args()
+    os.makedirs(a.out, exist_ok=True)
+    scen = os.path.join(a.src, "config", "scenarios", "fig4_hinf_nominal.toml")
+    # 30 s of emulated time at real time: far more than the test needs; it is stopped at the end
+    hil = subprocess.Popen([a.hil, "run", scen, "--design", "pi", "--angle", "true", "--duration", "30", "--tcp", "0",
+                            "--realtime", "1", "--no-plot", "--out", os.path.join(a.out, "run")],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    port = []
+    err_lines = []
+
+    def read_stderr():
+        for line in hil.stderr:
+            err_lines.append(line)
+            m = re.search(r"stream on (tcp:127\.0\.0\.1:\d+)", line)
+            if m:
+                port.append(m.group(1))
+
+    threading.Thread(target=read_stderr, daemon=True).start()
+    try:
+        t0 = time.monotonic()
+        while not port:
+            if hil.poll() is not None or time.monotonic() - t0 > 20:
+                fail("hil did not open its port: %s" % "".join(err_lines))
+            time.sleep(0.01)
+        ctl = [sys.executable, a.hinfctl, "--port", port[0], "--timeout", "3"]
+
+        def run(*args, expect=0, timeout=20):
+            r = subprocess.run(ctl + list(args), capture_output=True, text=True, timeout=timeout)
+            if r.returncode != expect:
+                fail("hinfctl %s: exit %d (expected %d): %s %s" % (" ".join(args), r.returncode, expect, r.stdout, r.stderr))
+            return r.stdout + r.stderr
+
+        run("wait", "run", "--within", "10")  # the scenario's own `run` (ASCII, at t = 0)
+        run("stop")
+        run("wait", "idle", "--within", "5")
+        run("speed", "300")
+        run("start")
+        out = run("start", expect=1)  # already starting: refused with a code, nothing done
+        if "bad_state" not in out:
+            fail("second start: expected a bad_state error reply, got: " + out)
+        run("wait", "run", "--within", "5")
+        time.sleep(0.3)  # the 300 rpm ramp (jerk-limited, 1000 rad/s^2) ends well within 0.3 s
+        csv_path = os.path.join(a.out, "telemetry.csv")
+        rec = subprocess.Popen(ctl + ["telemetry", "--rate", "200", "--duration", "1.6", "--csv", csv_path],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(0.6)
+        run("speed", "600")
+        o, e = rec.communicate(timeout=20)
+        if rec.returncode != 0:
+            fail("telemetry recording: exit %d: %s %s" % (rec.returncode, o, e))
+        status = run("status")
+        counters = run("counters")
+    finally:
+        hil.terminate()
+        try:
+            hil.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            hil.kill()
+
+    with open(csv_path) as f:
+        rows = list(csv.DictReader(f))
+    # 1.6 s at 200 frames/s = 320 frames; allow for the start-up of the recorder (>= 250)
+    if len(rows) < 250:
+        fail("only %d telemetry rows in %s" % (len(rows), csv_path))
+    ref = [float(r["omega_ref_rpm"]) for r in rows]
+    spd = [float(r["omega_hat_rpm"]) for r in rows]
+    if any(r["state"] != "run" for r in rows) or any(r["fault"] != "0" for r in rows):
+        fail("drive not running without fault throughout the recording")
+    # before the change: the reference is 300 rpm (to the mrad/s of the frame, 0.01 rpm)
+    if abs(ref[0] - 300) > 0.01:
+        fail("first reference %.3f rpm, expected 300" % ref[0])
+    # after: 600 rpm reached (the move takes 300 rpm / (1000 rad/s^2) ~ 31 ms + jerk phases)
+    if abs(ref[-1] - 600) > 0.01:
+        fail("last reference %.3f rpm, expected 600" % ref[-1])
+    k_change = next(k for k, v in enumerate(ref) if v > 300.5)
+    if not 0.3 < k_change / 200.0 < 1.4:
+        fail("the reference changed %.2f s into the recording; the command came at about 0.6 s" % (k_change / 200.0))
+    # the measured speed follows (the PI law against the load (32): ~25 rpm tracking error)
+    tail = spd[-40:]
+    if not all(abs(v - 600) < 60 for v in tail):
+        fail("speed does not follow 600 rpm at the end: %s" % tail[-5:])
+    head = spd[:k_change]
+    if not all(abs(v - 300) < 60 for v in head):
+        fail("speed not near 300 rpm before the change")
+    # the emulator's bridge fills in the true angle error (encoder angle: ~0)
+    ae = [r["angle_err_rad"] for r in rows]
+    if any(v == "" for v in ae) or max(abs(float(v)) for v in ae) > 5e-3:
+        fail("angle error column missing or above 5 mrad with the encoder angle")
+    if "state run" not in status:
+        fail("status after the test: " + status)
+    m = re.search(r"frames_ok\s+(\d+)", counters)
+    if not m or int(m.group(1)) < 10:
+        fail("counters: " + counters)
+    print("ok: %d telemetry rows; reference 300 -> 600 rpm at %.2f s; speed at the end %.1f rpm; %s"
+          % (len(rows), k_change / 200.0, tail[-1], status.strip()))
+
+
+if __name__ == "__main__":
+    main()

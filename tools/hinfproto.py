@@ -1,0 +1,260 @@
+"""Python mirror of the firmware's framed protocol (firmware/proto/proto.h, messages.h).
+
+Standard library only. Specification: firmware/proto/README.md. tests/proto/test_hinfproto.py
+checks that this module and the C++ codec produce and accept the same bytes.
+
+Frame on the wire: 0x00 COBS(version type seq len payload crc16le) 0x00, CRC-16/CCITT-FALSE over
+header and payload. Text (the ASCII console) and frames share the stream: a 0x00 starts a frame,
+the next 0x00 ends it; bytes outside frames are console text.
+"""
+
+import struct
+
+VERSION = 1
+HEADER_BYTES = 4
+CRC_BYTES = 2
+MAX_PAYLOAD = 64
+MAX_FRAME_BYTES = HEADER_BYTES + MAX_PAYLOAD + CRC_BYTES
+MAX_ENCODED_BYTES = MAX_FRAME_BYTES + MAX_FRAME_BYTES // 254 + 1
+
+# message types (messages.h: Msg)
+GET_INFO = 0x01
+START = 0x10
+STOP = 0x11
+CLEAR_FAULTS = 0x12
+SET_SPEED = 0x13
+SELECT_REF = 0x14
+GET_STATUS = 0x15
+GET_PARAMS = 0x16
+SET_TELEMETRY = 0x17
+GET_COUNTERS = 0x18
+TELEMETRY = 0xC0
+ERROR = 0xFF
+RESPONSE_BIT = 0x80
+
+REF_ZERO, REF_PAPER31_RPM, REF_PAPER31_RAD_S, REF_CONSTANT = 0, 1, 2, 3
+
+ERROR_TEXT = {
+    1: "bad_version (frame version is not 1)",
+    2: "unknown_type (no such request)",
+    3: "bad_length (payload length wrong for the type)",
+    4: "out_of_range (a value outside its documented range)",
+    5: "bad_state (not allowed in the drive's state)",
+    6: "plan_failed (the jerk-limited move cannot be planned: limits or range)",
+}
+# decoder rejection reasons (proto.h: Reject), same indices
+REJECT_COBS, REJECT_TRUNCATED, REJECT_OVERSIZED, REJECT_CRC, REJECT_VERSION = range(5)
+REJECT_TEXT = ["malformed COBS", "truncated", "oversized", "CRC mismatch", "wrong protocol version"]
+
+STATE_TEXT = ["idle", "offset_cal", "align", "run", "stop", "fault"]
+FAULT_TEXT = ["none", "overcurrent (software)", "bus overvoltage", "bus undervoltage",
+              "current offset out of range", "break input (hardware trip)", "gates refused"]
+
+MAX_SPEED_MRAD_S = 32767000
+MIN_TELEMETRY_DECIMATION = 20
+ANGLE_ERR_UNKNOWN = -2**31
+
+COUNTER_NAMES = ["frames_ok", "rej_cobs", "rej_truncated", "rej_oversized", "rej_crc", "rej_version",
+                 "unknown_type", "bad_length", "out_of_range", "bad_state", "plan_failed",
+                 "binary_lines", "tx_short", "telemetry_overruns"]
+TELEMETRY_FIELDS = ["period", "i_d_uA", "i_q_uA", "v_d_mV", "v_q_mV", "omega_hat_mrad_s",
+                    "omega_ref_mrad_s", "theta_hat_q32", "v_bus_mV", "state", "fault",
+                    "angle_err_urad"]
+_TELEMETRY = struct.Struct("<IiiiiiiIiBBi")
+_STATUS = struct.Struct("<BBBBIiiHBBIi")
+_PARAMS = struct.Struct("<IBBBBiiiiiIIIHH")
+_INFO = struct.Struct("<BBHI16s")
+assert _TELEMETRY.size == 42 and _STATUS.size == 28 and _PARAMS.size == 44 and _INFO.size == 24
+
+
+def _crc_table():
+    t = []
+    for i in range(16):
+        c = i << 12
+        for _ in range(4):
+            c = ((c << 1) ^ 0x1021) if c & 0x8000 else (c << 1)
+        t.append(c & 0xFFFF)
+    return t
+
+
+_CRC_T = _crc_table()
+
+
+def crc16_ccitt_false(data, crc=0xFFFF):
+    """CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, no reflection, xorout 0); check 0x29B1."""
+    for b in data:
+        crc = ((crc << 4) & 0xFFFF) ^ _CRC_T[((crc >> 12) ^ (b >> 4)) & 0xF]
+        crc = ((crc << 4) & 0xFFFF) ^ _CRC_T[((crc >> 12) ^ b) & 0xF]
+    return crc
+
+
+def cobs_encode(data):
+    out = bytearray([0])
+    code_pos, code = 0, 1
+    for b in data:
+        if b == 0:
+            out[code_pos] = code
+            code_pos, code = len(out), 1
+            out.append(0)
+        else:
+            out.append(b)
+            code += 1
+            if code == 0xFF:
+                out[code_pos] = 0xFF
+                code_pos, code = len(out), 1
+                out.append(0)
+    out[code_pos] = code
+    return bytes(out)
+
+
+def cobs_decode(data):
+    """Returns the decoded bytes, or None if malformed (same rules as the firmware)."""
+    out = bytearray()
+    i, n = 0, len(data)
+    while i < n:
+        code = data[i]
+        i += 1
+        if code == 0:
+            return None
+        run = code - 1
+        if run > n - i:
+            return None
+        chunk = data[i:i + run]
+        if 0 in chunk:
+            return None
+        out += chunk
+        i += run
+        if code != 0xFF and i < n:
+            out.append(0)
+    return bytes(out)
+
+
+def encode_frame(msg_type, seq, payload=b"", version=VERSION):
+    if len(payload) > MAX_PAYLOAD:
+        raise ValueError("payload of %d bytes exceeds the maximum %d" % (len(payload), MAX_PAYLOAD))
+    raw = bytes([version & 0xFF, msg_type & 0xFF, seq & 0xFF, len(payload)]) + bytes(payload)
+    raw += struct.pack("<H", crc16_ccitt_false(raw))
+    return b"\x00" + cobs_encode(raw) + b"\x00"
+
+
+class Frame:
+    __slots__ = ("version", "type", "seq", "payload")
+
+    def __init__(self, version, msg_type, seq, payload):
+        self.version, self.type, self.seq, self.payload = version, msg_type, seq, payload
+
+    def __repr__(self):
+        return "Frame(type=0x%02x, seq=%d, payload=%s)" % (self.type, self.seq, self.payload.hex())
+
+
+class Decoder:
+    """Streaming decoder and text/frame demultiplexer (the firmware's FrameDecoder rules).
+
+    feed(bytes) returns a list of events: ("text", byte), ("start",), ("frame", Frame),
+    ("reject", reason, Frame or None). counters: frames_ok and rejected[reason].
+    """
+
+    def __init__(self):
+        self.in_frame = False
+        self.buf = bytearray()
+        self.overflow = False
+        self.frames_ok = 0
+        self.rejected = [0] * len(REJECT_TEXT)
+
+    def _reject(self, reason, frame=None):
+        self.rejected[reason] += 1
+        return ("reject", reason, frame)
+
+    def _finish(self):
+        enc, self.buf = bytes(self.buf), bytearray()
+        if self.overflow:
+            return self._reject(REJECT_OVERSIZED)
+        raw = cobs_decode(enc)
+        if raw is None:
+            return self._reject(REJECT_COBS)
+        if len(raw) < HEADER_BYTES + CRC_BYTES:
+            return self._reject(REJECT_TRUNCATED)
+        n = raw[3]
+        if n > MAX_PAYLOAD:
+            return self._reject(REJECT_OVERSIZED)
+        expect = HEADER_BYTES + n + CRC_BYTES
+        if len(raw) < expect:
+            return self._reject(REJECT_TRUNCATED)
+        if len(raw) > expect:
+            return self._reject(REJECT_OVERSIZED)
+        if crc16_ccitt_false(raw[:HEADER_BYTES + n]) != struct.unpack_from("<H", raw, HEADER_BYTES + n)[0]:
+            return self._reject(REJECT_CRC)
+        f = Frame(raw[0], raw[1], raw[2], raw[HEADER_BYTES:HEADER_BYTES + n])
+        if f.version != VERSION:
+            return self._reject(REJECT_VERSION, f)
+        self.frames_ok += 1
+        return ("frame", f)
+
+    def feed(self, data):
+        ev = []
+        for b in data:
+            if not self.in_frame:
+                if b != 0:
+                    ev.append(("text", b))
+                else:
+                    self.in_frame, self.overflow = True, False
+                    self.buf = bytearray()
+                    ev.append(("start",))
+            elif b != 0:
+                if len(self.buf) < MAX_ENCODED_BYTES:
+                    self.buf.append(b)
+                else:
+                    self.overflow = True
+            elif self.buf or self.overflow:
+                self.in_frame = False
+                ev.append(self._finish())
+        return ev
+
+
+# ---- payloads ----
+
+def pack_i32(v):
+    return struct.pack("<i", v)
+
+
+def pack_select_ref(profile, arg):
+    return struct.pack("<Bi", profile, arg)
+
+
+def pack_set_telemetry(decimation):
+    return struct.pack("<H", decimation)
+
+
+def unpack_telemetry(p):
+    return dict(zip(TELEMETRY_FIELDS, _TELEMETRY.unpack(p)))
+
+
+def pack_telemetry(d):
+    return _TELEMETRY.pack(*[d[k] for k in TELEMETRY_FIELDS])
+
+
+def unpack_status(p):
+    k = ["state", "fault", "design", "ref_active", "n_periods", "omega_ref_mrad_s", "omega_hat_mrad_s",
+         "telemetry_decimation", "speed_cmd_pending", "constant_ref", "telemetry_sent", "constant_target_mrad_s"]
+    return dict(zip(k, _STATUS.unpack(p)))
+
+
+def unpack_params(p):
+    k = ["f_pwm_Hz", "pole_pairs", "design", "ref_start_slot", "constant_ref", "constant_target_mrad_s",
+         "scale_rpm_Q24", "scale_rad_s_Q24", "a_max_Q12_radps2", "j_max_Q8_radps3", "R_uohm", "L_nH", "phi_uWb",
+         "telemetry_decimation", "min_telemetry_decimation"]
+    return dict(zip(k, _PARAMS.unpack(p)))
+
+
+def unpack_info(p):
+    v, pp, mind, f, name = _INFO.unpack(p)
+    return {"version": v, "pole_pairs": pp, "min_telemetry_decimation": mind, "f_pwm_Hz": f,
+            "name": name.rstrip(b"\x00").decode("ascii", "replace")}
+
+
+def unpack_counters(p):
+    return dict(zip(COUNTER_NAMES, struct.unpack("<%dI" % (len(p) // 4), p)))
+
+
+def unpack_error(p):
+    return {"request": p[0], "code": p[1], "detail": p[2], "text": ERROR_TEXT.get(p[1], "unknown error %d" % p[1])}
