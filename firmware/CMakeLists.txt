@@ -81,7 +81,17 @@ endforeach()
 option(HINF_GAIN_TABLES "Generate the gain tables with tools/hinf_gains and build hinf_fw_tables" ON)
 if(HINF_GAIN_TABLES)
   set(HINF_TABLES_DIR ${CMAKE_BINARY_DIR}/generated/tables)
-  if(HINF_TARGET STREQUAL "host")
+  # HINF_GAIN_TOOL: an already built hinf_gains (the fuzz preset uses the host build's, so the
+  # clang/sanitizer tree does not compile the Eigen tool again). Empty: build the tool here.
+  set(HINF_GAIN_TOOL "" CACHE FILEPATH "Prebuilt hinf_gains executable for the gain tables (empty: build it)")
+  if(HINF_GAIN_TOOL)
+    if(NOT EXISTS ${HINF_GAIN_TOOL})
+      message(FATAL_ERROR "HINF_GAIN_TOOL=${HINF_GAIN_TOOL} does not exist (the fuzz preset needs the host build's "
+                          "tool first: cmake --preset host && cmake --build --preset host --target hinf_gains)")
+    endif()
+    set(_hg_tool ${HINF_GAIN_TOOL})
+    set(_hg_deps ${HINF_GAIN_TOOL})
+  elseif(HINF_TARGET STREQUAL "host")
     set(_hg_tool $<TARGET_FILE:hinf_gains>)
     set(_hg_deps hinf_gains)
   else()

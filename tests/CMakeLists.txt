@@ -11,6 +11,11 @@ foreach(suite unit gains sim golden proto)
     add_subdirectory(${suite})
   endif()
 endforeach()
+# libFuzzer targets (label fuzz): only in the fuzz preset (clang), see tests/fuzz/CMakeLists.txt.
+option(HINF_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset sets it)" OFF)
+if(HINF_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 # Host half of the Cortex-M4 ISR replay (recorder + up-to-date check of tests/target/replay/).
 if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/target/replay_host/CMakeLists.txt)
   add_subdirectory(target/replay_host)
