@@ -24,4 +24,8 @@ if(TARGET hil_fw)
     COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --hil $<TARGET_FILE:hil_fw>
             --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
   set_tests_properties(sim.hinfctl_end_to_end PROPERTIES LABELS sim TIMEOUT 120)
+  add_test(NAME sim.hinfctl_pty
+    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --pty --hil $<TARGET_FILE:hil_fw>
+            --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
+  set_tests_properties(sim.hinfctl_pty PROPERTIES LABELS sim TIMEOUT 120)
 endif()

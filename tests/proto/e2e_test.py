@@ -1,6 +1,10 @@
 """End to end: tools/hinfctl.py drives the emulator (`hil_fw run --tcp 0`) through the framed protocol.
 
-usage: e2e_test.py --hil <hil_fw> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir>
+usage: e2e_test.py --hil <hil_fw> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir> [--pty]
+
+--pty: the short variant over a pseudo-terminal (hinfctl's serial-port path: termios, os.read):
+info, status and 0.5 s of telemetry; asserts the replies and at least 20 telemetry rows.
+Default (TCP):
 
 hil_fw runs the Fig. 4 scenario (PI law, encoder angle, load (32)) paced at real time and exposes
 its byte stream on a free loopback port (port 0: the kernel picks it, hil prints it). The
@@ -33,7 +37,10 @@ def main():
     ap.add_argument("--hinfctl", required=True)
     ap.add_argument("--src", required=True)
     ap.add_argument("--out", required=True)
+    ap.add_argument("--pty", action="store_true")
     a = ap.parse_args()
+    if a.pty:
+        return pty_test(a)
     os.makedirs(a.out, exist_ok=True)
     scen = os.path.join(a.src, "config", "scenarios", "fig4_hinf_nominal.toml")
     # 30 s of emulated time at real time: far more than the test needs; it is stopped at the end
@@ -128,6 +135,43 @@ def main():
         fail("counters: " + counters)
     print("ok: %d telemetry rows; reference 300 -> 600 rpm at %.2f s; speed at the end %.1f rpm; %s"
           % (len(rows), k_change / 200.0, tail[-1], status.strip()))
+
+
+def pty_test(a):
+    os.makedirs(a.out, exist_ok=True)
+    scen = os.path.join(a.src, "config", "scenarios", "fig4_hinf_nominal.toml")
+    hil = subprocess.Popen([a.hil, "run", scen, "--design", "pi", "--angle", "true", "--duration", "30", "--pty",
+                            "--no-plot", "--out", os.path.join(a.out, "run_pty")],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        line = hil.stderr.readline()
+        m = re.search(r"stream on pty:(\S+)", line)
+        if not m:
+            fail("hil --pty did not print its pty: " + line)
+        ctl = [sys.executable, a.hinfctl, "--port", m.group(1), "--baud", "460800", "--timeout", "3"]
+        info = subprocess.run(ctl + ["info"], capture_output=True, text=True, timeout=20)
+        if info.returncode != 0 or "protocol 1" not in info.stdout or "f_pwm 20000 Hz" not in info.stdout:
+            fail("info over the pty: %s %s" % (info.stdout, info.stderr))
+        st = subprocess.run(ctl + ["wait", "run", "--within", "10"], capture_output=True, text=True, timeout=20)
+        if st.returncode != 0:
+            fail("wait run over the pty: %s %s" % (st.stdout, st.stderr))
+        csv_path = os.path.join(a.out, "telemetry_pty.csv")
+        t = subprocess.run(ctl + ["telemetry", "--rate", "100", "--duration", "0.5", "--csv", csv_path], capture_output=True,
+                           text=True, timeout=20)
+        if t.returncode != 0:
+            fail("telemetry over the pty: %s %s" % (t.stdout, t.stderr))
+    finally:
+        hil.terminate()
+        try:
+            hil.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            hil.kill()
+    with open(csv_path) as f:
+        rows = list(csv.DictReader(f))
+    # 0.5 s at 100 frames/s = 50 rows; >= 20 leaves room for a slow start of the reader
+    if len(rows) < 20 or any(r["state"] != "run" for r in rows):
+        fail("pty telemetry: %d rows" % len(rows))
+    print("ok (pty): info, wait run, %d telemetry rows" % len(rows))
 
 
 if __name__ == "__main__":
