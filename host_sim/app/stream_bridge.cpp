@@ -195,21 +195,22 @@ class Bridge final : public StreamBridge {
   }
 
   void poll_once(double wait_s) {
+    // fds[0] = the listener (if any), then one entry per client, in order (closed ones have none)
     std::vector<pollfd> fds;
+    std::vector<std::size_t> client_of;  // fds index -> clients_ index
     if (listen_fd_ >= 0) fds.push_back({listen_fd_, POLLIN, 0});
-    for (Client& c : clients_) {
-      if (c.fd >= 0) fds.push_back({c.fd, static_cast<short>(POLLIN | (c.out.empty() ? 0 : POLLOUT)), 0});
+    for (std::size_t i = 0; i < clients_.size(); ++i) {
+      const Client& c = clients_[i];
+      if (c.fd < 0) continue;
+      fds.push_back({c.fd, static_cast<short>(POLLIN | (c.out.empty() ? 0 : POLLOUT)), 0});
+      client_of.push_back(i);
     }
     timespec ts{static_cast<time_t>(wait_s), static_cast<long>((wait_s - std::floor(wait_s)) * 1e9)};
     if (ppoll(fds.data(), fds.size(), &ts, nullptr) <= 0) return;
-    std::size_t k = 0;
-    if (listen_fd_ >= 0) {
-      if (fds[k].revents & POLLIN) accept_client();
-      ++k;
-    }
-    for (Client& c : clients_) {
-      if (c.fd < 0) continue;
-      const short re = fds[k++].revents;
+    const std::size_t first = listen_fd_ >= 0 ? 1U : 0U;
+    for (std::size_t j = 0; j < client_of.size(); ++j) {
+      Client& c = clients_[client_of[j]];
+      const short re = fds[first + j].revents;
       if (re & POLLIN) read_client(c);
       if (c.fd >= 0 && !c.out.empty() && (re & POLLOUT)) write_client(c);
       if (c.fd >= 0 && !c.is_pty && (re & (POLLHUP | POLLERR))) {
@@ -218,6 +219,8 @@ class Bridge final : public StreamBridge {
       }
     }
     clients_.erase(std::remove_if(clients_.begin(), clients_.end(), [](const Client& c) { return c.fd < 0; }), clients_.end());
+    // a new client last: it has no entry in this round's fds
+    if (listen_fd_ >= 0 && (fds[0].revents & POLLIN)) accept_client();
   }
 
   void accept_client() {
