@@ -322,7 +322,7 @@ void isr_adc_eoc() {
   std::atomic_signal_fence(std::memory_order_release);
   d.n_published.store(d.n, std::memory_order_relaxed);
   publish(d, pr);
-  telemetry_isr(d, pr.i_d, pr.i_q, pr.v_d, pr.v_q, pr.w_ref, pr.theta, vb);  // framed telemetry snapshot (frames.h)
+  telemetry_isr(d, d.frames, pr.i_d, pr.i_q, pr.v_d, pr.v_q, pr.w_ref, pr.theta, vb);  // framed telemetry (frames.h)
 }
 
 }  // namespace hinf::app

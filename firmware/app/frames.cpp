@@ -116,6 +116,15 @@ void send_status(std::uint8_t seq) {
   send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::get_status) | proto::kResponseBit), seq, p, sizeof p);
 }
 
+// The reply goes out with the next snapshot (frames_background), normally one period later; if
+// kMaxPendingStatus replies already wait, this one is answered at once from the latest snapshot.
+void queue_status(std::uint8_t seq) {
+  FramesState& s = fs();
+  if (s.status_pending >= kMaxPendingStatus) return send_status(seq);
+  s.status_seq[s.status_pending++] = seq;
+  s.snap_request.store(true, std::memory_order_release);
+}
+
 void send_params(std::uint8_t seq) {
   const Drive& d = drive();
   std::uint8_t p[proto::kParamsLen] = {};
@@ -196,7 +205,7 @@ void handle(const proto::Frame& f) {
       }
       return out_of_range(f);  // unknown profile
     }
-    case Msg::get_status: return send_status(f.seq);
+    case Msg::get_status: return queue_status(f.seq);
     case Msg::get_params: return send_params(f.seq);
     case Msg::set_telemetry: {
       const std::uint16_t dec = proto::get_u16(f.payload);
@@ -241,7 +250,9 @@ void frames_background() {
   if (!s.snap_ready.load(std::memory_order_acquire)) return;
   s.latest = s.snap;
   s.snap_ready.store(false, std::memory_order_release);
-  if (s.decimation.load(std::memory_order_relaxed) == 0U) return;
+  for (std::uint8_t k = 0U; k < s.status_pending && k < kMaxPendingStatus; ++k) send_status(s.status_seq[k]);
+  s.status_pending = 0U;
+  if (!s.latest.for_telemetry || s.decimation.load(std::memory_order_relaxed) == 0U) return;
   const TelemetrySnapshot& t = s.latest;
   std::uint8_t p[proto::kTelemetryLen] = {};
   proto::put_u32(p + 0, t.period);
@@ -261,20 +272,15 @@ void frames_background() {
   proto::count_sat(s.telemetry_sent);
 }
 
-// CALLED IN INTERRUPT CONTEXT. A decrement and compare per period; stores only when due.
-void telemetry_isr(Drive& d, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu, fx::q31 v_q_pu, std::int32_t w_ref_Q16,
-                   fx::angle_q32 theta_q32, std::uint16_t v_bus_counts) {
-  FramesState& s = d.frames;
-  ++s.isr_periods;  // wraps modulo 2^32 (documented)
-  const std::uint16_t dec0 = s.decimation.load(std::memory_order_relaxed);
-  const std::uint16_t dec = dec0 != 0U ? dec0 : kStatusDecimation;
-  if (s.countdown == 0U || s.countdown > dec) s.countdown = dec;
-  if (--s.countdown != 0U) return;
-  s.countdown = dec;
-  if (s.snap_ready.load(std::memory_order_relaxed)) {
-    proto::count_sat(s.overruns);
-    return;
+// CALLED IN INTERRUPT CONTEXT (from telemetry_isr, only when due). Stores only.
+void telemetry_latch(Drive& d, FramesState& s, bool for_telemetry, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu,
+                     fx::q31 v_q_pu, std::int32_t w_ref_Q16, fx::angle_q32 theta_q32, std::uint16_t v_bus_counts) {
+  if (for_telemetry) s.countdown = s.decimation.load(std::memory_order_relaxed);
+  if (s.snap_ready.load(std::memory_order_relaxed)) {  // the main loop has not taken the last one
+    if (for_telemetry) proto::count_sat(s.overruns);
+    return;  // (a status request stays pending: served by the next latch)
   }
+  s.snap_request.store(false, std::memory_order_relaxed);
   TelemetrySnapshot& t = s.snap;
   t.period = s.isr_periods;
   t.i_d_pu = i_d_pu;
@@ -287,6 +293,7 @@ void telemetry_isr(Drive& d, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu, fx:
   t.v_bus_counts = v_bus_counts;
   t.state = static_cast<std::uint8_t>(d.state);
   t.fault = d.fault.load(std::memory_order_relaxed);
+  t.for_telemetry = for_telemetry;
   s.snap_ready.store(true, std::memory_order_release);
 }
 

@@ -9,11 +9,14 @@
 // snapshot passes by the `snap_ready` flag (single core, the ISR preempts the main loop):
 //   ISR:       if !snap_ready: write snap, then snap_ready = true (release); else count an overrun
 //   main loop: if snap_ready (acquire): copy snap, then snap_ready = false (release)
-// so neither side ever reads a half-written snapshot. With telemetry off the ISR still latches
-// every kStatusDecimation periods (status replies use the latest snapshot).
+// so neither side ever reads a half-written snapshot. A status request asks the ISR for one
+// snapshot (snap_request); its reply goes out when that snapshot is taken (normally the next
+// period), so the ISR does no work for telemetry while telemetry is off: about 8 instructions
+// per period (counter, two loads, compare), the latch (out of line) only when due.
 #pragma once
 
 #include <atomic>
+#include <cstddef>
 #include <cstdint>
 
 #include "fixed/angle.h"
@@ -32,6 +35,7 @@ struct TelemetrySnapshot {
   fx::angle_q32 theta_q32 = 0U;
   std::uint16_t v_bus_counts = 0U;
   std::uint8_t state = 0U, fault = 0U;
+  bool for_telemetry = false;  // latched by the telemetry countdown (else by a status request)
 };
 
 // Counters of the framed front end (saturating; see also the decoder's RxCounters).
@@ -41,7 +45,7 @@ struct FrameCounters {
   std::uint32_t tx_short = 0U;      // frames the stream accepted only in part (the receiver drops them)
 };
 
-inline constexpr std::uint16_t kStatusDecimation = 2000U;  // 0.1 s at 20 kHz
+inline constexpr std::size_t kMaxPendingStatus = 4U;
 
 // State of the framed front end; a member of Drive, so init() resets it with the drive.
 struct FramesState {
@@ -53,10 +57,13 @@ struct FramesState {
   std::uint32_t isr_periods = 0U;              // ISR-owned
   std::uint32_t overruns = 0U;                 // ISR-owned: due, but the main loop had not taken the last one
   std::atomic<bool> snap_ready{false};
+  std::atomic<bool> snap_request{false};       // main loop sets (status request), the ISR clears when it latches
   TelemetrySnapshot snap;    // ISR writes while !snap_ready; main loop reads while snap_ready
   TelemetrySnapshot latest;  // main loop: last snapshot taken (status replies)
   std::uint8_t telemetry_seq = 0U;
   std::uint32_t telemetry_sent = 0U;
+  std::uint8_t status_seq[kMaxPendingStatus] = {};  // status requests waiting for the snapshot
+  std::uint8_t status_pending = 0U;
 };
 
 // What the console does with a received byte (frames_feed decides; proto.h has the rule).
@@ -72,9 +79,26 @@ void frames_count_binary_line();
 // MAIN LOOP: sends the telemetry frame when a snapshot is ready and telemetry is on.
 void frames_background();
 
-// CALLED IN INTERRUPT CONTEXT, once per PWM period after the law: latches the snapshot when due.
-// Formats: currents/voltages Q1.31 pu, speeds Q15.16 rad/s, angle binary (angle_q32).
-void telemetry_isr(Drive& d, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu, fx::q31 v_q_pu, std::int32_t w_ref_Q16,
-                   fx::angle_q32 theta_q32, std::uint16_t v_bus_counts);
+// CALLED IN INTERRUPT CONTEXT: writes the snapshot (frames.cpp, out of line: only when due).
+void telemetry_latch(Drive& d, FramesState& s, bool for_telemetry, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu,
+                     fx::q31 v_q_pu, std::int32_t w_ref_Q16, fx::angle_q32 theta_q32, std::uint16_t v_bus_counts);
+
+// CALLED IN INTERRUPT CONTEXT, once per PWM period after the law (inline at its one call site in
+// app.cpp): counts the period, latches the snapshot when the telemetry countdown (decimation N:
+// every N-th period) or a status request makes it due. Formats: currents/voltages Q1.31 pu,
+// speeds Q15.16 rad/s, angle binary (angle_q32). The period counter wraps modulo 2^32.
+inline void telemetry_isr(Drive& d, FramesState& s, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu, fx::q31 v_q_pu,
+                          std::int32_t w_ref_Q16, fx::angle_q32 theta_q32, std::uint16_t v_bus_counts) {
+  ++s.isr_periods;
+  const std::uint16_t dec = s.decimation.load(std::memory_order_relaxed);
+  bool due = false;
+  if (dec != 0U) {
+    if (s.countdown == 0U || s.countdown > dec) s.countdown = dec;  // (re)armed after a rate change
+    due = --s.countdown == 0U;
+  }
+  if (due || s.snap_request.load(std::memory_order_relaxed)) {
+    telemetry_latch(d, s, due, i_d_pu, i_q_pu, v_d_pu, v_q_pu, w_ref_Q16, theta_q32, v_bus_counts);
+  }
+}
 
 }  // namespace hinf::app

@@ -81,10 +81,16 @@ Bytes ref(proto::RefProfile p, std::int32_t arg) {
   return b;
 }
 
-// Sends one request frame, runs the main loop, returns the single reply frame.
+// Sends one request frame, runs the main loop, returns the single reply frame. A status reply
+// waits for the ISR's next snapshot: then one ISR period and one more main-loop step.
 proto::Frame request(Msg type, std::uint8_t seq, const Bytes& payload = {}) {
   push(frame(type, seq, payload));
   app::background();
+  if (type == Msg::get_status) {
+    EXPECT_TRUE(fake_hal::s().tx.empty()) << "the status reply waits for the ISR snapshot";
+    app::isr_adc_eoc();
+    app::background();
+  }
   const Rx r = take();
   EXPECT_EQ(r.frames.size(), 1U);
   EXPECT_TRUE(r.lines.empty());
@@ -301,6 +307,8 @@ TEST_F(Frames, AsciiAndFramesInterleavedInOneBurst) {
   s.insert(s.end(), f3.begin(), f3.end());
   text("id\n");
   push(s);
+  app::background();
+  app::isr_adc_eoc();  // the status reply goes out with the next ISR snapshot
   app::background();
   const Rx r = take();
   ASSERT_EQ(r.lines.size(), 3U);
