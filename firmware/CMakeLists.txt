@@ -81,7 +81,17 @@ endforeach()
 option(HINF_GAIN_TABLES "Generate the gain tables with tools/hinf_gains and build hinf_fw_tables" ON)
 if(HINF_GAIN_TABLES)
   set(HINF_TABLES_DIR ${CMAKE_BINARY_DIR}/generated/tables)
-  if(HINF_TARGET STREQUAL "host")
+  # HINF_GAIN_TOOL: an already built hinf_gains (the fuzz preset uses the host build's, so the
+  # clang/sanitizer tree does not compile the Eigen tool again). Empty: build the tool here.
+  set(HINF_GAIN_TOOL "" CACHE FILEPATH "Prebuilt hinf_gains executable for the gain tables (empty: build it)")
+  if(HINF_GAIN_TOOL)
+    if(NOT EXISTS ${HINF_GAIN_TOOL})
+      message(FATAL_ERROR "HINF_GAIN_TOOL=${HINF_GAIN_TOOL} does not exist (the fuzz preset needs the host build's "
+                          "tool first: cmake --preset host && cmake --build --preset host --target hinf_gains)")
+    endif()
+    set(_hg_tool ${HINF_GAIN_TOOL})
+    set(_hg_deps ${HINF_GAIN_TOOL})
+  elseif(HINF_TARGET STREQUAL "host")
     set(_hg_tool $<TARGET_FILE:hinf_gains>)
     set(_hg_deps hinf_gains)
   else()
@@ -149,12 +159,30 @@ hinf_config_header(motor ${HINF_MOTOR})
 # no state of its own. hinf_fw_app: the application behind the HAL contract (ISR body, drive state machine,
 # command protocol); it provides hinf::app::{init,isr_adc_eoc,background}. In the cm4 build both
 # are also compiled for the Cortex-M0+ (soft float) and checked for floating-point helpers.
+# --- framed protocol (firmware/proto: COBS, CRC-16/CCITT-FALSE, frame decoder; README there) ---
+# hinf_fw_proto: no HAL, no state outside its objects; also built for the Cortex-M0+ and checked
+# for floating-point helpers in the cm4 build.
+function(hinf_add_proto_library suffix cpu)
+  add_library(hinf_fw_proto${suffix} STATIC ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/proto/proto.cpp)
+  target_include_directories(hinf_fw_proto${suffix} PUBLIC ${CMAKE_CURRENT_FUNCTION_LIST_DIR})
+  target_link_libraries(hinf_fw_proto${suffix} PRIVATE hinf_firmware_options)
+  if(cpu)
+    target_link_libraries(hinf_fw_proto${suffix} PUBLIC ${cpu})
+  endif()
+endfunction()
+if(HINF_TARGET STREQUAL "host")
+  hinf_add_proto_library("" "")
+else()
+  hinf_add_proto_library("" hinf_cpu_cm4)
+  hinf_add_proto_library("_m0plus" hinf_cpu_cm0plus)
+endif()
+# --- end framed protocol ---
 set(HINF_FW_CONTROL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/control/reference.cpp
 )
 set(HINF_FW_APP_SOURCES)
-foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/pi_law.cpp control/gain_interp.cpp control/robust_law.cpp
-        control/paper_law.cpp control/gain_table.cpp util/crc32.cpp)
+foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/pi_law.cpp
+        control/gain_interp.cpp control/robust_law.cpp control/paper_law.cpp control/gain_table.cpp util/crc32.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
     if(_src MATCHES "^(control|util)/")
       list(APPEND HINF_FW_CONTROL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
@@ -174,6 +202,9 @@ function(hinf_add_control_libraries suffix core cpu)
     add_library(hinf_fw_app${suffix} STATIC ${HINF_FW_APP_SOURCES})
     target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_control${suffix} hinf_hal_contract hinf_board_config
                           PRIVATE hinf_firmware_options)
+    if(TARGET hinf_fw_proto${suffix})  # framed protocol (app/frames.cpp)
+      target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_proto${suffix})
+    endif()
   endif()
   if(cpu)
     target_link_libraries(hinf_fw_control${suffix} PUBLIC ${cpu})
@@ -183,7 +214,8 @@ endfunction()
 # the ISR path keeps the build type's -O3 (its instruction count is gated, not its size).
 if(NOT HINF_TARGET STREQUAL "host")
   # (the board images compile the app again in hal/stm32g4: the property is set there too)
-  set(_main_loop_sources ${CMAKE_CURRENT_SOURCE_DIR}/app/commands.cpp ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_table.cpp
+  set(_main_loop_sources ${CMAKE_CURRENT_SOURCE_DIR}/app/commands.cpp ${CMAKE_CURRENT_SOURCE_DIR}/app/executor.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/app/frames.cpp ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_table.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_interp.cpp ${CMAKE_CURRENT_SOURCE_DIR}/util/crc32.cpp)
   set_source_files_properties(${_main_loop_sources} PROPERTIES COMPILE_OPTIONS "-Os")
   set(HINF_FW_MAIN_LOOP_SOURCES ${_main_loop_sources} CACHE INTERNAL "main-loop-only firmware sources (-Os on the MCU)")
@@ -193,7 +225,7 @@ if(HINF_TARGET STREQUAL "host")
 else()
   hinf_add_control_libraries("" hinf_fw hinf_cpu_cm4)
   hinf_add_control_libraries("_m0plus" hinf_fw_m0plus hinf_cpu_cm0plus)
-  foreach(_lib hinf_fw_control_m0plus hinf_fw_app_m0plus)
+  foreach(_lib hinf_fw_control_m0plus hinf_fw_app_m0plus hinf_fw_proto_m0plus)
     if(TARGET ${_lib})
       add_custom_command(TARGET ${_lib} POST_BUILD
         COMMAND ${CMAKE_COMMAND} -DNM=${HINF_ARM_NM} -DLIB=$<TARGET_FILE:${_lib}>

@@ -17,6 +17,7 @@
 #include <atomic>
 #include <cstdint>
 
+#include "app/frames.h"  // framed protocol state (member `frames`)
 #include "app/scaling.h"
 #include "control/reference.h"
 #include "fixed/angle.h"
@@ -105,6 +106,8 @@ struct Drive {
   bool constant_ref = false;
   bool fault_reported = false;
   bool table_ok_paper = false, table_ok_robust = false;  // gain-table checks at init()
+  // framed protocol front end and telemetry snapshot (frames.h: ownership rules there)
+  FramesState frames;
 };
 
 Drive& drive();
