@@ -154,7 +154,7 @@ set(HINF_FW_CONTROL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/control/reference.cpp
 )
 set(HINF_FW_APP_SOURCES)
-foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/pi_law.cpp control/gain_interp.cpp control/robust_law.cpp)
+foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/pi_law.cpp app/protect.cpp control/gain_interp.cpp control/robust_law.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
     if(_src MATCHES "^control/")
       list(APPEND HINF_FW_CONTROL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
@@ -174,6 +174,14 @@ function(hinf_add_control_libraries suffix core cpu)
     add_library(hinf_fw_app${suffix} STATIC ${HINF_FW_APP_SOURCES})
     target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_control${suffix} hinf_hal_contract hinf_board_config
                           PRIVATE hinf_firmware_options)
+    # app/protect.cpp: boot check of the gain table (generated/tables/, control/gain_table.cpp).
+    # The M0+ no-float check inspects the library alone, so only the default variant links it.
+    if(TARGET hinf_gain_tables)
+      add_dependencies(hinf_fw_app${suffix} hinf_gain_tables)
+      if(suffix STREQUAL "")
+        target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_tables)
+      endif()
+    endif()
   endif()
   if(cpu)
     target_link_libraries(hinf_fw_control${suffix} PUBLIC ${cpu})

@@ -6,6 +6,7 @@
 #include "app/drive.h"
 #include "app/motor_ff.h"
 #include "app/pi_law.h"
+#include "app/protect.h"
 #include "app/scaling.h"
 #include "control/feedforward.h"
 #include "control/reference.h"
@@ -92,6 +93,7 @@ void write_zero_vector() {
 void enter_fault(Drive& d, FaultCode f) {
   hal::gates_disable();
   write_zero_vector();
+  protect_isr_latch(d, f);  // snapshot after the gates are off, before the code is published
   d.state = DriveState::fault;
   d.k_state = 0U;
   d.fault.store(static_cast<std::uint8_t>(f), std::memory_order_release);
@@ -142,11 +144,15 @@ void init() {
   new (&g_drive) Drive{};
   g_pi.reset();
   write_zero_vector();
+  protect_reset();
   poll_commands();
+  // Boot check of the gain table after the boot command batch (a test may inject a corruption).
+  if (const FaultCode f = protect_boot_check(); f != FaultCode::none) enter_fault(g_drive, f);
 }
 
 void background() {
   poll_commands();
+  protect_background(g_drive);
   report_events();
 }
 
@@ -166,6 +172,7 @@ void isr_adc_eoc() {
   const q31 ia = raw[0] - d.offset_pu[0], ib = raw[1] - d.offset_pu[1], ic = raw[2] - d.offset_pu[2];
   const auto vb = static_cast<std::uint16_t>(adc.v_bus_counts & kMask);
   const q31 v_bus_pu = static_cast<q31>(std::uint32_t{vb} << kAdcToQ31Shift);
+  protect_isr_measure(ia, ib, ic, vb);
 
   // Encoder angle and speed (angle source `true`).
   const fx::angle_q32 theta_s = hal::position_sensor_q32();
@@ -195,6 +202,8 @@ void isr_adc_eoc() {
       f = FaultCode::bus_overvoltage;
     } else if (active && vb < kBusUnder_counts) {
       f = FaultCode::bus_undervoltage;
+    } else if (const FaultCode posted = protect_isr_pending(); posted != FaultCode::none) {
+      f = posted;  // stall, open phase, keep-alive (main-loop detectors, protect.cpp)
     }
     if (f != FaultCode::none) enter_fault(d, f);
   }
@@ -252,6 +261,7 @@ void isr_adc_eoc() {
         bool ok = true;
         for (int k = 0; k < 3; ++k) {
           const std::int64_t dev = std::int64_t{d.off_sum[k]} - nominal_sum;
+          if (ok && (dev > tol_sum || dev < -tol_sum)) g_protect.isr_detail = static_cast<std::int32_t>(dev >> kOffsetLog2Periods);  // counts
           ok = ok && dev <= tol_sum && dev >= -tol_sum;
           d.offset_pu[k] = static_cast<q31>(d.off_sum[k] << (kAdcToQ31Shift - kOffsetLog2Periods));
         }
@@ -321,6 +331,7 @@ void isr_adc_eoc() {
   if (d.state != DriveState::idle && d.state != DriveState::fault && d.n != 0xFFFFFFFFU) ++d.n;
   std::atomic_signal_fence(std::memory_order_release);
   d.n_published.store(d.n, std::memory_order_relaxed);
+  protect_isr_publish(pr.w_ref, pr.iq_cmd, pr.theta, d.state, d.omega_hat_Q16_radps);
   publish(d, pr);
 }
 

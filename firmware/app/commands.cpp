@@ -23,6 +23,7 @@
 #include <cstdint>
 
 #include "app/drive.h"
+#include "app/protect.h"
 #include "control/feedforward.h"
 #include "app/scaling.h"
 #include "hal/hal.h"
@@ -214,6 +215,7 @@ void command(char* line) {
     while (*p && *p != ' ' && *p != '\t' && *p != '\r') ++p;
   }
   if (nt == 0) return;
+  protect_note_command();  // keep-alive timer (protect.cpp)
   const char* c = tok[0];
   if (eq(c, "id")) {
     Out().s("ok id hinf-fw pi (fixed point: current PI + speed PI, encoder angle; motor ").s(motor::kName).s(")").send();
@@ -318,11 +320,16 @@ void command(char* line) {
     d.req_stop.store(true, std::memory_order_release);
     Out().s("ok stop").send();
   } else if (eq(c, "clear")) {
+    // only when the cause is gone (bus back inside its window with hysteresis, ...: protect.cpp)
+    const char* why = protect_clear_refusal(static_cast<FaultCode>(d.fault.load(std::memory_order_acquire)));
+    if (why) return Out().s("err clear: ").s(why).send();
     d.req_clear.store(true, std::memory_order_release);
     Out().s("ok clear").send();
   } else if (eq(c, "status")) {
     const auto s = static_cast<DriveState>(d.state_published.load(std::memory_order_acquire));
     Out().s("ok status ").s(state_text(s)).s(" fault ").s(fault_text(static_cast<FaultCode>(d.fault.load()))).send();
+  } else if (protect_command(tok, nt)) {
+    // keepalive, ping, inject (protect.cpp)
   } else {
     Out().s("err unknown command '").s(c).s("'").send();
   }
@@ -343,6 +350,12 @@ const char* fault_text(FaultCode f) {
     case FaultCode::offset_out_of_range: return "current offset out of range";
     case FaultCode::break_input: return "break input (hardware trip)";
     case FaultCode::gates_refused: return "gates refused";
+    case FaultCode::stall: return "stall";
+    case FaultCode::open_phase: return "open phase (or current sensor stuck at zero)";
+    case FaultCode::table_check: return "gain table check failed";
+    case FaultCode::watchdog: return "watchdog";
+    case FaultCode::command_timeout: return "command timeout";
+    case FaultCode::loss_of_sync: return "loss of synchronism";
   }
   return "unknown";
 }
@@ -391,7 +404,7 @@ void report_events() {
   const auto f = static_cast<FaultCode>(d.fault.load(std::memory_order_acquire));
   if (f != FaultCode::none && !d.fault_reported) {
     d.fault_reported = true;
-    Out().s("fault ").s(fault_text(f)).send();
+    protect_report_fault(f);  // "fault <text>; code=.. snapshot ..." (protect.cpp)
   } else if (f == FaultCode::none) {
     d.fault_reported = false;
   }

@@ -41,6 +41,12 @@ enum class FaultCode : std::uint8_t {
   offset_out_of_range = 4U,
   break_input = 5U,        // hardware trip latched (break input)
   gates_refused = 6U,      // gates_enable() refused when leaving offset calibration
+  stall = 7U,              // speed far below omega* with the current command saturated (protect.h)
+  open_phase = 8U,         // one phase current ~0 while the others carry current (or that sensor stuck at zero)
+  table_check = 9U,        // gain table failed its boot check: the drive refuses to run
+  watchdog = 10U,          // main loop stopped kicking the watchdog (reported by the back end; an MCU resets)
+  command_timeout = 11U,   // keep-alive enabled and no command within its time while active
+  loss_of_sync = 12U,      // sensorless angle inconsistent with the currents (detector: control-law issue)
 };
 const char* fault_text(FaultCode f);
 const char* state_text(DriveState s);

@@ -27,7 +27,7 @@ AdcInjected adc_read_injected() { return host::regs().jdr; }
 
 bool gates_enable() {
   host::Registers& r = host::regs();
-  if (r.break_latched) return false;
+  if (r.break_latched || r.wdg_expired) return false;
   r.moe = true;
   return true;
 }
@@ -35,6 +35,13 @@ void gates_disable() { host::regs().moe = false; }
 bool gates_enabled() { return host::regs().moe; }
 bool break_latched() { return host::regs().break_latched; }
 void break_clear() { host::regs().break_latched = false; }
+
+void watchdog_kick() {
+  host::Registers& r = host::regs();
+  r.wdg_running = true;
+  r.wdg_last_kick_us = r.now_us;
+  ++r.wdg_kicks;
+}
 
 std::uint32_t time_us() { return host::regs().now_us; }
 std::uint32_t position_sensor_q32() { return host::regs().encoder_q32; }

@@ -30,6 +30,7 @@ bool gates_enabled() { return th::gates; }
 bool break_latched() { return false; }
 void break_clear() {}
 std::uint32_t time_us() { return 0; }
+void watchdog_kick() {}
 std::uint32_t position_sensor_q32() { return th::theta; }
 std::size_t stream_read(std::uint8_t* dst, std::size_t max) {
   std::size_t n = 0;

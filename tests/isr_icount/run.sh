@@ -12,7 +12,7 @@ for f in "$HERE/image_main.cpp" "$T/startup.cpp" "$T/semihosting.cpp" "$T/golden
   arm-none-eabi-g++ $FL -I"$SRC/firmware" -I"$SRC/hal/include" -I"$B/generated" -I"$T" -c "$f" -o "$W/$(basename "$f" .cpp).o"
 done
 arm-none-eabi-g++ $FL -T"$T/mps2_an386.ld" -nostartfiles --specs=nano.specs -Wl,--gc-sections "$W"/*.o \
-  "$B/firmware/libhinf_fw_app.a" "$B/firmware/libhinf_fw_control.a" "$B/firmware/libhinf_fw.a" -o "$W/isr_icount.elf"
+  "$B/firmware/libhinf_fw_app.a" "$B/firmware/libhinf_fw_tables.a" "$B/firmware/libhinf_fw_control.a" "$B/firmware/libhinf_fw.a" -o "$W/isr_icount.elf"
 rm -f "$W/trace.fifo"; mkfifo "$W/trace.fifo"
 /usr/bin/python3 "$HERE/count.py" "$W/isr_icount.elf" "$W/trace.fifo" "$@" > "$W/count.txt" &
 P=$!

@@ -36,6 +36,7 @@ void gates_disable() { replay::captured().moe = false; }
 bool gates_enabled() { return replay::captured().moe; }
 bool break_latched() { return replay::captured().break_latched; }
 void break_clear() { replay::captured().break_latched = false; }
+void watchdog_kick() {}
 std::uint32_t time_us() { return replay::captured().time_us; }
 std::uint32_t position_sensor_q32() { return replay::captured().encoder_q32; }
 

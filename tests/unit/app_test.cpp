@@ -103,7 +103,8 @@ TEST_F(App, OffsetCalibrationMeasuresAndRejects) {
   hinf::app::background();
   const auto lines = fake_hal::take_lines();
   ASSERT_FALSE(lines.empty());
-  EXPECT_EQ(lines[0], "fault current offset out of range");
+  // "fault <text>; code=<n> detail=<d> snapshot ..." (app/protect.h); detail = deviation in counts
+  EXPECT_EQ(lines[0].rfind("fault current offset out of range; code=4 detail=-250 snapshot state=offset_cal", 0), 0U) << lines[0];
 }
 
 struct Injection {
@@ -142,7 +143,8 @@ TEST_F(App, FaultFromEveryStateGatesOffFirst) {
       ASSERT_GE(said, 0);
       EXPECT_LT(off, shown);
       EXPECT_LT(off, said);
-      EXPECT_EQ(fake_hal::s().events[said].text, std::string("fault ") + app::fault_text(inj.expect) + "\n");
+      EXPECT_EQ(fake_hal::s().events[said].text.rfind(std::string("fault ") + app::fault_text(inj.expect) + "; code=", 0), 0U)
+          << fake_hal::s().events[said].text;
       fake_hal::take_lines();
       // no gate is enabled again while in fault, whatever happens
       isr(50);
@@ -222,7 +224,14 @@ TEST_F(App, SpeedCommandWhileRunningIsFollowedWithinLimits) {
   go_to(DriveState::run);
   ASSERT_EQ(cmd("speed rad_s 50").at(0), "ok speed");
   double w_prev = 0, a_max = 0, w_last = 0;
+  // The fake encoder follows the reference (a rotor that moves), else the stall protection
+  // (app/protect.h) rightly stops a drive whose rotor never turns.
+  auto follow = [] {
+    const double w = fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::omega_ref_mrad_s)] * 1e-3;
+    fake_hal::s().theta_q32 += static_cast<std::uint32_t>(static_cast<std::int64_t>(std::llround(w / 20000.0 / (2 * M_PI) * 4294967296.0)));
+  };
   for (int k = 0; k < 4000; ++k) {  // 0.2 s: the move takes 50/500 + 1.5*500/2e4 = 0.1375 s
+    follow();
     isr();
     hinf::app::background();
     w_last = fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::omega_ref_mrad_s)] * 1e-3;
@@ -234,6 +243,7 @@ TEST_F(App, SpeedCommandWhileRunningIsFollowedWithinLimits) {
   // a second command from the reached speed
   ASSERT_EQ(cmd("speed rpm -300").at(0), "ok speed");
   for (int k = 0; k < 8000; ++k) {
+    follow();
     isr();
     hinf::app::background();
   }

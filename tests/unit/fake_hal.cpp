@@ -56,6 +56,7 @@ void gates_disable() {
   fake_hal::s().events.push_back({Ev::gates_disable, 0, {}});
 }
 bool gates_enabled() { return fake_hal::s().gates; }
+void watchdog_kick() { ++fake_hal::s().watchdog_kicks; }
 bool break_latched() { return fake_hal::s().break_latched; }
 void break_clear() {
   fake_hal::s().break_latched = false;

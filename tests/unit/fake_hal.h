@@ -29,6 +29,7 @@ struct State {
   std::string tx;  // everything written, for line parsing
   std::int32_t probe[static_cast<int>(hinf::hal::Probe::count_)] = {};
   hinf::hal::PwmCompare last_compare{0, 0, 0};
+  int watchdog_kicks = 0;
 };
 State& s();
 void reset();

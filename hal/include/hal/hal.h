@@ -66,6 +66,14 @@ bool gates_enabled();
 bool break_latched();
 void break_clear();
 
+// ---- Watchdog ---------------------------------------------------------------------------
+// Kicked by the firmware's main loop (protect_background), never by the ISR. The first kick
+// starts it where the back end does not start it at reset. Timeout about 50 ms on both back ends
+// (STM32: IWDG, LSI/8, reload 200; host: the emulated IWDG in hal/host, which forces the gates
+// off and latches `watchdog_expired` when it runs out). The STM32 back end refreshes only while
+// the PWM ISR is still running (both loops alive). Not interrupt context.
+void watchdog_kick();
+
 // ---- Time base --------------------------------------------------------------------------
 // Free-running microseconds since reset; wraps modulo 2^32 (about 71.6 minutes).
 std::uint32_t time_us();

@@ -330,13 +330,9 @@ void main_loop_service() {
     g_tx_fill = 0U;
   }
   uart().ICR = usart::ICR_ERRORS;  // an overrun must not stop the receiver
-  // Watchdog: refreshed only while the PWM ISR runs (both the main loop and the ISR alive).
-  const std::uint32_t n = g_isr_count;
-  if (n != g_isr_count_seen) {
-    g_isr_count_seen = n;
-    IWDG().KR = 0xAAAAU;
-  }
+  // The watchdog is refreshed by the firmware's main loop (hal::watchdog_kick), not here.
 }
+
 
 // ---- interrupt handlers (vector table: startup.cpp) ----
 // CALLED IN INTERRUPT CONTEXT: ADC1/ADC2 end of the injected sequence (ADC1 JEOS).
@@ -357,6 +353,17 @@ extern "C" void TIM1_BRK_TIM15_IRQHandler() {
 
 // ======================= the HAL contract =======================
 using namespace stm32;
+
+// Main loop (the firmware's protect_background): refresh the IWDG (KR = 0xAAAA reloads the
+// counter from RLR, RM0440 41.3.2) only while the PWM ISR runs, so a stuck ISR or a stuck main
+// loop both let it expire (~50 ms) and reset the MCU with the outputs off.
+void watchdog_kick() {
+  const std::uint32_t n = g_isr_count;
+  if (n != g_isr_count_seen) {
+    g_isr_count_seen = n;
+    IWDG().KR = 0xAAAAU;
+  }
+}
 
 std::uint16_t pwm_arr_ticks() { return board::pwm_arr_ticks; }
 

@@ -35,6 +35,14 @@ struct Registers {
   // debug probe: last value per channel and a mask of channels written since reset
   std::array<std::int32_t, kProbeCount> probe{};
   std::uint32_t probe_written_mask = 0;
+  // emulated IWDG: started by the first watchdog_kick(); the emulator checks the timeout each
+  // period and, when it expires, forces the gates off and sets wdg_expired (gates stay refused:
+  // on the MCU the watchdog resets the chip)
+  bool wdg_running = false;
+  bool wdg_expired = false;
+  std::uint32_t wdg_last_kick_us = 0;
+  std::uint32_t wdg_timeout_us = 50000;  // as the STM32 back end (LSI 32 kHz / 8, reload 200)
+  std::uint32_t wdg_kicks = 0;
 };
 
 // The one register file of the process (the emulator is single-instance by construction).

@@ -1,0 +1,324 @@
+// Protections: snapshot latch (ISR), main-loop detectors, boot table check, clear conditions,
+// fault report (see protect.h). Main loop unless marked CALLED IN INTERRUPT CONTEXT.
+#include "app/protect.h"
+
+#include <cstddef>
+#include <new>
+
+#include "control/gain_table.h"
+#include "hal/hal.h"
+#include "tables/paper_20k_gains.h"
+
+namespace hinf::app {
+
+Protect g_protect;
+
+namespace {
+
+namespace hal = hinf::hal;
+
+// Main-loop state of the detectors (never touched by the ISR).
+struct Detect {
+  std::uint32_t seq_seen = 0U;
+  ProtectSample last{};
+  bool have_sample = false;
+  // stall
+  std::uint32_t stall_periods = 0U;
+  // open phase window
+  std::uint64_t sum[3] = {0U, 0U, 0U};  // sum of |i| >> 8 (Q1.23 pu each)
+  std::uint32_t count = 0U;
+  std::uint64_t turn = 0U;              // sum of |d theta| (angle_q32 units)
+  fx::angle_q32 theta_prev = 0U;
+  std::uint8_t win_state = 0U;
+  // keep-alive
+  std::uint32_t keep_ms = 0U;
+  std::uint32_t keep_periods = 0U;      // 0 = off
+  std::uint32_t last_cmd_seq = 0U;
+  // boot check and its fault injection
+  bool boot_done = false;
+  bool inject_table = false;
+  std::uint8_t inject_word = 0U, inject_bit = 0U;
+};
+Detect g_det;
+
+// The table the boot check verifies: the tables the firmware carries. paper_20k is the `paper`
+// design's table (retuned for 20 kHz, discrete loop verified by the tool). The robust table joins
+// this list when the robust law is wired (it does not fit the STM32 image yet: tools/hinf_gains).
+ctl::GainTable boot_table() { return tables::paper_20k::kTable; }
+constexpr std::uint32_t kBootTableFlags = ctl::kGainTableFlagDiscreteLoopStable;
+
+// Header word w of a table descriptor (the RAM copy the boot check verifies), for the injection.
+std::uint32_t* header_word(ctl::GainTable& t, std::uint8_t w) {
+  switch (w) {
+    case 0U: return &t.header.format_version;
+    case 1U: return &t.header.sample_period_ns;
+    case 2U: return &t.header.flags;
+    default: return &t.header.crc32;
+  }
+}
+
+ctl::GainTableStatus check_table() {
+  ctl::GainTable t = boot_table();  // descriptor copy in RAM; the payload stays in flash
+  if (g_det.inject_table) {
+    std::uint32_t* w = header_word(t, g_det.inject_word);
+    *w ^= (1U << g_det.inject_bit);
+  }
+  return ctl::verify_gain_table(t, kBootTableFlags);
+}
+
+// A consistent copy of the ISR's latest sample (sequence number unchanged across the copy).
+bool read_sample(ProtectSample& out, std::uint32_t& seq) {
+  for (int tries = 0; tries < 4; ++tries) {
+    const std::uint32_t s1 = g_protect.seq.load(std::memory_order_acquire);
+    out = g_protect.sample;
+    std::atomic_signal_fence(std::memory_order_acq_rel);
+    const std::uint32_t s2 = g_protect.seq.load(std::memory_order_relaxed);
+    if (s1 == s2) {
+      seq = s1;
+      return true;
+    }
+  }
+  return false;
+}
+
+void post(const Drive& d, FaultCode f, std::int32_t detail) {
+  if (d.fault.load(std::memory_order_acquire) != 0U) return;
+  if (g_protect.req_fault.load(std::memory_order_relaxed) != 0U) return;
+  g_protect.req_detail = detail;
+  g_protect.req_fault.store(static_cast<std::uint8_t>(f), std::memory_order_release);
+}
+
+std::uint32_t abs_u32(std::int32_t v) { return v < 0 ? 0U - static_cast<std::uint32_t>(v) : static_cast<std::uint32_t>(v); }
+
+void reset_window(std::uint8_t st) {
+  g_det.sum[0] = g_det.sum[1] = g_det.sum[2] = 0U;
+  g_det.count = 0U;
+  g_det.turn = 0U;
+  g_det.win_state = st;
+}
+
+// One new sample (dn >= 1 periods since the previous one seen).
+void detect(const Drive& d, const ProtectSample& s, const ProtectSample& prev, bool have_prev, std::uint32_t dn) {
+  const auto st = static_cast<DriveState>(s.state);
+  // ---- stall ----
+  if (st == DriveState::run) {
+    const std::int32_t w_ref = s.w_ref_Q16;
+    const std::int64_t w_abs = w_ref < 0 ? -std::int64_t{w_ref} : std::int64_t{w_ref};
+    const std::int64_t w_along = w_ref < 0 ? -std::int64_t{s.omega_Q16} : std::int64_t{s.omega_Q16};
+    const std::int64_t iq = s.iq_cmd_pu;
+    const bool sat = iq >= kStallIqSat_pu || iq <= -std::int64_t{kStallIqSat_pu};
+    if (w_abs >= kStallRefMin_Q16 && sat && 4 * w_along < w_abs) {
+      g_det.stall_periods += dn;
+      if (g_det.stall_periods >= kStallPeriods) post(d, FaultCode::stall, static_cast<std::int32_t>(g_det.stall_periods));
+    } else {
+      g_det.stall_periods = 0U;
+    }
+  } else {
+    g_det.stall_periods = 0U;
+  }
+  // ---- open phase ----
+  if (st != DriveState::align && st != DriveState::run) {
+    reset_window(s.state);
+    return;
+  }
+  if (g_det.win_state != s.state) reset_window(s.state);
+  for (int k = 0; k < 3; ++k) g_det.sum[k] += abs_u32(s.i_pu[k]) >> 8U;
+  ++g_det.count;
+  if (st == DriveState::run && have_prev && prev.state == s.state) {
+    g_det.turn += abs_u32(fx::angle_diff(s.theta_q32, prev.theta_q32));
+  }
+  const bool decide = (st == DriveState::align && g_det.count >= kOpenPhaseAlignPeriods) ||
+                      (st == DriveState::run && g_det.turn >= kOpenPhaseTurn);
+  if (decide) {
+    int kmax = 0, kmin = 0;
+    for (int k = 1; k < 3; ++k) {
+      if (g_det.sum[k] > g_det.sum[kmax]) kmax = k;
+      if (g_det.sum[k] < g_det.sum[kmin]) kmin = k;
+    }
+    const std::uint64_t need = std::uint64_t{g_det.count} * (static_cast<std::uint32_t>(kOpenPhaseMinMean_pu) >> 8U);
+    if (g_det.sum[kmax] >= need && g_det.sum[kmin] * kOpenPhaseRatio < g_det.sum[kmax]) post(d, FaultCode::open_phase, kmin);
+    reset_window(s.state);
+  } else if (g_det.count >= kOpenPhaseMaxPeriods) {
+    reset_window(s.state);
+  }
+}
+
+// ---- text output (no stdio) ----
+struct Line {
+  char buf[224];
+  std::size_t n = 0;
+  Line& s(const char* t) {
+    while (*t && n + 1 < sizeof buf) buf[n++] = *t++;
+    return *this;
+  }
+  Line& i(std::int64_t v) {
+    char tmp[24];
+    int k = 0;
+    const bool neg = v < 0;
+    std::uint64_t u = neg ? static_cast<std::uint64_t>(-(v + 1)) + 1U : static_cast<std::uint64_t>(v);
+    do {
+      tmp[k++] = static_cast<char>('0' + u % 10U);
+      u /= 10U;
+    } while (u && k < 23);
+    if (neg && n + 1 < sizeof buf) buf[n++] = '-';
+    while (k > 0 && n + 1 < sizeof buf) buf[n++] = tmp[--k];
+    return *this;
+  }
+  void send() {
+    buf[n++] = '\n';  // n + 1 < sizeof buf always holds after s()/i()
+    hal::stream_write(reinterpret_cast<const std::uint8_t*>(buf), n);
+  }
+};
+
+// Decimal digits only (0 .. 4294967295); false on anything else.
+bool parse_u32(const char* t, std::uint32_t max, std::uint32_t& out) {
+  if (!t || !*t) return false;
+  std::uint64_t v = 0U;
+  for (; *t; ++t) {
+    if (*t < '0' || *t > '9') return false;
+    v = v * 10U + static_cast<std::uint64_t>(*t - '0');
+    if (v > max) return false;
+  }
+  out = static_cast<std::uint32_t>(v);
+  return true;
+}
+
+bool eq(const char* a, const char* b) {
+  while (*a && *a == *b) ++a, ++b;
+  return *a == *b;
+}
+
+// Unit conversions for the report (main loop, integer): pu -> mA, counts -> mV, Q16 -> mrad/s.
+constexpr std::int64_t kIBase_uA = static_cast<std::int64_t>(kIBase_A * 1e6 + 0.5);
+constexpr std::int64_t kBus_uV_per_count = static_cast<std::int64_t>(board::bus_V_per_count * 1e6 + 0.5);
+std::int64_t pu_to_mA(fx::q31 i) { return (std::int64_t{i} * kIBase_uA / 1000) >> 31; }
+
+}  // namespace
+
+// CALLED IN INTERRUPT CONTEXT (and from init): after the gates are off, before the code is published.
+void protect_isr_latch(const Drive& d, FaultCode f) {
+  Protect& p = g_protect;
+  FaultSnapshot& s = p.snap;
+  s.i_pu[0] = p.sample.i_pu[0];
+  s.i_pu[1] = p.sample.i_pu[1];
+  s.i_pu[2] = p.sample.i_pu[2];
+  s.v_bus_counts = p.sample.v_bus_counts;
+  s.state = static_cast<std::uint8_t>(d.state);
+  s.omega_Q16 = d.omega_hat_Q16_radps;
+  s.n = d.n;
+  const bool posted = p.req_fault.load(std::memory_order_relaxed) == static_cast<std::uint8_t>(f);
+  std::atomic_signal_fence(std::memory_order_acquire);
+  s.detail = posted ? p.req_detail : p.isr_detail;
+  p.req_fault.store(0U, std::memory_order_relaxed);
+  p.isr_detail = 0;
+}
+
+void protect_reset() {
+  g_protect.~Protect();
+  new (&g_protect) Protect{};
+  g_det = Detect{};
+}
+
+FaultCode protect_boot_check() {
+  g_det.boot_done = true;
+  const ctl::GainTableStatus st = check_table();
+  if (st == ctl::GainTableStatus::kOk) return FaultCode::none;
+  g_protect.isr_detail = static_cast<std::int32_t>(st);
+  return FaultCode::table_check;
+}
+
+void protect_note_command() { g_det.last_cmd_seq = g_protect.seq.load(std::memory_order_acquire); }
+
+void protect_background(Drive& d) {
+  hal::watchdog_kick();
+  ProtectSample s;
+  std::uint32_t seq = 0U;
+  if (read_sample(s, seq) && seq != g_det.seq_seen) {
+    const std::uint32_t dn = seq - g_det.seq_seen;
+    detect(d, s, g_det.last, g_det.have_sample, dn);
+    g_det.last = s;
+    g_det.have_sample = true;
+    g_det.seq_seen = seq;
+  }
+  if (g_det.keep_periods != 0U) {
+    const auto st = static_cast<DriveState>(d.state_published.load(std::memory_order_acquire));
+    const bool active = st == DriveState::offset_cal || st == DriveState::align || st == DriveState::run;
+    if (!active) {
+      g_det.last_cmd_seq = g_det.seq_seen;  // the timer runs only while the drive is active
+    } else if (g_det.seq_seen - g_det.last_cmd_seq > g_det.keep_periods) {
+      post(d, FaultCode::command_timeout, static_cast<std::int32_t>(g_det.keep_ms));
+    }
+  }
+}
+
+bool protect_command(char* const* tok, int nt) {
+  const char* c = tok[0];
+  if (eq(c, "ping")) {
+    Line().s("ok ping").send();
+    return true;
+  }
+  if (eq(c, "keepalive")) {
+    std::uint32_t ms = 0U;
+    if (nt != 2 || !parse_u32(tok[1], kKeepaliveMax_ms, ms)) {
+      Line().s("err keepalive: expected a time in ms, 0 (off) .. 60000").send();
+      return true;
+    }
+    g_det.keep_ms = ms;
+    g_det.keep_periods = ms * (kPwmPeriodsPerSecond / 1000U);  // 20 periods per ms at 20 kHz
+    g_det.last_cmd_seq = g_det.seq_seen;
+    Line().s("ok keepalive ").i(ms).s(ms ? " ms" : " (off)").send();
+    return true;
+  }
+  if (eq(c, "inject")) {
+    // Test hook (fault injection): flip a bit of the RAM copy of the gain-table header that the
+    // boot check verifies. Only in the command batch before the boot check.
+    std::uint32_t w = 0U, b = 0U;
+    if (nt != 4 || !eq(tok[1], "table_bitflip") || !parse_u32(tok[2], 3U, w) || !parse_u32(tok[3], 31U, b)) {
+      Line().s("err inject: expected 'inject table_bitflip <header word 0..3> <bit 0..31>'").send();
+      return true;
+    }
+    if (g_det.boot_done) {
+      Line().s("err inject: the boot check already ran (send it before the first interrupt)").send();
+      return true;
+    }
+    g_det.inject_table = true;
+    g_det.inject_word = static_cast<std::uint8_t>(w);
+    g_det.inject_bit = static_cast<std::uint8_t>(b);
+    Line().s("ok inject table_bitflip ").i(w).s(" ").i(b).send();
+    return true;
+  }
+  return false;
+}
+
+const char* protect_clear_refusal(FaultCode f) {
+  const ProtectSample s = g_det.have_sample ? g_det.last : g_protect.sample;
+  switch (f) {
+    case FaultCode::bus_overvoltage:
+      return s.v_bus_counts > kBusOverClear_counts ? "bus voltage still above v_bus_max - 2 V" : nullptr;
+    case FaultCode::bus_undervoltage:
+      return s.v_bus_counts < kBusUnderClear_counts ? "bus voltage still below v_bus_min + 2 V" : nullptr;
+    case FaultCode::overcurrent:
+    case FaultCode::break_input:
+      for (int k = 0; k < 3; ++k) {
+        if (abs_u32(s.i_pu[k]) > static_cast<std::uint32_t>(kSwOvercurrent_pu / 2)) return "phase current still flowing";
+      }
+      return nullptr;
+    case FaultCode::table_check:
+      return check_table() == ctl::GainTableStatus::kOk ? nullptr : "gain table still fails its check";
+    default:
+      return nullptr;
+  }
+}
+
+void protect_report_fault(FaultCode f) {
+  const FaultSnapshot& s = g_protect.snap;
+  Line l;
+  l.s("fault ").s(fault_text(f)).s("; code=").i(static_cast<int>(f)).s(" detail=").i(s.detail);
+  if (f == FaultCode::table_check) l.s(" (").s(ctl::gain_table_status_text(static_cast<ctl::GainTableStatus>(s.detail))).s(")");
+  l.s(" snapshot state=").s(state_text(static_cast<DriveState>(s.state))).s(" n=").i(s.n);
+  l.s(" i_a_mA=").i(pu_to_mA(s.i_pu[0])).s(" i_b_mA=").i(pu_to_mA(s.i_pu[1])).s(" i_c_mA=").i(pu_to_mA(s.i_pu[2]));
+  l.s(" v_bus_mV=").i(std::int64_t{s.v_bus_counts} * kBus_uV_per_count / 1000);
+  l.s(" omega_mrad_s=").i((std::int64_t{s.omega_Q16} * 1000) >> 16).send();
+}
+
+}  // namespace hinf::app
