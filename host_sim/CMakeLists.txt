@@ -7,6 +7,7 @@ add_library(hinf_sim STATIC
   src/emulator.cpp
   src/config.cpp
   src/runner.cpp
+  src/faults.cpp
 )
 # The inner loop (one exponential step per switching edge) is the emulator's cost: optimise it
 # also in RelWithDebInfo/Debug-free builds. No -ffast-math: NaN detection must keep working.

@@ -2,11 +2,12 @@
 #   unit/   fixed-point core and FOC transforms vs double-precision references      (label unit)
 #   gains/  offline gain-table generator                                          (label gains)
 #   sim/    emulator validation and closed-loop scenarios                          (label sim)
+#   faults/ fault injection against the firmware protections                      (label faults)
 # tests/target/ is built by the cm4 preset (QEMU), not here.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(suite unit gains sim golden)
+foreach(suite unit gains sim golden faults)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
     add_subdirectory(${suite})
   endif()

@@ -329,9 +329,9 @@ void isr_adc_eoc() {
     }
   }
   if (d.state != DriveState::idle && d.state != DriveState::fault && d.n != 0xFFFFFFFFU) ++d.n;
+  protect_isr_publish(pr.w_ref, pr.iq_cmd, pr.theta);  // n_published below is its sequence number
   std::atomic_signal_fence(std::memory_order_release);
   d.n_published.store(d.n, std::memory_order_relaxed);
-  protect_isr_publish(pr.w_ref, pr.iq_cmd, pr.theta, d.state, d.omega_hat_Q16_radps);
   publish(d, pr);
 }
 

@@ -66,13 +66,16 @@ ctl::GainTableStatus check_table() {
   return ctl::verify_gain_table(t, kBootTableFlags);
 }
 
-// A consistent copy of the ISR's latest sample (sequence number unchanged across the copy).
-bool read_sample(ProtectSample& out, std::uint32_t& seq) {
+// A consistent copy of the ISR's latest sample (sequence number Drive::n_published unchanged
+// across the copy); state and speed estimate from Drive in the same copy.
+bool read_sample(const Drive& d, ProtectSample& out, std::uint32_t& seq) {
   for (int tries = 0; tries < 4; ++tries) {
-    const std::uint32_t s1 = g_protect.seq.load(std::memory_order_acquire);
+    const std::uint32_t s1 = d.n_published.load(std::memory_order_acquire);
     out = g_protect.sample;
+    out.state = d.state_published.load(std::memory_order_relaxed);
+    out.omega_Q16 = d.omega_hat_Q16_radps;
     std::atomic_signal_fence(std::memory_order_acq_rel);
-    const std::uint32_t s2 = g_protect.seq.load(std::memory_order_relaxed);
+    const std::uint32_t s2 = d.n_published.load(std::memory_order_relaxed);
     if (s1 == s2) {
       seq = s1;
       return true;
@@ -227,13 +230,20 @@ FaultCode protect_boot_check() {
   return FaultCode::table_check;
 }
 
-void protect_note_command() { g_det.last_cmd_seq = g_protect.seq.load(std::memory_order_acquire); }
+void protect_note_command() { g_det.last_cmd_seq = drive().n_published.load(std::memory_order_acquire); }
 
 void protect_background(Drive& d) {
   hal::watchdog_kick();
   ProtectSample s;
   std::uint32_t seq = 0U;
-  if (read_sample(s, seq) && seq != g_det.seq_seen) {
+  if (read_sample(d, s, seq) && seq != g_det.seq_seen) {
+    if (seq < g_det.seq_seen) {  // a new `run` restarted the period counter: detectors from scratch
+      g_det.stall_periods = 0U;
+      reset_window(0U);
+      g_det.have_sample = false;
+      g_det.seq_seen = seq - 1U;
+      g_det.last_cmd_seq = seq;
+    }
     const std::uint32_t dn = seq - g_det.seq_seen;
     detect(d, s, g_det.last, g_det.have_sample, dn);
     g_det.last = s;

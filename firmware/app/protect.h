@@ -11,11 +11,14 @@
 //    main loop is taken like any other (protect_isr_pending) and turned into gates-off + fault
 //    code by the ISR's enter_fault, which latches the snapshot (protect_isr_latch) AFTER the gates
 //    are off and BEFORE the fault code is published. At the end of the period the ISR publishes
-//    the reference speed, the q current command, the Park angle and the state
-//    (protect_isr_publish) and bumps the sample sequence number.
+//    the reference speed, the q current command and the Park angle (protect_isr_publish), before
+//    it publishes the period counter Drive::n_published (release), which serves as the sample's
+//    sequence number (it advances every period while the drive is active, which is when the
+//    detectors run; it restarts at 0 with `run`).
 //  * Main loop (protect_background): reads each new sample (sequence-number protocol: copy, then
-//    check the number did not change), runs the slow detectors and posts a fault code for the
-//    ISR (req_fault). Gate-off latency of a main-loop fault: detection + at most one period.
+//    check the number did not change; the state and the speed estimate are read from Drive in
+//    the same copy), runs the slow detectors and posts a fault code for the ISR (req_fault).
+//    Gate-off latency of a main-loop fault: detection + at most one period.
 //  * The snapshot is the sample of the period in which the ISR entered the fault: for the ISR's
 //    own checks, the values that tripped; for a posted fault, the period after the detection.
 //
@@ -73,7 +76,7 @@ struct ProtectSample {
   std::int32_t w_ref_Q16;     // speed reference, Q15.16 rad/s (0 outside RUN)
   fx::q31 iq_cmd_pu;          // q current command (ALIGN: the d command), Q1.31 pu
   fx::angle_q32 theta_q32;    // Park angle of the period
-  std::int32_t omega_Q16;     // speed estimate, Q15.16 rad/s
+  std::int32_t omega_Q16;     // speed estimate, Q15.16 rad/s (main loop: copied from Drive)
 };
 
 struct FaultSnapshot {
@@ -88,7 +91,6 @@ struct FaultSnapshot {
 struct Protect {
   // ISR-written
   ProtectSample sample{};
-  std::atomic<std::uint32_t> seq{0U};  // incremented after each complete sample
   FaultSnapshot snap{};
   // main loop -> ISR
   std::atomic<std::uint8_t> req_fault{0U};  // FaultCode to enter at the next period, 0 = none
@@ -108,16 +110,13 @@ inline void protect_isr_measure(fx::q31 ia, fx::q31 ib, fx::q31 ic, std::uint16_
 }
 // A fault posted by the main loop (stall, open phase, keep-alive), or FaultCode::none.
 inline FaultCode protect_isr_pending() { return static_cast<FaultCode>(g_protect.req_fault.load(std::memory_order_relaxed)); }
-// End of the period: what the main-loop detectors need, then the sequence number (release).
-inline void protect_isr_publish(std::int32_t w_ref_Q16, fx::q31 iq_cmd_pu, fx::angle_q32 theta_q32, DriveState st,
-                                std::int32_t omega_Q16) {
+// End of the period, BEFORE Drive::n_published is stored (the sequence number): what the
+// main-loop detectors need.
+inline void protect_isr_publish(std::int32_t w_ref_Q16, fx::q31 iq_cmd_pu, fx::angle_q32 theta_q32) {
   ProtectSample& s = g_protect.sample;
   s.w_ref_Q16 = w_ref_Q16;
   s.iq_cmd_pu = iq_cmd_pu;
   s.theta_q32 = theta_q32;
-  s.state = static_cast<std::uint8_t>(st);
-  s.omega_Q16 = omega_Q16;
-  g_protect.seq.store(g_protect.seq.load(std::memory_order_relaxed) + 1U, std::memory_order_release);
 }
 // Latches the snapshot; called by enter_fault AFTER gates_disable() and BEFORE the fault code is
 // published (the main loop reads the code with acquire, then the snapshot). Not on the normal

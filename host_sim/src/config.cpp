@@ -143,6 +143,118 @@ void allow_sections(const std::string& file, const toml::table& doc, std::initia
   }
 }
 
+// One [[fault]] entry: the keys allowed depend on the kind; every value is checked.
+FaultSpec parse_fault(const Section& f, const Scenario& sc) {
+  FaultSpec x;
+  if (!f.has("kind")) f.fail("kind", "missing (required)");
+  x.kind_name = f.str("kind");
+  x.kind = f.choice<FaultKind>("kind",
+                               {{"phase_short_to_bus", FaultKind::phase_short_to_bus}, {"open_phase", FaultKind::open_phase},
+                                {"bus_sag", FaultKind::bus_sag}, {"bus_surge", FaultKind::bus_surge},
+                                {"locked_rotor", FaultKind::locked_rotor}, {"load_step", FaultKind::load_step},
+                                {"adc_stuck", FaultKind::adc_stuck}, {"adc_offset", FaultKind::adc_offset},
+                                {"table_corrupt", FaultKind::table_corrupt}, {"main_loop_hang", FaultKind::main_loop_hang},
+                                {"command_timeout", FaultKind::command_timeout}},
+                               FaultKind::open_phase);
+  x.line = f.line_of("kind");
+  auto need_t = [&]() {
+    if (!f.has("t_s")) f.fail("t_s", "missing (required for kind '" + x.kind_name + "')");
+    x.t_s = f.nonneg("t_s", 0.0);
+    if (x.t_s >= sc.duration_s) f.fail("t_s", "must be before the end of the run (scenario.duration_s)", f.line_of("t_s"));
+  };
+  auto phase = [&]() {
+    if (!f.has("phase")) f.fail("phase", "missing (required: 'a', 'b' or 'c')");
+    x.phase = f.choice<int>("phase", {{"a", 0}, {"b", 1}, {"c", 2}}, 0);
+  };
+  auto channel = [&]() {
+    if (!f.has("channel")) f.fail("channel", "missing (required: 'i_a', 'i_b', 'i_c' or 'v_bus')");
+    x.channel = f.choice<AdcChannel>("channel", {{"i_a", AdcChannel::i_a}, {"i_b", AdcChannel::i_b}, {"i_c", AdcChannel::i_c}, {"v_bus", AdcChannel::v_bus}},
+                                     AdcChannel::i_a);
+  };
+  auto duration = [&]() { x.duration_s = f.nonneg("duration_s", 0.0); };
+  const auto fs = static_cast<std::int64_t>(sc.board.adc_full_scale());
+  switch (x.kind) {
+    case FaultKind::phase_short_to_bus: {
+      f.allow({"kind", "t_s", "phase", "rail", "r_short_ohm"});
+      need_t();
+      phase();
+      if (!f.has("rail")) f.fail("rail", "missing (required: 'plus' or 'minus')");
+      x.rail_plus = f.choice<bool>("rail", {{"plus", true}, {"minus", false}}, true);
+      x.r_short_ohm = f.positive("r_short_ohm");
+      // the model holds the terminal at the rail while its leg is off: valid for R_short << R
+      if (x.r_short_ohm > 0.25 * sc.motor.R_ohm) {
+        f.fail("r_short_ohm", "must be <= R_ohm / 4 of the motor (a small resistance: the model holds the terminal at the rail)",
+               f.line_of("r_short_ohm"));
+      }
+      break;
+    }
+    case FaultKind::open_phase:
+      f.allow({"kind", "t_s", "phase"});
+      need_t();
+      phase();
+      break;
+    case FaultKind::bus_sag:
+    case FaultKind::bus_surge: {
+      f.allow({"kind", "t_s", "value_V", "ramp_s", "duration_s"});
+      need_t();
+      x.value_V = f.positive("value_V");
+      x.ramp_s = f.nonneg("ramp_s", 0.0);
+      duration();
+      const bool sag = x.kind == FaultKind::bus_sag;
+      if (sag && !(x.value_V < sc.v_source_V)) f.fail("value_V", "a sag must go below the source voltage " + Section::fmt(sc.v_source_V) + " V", f.line_of("value_V"));
+      if (!sag && !(x.value_V > sc.v_source_V)) f.fail("value_V", "a surge must go above the source voltage " + Section::fmt(sc.v_source_V) + " V", f.line_of("value_V"));
+      const double v_fs = sc.board.adc_vref_V / sc.board.bus_divider;
+      if (x.value_V > v_fs) f.fail("value_V", "above the bus sensing range " + Section::fmt(v_fs) + " V", f.line_of("value_V"));
+      break;
+    }
+    case FaultKind::locked_rotor:
+      f.allow({"kind", "t_s", "duration_s"});
+      need_t();
+      duration();
+      break;
+    case FaultKind::load_step:
+      f.allow({"kind", "t_s", "value_Nm", "duration_s"});
+      need_t();
+      x.value_Nm = f.num("value_Nm");
+      if (std::fabs(x.value_Nm) > 10) f.fail("value_Nm", "load torque above 10 N m is not physical for this drive", f.line_of("value_Nm"));
+      duration();
+      break;
+    case FaultKind::adc_stuck:
+    case FaultKind::adc_offset: {
+      f.allow({"kind", "t_s", "channel", "counts"});
+      need_t();
+      channel();
+      const std::int64_t c = f.integer("counts");
+      if (x.kind == FaultKind::adc_stuck && (c < 0 || c > fs)) f.fail("counts", "must be 0.." + std::to_string(fs), f.line_of("counts"));
+      if (x.kind == FaultKind::adc_offset && (c < -fs || c > fs)) f.fail("counts", "must be within +-" + std::to_string(fs), f.line_of("counts"));
+      x.counts = static_cast<int>(c);
+      break;
+    }
+    case FaultKind::table_corrupt: {
+      f.allow({"kind", "header_word", "bit"});
+      const std::int64_t w = f.integer("header_word", 3), b = f.integer("bit", 0);
+      if (w < 0 || w > 3) f.fail("header_word", "must be 0..3 (format_version, sample_period_ns, flags, crc32)", f.line_of("header_word"));
+      if (b < 0 || b > 31) f.fail("bit", "must be 0..31", f.line_of("bit"));
+      x.header_word = static_cast<int>(w);
+      x.bit = static_cast<int>(b);
+      break;
+    }
+    case FaultKind::main_loop_hang:
+      f.allow({"kind", "t_s"});
+      need_t();
+      break;
+    case FaultKind::command_timeout: {
+      f.allow({"kind", "t_s", "keepalive_ms"});
+      need_t();
+      const std::int64_t ms = f.integer("keepalive_ms");
+      if (ms < 1 || ms > 60000) f.fail("keepalive_ms", "must be 1..60000", f.line_of("keepalive_ms"));
+      x.keepalive_ms = static_cast<int>(ms);
+      break;
+    }
+  }
+  return x;
+}
+
 }  // namespace
 
 std::uint16_t Board::arr_ticks() const { return static_cast<std::uint16_t>(std::lround(f_timer_Hz / (2.0 * f_pwm_Hz))); }
@@ -258,7 +370,7 @@ Motor load_motor(const std::string& path) {
 
 Scenario load_scenario(const std::string& path) {
   const toml::table doc = parse(path, "scenario");
-  allow_sections(path, doc, {"scenario", "reference", "load", "measurement", "inverter", "bus", "initial", "variation", "output", "paper"});
+  allow_sections(path, doc, {"scenario", "reference", "load", "measurement", "inverter", "bus", "initial", "variation", "fault", "output", "paper"});
   Scenario sc;
   sc.file = path;
   const fs::path dir = fs::path(path).parent_path();
@@ -326,10 +438,11 @@ Scenario load_scenario(const std::string& path) {
   if (std::fabs(sc.gain_error) >= 0.5) m.fail("gain_error", "must be within (-0.5, 0.5)", m.line_of("gain_error"));
 
   Section inv = section(path, doc, "inverter", false);
-  inv.allow({"dead_zone_V", "dead_zone_kind", "dead_time"});
+  inv.allow({"dead_zone_V", "dead_zone_kind", "dead_time", "break_comparator"});
   sc.dead_zone_V = inv.nonneg("dead_zone_V", 0.0);
   sc.dead_zone_kind = inv.choice<DeadZoneKind>("dead_zone_kind", {{"dead_zone", DeadZoneKind::dead_zone}, {"backlash", DeadZoneKind::backlash}}, DeadZoneKind::dead_zone);
   sc.dead_time_enabled = inv.boolean("dead_time", true);
+  sc.break_comparator = inv.boolean("break_comparator", true);
 
   Section b = section(path, doc, "bus", false);
   b.allow({"model", "v_source_V", "r_source_ohm", "c_bus_F"});
@@ -366,6 +479,15 @@ Scenario load_scenario(const std::string& path) {
       var.freq_Hz = v.has("freq_Hz") ? v.positive("freq_Hz") : 1.0;
       var.t0_s = v.nonneg("t0_s", 0.0);
       sc.variations.push_back(var);
+    }
+  }
+
+  if (const toml::node* fn = doc.get("fault")) {
+    const toml::array* arr = fn->as_array();
+    if (!arr) throw ConfigError(path + ":" + std::to_string(fn->source().begin.line) + ": 'fault' must be an array of tables ([[fault]])");
+    for (const toml::node& e : *arr) {
+      if (!e.is_table()) throw ConfigError(path + ":" + std::to_string(e.source().begin.line) + ": [[fault]] entries must be tables");
+      sc.faults.push_back(parse_fault(Section(path, "fault", e.as_table(), static_cast<int>(e.source().begin.line)), sc));
     }
   }
 

@@ -231,6 +231,17 @@ void Emulator::leg_voltages(double v[3]) {
   for (int k = 0; k < 3; ++k) {
     const Gate g = moe_ ? gate_cmd_[k] : Gate::off;
     open[k] = false;
+    if (k == open_leg_) {  // disconnected phase: floats whatever the switches do
+      diode_[k] = Diode::open;
+      open[k] = true;
+      ++n_open;
+      continue;
+    }
+    if (k == short_leg_ && (g == Gate::off || g == (short_plus_ ? Gate::high : Gate::low))) {
+      v[k] = short_plus_ ? vdc : 0.0;  // held at the rail by the short (R_short << motor R)
+      diode_[k] = Diode::open;
+      continue;
+    }
     if (g == Gate::high) {
       v[k] = vdc;
     } else if (g == Gate::low) {
@@ -250,6 +261,10 @@ void Emulator::leg_voltages(double v[3]) {
   double e[3];
   abc(ea, eb, e);
   auto clamp_leg = [&](int k, double want) {
+    if (k == open_leg_) {  // a disconnected terminal is not clamped by the leg's diodes
+      v[k] = want;
+      return;
+    }
     if (want < 0.0) {
       v[k] = 0.0;
       diode_[k] = Diode::low;  // the current will rise through the low-side diode
@@ -312,7 +327,72 @@ void Emulator::set_moe(bool on) {
   if (!on) {
     const auto i = i_abc_A();
     for (int k = 0; k < 3; ++k) diode_[k] = i[k] > 1e-12 ? Diode::low : i[k] < -1e-12 ? Diode::high : Diode::open;
+    if (open_leg_ >= 0) diode_[open_leg_] = Diode::open;
+    note_gates_off();
   }
+}
+
+void Emulator::note_gates_off() {
+  if (marked_ && t_off_mark_ < 0) t_off_mark_ = t_s();
+}
+
+// ---- fault injection ----
+void Emulator::set_phase_short(int leg, bool rail_plus, double r_ohm) {
+  short_leg_ = leg;
+  short_plus_ = rail_plus;
+  r_short_ = r_ohm;
+  pred_.valid = false;
+}
+void Emulator::set_open_phase(int leg) {
+  open_leg_ = leg;
+  if (leg >= 0) {  // the current of the disconnected phase is forced to zero at once
+    const double ik = x_.i_alpha_A * kUx[leg][0] + x_.i_beta_A * kUx[leg][1];
+    x_.i_alpha_A -= ik * kUx[leg][0];
+    x_.i_beta_A -= ik * kUx[leg][1];
+    diode_[leg] = Diode::open;
+  }
+  pred_.valid = false;
+}
+void Emulator::set_source_voltage(double v) {
+  cfg_.v_source_V = v;
+  if (cfg_.bus == BusModel::ideal) x_.v_bus_V = v;
+}
+void Emulator::set_locked(bool locked) {
+  cfg_.mech = locked ? EmulatorConfig::Mech::locked : EmulatorConfig::Mech::free;
+  if (locked) x_.omega_rad_s = 0.0;
+}
+void Emulator::set_adc_fault(int ch, int mode, int counts) {
+  adc_mode_[ch] = mode;
+  adc_counts_[ch] = counts;
+}
+void Emulator::mark(double watch_level_A) {
+  marked_ = true;
+  watch_A_ = watch_level_A;
+  peak_mark_ = peak_sw_mark_ = 0;
+  t_off_mark_ = t_cross_mark_ = -1;
+  if (!moe_) t_off_mark_ = t_s();  // already off at the injection
+}
+
+// Shoot-through through a shorted leg's opposite switch: current V_bus / R_short (an algebraic
+// step: no inductance in the short's path), seen by the break comparator at once. Returns true
+// if the break tripped.
+bool Emulator::shoot_through_check() {
+  if (short_leg_ < 0 || !moe_) return false;
+  const Gate opp = short_plus_ ? Gate::low : Gate::high;
+  if (gate_cmd_[short_leg_] != opp) return false;
+  const double i_x = i_abc_A()[static_cast<std::size_t>(short_leg_)];
+  const double i_s = x_.v_bus_V / r_short_;
+  // low switch (short to +bus): carries i_s - i_x downwards; high switch (short to ground): i_x + i_s
+  const double i_sw = std::fabs(short_plus_ ? i_s - i_x : i_x + i_s);
+  if (marked_) {
+    peak_sw_mark_ = std::max(peak_sw_mark_, i_sw);
+    if (watch_A_ > 0 && t_cross_mark_ < 0 && i_sw > watch_A_) t_cross_mark_ = t_s();
+  }
+  if (i_trip_A_ > 0 && i_sw > i_trip_A_) {
+    apply_break();
+    return true;
+  }
+  return false;
 }
 
 // True if applying gate event `ev` at its time leaves the leg voltage unchanged, PROVABLY: the
@@ -322,6 +402,7 @@ void Emulator::set_moe(bool on) {
 // dead-time pair one of the two events is like that while |i| is not small.)
 bool Emulator::gate_event_changes_nothing(const Ev& ev) {
   if (!moe_) return true;  // switches off: gate commands do not reach the bridge
+  if (fault_legs()) return false;  // a shorted or open phase: always split (fault runs only)
   {
     // cheap early exit: the leg voltage changes (judged by the present current sign)
     const int kk = ev.leg;
@@ -381,6 +462,7 @@ bool Emulator::gate_event_changes_nothing(const Ev& ev) {
 void Emulator::on_gate(int k, Gate g) {
   gate_cmd_[k] = g;
   if (!moe_) return;  // switches off: the diode states are the bridge's own (set_moe, crossings)
+  if (k == open_leg_) return;  // disconnected: no current, no diode
   if (g == Gate::off) {
     const double i = i_abc_A()[static_cast<std::size_t>(k)];
     diode_[k] = i > 1e-12 ? Diode::low : i < -1e-12 ? Diode::high : Diode::open;
@@ -393,6 +475,7 @@ void Emulator::apply_break() {
   hal::host::Registers& r = hal::host::regs();
   r.moe = false;
   r.break_latched = true;
+  note_gates_off();
   set_moe(false);
   if (break_events_ == 0) t_break_ = t_s();
   ++break_events_;
@@ -410,6 +493,7 @@ void Emulator::advance(double dt) {
   // remaining time is integrated without event location (never left out).
   for (int iter = 0; rem > 1e-9; ++iter) {
     const bool locate = iter < 16;
+    if (short_leg_ >= 0) shoot_through_check();
     double v[3];
     leg_voltages(v);
     const double t0 = t_in_period_;
@@ -498,6 +582,19 @@ void Emulator::advance(double dt) {
     for (int k = 0; k < 3; ++k) {
       const double a = std::fabs(ie[k]);
       if (a > peak_i_) peak_i_ = a;
+    }
+    if (marked_) {
+      double a1 = 0;
+      for (int k = 0; k < 3; ++k) a1 = std::max(a1, std::fabs(ie[k]));
+      peak_mark_ = std::max(peak_mark_, a1);
+      if (watch_A_ > 0 && t_cross_mark_ < 0 && a1 > watch_A_) {
+        // crossing inside the step: linear between the step's end values
+        double i0m[3];
+        abc(x0.i_alpha_A, x0.i_beta_A, i0m);
+        const double a0 = std::max({std::fabs(i0m[0]), std::fabs(i0m[1]), std::fabs(i0m[2])});
+        const double f = a0 >= watch_A_ ? 0.0 : (watch_A_ - a0) / (a1 - a0);
+        t_cross_mark_ = t_s() - (1.0 - f) * h * tick_s_;
+      }
     }
     if (what >= 0 && what < 3) {
       // conduction ends: project the current onto i_k = 0, the leg floats from here
@@ -635,11 +732,22 @@ void Emulator::adc_sample_in_step(const PlantState& x0, double ce0, double se0, 
     const Gate g = moe_ ? gate_cmd_[k] : Gate::off;
     // low-side shunt: carries the phase current only while the low switch or diode conducts
     const bool shunt = g == Gate::low || (g == Gate::off && diode_[k] == Diode::low);
-    double im = (shunt ? i[k] : 0.0) * (1.0 + cfg_.adc_gain_error) + w[k] + cfg_.adc_offset_A;
+    double ik = shunt ? i[k] : 0.0;
+    // a leg shorted to +bus: its low switch carries the shoot-through V_bus / R_short through the shunt
+    if (k == short_leg_ && short_plus_ && g == Gate::low) ik -= x0.v_bus_V / r_short_;
+    double im = ik * (1.0 + cfg_.adc_gain_error) + w[k] + cfg_.adc_offset_A;
     if (cfg_.adc_noise_A_rms > 0) im += cfg_.adc_noise_A_rms * gauss_(rng_);
     jdr_pending_[static_cast<std::size_t>(k)] = quantise(b.amp_offset_V + b.amp_gain * b.shunt_ohm * im);
   }
   jdr_pending_[3] = quantise(x0.v_bus_V * b.bus_divider);
+  for (int ch = 0; ch < 4; ++ch) {  // injected ADC faults
+    if (adc_mode_[ch] == 1) {
+      jdr_pending_[ch] = static_cast<std::uint16_t>(adc_counts_[ch]);
+    } else if (adc_mode_[ch] == 2) {
+      const int c = std::clamp(static_cast<int>(jdr_pending_[ch]) + adc_counts_[ch], 0, static_cast<int>(b.adc_full_scale()));
+      jdr_pending_[ch] = static_cast<std::uint16_t>(c);
+    }
+  }
   t_sample_ = (static_cast<double>(period_) * 2.0 * arr_ + t_peak_) * tick_s_;
 }
 
@@ -695,6 +803,12 @@ void Emulator::step_period() {
   k_.KT = p_.KT_NmPerA;
   k_.pp = p_.pole_pairs;
   hal::host::Registers& r = hal::host::regs();
+  // emulated IWDG: expired since its last kick -> outputs off (the MCU would reset)
+  if (r.wdg_running && !r.wdg_expired && r.now_us - r.wdg_last_kick_us > r.wdg_timeout_us) {
+    r.wdg_expired = true;
+    r.moe = false;
+    t_wdg_ = t0;
+  }
   set_moe(r.moe);
   if (cfg_.mech == EmulatorConfig::Mech::driven) x_.omega_rad_s = cfg_.drive_omega_rad_s;
   update_event();

@@ -97,6 +97,24 @@ std::string metrics_json(const Metrics& m) {
     o << (k ? ", " : "") << "{\"t_s\": " << num(m.faults[k].t_s) << ", \"kind\": " << json_str(m.faults[k].kind) << "}";
   }
   o << "],\n";
+  if (!m.injected.empty()) {  // [[fault]] results (sim/faults.h)
+    o << "  \"injected_faults\": [";
+    for (std::size_t k = 0; k < m.injected.size(); ++k) {
+      const FaultResult& f = m.injected[k];
+      o << (k ? ",\n    " : "\n    ") << "{\"kind\": " << json_str(f.kind) << ", \"t_inject_s\": " << num(f.t_inject_s)
+        << ", \"t_condition_s\": " << num(f.t_condition_s) << ", \"t_fault_state_s\": " << num(f.t_fault_state_s)
+        << ", \"t_fault_line_s\": " << num(f.t_fault_line_s) << ", \"t_gates_off_s\": " << num(f.t_gates_off_s)
+        << ", \"latency_periods\": " << num(f.latency_periods)
+        << ", \"latency_from_condition_periods\": " << num(f.latency_from_condition_periods)
+        << ", \"detect_latency_periods\": " << num(f.detect_latency_periods)
+        << ", \"peak_phase_current_A\": " << num(f.peak_phase_current_A) << ", \"peak_over_trip\": " << num(f.peak_over_trip)
+        << ", \"peak_switch_current_A\": " << num(f.peak_switch_current_A)
+        << ", \"gates_were_off\": " << (f.gates_were_off ? "true" : "false") << ", \"watchdog\": " << (f.watchdog ? "true" : "false")
+        << ", \"fault_code\": " << f.fault_code << ", \"fault_text\": " << json_str(f.fault_text)
+        << ", \"snapshot\": " << json_str(f.snapshot) << "}";
+    }
+    o << "\n  ],\n";
+  }
   o << "  \"wall_time_s\": " << num(m.wall_s) << ",\n";
   o << "  \"cpu_time_s\": " << num(m.cpu_s) << ",\n";
   o << "  \"real_time_factor\": " << num(m.real_time_factor) << "\n";
@@ -123,6 +141,7 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
   const Motor& mo = sc.motor;
   cfg.motor = PlantParams{mo.R_ohm, mo.L_H, mo.phi_Wb, mo.J_kgm2, mo.F_Nms, mo.KT_NmPerA, mo.pole_pairs};
   cfg.dead_time_enabled = sc.dead_time_enabled;
+  cfg.i_trip_A = sc.break_comparator ? 0.0 : -1.0;  // 0: the board's i_trip_A; < 0: no hardware break
   cfg.bus = sc.bus;
   cfg.v_source_V = sc.v_source_V;
   cfg.r_source_ohm = sc.r_source_ohm;
@@ -186,6 +205,7 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
     theta_isr_q32 = emu.theta_isr_q32();
   };
 
+  FaultInjector inj(sc, emu);  // [[fault]] entries (sim/faults.h); inert without them
   Link link;
   {
     std::ostringstream m;
@@ -207,6 +227,7 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
     } else {
       link.send("ref zero");
     }
+    for (const std::string& c : inj.boot_commands()) link.send(c);
     link.send("run");
   }
   app.init();
@@ -215,6 +236,7 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
     for (const std::string& l : link.lines) {
       if (l.rfind("ok id ", 0) == 0) mt.controller = l.substr(6);
       if (l.rfind("fault", 0) == 0) mt.faults.push_back({t, "firmware: " + l});
+      inj.on_line(l, t);
       if (l.rfind("err", 0) == 0) {
         // the motor line is informational: a firmware with the motor compiled in may refuse it
         if (l.rfind("err motor", 0) == 0 || l.rfind("err unknown", 0) == 0) continue;
@@ -248,9 +270,11 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
   const double e0 = emu.magnetic_energy_J() + emu.kinetic_energy_J();
   const auto& regs = hal::host::regs();
   for (std::uint64_t k = 0; k < n; ++k) {
+    inj.before_period(emu.t_s());
     emu.step_period();
-    app.background();
+    if (inj.background_allowed(emu.t_s())) app.background();
     const double t = emu.t_s();
+    inj.after_period(t, [&link](const std::string& c) { link.send(c); });
     if (!hal::host::regs().tx.empty()) check_replies(t);
     if (emu.break_event() && !broke) {
       broke = true;
@@ -313,6 +337,8 @@ Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& 
     }
   }
   if (tty) std::fprintf(stderr, "\n");
+  if (emu.watchdog_fired()) mt.faults.push_back({emu.watchdog_time_s(), "watchdog: emulated IWDG expired, outputs forced off"});
+  mt.injected = inj.finish();
   mt.iq_ref_source = iref_from_probe ? "firmware probe i_ref_uA" : "scenario reference through (21), nominal motor";
   mt.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   mt.cpu_s = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;

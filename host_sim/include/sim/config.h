@@ -64,6 +64,40 @@ struct Variation {
   double t0_s = 0.0;     // step: p(t) = p0 (1 + a) for t >= t0
 };
 
+// [[fault]] entries: fault injection (host_sim/README.md, "Fault injection").
+enum class FaultKind {
+  phase_short_to_bus,  // phase terminal to +bus ("plus") or ground ("minus") through r_short_ohm, from t_s
+  open_phase,          // phase disconnected from t_s (current forced to 0, terminal floats)
+  bus_sag,             // source voltage to value_V (< source) at t_s, step or ramp_s, optional duration_s
+  bus_surge,           // same, value_V > source
+  locked_rotor,        // rotor held (omega = 0) from t_s, optional duration_s
+  load_step,           // extra load torque value_Nm from t_s, optional duration_s
+  adc_stuck,           // ADC channel reads `counts` from t_s
+  adc_offset,          // ADC channel reads + `counts` from t_s
+  table_corrupt,       // the firmware is told to flip a bit of its gain-table header copy before its boot check
+  main_loop_hang,      // the firmware's main loop (background) is no longer called from t_s (watchdog)
+  command_timeout,     // the host sends `keepalive keepalive_ms` and pings until t_s, then stops
+};
+enum class AdcChannel { i_a = 0, i_b = 1, i_c = 2, v_bus = 3 };
+struct FaultSpec {
+  FaultKind kind = FaultKind::open_phase;
+  std::string kind_name;
+  int line = 0;             // line of the [[fault]] entry in the scenario file
+  double t_s = 0;           // injection time (table_corrupt: boot, 0)
+  int phase = 0;            // 0..2 = a, b, c
+  bool rail_plus = true;    // short to +bus (true) or ground
+  double r_short_ohm = 0;   // short resistance
+  double value_V = 0;       // bus_sag / bus_surge target
+  double ramp_s = 0;        // 0 = step
+  double duration_s = 0;    // 0 = until the end of the run
+  double value_Nm = 0;      // load_step
+  AdcChannel channel = AdcChannel::i_a;
+  int counts = 0;           // adc_stuck value / adc_offset offset
+  int header_word = 3;      // table_corrupt: 0 format_version, 1 sample_period_ns, 2 flags, 3 crc32
+  int bit = 0;              // table_corrupt bit 0..31
+  int keepalive_ms = 0;     // command_timeout
+};
+
 struct Scenario {
   std::string file;
   std::string name, description;
@@ -92,6 +126,7 @@ struct Scenario {
   double dead_zone_V = 0;
   DeadZoneKind dead_zone_kind = DeadZoneKind::dead_zone;
   bool dead_time_enabled = true;
+  bool break_comparator = true;  // false: the board's hardware overcurrent break is absent (fault tests)
   // bus
   BusModel bus = BusModel::ideal;
   double v_source_V = 0, r_source_ohm = 0, c_bus_F = 0;
@@ -99,6 +134,8 @@ struct Scenario {
   double theta0_rad = 0, omega0_rad_s = 0;
   // variations
   std::vector<Variation> variations;
+  // fault injection
+  std::vector<FaultSpec> faults;
   // output
   int decimation = 20;
   double settle_time_s = 0.5;

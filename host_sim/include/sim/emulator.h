@@ -132,6 +132,33 @@ class Emulator {
   void trigger_break();
   const PeriodInputs& current_inputs() const { return in_; }
 
+  // ---- fault injection (host_sim/src/faults.cpp; README "Fault injection") ----
+  // Phase terminal `leg` tied to +bus (rail_plus) or ground through r_ohm: while the leg's
+  // switch on that rail or no switch conducts, the terminal sits at the rail (R_short << R); while
+  // the opposite switch conducts, a shoot-through current V_bus / r_ohm flows through it, which the
+  // break comparator sees (as desaturation detection or a bus shunt would). leg < 0: removed.
+  void set_phase_short(int leg, bool rail_plus, double r_ohm);
+  // Phase `leg` disconnected: its current is forced to zero, its terminal floats (leg < 0: none).
+  void set_open_phase(int leg);
+  // Source voltage (ideal bus: the bus voltage itself).
+  void set_source_voltage(double v_V);
+  double source_voltage() const { return cfg_.v_source_V; }
+  // Rotor held at its angle (omega = 0) or released.
+  void set_locked(bool locked);
+  // ADC channel 0..3 (i_a, i_b, i_c, v_bus): mode 0 normal, 1 stuck at `counts`, 2 + `counts`.
+  void set_adc_fault(int channel, int mode, int counts);
+  // Starts the after-injection records: peak currents, first gate-off, first crossing of the
+  // watch level (|i_x| > level_A, 0 = none) by a phase current or a shoot-through.
+  void mark(double watch_level_A);
+  double peak_since_mark_A() const { return peak_mark_; }
+  double peak_switch_since_mark_A() const { return peak_sw_mark_; }
+  double t_gates_off_since_mark_s() const { return t_off_mark_; }   // < 0: none
+  double t_cross_since_mark_s() const { return t_cross_mark_; }     // < 0: none
+  bool gates_on() const { return moe_; }
+  // Emulated IWDG (hal/host registers): expired -> gates forced off at that period start.
+  bool watchdog_fired() const { return t_wdg_ >= 0; }
+  double watchdog_time_s() const { return t_wdg_; }
+
  private:
   struct Ev {
     double t;  // ticks from the period start
@@ -198,6 +225,17 @@ class Emulator {
   std::uint32_t break_events_ = 0;
   double t_break_ = -1;
   double i_trip_A_;
+  // fault injection
+  int short_leg_ = -1, open_leg_ = -1;
+  bool short_plus_ = true;
+  double r_short_ = 1.0;
+  int adc_mode_[4] = {0, 0, 0, 0}, adc_counts_[4] = {0, 0, 0, 0};
+  bool marked_ = false;
+  double watch_A_ = 0, peak_mark_ = 0, peak_sw_mark_ = 0, t_off_mark_ = -1, t_cross_mark_ = -1;
+  double t_wdg_ = -1;
+  bool fault_legs() const { return short_leg_ >= 0 || open_leg_ >= 0; }
+  void note_gates_off();
+  bool shoot_through_check();
 };
 
 }  // namespace hinf::sim

@@ -6,6 +6,7 @@
 
 #include "sim/config.h"
 #include "sim/emulator.h"
+#include "sim/faults.h"
 
 namespace hinf::sim {
 
@@ -45,6 +46,7 @@ struct Metrics {
   double cpu_s = 0;                          // process CPU time of the run loop (load-independent)
   std::uint64_t periods = 0;
   double energy_in_J = 0, energy_balance_rel_err = 0;
+  std::vector<FaultResult> injected;  // one per [[fault]] of the scenario (sim/faults.h)
 };
 
 // Runs one scenario. Throws ConfigError (bad option), SimError (non-finite plant state, the

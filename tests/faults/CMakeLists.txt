@@ -1,0 +1,10 @@
+# Fault-injection suite (label faults): every protection triggered by its injected fault
+# (config/scenarios/faults/*.toml) through the scenario runner with the REAL firmware
+# application (hinf_fw_app: design pi, angle true). Prints the faults x latency x peak table.
+if(NOT TARGET hinf_sim OR NOT TARGET hinf_fw_app)
+  return()
+endif()
+add_executable(faults_tests faults_test.cpp)
+target_link_libraries(faults_tests PRIVATE hinf_sim hinf_fw_app hinf_host_options GTest::gtest_main)
+target_compile_definitions(faults_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(faults_tests PROPERTIES LABELS faults DISCOVERY_TIMEOUT 60)

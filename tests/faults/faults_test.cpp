@@ -1,0 +1,260 @@
+// Fault-injection suite (label `faults`): each scenario of config/scenarios/faults/ injects one
+// fault into the emulator (host_sim/README.md, "Fault injection") while the REAL firmware
+// application (firmware/app, fixed point, design pi, angle true) runs a constant 1000 rpm. Each
+// test asserts the fault code the firmware reports, the gate-off latency and the peak phase
+// current after the injection against issue 7's targets, and prints one row of the table
+//     fault | code | gate-off latency (periods) | detection (periods) | peak / i_trip | switch peak
+// (run the binary directly to get the whole table at the end:
+//     build/host/tests/faults/faults_tests).
+// Targets (issue 7): gate-off within 1 PWM period of the overcurrent condition, the same period
+// for the hardware break; within 2 periods of the bus crossing its limit; within 50 ms for a
+// stall; no phase current above 1.2 x i_trip. Where a protection has no target in the issue, the
+// bound and its reason are in the case.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "app/drive.h"
+#include "hal/hal.h"
+#include "hal_host/registers.h"
+#include "sim/runner.h"
+
+namespace hinf::sim {
+namespace {
+
+using app::FaultCode;
+const AppHooks kApp{&hinf::app::init, &hinf::app::isr_adc_eoc, &hinf::app::background};
+constexpr double kTs = 50e-6;  // 20 kHz (board file)
+
+std::string scenario(const std::string& name) { return std::string(HINF_SOURCE_DIR) + "/config/scenarios/faults/" + name + ".toml"; }
+
+struct Row {
+  std::string name, code, latency, detect, peak, sw;
+};
+std::vector<Row>& rows() {
+  static std::vector<Row> r;
+  return r;
+}
+std::string fmt(double v, const char* f = "%.3g") {
+  if (std::isnan(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+FaultResult run(const std::string& name, Metrics* out = nullptr) {
+  const Scenario sc = load_scenario(scenario(name));
+  RunOptions o;
+  o.design = "pi";
+  o.angle = "true";
+  o.plot = false;
+  const Metrics m = run_scenario(sc, o, kApp);
+  if (out) *out = m;
+  EXPECT_EQ(m.injected.size(), 1U);
+  const FaultResult r = m.injected.empty() ? FaultResult{} : m.injected[0];
+  Row row{name, r.fault_code >= 0 ? std::to_string(r.fault_code) + " " + r.fault_text : (r.watchdog ? "watchdog (emulator)" : "none"),
+          fmt(r.latency_periods, "%.4g") + " (from condition " + fmt(r.latency_from_condition_periods, "%.3g") + ")",
+          fmt(r.detect_latency_periods, "%.4g"), fmt(r.peak_over_trip, "%.3f") + " (" + fmt(r.peak_phase_current_A, "%.3f") + " A)",
+          r.peak_switch_current_A > 0 ? fmt(r.peak_switch_current_A, "%.1f") + " A" : "-"};
+  std::printf("[ faults ] | %s | %s | gate-off %s periods | detect %s | peak/trip %s | switch %s |\n", row.name.c_str(),
+              row.code.c_str(), row.latency.c_str(), row.detect.c_str(), row.peak.c_str(), row.sw.c_str());
+  std::printf("[ faults ]   line: %s\n", r.fault_line.c_str());
+  rows().push_back(row);
+  return r;
+}
+
+[[maybe_unused]] int code(FaultCode f) { return static_cast<int>(f); }
+constexpr double kPeakMaxOverTrip = 1.2;  // issue 7
+
+class Table : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    if (rows().empty()) return;
+    std::printf("\n| fault scenario | code reported | gate-off latency, PWM periods from injection (from the trip condition) | "
+                "detection, periods | peak phase current / i_trip (A) | shoot-through switch current |\n|---|---|---|---|---|---|\n");
+    for (const Row& r : rows()) {
+      std::printf("| %s | %s | %s | %s | %s | %s |\n", r.name.c_str(), r.code.c_str(), r.latency.c_str(), r.detect.c_str(),
+                  r.peak.c_str(), r.sw.c_str());
+    }
+  }
+};
+const auto* const kTable = ::testing::AddGlobalTestEnvironment(new Table);
+
+// Parses "key=<int>" from a fault line's snapshot; fails the test if absent.
+long field(const FaultResult& r, const std::string& key) {
+  const std::size_t p = r.fault_line.find(" " + key + "=");
+  EXPECT_NE(p, std::string::npos) << key << " in '" << r.fault_line << "'";
+  return p == std::string::npos ? 0 : std::atol(r.fault_line.c_str() + p + key.size() + 2);
+}
+void expect_common(const FaultResult& r) {
+  EXPECT_LE(r.peak_over_trip, kPeakMaxOverTrip) << r.kind;
+  EXPECT_FALSE(r.fault_line.empty()) << "the firmware reported no fault line";
+  EXPECT_NE(r.snapshot.find("state="), std::string::npos) << r.fault_line;
+}
+
+// Hardware break: the comparator opens all switches at the instant the shoot-through appears
+// (located inside the integration interval), i.e. in the same period: 0 periods from the
+// condition. The firmware then reports break_input. The shoot-through itself is a resistive step
+// (no inductance in the short's path): only its duration is limited, so its amplitude
+// (V_bus / 0.5 ohm = 96 A) is printed, not asserted; the motor phase currents are.
+TEST(Faults, ShortToPlusBusTripsTheHardwareBreakInTheSamePeriod) {
+  const FaultResult r = run("short_plus_a");
+  EXPECT_EQ(r.fault_code, code(FaultCode::break_input)) << r.fault_line;
+  EXPECT_LE(r.latency_from_condition_periods, 1e-9);
+  EXPECT_LE(r.latency_periods, 1.0);  // the low switch of leg a conducts in every period
+  EXPECT_GT(r.peak_switch_current_A, 50.0);
+  expect_common(r);
+}
+TEST(Faults, ShortToGroundTripsTheHardwareBreakInTheSamePeriod) {
+  const FaultResult r = run("short_minus_b");
+  EXPECT_EQ(r.fault_code, code(FaultCode::break_input)) << r.fault_line;
+  EXPECT_LE(r.latency_from_condition_periods, 1e-9);
+  EXPECT_LE(r.latency_periods, 1.0);
+  expect_common(r);
+}
+// Without the hardware break the low-side shunt of leg a carries the shoot-through at the ADC
+// sample (the low switch conducts at the counter peak): the software overcurrent turns the gates
+// off in that period's ISR, within 1 period of the condition (issue 7 target).
+TEST(Faults, ShortWithoutHardwareBreakSoftwareOvercurrentWithinOnePeriod) {
+  const FaultResult r = run("short_plus_a_no_break");
+  EXPECT_EQ(r.fault_code, code(FaultCode::overcurrent)) << r.fault_line;
+  EXPECT_LE(r.latency_from_condition_periods, 1.0);
+  EXPECT_LT(field(r, "i_a_mA"), -1760) << "the snapshot holds the tripping (saturated negative) reading of phase a";
+  expect_common(r);
+}
+// Bus faults: within 2 periods of the bus crossing the board's limit (issue 7).
+TEST(Faults, BusSagUndervoltageWithinTwoPeriods) {
+  const FaultResult r = run("bus_sag");
+  EXPECT_EQ(r.fault_code, code(FaultCode::bus_undervoltage)) << r.fault_line;
+  EXPECT_LE(r.latency_from_condition_periods, 2.0);
+  EXPECT_LT(field(r, "v_bus_mV"), 10000);
+  expect_common(r);
+}
+TEST(Faults, BusSurgeOvervoltageWithinTwoPeriods) {
+  const FaultResult r = run("bus_surge");
+  EXPECT_EQ(r.fault_code, code(FaultCode::bus_overvoltage)) << r.fault_line;
+  EXPECT_LE(r.latency_from_condition_periods, 2.0);
+  EXPECT_GT(field(r, "v_bus_mV"), 52000);
+  expect_common(r);
+}
+// Stall: within 50 ms of the injection (issue 7): 1000 periods.
+TEST(Faults, LockedRotorStallWithin50ms) {
+  const FaultResult r = run("locked_rotor");
+  EXPECT_EQ(r.fault_code, code(FaultCode::stall)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  EXPECT_EQ(field(r, "omega_mrad_s"), 0) << "a locked rotor reads zero speed";
+  expect_common(r);
+}
+TEST(Faults, LoadStepBeyondTheTorqueStallWithin50ms) {
+  const FaultResult r = run("load_step");
+  EXPECT_EQ(r.fault_code, code(FaultCode::stall)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  expect_common(r);
+}
+// Open phase: no target in the issue. Bound 50 ms: the detector decides over 1/3 electrical
+// turn (20 ms at 1000 rpm, one pole pair) plus one period to the gates; 50 ms leaves room for a
+// window that started just before the injection (then the next window decides).
+TEST(Faults, OpenPhaseDetectedWithin50msAndNamesThePhase) {
+  const FaultResult r = run("open_phase_c");
+  EXPECT_EQ(r.fault_code, code(FaultCode::open_phase)) << r.fault_line;
+  EXPECT_EQ(field(r, "detail"), 2) << "phase c";
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  expect_common(r);
+}
+// A current channel stuck at the zero count looks like an open phase to the currents (same code,
+// detail = the channel); same bound and reason as above.
+TEST(Faults, StuckCurrentChannelDetectedAsOpenPhaseWithin50ms) {
+  const FaultResult r = run("adc_stuck_ia");
+  EXPECT_EQ(r.fault_code, code(FaultCode::open_phase)) << r.fault_line;
+  EXPECT_EQ(field(r, "detail"), 0) << "channel i_a";
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  expect_common(r);
+}
+// Offset at start: the calibration (256 periods, gates off) rejects it; the gates never turn on.
+TEST(Faults, CurrentOffsetAtStartRefusedBeforeTheGatesTurnOn) {
+  const FaultResult r = run("adc_offset_start");
+  EXPECT_EQ(r.fault_code, code(FaultCode::offset_out_of_range)) << r.fault_line;
+  EXPECT_TRUE(r.gates_were_off);
+  EXPECT_LT(r.peak_phase_current_A, 1e-9) << "the gates never turned on";
+  EXPECT_NEAR(r.detect_latency_periods, 256.0, 0.5);  // `run` taken in period 1, 256 calibration periods
+  EXPECT_NEAR(field(r, "detail"), 300, 3);            // mean deviation, counts (+-3: 1 mA noise)
+  expect_common(r);
+}
+// Corrupted gain table: the boot check fails, the drive refuses to run (never leaves fault).
+TEST(Faults, CorruptedTableFailsTheBootCheckAndTheDriveRefusesToRun) {
+  Metrics m;
+  const FaultResult r = run("table_corrupt", &m);
+  EXPECT_EQ(r.fault_code, code(FaultCode::table_check)) << r.fault_line;
+  EXPECT_NE(r.fault_line.find("CRC mismatch"), std::string::npos) << r.fault_line;
+  EXPECT_LT(r.peak_phase_current_A, 1e-9) << "the gates never turned on";
+  EXPECT_NEAR(r.t_fault_state_s, kTs, 1e-12) << "in fault from the first period";
+  EXPECT_EQ(hal::host::regs().probe[static_cast<std::size_t>(hal::Probe::drive_state)], 5) << "still in fault at the end";
+  expect_common(r);
+}
+// Watchdog: the main loop stops; the emulated IWDG (50 ms, as the STM32's) forces the gates off.
+// Bound: 50 ms + 1 period (the emulator checks the timeout at each period start).
+TEST(Faults, MainLoopHangTripsTheWatchdog) {
+  Metrics m;
+  const FaultResult r = run("main_loop_hang", &m);
+  EXPECT_TRUE(r.watchdog);
+  EXPECT_LE(r.latency_periods, 0.050 / kTs + 1.0);
+  EXPECT_GE(r.latency_periods, 0.050 / kTs - 1.0) << "not before the timeout";
+  bool reported = false;
+  for (const auto& f : m.faults) reported = reported || f.kind.rfind("watchdog", 0) == 0;
+  EXPECT_TRUE(reported) << "faults[] records the watchdog";
+  EXPECT_LE(r.peak_over_trip, kPeakMaxOverTrip);
+}
+// Keep-alive: 20 ms after the last command (a ping every 5 ms until 0.6 s), plus 2 periods
+// (main-loop detection, then the ISR).
+TEST(Faults, KeepaliveLostCommandTimeout) {
+  const FaultResult r = run("command_timeout");
+  EXPECT_EQ(r.fault_code, code(FaultCode::command_timeout)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.020 / kTs + 2.0);
+  EXPECT_EQ(field(r, "detail"), 20) << "the keep-alive time";
+  expect_common(r);
+}
+// The [[fault]] keys are checked like every other scenario key (file:line:key).
+TEST(FaultConfig, BadFaultEntriesNameFileLineAndKey) {
+  const std::string base = scenario("open_phase_c");
+  std::string text;
+  {
+    FILE* f = std::fopen(base.c_str(), "r");
+    ASSERT_NE(f, nullptr);
+    char buf[4096];
+    const std::size_t n = std::fread(buf, 1, sizeof buf, f);
+    std::fclose(f);
+    text.assign(buf, n);
+  }
+  const std::string head = text.substr(0, text.find("[[fault]]"));
+  auto load = [&](const std::string& fault) {
+    std::string t = head;
+    // the motor/board paths are relative to the scenario file: keep it next to the original
+    const std::string p = std::string(HINF_SOURCE_DIR) + "/config/scenarios/faults/.tmp_bad_fault.toml";
+    FILE* f = std::fopen(p.c_str(), "w");
+    std::fputs((t + "[[fault]]\n" + fault).c_str(), f);
+    std::fclose(f);
+    std::string msg;
+    try {
+      load_scenario(p);
+    } catch (const ConfigError& e) {
+      msg = e.what();
+    }
+    std::remove(p.c_str());
+    return msg;
+  };
+  EXPECT_NE(load("kind = \"open_phase\"\nt_s = 0.6\nphase = \"c\"\nphaze = 1\n").find(":30: key 'fault.phaze': unknown key"), std::string::npos);
+  EXPECT_NE(load("kind = \"open_phase\"\nt_s = 0.6\n").find("key 'fault.phase': missing"), std::string::npos);
+  EXPECT_NE(load("kind = \"melt\"\nt_s = 0.6\n").find("key 'fault.kind': unknown value 'melt'"), std::string::npos);
+  EXPECT_NE(load("kind = \"bus_sag\"\nt_s = 0.6\nvalue_V = 50.0\n").find("key 'fault.value_V': a sag must go below"), std::string::npos);
+  EXPECT_NE(load("kind = \"phase_short_to_bus\"\nt_s = 0.6\nphase = \"a\"\nrail = \"plus\"\nr_short_ohm = 5.0\n").find("key 'fault.r_short_ohm'"),
+            std::string::npos);
+  EXPECT_NE(load("kind = \"adc_stuck\"\nt_s = 0.6\nchannel = \"i_d\"\ncounts = 1\n").find("key 'fault.channel': unknown value"), std::string::npos);
+  EXPECT_NE(load("kind = \"locked_rotor\"\nt_s = 9.0\n").find("key 'fault.t_s': must be before the end"), std::string::npos);
+  EXPECT_NE(load("kind = \"table_corrupt\"\nt_s = 0.1\n").find("key 'fault.t_s': unknown key"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace hinf::sim
