@@ -24,6 +24,18 @@ if(HINF_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+# Trapping overflow debug mode (preset host-trap): signed-integer overflow and invalid shifts
+# trap (no runtime library needed), and the fixed-point helpers check their preconditions
+# (firmware/fixed/q.h, HINF_FX_CHECK). Host only.
+option(HINF_TRAP_OVERFLOW "Host: trap on signed overflow / bad shifts, HINF_FX_CHECK=1 in fixed/q.h" OFF)
+if(HINF_TRAP_OVERFLOW)
+  if(NOT HINF_TARGET STREQUAL "host")
+    message(FATAL_ERROR "HINF_TRAP_OVERFLOW is a host debug mode")
+  endif()
+  add_compile_options(-fsanitize=signed-integer-overflow,shift -fsanitize-undefined-trap-on-error)
+  add_compile_definitions(HINF_FX_CHECK=1)
+endif()
+
 # CPU selections for the cross build (the toolchain file sets none, so one configure can build
 # the Cortex-M4 firmware and the Cortex-M0+ no-float check side by side).
 if(HINF_TARGET STREQUAL "cm4")

@@ -9,11 +9,35 @@
 //  * int64 accumulation: a product of two int32 is exact in int64; sums are the caller's bound.
 // Every routine states its Q format, rounding and overflow in one line. All are constexpr and
 // header-only so the same code is bit-exact on the host and on the Cortex-M.
+//
+// Trapping debug mode (host preset `host-trap`, CMake option HINF_TRAP_OVERFLOW): the build adds
+// -fsanitize=signed-integer-overflow,shift with traps and defines HINF_FX_CHECK=1, with which the
+// helpers below also trap when a documented precondition fails (a rounding add or an accumulation
+// that would wrap int64, a shift count outside its range) instead of relying on the caller's
+// bound. HINF_FX_CHECK is a debug switch, not a target switch: it defaults to 0, and then every
+// check is `if (0 && ...)`, which compiles to nothing (the generated code is unchanged).
 #pragma once
 
 #include <cstdint>
 
+#ifndef HINF_FX_CHECK
+#define HINF_FX_CHECK 0
+#endif
+
 namespace hinf::fx {
+
+namespace detail {
+inline constexpr bool kFxCheck = HINF_FX_CHECK != 0;
+// Traps (HINF_FX_CHECK=1 only) when `ok` is false. Never evaluated in constant expressions that
+// hold (a false check there is a compile error, which is what it should be).
+constexpr void fx_check(bool ok) {
+  if (kFxCheck && !ok) __builtin_trap();
+}
+// a + b representable in int64 (no wrap).
+constexpr bool add_fits(std::int64_t a, std::int64_t b) {
+  return b >= 0 ? a <= INT64_MAX - b : a >= INT64_MIN - b;
+}
+}  // namespace detail
 
 using q31 = std::int32_t;  // Q1.31 signal
 using q15 = std::int16_t;  // Q1.15 signal
@@ -37,6 +61,7 @@ constexpr q15 sat_q15(std::int32_t v) {
 // Arithmetic right shift of int64 by n (1..62) with rounding to nearest, ties up.
 // Overflow: none for |v| <= 2^63 - 2^(n-1) (the caller's bound); exact otherwise.
 constexpr std::int64_t rshift_round(std::int64_t v, unsigned n) {
+  detail::fx_check(n >= 1U && n <= 62U && detail::add_fits(v, std::int64_t{1} << (n - 1U)));
   return (v + (std::int64_t{1} << (n - 1U))) >> n;
 }
 
@@ -72,6 +97,7 @@ constexpr q31 mul_q31_q15(q31 a, q15 b) {
 // General mixed-format product: round(a * b / 2^shift), shift 1..62. Used for block-floating-
 // point gains (mantissa + per-entry shift). Rounds to nearest (ties up). Saturates to q31.
 constexpr q31 mul_shift(std::int32_t a, std::int32_t b, unsigned shift) {
+  detail::fx_check(shift >= 1U && shift <= 62U);
   return sat_q31(rshift_round(std::int64_t{a} * b, shift));
 }
 
@@ -79,6 +105,7 @@ constexpr q31 mul_shift(std::int32_t a, std::int32_t b, unsigned shift) {
 // Overflow: wraps in int64 only beyond 2^63; each full-scale product is < 2^62, so up to two
 // full-scale terms, or more of smaller magnitude, are exact. The caller documents its bound.
 constexpr std::int64_t mac(std::int64_t acc, std::int32_t a, std::int32_t b) {
+  detail::fx_check(detail::add_fits(acc, std::int64_t{a} * b));
   return acc + std::int64_t{a} * b;
 }
 
@@ -89,11 +116,13 @@ constexpr q31 acc_to_q31(std::int64_t acc, unsigned shift) {
 
 // q31 << n (0..31) -> q31. Exact when it fits; saturates otherwise.
 constexpr q31 shl_sat(q31 v, unsigned n) {
+  detail::fx_check(n <= 31U);
   return sat_q31(static_cast<std::int64_t>(static_cast<std::uint64_t>(std::int64_t{v}) << n));
 }
 
 // q31 >> n (1..31) with rounding to nearest (ties up). Never overflows.
 constexpr q31 shr_round(q31 v, unsigned n) {
+  detail::fx_check(n >= 1U && n <= 31U);
   return static_cast<q31>(rshift_round(v, n));
 }
 

@@ -42,3 +42,11 @@ if(TARGET hinf_fw_tables AND EXISTS ${PROJECT_SOURCE_DIR}/firmware/control/paper
   target_compile_definitions(paper_law_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(paper_law_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 endif()
+
+# Trapping overflow debug mode (preset host-trap): saturating paths never wrap; a wrapping
+# operation traps (death tests). Only in that mode (HINF_TRAP_OVERFLOW).
+if(HINF_TRAP_OVERFLOW)
+  add_executable(trap_tests trap_test.cpp)
+  target_link_libraries(trap_tests PRIVATE hinf_fw hinf_host_options GTest::gtest_main)
+  gtest_discover_tests(trap_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+endif()
