@@ -301,7 +301,9 @@ bool protect_command(char* const* tok, int nt) {
 }
 
 const char* protect_clear_refusal(FaultCode f) {
-  const ProtectSample s = g_det.have_sample ? g_det.last : g_protect.sample;
+  // The ISR's latest measurement (stored every period, also in fault, when the period counter
+  // stands still); word-sized fields: a read across one ISR mixes two periods, harmless here.
+  const ProtectSample s = g_protect.sample;
   switch (f) {
     case FaultCode::bus_overvoltage:
       return s.v_bus_counts > kBusOverClear_counts ? "bus voltage still above v_bus_max - 2 V" : nullptr;

@@ -251,3 +251,105 @@ TEST_F(App, SpeedCommandWhileRunningIsFollowedWithinLimits) {
 }
 
 }  // namespace
+
+// ---- protections (app/protect.h) ----
+
+// `clear` only when the cause is gone: the bus must be back inside its window by the 2 V
+// hysteresis, not merely above the trip level.
+TEST_F(App, ClearOnlyWhenTheBusIsBackInsideItsWindowWithHysteresis) {
+  go_to(DriveState::run);
+  fake_hal::s().adc.v_bus_counts = app::bus_counts(9.0);
+  isr();
+  hinf::app::background();
+  ASSERT_EQ(state(), DriveState::fault);
+  fake_hal::take_lines();
+  fake_hal::s().adc.v_bus_counts = app::bus_counts(11.0);  // above v_bus_min = 10 V, below 10 + 2 V
+  isr();
+  EXPECT_EQ(cmd("clear").at(0), "err clear: bus voltage still below v_bus_min + 2 V");
+  isr();
+  EXPECT_EQ(state(), DriveState::fault);
+  fake_hal::s().adc.v_bus_counts = app::bus_counts(12.5);
+  isr();
+  EXPECT_EQ(cmd("clear").at(0), "ok clear");
+  isr();
+  EXPECT_EQ(state(), DriveState::idle);
+  // overvoltage likewise: 51 V is below the 52 V trip but inside the hysteresis
+  go_to(DriveState::run);
+  fake_hal::s().adc.v_bus_counts = app::bus_counts(53.0);
+  isr();
+  ASSERT_EQ(state(), DriveState::fault);
+  fake_hal::s().adc.v_bus_counts = app::bus_counts(51.0);
+  isr();
+  EXPECT_EQ(cmd("clear").at(0), "err clear: bus voltage still above v_bus_max - 2 V");
+  fake_hal::s().adc.v_bus_counts = app::bus_counts(49.0);
+  isr();
+  EXPECT_EQ(cmd("clear").at(0), "ok clear");
+}
+
+// The snapshot holds the values of the period that tripped, not later ones.
+TEST_F(App, SnapshotHoldsTheValuesAtDetection) {
+  go_to(DriveState::run);
+  fake_hal::s().adc.i_a_counts = 2048 + 1900;  // ~1.86 A > 1.76 A
+  isr();
+  ASSERT_EQ(state(), DriveState::fault);
+  fake_hal::s().adc.i_a_counts = 2048;  // the current is gone afterwards
+  fake_hal::s().adc.v_bus_counts = app::bus_counts(30.0);
+  isr(10);
+  hinf::app::background();
+  const auto lines = fake_hal::take_lines();
+  ASSERT_FALSE(lines.empty());
+  const std::string& l = lines[0];
+  EXPECT_EQ(l.rfind("fault overcurrent (software); code=1 detail=0 snapshot state=run n=", 0), 0U) << l;
+  const long i_a = std::atol(l.c_str() + l.find("i_a_mA=") + 7), v = std::atol(l.c_str() + l.find("v_bus_mV=") + 9);
+  EXPECT_NEAR(i_a, 1900 * 4001.0 / 4096.0, 2.0) << l;  // 1900 counts of 0.977 mA (+-2 mA: offset rounding)
+  EXPECT_NEAR(v, 2955 * 63460.0 / 4096.0, 30.0) << l;   // the 48 V of the tripping period, not 30 V
+}
+
+// A corrupted gain table (the injection hook flips a header bit of the copy the boot check
+// verifies): fault at init, the drive refuses to run, `clear` refused while the table fails.
+TEST(AppBoot, CorruptedTableRefusesToRun) {
+  fake_hal::reset();
+  fake_hal::send("inject table_bitflip 3 7");
+  hinf::app::init();
+  EXPECT_EQ(state(), DriveState::fault);
+  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::table_check);
+  hinf::app::background();
+  auto lines = fake_hal::take_lines();
+  ASSERT_GE(lines.size(), 2U);
+  EXPECT_EQ(lines[0], "ok inject table_bitflip 3 7");
+  EXPECT_EQ(lines[1].rfind("fault gain table check failed; code=9 detail=9 (CRC mismatch) snapshot state=idle", 0), 0U) << lines[1];
+  EXPECT_EQ(cmd("clear").at(0), "err clear: gain table still fails its check");
+  EXPECT_EQ(cmd("run").at(0), "err run: drive is fault (send 'clear')");
+  isr(100);
+  EXPECT_EQ(fake_hal::find(Ev::gates_enable), -1);
+  EXPECT_EQ(cmd("inject table_bitflip 3 7").at(0).rfind("err inject: the boot check already ran", 0), 0U);
+  // without the injection the same table passes
+  fake_hal::reset();
+  hinf::app::init();
+  EXPECT_EQ(state(), DriveState::idle);
+}
+
+// Keep-alive: any command line restarts the timer; silence beyond it while active is a fault.
+TEST_F(App, KeepaliveTimeoutOnlyWithoutCommands) {
+  EXPECT_EQ(cmd("keepalive 5").at(0), "ok keepalive 5 ms");
+  EXPECT_EQ(cmd("keepalive 70000").at(0).rfind("err keepalive", 0), 0U);
+  ASSERT_EQ(cmd("ref zero").at(0), "ok ref zero");
+  ASSERT_EQ(cmd("run").at(0), "ok run");
+  for (int k = 0; k < 2000; ++k) {  // 100 ms with a ping every 2.5 ms: no fault
+    isr();
+    if (k % 50 == 0) fake_hal::send("ping");
+    hinf::app::background();
+  }
+  EXPECT_NE(state(), DriveState::fault);
+  int periods = 0;
+  while (state() != DriveState::fault && periods < 1000) {
+    isr();
+    hinf::app::background();
+    ++periods;
+  }
+  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::command_timeout);
+  // 5 ms = 100 periods after the last ping (sent 49 periods before the silence began) + 2
+  EXPECT_GE(periods, 100 - 50);
+  EXPECT_LE(periods, 100 + 2);
+  EXPECT_GT(fake_hal::s().watchdog_kicks, 0) << "the main loop kicks the watchdog";
+}
