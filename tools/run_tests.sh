@@ -13,4 +13,13 @@ for preset in host host-asan cm4; do
   cmake --build --preset "${preset}" -j "${jobs}"
   ctest --preset "${preset}" -j "${jobs}"
 done
+# Trapping overflow debug mode (preset host-trap): the fixed-point core's unit tests and the
+# trap death tests only (about 20 s from scratch on 2 cores). The whole unit label under
+# host-trap also builds the gain tool (about 7 minutes): run it on request with
+#   cmake --preset host-trap && cmake --build --preset host-trap && ctest --preset host-trap -L unit
+echo "== preset host-trap (fixed-point core + trap death tests)"
+cmake --preset host-trap >/dev/null
+cmake --build --preset host-trap -j "${jobs}" --target unit_tests trap_tests
+build/host-trap/tests/unit/unit_tests
+build/host-trap/tests/unit/trap_tests
 echo "== all presets passed in $(( $(date +%s) - start )) s"

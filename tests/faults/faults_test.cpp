@@ -228,11 +228,16 @@ TEST(FaultConfig, BadFaultEntriesNameFileLineAndKey) {
     std::fclose(f);
     text.assign(buf, n);
   }
-  const std::string head = text.substr(0, text.find("[[fault]]"));
+  std::string head = text.substr(0, text.find("[[fault]]"));
+  // the motor/board paths are relative to the scenario file: absolute for the copy in TempDir
+  for (const std::string rel : {"../../motors/", "../../boards/"}) {
+    const std::size_t at = head.find(rel);
+    ASSERT_NE(at, std::string::npos);
+    head.replace(at, rel.size(), std::string(HINF_SOURCE_DIR) + "/config/" + rel.substr(6));
+  }
   auto load = [&](const std::string& fault) {
-    std::string t = head;
-    // the motor/board paths are relative to the scenario file: keep it next to the original
-    const std::string p = std::string(HINF_SOURCE_DIR) + "/config/scenarios/faults/.tmp_bad_fault.toml";
+    const std::string& t = head;
+    const std::string p = ::testing::TempDir() + "hinf_bad_fault.toml";
     FILE* f = std::fopen(p.c_str(), "w");
     std::fputs((t + "[[fault]]\n" + fault).c_str(), f);
     std::fclose(f);
