@@ -181,7 +181,7 @@ set(HINF_FW_CONTROL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/control/reference.cpp
 )
 set(HINF_FW_APP_SOURCES)
-foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/pi_law.cpp
+foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/pi_law.cpp app/protect.cpp
         control/gain_interp.cpp control/robust_law.cpp control/paper_law.cpp control/gain_table.cpp util/crc32.cpp)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
     if(_src MATCHES "^(control|util)/")
@@ -204,6 +204,9 @@ function(hinf_add_control_libraries suffix core cpu)
                           PRIVATE hinf_firmware_options)
     if(TARGET hinf_fw_proto${suffix})  # framed protocol (app/frames.cpp)
       target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_proto${suffix})
+    endif()
+    if(TARGET hinf_gain_tables)  # app.cpp and protect.cpp include generated/tables/*_gains.h
+      add_dependencies(hinf_fw_app${suffix} hinf_gain_tables)
     endif()
   endif()
   if(cpu)

@@ -2,6 +2,8 @@
 // MAIN LOOP only. The logic is the one the ASCII console had inline (commands.cpp).
 #include "app/executor.h"
 
+#include "app/protect.h"
+
 namespace hinf::app {
 
 DriveState published_state(const Drive& d) {
@@ -45,7 +47,12 @@ ExecStatus exec_start(Drive& d) {
 }
 
 void exec_stop(Drive& d) { d.req_stop.store(true, std::memory_order_release); }
-void exec_clear(Drive& d) { d.req_clear.store(true, std::memory_order_release); }
+const char* exec_clear(Drive& d) {
+  // only when the cause is gone (bus back inside its window with hysteresis, ...: protect.cpp)
+  if (const char* why = protect_clear_refusal(static_cast<FaultCode>(d.fault.load(std::memory_order_acquire)))) return why;
+  d.req_clear.store(true, std::memory_order_release);
+  return nullptr;
+}
 
 ExecStatus exec_speed(Drive& d, std::int32_t w_Q16) {
   if (published_state(d) == DriveState::run) {

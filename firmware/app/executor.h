@@ -26,7 +26,8 @@ DriveState published_state(const Drive& d);
 ExecStatus exec_start(Drive& d);
 // `stop` / `clear`: post the request; the ISR acts on it at its next period (always ok).
 void exec_stop(Drive& d);
-void exec_clear(Drive& d);
+// Requests `clear`; returns why it is refused (the cause is still present), or nullptr.
+const char* exec_clear(Drive& d);
 // `speed`: while running, a jerk-limited move from the current reference (through the plan
 // double buffer, handed over at once or by service_speed_command); while idle or in fault, the
 // constant reference for the next start; otherwise bad_state. w_Q16: Q15.16 rad/s.

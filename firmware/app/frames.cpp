@@ -182,7 +182,12 @@ void handle(const proto::Frame& f) {
     case Msg::get_info: return send_info(f.seq);
     case Msg::start: return reply_exec(f, exec_start(d));
     case Msg::stop: exec_stop(d); return reply_empty(f.type, f.seq);
-    case Msg::clear_faults: exec_clear(d); return reply_empty(f.type, f.seq);
+    case Msg::clear_faults:
+      if (exec_clear(d) != nullptr) {  // the cause is still present (protect.cpp)
+        proto::count_sat(c.bad_state);
+        return reply_error(f.type, f.seq, ErrorCode::bad_state, static_cast<std::uint8_t>(published_state(d)));
+      }
+      return reply_empty(f.type, f.seq);
     case Msg::set_speed: {
       const std::int32_t v = proto::get_i32(f.payload);
       if (!speed_in_range(v)) return out_of_range(f);
