@@ -179,6 +179,7 @@ endif()
 # --- end framed protocol ---
 set(HINF_FW_CONTROL_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/control/reference.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/control/reference_plan.cpp
 )
 set(HINF_FW_APP_SOURCES)
 foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/pi_law.cpp app/protect.cpp
@@ -213,12 +214,14 @@ function(hinf_add_control_libraries suffix core cpu)
     target_link_libraries(hinf_fw_control${suffix} PUBLIC ${cpu})
   endif()
 endfunction()
-# Main-loop-only sources are optimised for size on the MCU (the image's code budget is 32 KiB);
+# Main-loop-only sources are optimised for size on the MCU (the image's code budget is 32 KiB;
+# protect.cpp: its ISR part is the fault-path snapshot latch only, the per-period hooks are inline);
 # the ISR path keeps the build type's -O3 (its instruction count is gated, not its size).
 if(NOT HINF_TARGET STREQUAL "host")
   # (the board images compile the app again in hal/stm32g4: the property is set there too)
   set(_main_loop_sources ${CMAKE_CURRENT_SOURCE_DIR}/app/commands.cpp ${CMAKE_CURRENT_SOURCE_DIR}/app/executor.cpp
-                         ${CMAKE_CURRENT_SOURCE_DIR}/app/frames.cpp ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_table.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/app/frames.cpp ${CMAKE_CURRENT_SOURCE_DIR}/app/protect.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_table.cpp ${CMAKE_CURRENT_SOURCE_DIR}/control/reference_plan.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_interp.cpp ${CMAKE_CURRENT_SOURCE_DIR}/util/crc32.cpp)
   set_source_files_properties(${_main_loop_sources} PROPERTIES COMPILE_OPTIONS "-Os")
   set(HINF_FW_MAIN_LOOP_SOURCES ${_main_loop_sources} CACHE INTERNAL "main-loop-only firmware sources (-Os on the MCU)")
