@@ -6,7 +6,6 @@
 set(HINF_FW_CORE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/fixed/angle.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/foc/transforms.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/foc/deadtime.cpp
 )
 
 # hinf_add_firmware_library(<name> <cpu-options-target or "">)

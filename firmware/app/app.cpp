@@ -62,8 +62,17 @@ constexpr SyncCoefs kSyncMotor = make_sync_coefs(motor::R_ohm, motor::L_H, motor
 constexpr SyncCoefs kSyncPaper = make_sync_coefs(ctl::kPaper20kDesign.R_ohm, ctl::kPaper20kDesign.L_H,
                                                  ctl::kPaper20kDesign.phi_Wb, kIBase_A, kVBase_V, kSyncMinSpeed_radps);
 static_assert(kSyncMotor.ok && kSyncPaper.ok, "sync monitor coefficients fit");
-SyncMonitor g_sync;
-foc::DQ g_v_applied{0, 0};  // the limited voltage of the previous period (applied during this one)
+SyncMonitor g_sync;          // MAIN LOOP (sync_background)
+foc::DQ g_v_applied{0, 0};  // ISR: the limited voltage of the previous period (applied during this one)
+// The ISR's latest sample for the monitor, published with a sequence number (written last,
+// release): the main loop copies it and keeps the copy only if the number did not change.
+struct SyncSample {
+  foc::DQ v_applied, i;
+  std::int32_t w_e_Q16;
+};
+SyncSample g_sync_sample{};
+std::atomic<std::uint32_t> g_sync_seq{0U};
+std::uint32_t g_sync_seen = 0U;  // MAIN LOOP
 
 // Dead-time compensation of the modulator: the board's dead time, 20 mA ramp (foc/deadtime.h).
 constexpr foc::DeadtimeComp kDeadtime = foc::make_deadtime_comp(board::dead_time_ticks, 0.02 / kIBase_A);
@@ -111,19 +120,26 @@ std::int32_t to_unit(std::int32_t x) {
   return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{x} * C.m, C.shift));
 }
 
-// CALLED IN INTERRUPT CONTEXT.
-void publish(const Drive& d, const Probes& p) {
+// Every period: the channels the emulator's metrics and the tests read (frame angle, speed and
+// current references, state, voltage-limit flag). Round robin, one per period: the diagnostic
+// channels (d/q currents and voltages, speed estimate, user0), each refreshed every 6 periods
+// (0.3 ms at 20 kHz; the framed telemetry carries them at any rate). Saves ~100 instructions a
+// period against publishing all eleven. CALLED IN INTERRUPT CONTEXT.
+void publish(Drive& d, const Probes& p) {
   hal::probe(hal::Probe::theta_hat_q32, static_cast<std::int32_t>(p.theta));
   hal::probe(hal::Probe::omega_ref_mrad_s, to_unit<kQ16ToMilli>(p.w_ref));
   hal::probe(hal::Probe::i_ref_uA, to_unit<kPuToMicroamp>(p.i_ref));
-  hal::probe(hal::Probe::i_d_uA, to_unit<kPuToMicroamp>(p.i_d));
-  hal::probe(hal::Probe::i_q_uA, to_unit<kPuToMicroamp>(p.i_q));
-  hal::probe(hal::Probe::v_d_mV, to_unit<kPuToMillivolt>(p.v_d));
-  hal::probe(hal::Probe::v_q_mV, to_unit<kPuToMillivolt>(p.v_q));
-  hal::probe(hal::Probe::omega_hat_mrad_s, to_unit<kQ16ToMilli>(p.w_hat));
   hal::probe(hal::Probe::drive_state, static_cast<std::int32_t>(d.state));
-  hal::probe(hal::Probe::user0, to_unit<kPuToMicroamp>(p.iq_cmd));  // q current command (align: d), uA
-  hal::probe(hal::Probe::user1, p.limited ? 1 : 0);                 // voltage limit active (0/1)
+  hal::probe(hal::Probe::user1, p.limited ? 1 : 0);  // voltage limit active (0/1)
+  switch (d.probe_rr) {
+    case 0U: hal::probe(hal::Probe::i_d_uA, to_unit<kPuToMicroamp>(p.i_d)); break;
+    case 1U: hal::probe(hal::Probe::i_q_uA, to_unit<kPuToMicroamp>(p.i_q)); break;
+    case 2U: hal::probe(hal::Probe::v_d_mV, to_unit<kPuToMillivolt>(p.v_d)); break;
+    case 3U: hal::probe(hal::Probe::v_q_mV, to_unit<kPuToMillivolt>(p.v_q)); break;
+    case 4U: hal::probe(hal::Probe::omega_hat_mrad_s, to_unit<kQ16ToMilli>(p.w_hat)); break;
+    default: hal::probe(hal::Probe::user0, to_unit<kPuToMicroamp>(p.iq_cmd)); break;  // q current command (align: d), uA
+  }
+  d.probe_rr = d.probe_rr >= 5U ? 0U : static_cast<std::uint8_t>(d.probe_rr + 1U);
 }
 
 // Zero voltage: every leg at 50 % duty. CALLED IN INTERRUPT CONTEXT.
@@ -184,13 +200,31 @@ void schedule_gains(Design des) {
   }
 }
 
+// MAIN LOOP: the loss-of-synchronism monitor (app/sync.h) on the ISR's latest RUN sample; a
+// trip is posted to the ISR, which turns the gates off at its next period (protect_post).
+void sync_background(const Drive& d) {
+  if (d.angle != AngleSource::estimated || static_cast<DriveState>(d.state_published.load(std::memory_order_acquire)) != DriveState::run) {
+    g_sync.reset();
+    g_sync_seen = g_sync_seq.load(std::memory_order_acquire);
+    return;
+  }
+  const std::uint32_t seq = g_sync_seq.load(std::memory_order_acquire);
+  if (seq == g_sync_seen) return;
+  const SyncSample s = g_sync_sample;
+  std::atomic_signal_fence(std::memory_order_acquire);
+  if (g_sync_seq.load(std::memory_order_relaxed) != seq) return;  // the ISR wrote meanwhile: next time
+  const std::uint32_t dn = seq - g_sync_seen;
+  g_sync_seen = seq;
+  const SyncCoefs& c = d.design == Design::paper || d.design == Design::paper_without_hinf ? kSyncPaper : kSyncMotor;
+  if (g_sync.step(s.v_applied, s.i, s.w_e_Q16, c, dn)) protect_post(d, FaultCode::loss_of_sync, 0);
+}
+
 // Resets the active law at ALIGN -> RUN. CALLED IN INTERRUPT CONTEXT.
 void reset_law(const Drive& d) {
   g_pi.reset();
   g_paper.reset();
   g_paper.set_angle_source(d.angle == AngleSource::sensor ? ctl::PaperAngleSource::sensor : ctl::PaperAngleSource::estimated);
   g_robust.reset();
-  g_sync.reset();
   g_v_applied = foc::DQ{0, 0};
 }
 
@@ -277,6 +311,7 @@ void init() {
 void background() {
   poll_commands();
   protect_background(g_drive);
+  sync_background(g_drive);
   schedule_gains(g_drive.design);
   report_events();
 }
@@ -439,12 +474,10 @@ void isr_adc_eoc() {
       d.i_ref_published_pu.store(iref.i_ref_pu, std::memory_order_relaxed);
       run::RunResult r;
       q31 user = iref.i_ref_pu;
-      const SyncCoefs* sync = &kSyncMotor;
       switch (d.design) {
         case Design::paper:
         case Design::paper_without_hinf:
           r = run::run_law(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
-          sync = &kSyncPaper;
           break;
         case Design::robust:
           r = run::run_law(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
@@ -455,11 +488,13 @@ void isr_adc_eoc() {
           user = g_pi.iq_cmd_pu();
           break;
       }
-      // the frame angle no longer consistent with the back-EMF: gates off, then the fault code
-      // (sensorless only: with the encoder the frame angle is measured, not estimated)
-      const bool lost = d.angle == AngleSource::estimated && g_sync.step(g_v_applied, r.i_dq, r.omega_e_Q16, *sync);
+      // sample for the loss-of-synchronism monitor (main loop, sensorless runs only)
+      if (d.angle == AngleSource::estimated) {
+        g_sync_sample = SyncSample{g_v_applied, r.i_dq, r.omega_e_Q16};
+        std::atomic_signal_fence(std::memory_order_release);
+        g_sync_seq.store(g_sync_seq.load(std::memory_order_relaxed) + 1U, std::memory_order_relaxed);
+      }
       g_v_applied = r.v;
-      if (lost) enter_fault(d, FaultCode::loss_of_sync);
       const std::int32_t w_hat =
           d.angle == AngleSource::sensor ? d.omega_hat_Q16_radps : r.omega_e_Q16 / static_cast<std::int32_t>(motor::pole_pairs);
       pr = Probes{r.theta, ref.omega_Q16_radps, iref.i_ref_pu, r.i_dq.d, r.i_dq.q, r.v.d, r.v.q, user, w_hat, r.limited};

@@ -87,6 +87,7 @@ struct Drive {
   bool have_theta = false;
   std::int32_t omega_hat_Q16_radps = 0;
   ctl::RefCursor cursor;
+  std::uint8_t probe_rr = 0U;        // round-robin index of the diagnostic probe (app.cpp publish)
   ctl::RefProfile profile{nullptr, 0U};  // profile of ref_active (set when it changes)
   std::atomic<std::uint8_t> ref_active{kSlotPaperRpm};  // written by the ISR only
   // shared (atomics: single-byte / word loads and stores only, lock-free on Cortex-M0+/M4)

@@ -232,6 +232,8 @@ FaultCode protect_boot_check() {
   return FaultCode::table_check;
 }
 
+void protect_post(const Drive& d, FaultCode f, std::int32_t detail) { post(d, f, detail); }
+
 void protect_note_command() { g_det.last_cmd_seq = drive().n_published.load(std::memory_order_acquire); }
 
 void protect_background(Drive& d) {

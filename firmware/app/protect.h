@@ -131,6 +131,9 @@ FaultCode protect_boot_check();
 void protect_background(Drive& d);
 // Every received command line (keep-alive timer).
 void protect_note_command();
+// MAIN LOOP: posts a fault for the ISR to enter at its next period (gates off first there);
+// the first posting wins until the ISR has taken it. Used by the loss-of-synchronism monitor.
+void protect_post(const Drive& d, FaultCode f, std::int32_t detail);
 // Protection commands (keepalive, ping, inject); true if `tok[0]` was one (reply sent).
 bool protect_command(char* const* tok, int nt);
 // `clear`: nullptr if the cause of the latched fault is gone, else the reason (for "err clear: ").

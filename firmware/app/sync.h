@@ -13,6 +13,9 @@
 //     |e_d| > sign(w_e) e_q               (|delta| > 45 deg).
 // kSyncTripPeriods consecutive inconsistent periods (20 ms) trip the drive (FaultCode::
 // loss_of_sync; gates off first). Worst-case detection: filter rise (~3 tau) + 20 ms < 50 ms.
+// It runs in the MAIN LOOP on the ISR's latest sample (app.cpp: sync_background, a sequence-
+// checked copy): one filter step per sample seen, the trip counter advanced by the periods the
+// sample stands for (a slower main loop judges fewer samples, over the same time).
 // The test is design-independent; the coefficients are the active design's motor (SyncCoefs).
 //
 // Formats: voltages and currents Q1.31 per unit (app/scaling.h); w_e Q15.16 rad/s (electrical);
@@ -54,8 +57,9 @@ class SyncMonitor {
 
   // One period: v_applied the voltage applied during the sampled interval (Q1.31 pu, the previous
   // period's limited request), i the measured currents in the same frame, w_e the frame speed.
-  // Returns true when the drive must trip. CALLED IN INTERRUPT CONTEXT.
-  bool step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c) {
+  // periods: PWM periods since the previous sample (>= 1). Returns true when the drive must trip.
+  // MAIN LOOP (app.cpp sync_background).
+  bool step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c, std::uint32_t periods = 1U) {
     const std::int32_t x_Q23 = ctl::apply(w_e_Q16, c.x_per_w);  // saturates beyond |X| = 256
     const std::int64_t ed = std::int64_t{v_applied.d} - ctl::apply(i.d, c.r_pu) +
                             fx::rshift_round(std::int64_t{x_Q23} * i.q, 23U);
@@ -73,7 +77,8 @@ class SyncMonitor {
     const std::int32_t emf = ctl::apply(w_e_Q16 >= 0 ? w_e_Q16 : -w_e_Q16, c.emf_per_w);
     const std::int64_t ed_abs = ed_ >= 0 ? std::int64_t{ed_} : -std::int64_t{ed_};
     const bool inconsistent = 4 * eq_s < emf || ed_abs > eq_s;
-    bad_ = inconsistent ? static_cast<std::uint16_t>(bad_ + 1U) : 0U;
+    const std::uint32_t b = std::uint32_t{bad_} + periods;
+    bad_ = inconsistent ? static_cast<std::uint16_t>(b > kSyncTripPeriods ? kSyncTripPeriods : b) : 0U;
     return bad_ >= kSyncTripPeriods;
   }
   // The filtered EMF (Q1.31 V pu), for probes and the snapshot.

@@ -51,11 +51,30 @@ constexpr DeadtimeComp make_deadtime_comp(std::uint16_t td_ticks, double i_band_
   return c;
 }
 
+// Inline (header): with the app's constexpr coefficients the shift and the multipliers are
+// compile-time constants in the ISR (a run-time shift costs a 64-bit shift sequence per leg).
+
+// The correction of one leg in ticks (signed): round(ramp(i) * Td / 2). ramp Q1.31 (saturated);
+// ramp * td / 2 = ramp * td / 2^32 rounded. CALLED IN INTERRUPT CONTEXT.
+inline std::int32_t deadtime_ticks(q31 i, const DeadtimeComp& k) {
+  const q31 ramp = fx::mul_shift(i, k.ramp_m, k.ramp_shift);
+  return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{ramp} * k.td_ticks, 32U));
+}
+
+namespace detail {
+// compare + delta clamped to [0, period]. CALLED IN INTERRUPT CONTEXT.
+inline std::uint16_t add_clamp(std::uint16_t c, std::int32_t delta, std::uint16_t period) {
+  const std::int32_t v = std::int32_t{c} + delta;
+  return static_cast<std::uint16_t>(v < 0 ? 0 : (v > period ? period : v));
+}
+}  // namespace detail
+
 // Adds the compensation to each leg's compare value (see top). i_a, i_b, i_c: phase currents of
 // this period's sample, Q1.31 pu. CALLED IN INTERRUPT CONTEXT.
-Compare3 deadtime_compensate(Compare3 c, q31 i_a, q31 i_b, q31 i_c, const DeadtimeComp& k, std::uint16_t period_ticks);
-
-// The correction of one leg in ticks (signed): round(ramp(i) * Td / 2). CALLED IN INTERRUPT CONTEXT.
-std::int32_t deadtime_ticks(q31 i, const DeadtimeComp& k);
+inline Compare3 deadtime_compensate(Compare3 c, q31 i_a, q31 i_b, q31 i_c, const DeadtimeComp& k, std::uint16_t period_ticks) {
+  return Compare3{detail::add_clamp(c.a, deadtime_ticks(i_a, k), period_ticks),
+                  detail::add_clamp(c.b, deadtime_ticks(i_b, k), period_ticks),
+                  detail::add_clamp(c.c, deadtime_ticks(i_c, k), period_ticks)};
+}
 
 }  // namespace hinf::foc

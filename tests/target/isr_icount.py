@@ -17,6 +17,7 @@ Usage: isr_icount.py --qemu Q --nm NM --image ELF --workdir DIR --max 1500 [--re
 Exit status: 0 ok; 1 maximum above --max (unless --no-fail); 2 failed measurement.
 """
 import argparse
+import re
 import bisect
 import os
 import statistics
@@ -156,11 +157,27 @@ def main():
     k_worst = c.index(hi)
     top = sorted(worst[1].items(), key=lambda kv: -kv[1])[:12]
     replay_lines = [l for l in text.splitlines() if l.startswith("ISR REPLAY")]
+    # per design: the recordings are replayed in order, `periods` ISR calls each
+    per_design = []
+    k0 = 0
+    for l in replay_lines:
+        m = re.search(r"design=(\S+) angle=(\S+) periods=(\d+)", l)
+        if not m:
+            continue
+        n = int(m.group(3))
+        part = c[k0:k0 + n]
+        if part:
+            per_design.append((m.group(1), m.group(2), part))
+        k0 += n
+    design_rows = "".join(
+        f"| {d} (angle {ang}) | {len(part)} | {min(part)} | {statistics.median(part):g} | {max(part)} | {a.max} |\n"
+        for d, ang, part in per_design)
     report = ("Cortex-M4 instructions per hinf::app::isr_adc_eoc call on the recorded ISR replay (QEMU "
               + " ".join(icount.QEMU_TRACE) + f", {lines} traced instructions)\n\n"
               + "\n".join(replay_lines) + "\n\n"
               + "| routine | calls | min | median | max | gate |\n|---|---:|---:|---:|---:|---:|\n"
               + f"| isr_adc_eoc (full ISR path, replay HAL leaves included) | {len(c)} | {lo} | {med:g} | {hi} | {a.max} |\n"
+              + design_rows
               + f"| of which in the replay HAL's leaf functions (hinf::hal::*) | {len(c)} | {min(hal)} | {statistics.median(hal):g} | {max(hal)} | - |\n"
               + f"| isr_adc_eoc without the HAL leaves | {len(c)} | {min(own)} | {statistics.median(own):g} | {max(own)} | - |\n"
               + f"\nLongest call: ISR call {k_worst} (0-based period of the recording), {hi} instructions; per function:\n\n"

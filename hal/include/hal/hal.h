@@ -90,7 +90,9 @@ std::size_t stream_read(std::uint8_t* dst, std::size_t max);
 std::size_t stream_write(const std::uint8_t* src, std::size_t len);
 
 // ---- Debug probe (telemetry hook) ---------------------------------------------------------
-// The firmware publishes internal signals once per PWM period. The emulator records the last
+// The firmware publishes internal signals every PWM period (theta_hat, omega_ref, i_ref,
+// drive_state, user1) or round robin (the diagnostic rest, each every few periods: see
+// firmware/app/app.cpp publish). The emulator records the last
 // value of each channel per period into its trace; the MCU back end may route them to a
 // debugger buffer or drop them. Integer units are fixed per channel (see the enumerators), so
 // no floating point crosses the contract. CALLED IN INTERRUPT CONTEXT.
