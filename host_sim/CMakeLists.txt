@@ -39,13 +39,6 @@ target_link_libraries(hil PRIVATE hinf_sim hinf_stream_bridge ${HINF_SIM_APP} hi
 target_compile_definitions(hil PRIVATE
   HINF_PYTHON_PATH="${HINF_PYTHON}"
   HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-# hil_fw: `hil` with the real firmware application (firmware/app, with the framed protocol),
-# whatever HINF_SIM_APP selects; the end-to-end protocol test (tests/proto) runs it.
-if(TARGET hinf_fw_app)
-  add_executable(hil_fw app/hil_main.cpp)
-  target_link_libraries(hil_fw PRIVATE hinf_sim hinf_stream_bridge hinf_fw_app hinf_host_options)
-  target_compile_definitions(hil_fw PRIVATE HINF_PYTHON_PATH="${HINF_PYTHON}" HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-endif()
 
 # Benchmark (not a test): the 10 s paper scenario, prints the real-time factor.
 add_executable(hil_bench app/hil_bench.cpp)

@@ -1,6 +1,6 @@
 # The framed protocol (label unit): firmware/proto codec and decoder, the app's framed front end
 # on the fake HAL of tests/unit, the Python codec (tools/hinfproto.py) against the C++ one, and
-# (label sim) the end-to-end test: tools/hinfctl.py driving `hil_fw run --tcp`.
+# (label sim) the end-to-end test: tools/hinfctl.py driving `hil run --tcp`.
 add_executable(proto_tests proto_test.cpp)
 target_link_libraries(proto_tests PRIVATE hinf_fw_proto hinf_host_options GTest::gtest_main)
 gtest_discover_tests(proto_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
@@ -17,15 +17,15 @@ add_test(NAME proto.python_codec_matches_cpp
   COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfproto.py $<TARGET_FILE:proto_vectors>)
 set_tests_properties(proto.python_codec_matches_cpp PROPERTIES LABELS unit TIMEOUT 60)
 
-# End to end: hil_fw (the emulator with the real firmware app) exposes the stream on a loopback
+# End to end: hil (the emulator with the real firmware app) exposes the stream on a loopback
 # TCP port; hinfctl stops, sets a speed, starts, records telemetry and changes the speed.
-if(TARGET hil_fw)
+if(TARGET hil AND HINF_SIM_APP STREQUAL "hinf_fw_app")  # the framed protocol is the firmware's
   add_test(NAME sim.hinfctl_end_to_end
-    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --hil $<TARGET_FILE:hil_fw>
+    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --hil $<TARGET_FILE:hil>
             --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
   set_tests_properties(sim.hinfctl_end_to_end PROPERTIES LABELS sim TIMEOUT 120)
   add_test(NAME sim.hinfctl_pty
-    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --pty --hil $<TARGET_FILE:hil_fw>
+    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --pty --hil $<TARGET_FILE:hil>
             --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
   set_tests_properties(sim.hinfctl_pty PROPERTIES LABELS sim TIMEOUT 120)
 endif()

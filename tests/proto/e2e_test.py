@@ -1,12 +1,12 @@
-"""End to end: tools/hinfctl.py drives the emulator (`hil_fw run --tcp 0`) through the framed protocol.
+"""End to end: tools/hinfctl.py drives the emulator (`hil run --tcp 0`) through the framed protocol.
 
-usage: e2e_test.py --hil <hil_fw> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir> [--pty]
+usage: e2e_test.py --hil <hil> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir> [--pty]
 
 --pty: the short variant over a pseudo-terminal (hinfctl's serial-port path: termios, os.read):
 info, status and 0.5 s of telemetry; asserts the replies and at least 20 telemetry rows.
 Default (TCP):
 
-hil_fw runs the Fig. 4 scenario (PI law, encoder angle, load (32)) paced at real time and exposes
+hil runs the Fig. 4 scenario (PI law, encoder angle, load (32)) paced at real time and exposes
 its byte stream on a free loopback port (port 0: the kernel picks it, hil prints it). The
 scenario's setup commands start the drive at t = 0 (ASCII). Then, through hinfctl only:
 stop, wait for idle, speed 300 rpm (the next start's target), start, wait for run, record
