@@ -29,18 +29,16 @@ constexpr std::int32_t kOneQ30 = std::int32_t{1} << 30;  // duty 1.0 in Q2.30
 
 constexpr q31 sym(q31 v) { return v < kQ31Min ? kQ31Min : v; }  // INT32_MIN -> -1 + 2^-31
 
-constexpr std::int64_t max64(std::int64_t x, std::int64_t y) { return x > y ? x : y; }
-constexpr std::int64_t min64(std::int64_t x, std::int64_t y) { return x < y ? x : y; }
-
-// One SVPWM leg: duty W = 2^61 + 2 v - (max + min) in units of 2^-62 (partial sums < 3.8 * 2^61),
-// rounded to Q2.30 from the high word (|W| < 1.7 * 2^62, so it fits int32), clipped to [0, 1],
-// then compare = round(duty * period) <= period (product < 2^46).
-inline std::uint16_t leg_compare(std::int64_t v, std::int64_t sum, std::uint16_t period_ticks) {
-  const std::int64_t w = (kTwoTo61 + 2 * v) - sum;
-  std::int32_t duty_q30 = static_cast<std::int32_t>((w + (std::int64_t{1} << 31)) >> 32);
+// One SVPWM leg from base = 2^61 + 2^31 + median (units 2^-62; the median is -(max + min)):
+// duty W = 2^61 + 2 v + median (partial sums < 2.8 * 2^61), rounded to Q2.30 as the high word of
+// 2 v + base (|W| < 1.7 * 2^62, so it fits int32), clipped to [0, 1], then compare =
+// round(duty * period) <= period (product < 2^46), taken as the high word of duty * 4 period +
+// 2^31 (4 period < 2^18: one SMLAL).
+inline std::uint16_t leg_compare(std::int64_t v, std::int64_t base, std::int32_t period_x4) {
+  std::int32_t duty_q30 = static_cast<std::int32_t>((2 * v + base) >> 32);
   duty_q30 = duty_q30 < 0 ? 0 : (duty_q30 > kOneQ30 ? kOneQ30 : duty_q30);
-  const std::uint64_t ticks = std::uint64_t{static_cast<std::uint32_t>(duty_q30)} * period_ticks;
-  return static_cast<std::uint16_t>((ticks + (std::uint64_t{1} << 29)) >> 30);
+  const std::int64_t ticks = std::int64_t{duty_q30} * period_x4 + (std::int64_t{1} << 31U);
+  return static_cast<std::uint16_t>(ticks >> 32U);
 }
 }  // namespace
 
@@ -92,12 +90,18 @@ SvpwmOut svpwm(AlphaBeta v_ab, std::uint16_t period_ticks) {
   const std::int64_t v_a = 2 * h;
   const std::int64_t v_b = t - h;
   const std::int64_t v_c = -t - h;  // v_a + v_b + v_c = 0 exactly
-  const std::int64_t v_max = max64(v_a, max64(v_b, v_c));
-  const std::int64_t v_min = min64(v_a, min64(v_b, v_c));
-  const std::int64_t sum = v_max + v_min;  // = -median: no overflow
-  const Compare3 cmp{leg_compare(v_a, sum, period_ticks), leg_compare(v_b, sum, period_ticks),
-                     leg_compare(v_c, sum, period_ticks)};
-  return SvpwmOut{cmp, v_max - v_min > kTwoTo61};  // clipped iff spread > 1
+  // Order without sorting: v_b, v_c = -h +- t, so max(v_b, v_c) = |t| - h, min = -|t| - h, and
+  // v_a = 2h lies above both iff 3h > |t|, below both iff 3h < -|t|. Median (= -(max + min)):
+  // |t| - h, -|t| - h or v_a; spread max - min = |t| + max(|t|, |3h|) (|3h| <= 1.5 * 2^61).
+  const std::int64_t t_abs = t < 0 ? -t : t;
+  const std::int64_t h3 = std::int64_t{v_ab.alpha} * (std::int64_t{3} << 29);
+  const std::int64_t median = h3 > t_abs ? t_abs - h : (h3 < -t_abs ? -t_abs - h : v_a);
+  const std::int64_t h3_abs = h3 < 0 ? -h3 : h3;
+  const std::int64_t spread = t_abs + (h3_abs > t_abs ? h3_abs : t_abs);
+  const std::int64_t base = kTwoTo61 + (std::int64_t{1} << 31) + median;
+  const std::int32_t p4 = std::int32_t{period_ticks} * 4;
+  const Compare3 cmp{leg_compare(v_a, base, p4), leg_compare(v_b, base, p4), leg_compare(v_c, base, p4)};
+  return SvpwmOut{cmp, spread > kTwoTo61};  // clipped iff spread > 1
 }
 
 // Exact integer circle test d^2 + q^2 > v_max^2 (uint64, < 2^63 + 2^62); limited d = clamp,
