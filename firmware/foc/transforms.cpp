@@ -1,7 +1,8 @@
-// FOC transforms in Q1.31. Every routine: products exact in int64 (SMULL/SMLAL), one rounding
-// to nearest (ties toward +inf, fixed/q.h), saturation to the symmetric range when storing.
-// All are CALLED IN INTERRUPT CONTEXT (PWM ISR): no division, no loop except the square root on
-// the limiting path of limit_voltage.
+// FOC transforms in Q1.31 (svpwm, limit_voltage; Clarke and Park are inline in transforms.h).
+// Every routine: products exact in int64 (SMULL/SMLAL), one rounding to nearest (ties toward
+// +inf, fixed/q.h), saturation to the symmetric range when storing. All are CALLED IN INTERRUPT
+// CONTEXT (PWM ISR): no division, no loop except the square root on the limiting path of
+// limit_voltage.
 #include "foc/transforms.h"
 
 namespace hinf::foc {
@@ -10,11 +11,13 @@ namespace {
 using fx::kQ31Max;
 using fx::kQ31Min;
 
+using detail::kInvSqrt3Q31;
+using detail::kThirdQ31;
+using detail::kTwoThirdsQ31;
+
 // Constants quantised at compile time (round to nearest). Their quantisation errors, in units
 // of the constant's LSB, are what the tests' LSB bounds add to the 0.5 LSB of the final rounding.
-constexpr std::int32_t kInvSqrt3Q31 = fx::q31_from_double(0.57735026918962576451);  // 1/sqrt(3): 1239850262 (-0.253)
-constexpr std::int32_t kTwoThirdsQ31 = fx::q31_from_double(2.0 / 3.0);  // 1431655765 (-1/3)
-constexpr std::int32_t kThirdQ31 = fx::q31_from_double(1.0 / 3.0);      // 715827883 (+1/3)
+// (kInvSqrt3Q31, kTwoThirdsQ31, kThirdQ31: transforms.h, for the inline Clarke transforms.)
 constexpr std::int32_t kSqrt3Half = fx::q31_from_double(0.86602540378443864676);  // sqrt(3)/2: 1859775393 (-0.38)
 static_assert(kInvSqrt3Q31 == 1239850262 && kTwoThirdsQ31 == 1431655765 && kThirdQ31 == 715827883 &&
                   kSqrt3Half == 1859775393,
@@ -26,8 +29,6 @@ static_assert(std::int64_t{kTwoThirdsQ31} + kThirdQ31 == (std::int64_t{1} << 31)
 // 2^61: 1.0 in the phase-voltage scale (units 2^-61), 0.5 in the duty scale (units 2^-62).
 constexpr std::int64_t kTwoTo61 = std::int64_t{1} << 61;
 constexpr std::int32_t kOneQ30 = std::int32_t{1} << 30;  // duty 1.0 in Q2.30
-
-constexpr q31 sym(q31 v) { return v < kQ31Min ? kQ31Min : v; }  // INT32_MIN -> -1 + 2^-31
 
 // One SVPWM leg from base = 2^61 + 2^31 + median (units 2^-62; the median is -(max + min)):
 // duty W = 2^61 + 2 v + median (partial sums < 2.8 * 2^61), rounded to Q2.30 as the high word of
@@ -42,42 +43,9 @@ inline std::uint16_t leg_compare(std::int64_t v, std::int64_t base, std::int32_t
 }
 }  // namespace
 
-// alpha = a (exact; INT32_MIN -> kQ31Min); beta = round((a*K + 2*b*K) / 2^31), K = 1/sqrt(3) in
-// Q1.31. |sum| <= 3 * 2^31 * K < 2^63: no int64 overflow. Q1.31, round to nearest, saturates.
-// CALLED IN INTERRUPT CONTEXT.
-AlphaBeta clarke2(q31 i_a, q31 i_b) {
-  const std::int64_t acc = std::int64_t{i_a} * kInvSqrt3Q31 + 2 * (std::int64_t{i_b} * kInvSqrt3Q31);
-  return AlphaBeta{sym(i_a), fx::acc_to_q31(acc, 31U)};
-}
 
-// alpha = round((a*K23 - b*K13 - c*K13) / 2^31), beta = round((b - c)*K / 2^31) in int64;
-// |alpha acc| <= 2^31 (K23 + 2 K13) < 2^63. Q1.31, round to nearest, saturates. The common mode
-// enters beta not at all and alpha by K23 - 2 K13 = -1: at most 1 LSB. CALLED IN INTERRUPT CONTEXT.
-AlphaBeta clarke3(q31 i_a, q31 i_b, q31 i_c) {
-  std::int64_t acc_alpha = std::int64_t{i_a} * kTwoThirdsQ31;
-  acc_alpha -= std::int64_t{i_b} * kThirdQ31;
-  acc_alpha -= std::int64_t{i_c} * kThirdQ31;
-  std::int64_t acc_beta = std::int64_t{i_b} * kInvSqrt3Q31;
-  acc_beta -= std::int64_t{i_c} * kInvSqrt3Q31;
-  return AlphaBeta{fx::acc_to_q31(acc_alpha, 31U), fx::acc_to_q31(acc_beta, 31U)};
-}
 
-// d = round((alpha cos + beta sin) / 2^31), q = round((beta cos - alpha sin) / 2^31). Q1.31,
-// round to nearest, saturates. sc in the symmetric range (sincos guarantees it) keeps each sum
-// < 2^63 even for INT32_MIN inputs. CALLED IN INTERRUPT CONTEXT.
-DQ park(AlphaBeta ab, fx::SinCos sc) {
-  const std::int64_t acc_d = fx::mac(std::int64_t{ab.alpha} * sc.cos, ab.beta, sc.sin);
-  const std::int64_t acc_q = std::int64_t{ab.beta} * sc.cos - std::int64_t{ab.alpha} * sc.sin;
-  return DQ{fx::acc_to_q31(acc_d, 31U), fx::acc_to_q31(acc_q, 31U)};
-}
 
-// alpha = round((d cos - q sin) / 2^31), beta = round((d sin + q cos) / 2^31). Q1.31, round to
-// nearest, saturates; same int64 bound as park. CALLED IN INTERRUPT CONTEXT.
-AlphaBeta inv_park(DQ dq, fx::SinCos sc) {
-  const std::int64_t acc_alpha = std::int64_t{dq.d} * sc.cos - std::int64_t{dq.q} * sc.sin;
-  const std::int64_t acc_beta = fx::mac(std::int64_t{dq.d} * sc.sin, dq.q, sc.cos);
-  return AlphaBeta{fx::acc_to_q31(acc_alpha, 31U), fx::acc_to_q31(acc_beta, 31U)};
-}
 
 // Phase voltages in int64 units of 2^-61, exact but for sqrt(3)/2 in Q1.31 (-0.38 LSB) and a
 // 2^-62 floor; no int64 overflow for any input (INT32_MIN included). Clipped iff max - min > 1,

@@ -26,6 +26,13 @@ __attribute__((noipa)) std::int32_t icount_w_mul_shift(std::int32_t a, std::int3
 __attribute__((noipa)) std::int32_t icount_w_add_sat(std::int32_t a, std::int32_t b) { return fx::add_sat(a, b); }
 __attribute__((noipa)) std::int32_t icount_w_sub_sat(std::int32_t a, std::int32_t b) { return fx::sub_sat(a, b); }
 }
+// Clarke and Park are header-inline too (foc/transforms.h): the same kind of wrapper, with the
+// routine's signature, so the count includes the call's struct passing and return like the
+// out-of-line routines did before (an inlined use in the ISR pays less).
+__attribute__((noipa)) foc::AlphaBeta icount_w_clarke2(fx::q31 a, fx::q31 b) { return foc::clarke2(a, b); }
+__attribute__((noipa)) foc::AlphaBeta icount_w_clarke3(fx::q31 a, fx::q31 b, fx::q31 c) { return foc::clarke3(a, b, c); }
+__attribute__((noipa)) foc::DQ icount_w_park(foc::AlphaBeta ab, fx::SinCos sc) { return foc::park(ab, sc); }
+__attribute__((noipa)) foc::AlphaBeta icount_w_inv_park(foc::DQ dq, fx::SinCos sc) { return foc::inv_park(dq, sc); }
 
 namespace {
 template <class T, std::size_t N>
@@ -92,28 +99,28 @@ HINF_HARNESS std::uint32_t icount_h_hypot_q31() {
 
 HINF_HARNESS std::uint32_t icount_h_clarke2() {
   for (const Clarke2Case& c : kClarke2Cases) {
-    const foc::AlphaBeta y = foc::clarke2(c.i_a, c.i_b);
+    const foc::AlphaBeta y = icount_w_clarke2(c.i_a, c.i_b);
     g_icount_sink = static_cast<std::uint32_t>(y.alpha) ^ static_cast<std::uint32_t>(y.beta);
   }
   return count_of(kClarke2Cases);
 }
 HINF_HARNESS std::uint32_t icount_h_clarke3() {
   for (const Clarke3Case& c : kClarke3Cases) {
-    const foc::AlphaBeta y = foc::clarke3(c.i_a, c.i_b, c.i_c);
+    const foc::AlphaBeta y = icount_w_clarke3(c.i_a, c.i_b, c.i_c);
     g_icount_sink = static_cast<std::uint32_t>(y.alpha) ^ static_cast<std::uint32_t>(y.beta);
   }
   return count_of(kClarke3Cases);
 }
 HINF_HARNESS std::uint32_t icount_h_park() {
   for (const RotCase& c : kParkCases) {
-    const foc::DQ y = foc::park(foc::AlphaBeta{c.x0, c.x1}, fx::SinCos{c.sin, c.cos});
+    const foc::DQ y = icount_w_park(foc::AlphaBeta{c.x0, c.x1}, fx::SinCos{c.sin, c.cos});
     g_icount_sink = static_cast<std::uint32_t>(y.d) ^ static_cast<std::uint32_t>(y.q);
   }
   return count_of(kParkCases);
 }
 HINF_HARNESS std::uint32_t icount_h_inv_park() {
   for (const RotCase& c : kInvParkCases) {
-    const foc::AlphaBeta y = foc::inv_park(foc::DQ{c.x0, c.x1}, fx::SinCos{c.sin, c.cos});
+    const foc::AlphaBeta y = icount_w_inv_park(foc::DQ{c.x0, c.x1}, fx::SinCos{c.sin, c.cos});
     g_icount_sink = static_cast<std::uint32_t>(y.alpha) ^ static_cast<std::uint32_t>(y.beta);
   }
   return count_of(kInvParkCases);
@@ -152,10 +159,10 @@ void icount_run_all(Printer& out) {
       {"isqrt64", "icount_h_isqrt64", icount_h_isqrt64, reinterpret_cast<const void*>(&fx::isqrt64)},
       {"sqrt_q31", "icount_h_sqrt_q31", icount_h_sqrt_q31, reinterpret_cast<const void*>(&fx::sqrt_q31)},
       {"hypot_q31", "icount_h_hypot_q31", icount_h_hypot_q31, reinterpret_cast<const void*>(&fx::hypot_q31)},
-      {"clarke2", "icount_h_clarke2", icount_h_clarke2, reinterpret_cast<const void*>(&foc::clarke2)},
-      {"clarke3", "icount_h_clarke3", icount_h_clarke3, reinterpret_cast<const void*>(&foc::clarke3)},
-      {"park", "icount_h_park", icount_h_park, reinterpret_cast<const void*>(&foc::park)},
-      {"inv_park", "icount_h_inv_park", icount_h_inv_park, reinterpret_cast<const void*>(&foc::inv_park)},
+      {"clarke2", "icount_h_clarke2", icount_h_clarke2, reinterpret_cast<const void*>(&icount_w_clarke2)},
+      {"clarke3", "icount_h_clarke3", icount_h_clarke3, reinterpret_cast<const void*>(&icount_w_clarke3)},
+      {"park", "icount_h_park", icount_h_park, reinterpret_cast<const void*>(&icount_w_park)},
+      {"inv_park", "icount_h_inv_park", icount_h_inv_park, reinterpret_cast<const void*>(&icount_w_inv_park)},
       {"svpwm", "icount_h_svpwm", icount_h_svpwm, reinterpret_cast<const void*>(&foc::svpwm)},
       {"limit_voltage", "icount_h_limit_voltage", icount_h_limit_voltage,
        reinterpret_cast<const void*>(&foc::limit_voltage)},
