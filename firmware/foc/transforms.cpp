@@ -30,13 +30,12 @@ static_assert(std::int64_t{kTwoThirdsQ31} + kThirdQ31 == (std::int64_t{1} << 31)
 constexpr std::int64_t kTwoTo61 = std::int64_t{1} << 61;
 constexpr std::int32_t kOneQ30 = std::int32_t{1} << 30;  // duty 1.0 in Q2.30
 
-// One SVPWM leg from base = 2^61 + 2^31 + median (units 2^-62; the median is -(max + min)):
-// duty W = 2^61 + 2 v + median (partial sums < 2.8 * 2^61), rounded to Q2.30 as the high word of
-// 2 v + base (|W| < 1.7 * 2^62, so it fits int32), clipped to [0, 1], then compare =
-// round(duty * period) <= period (product < 2^46), taken as the high word of duty * 4 period +
-// 2^31 (4 period < 2^18: one SMLAL).
-inline std::uint16_t leg_compare(std::int64_t v, std::int64_t base, std::int32_t period_x4) {
-  std::int32_t duty_q30 = static_cast<std::int32_t>((2 * v + base) >> 32);
+// One SVPWM leg from w = W + 2^31, W = 2^61 + 2 v - (max + min) the duty in units of 2^-62
+// (|W| < 1.7 * 2^62): duty rounded to Q2.30 as the high word of w (fits int32), clipped to
+// [0, 1], then compare = round(duty * period) <= period (product < 2^46) as the high word of
+// duty * 4 period + 2^31 (4 period < 2^18: one SMLAL).
+inline std::uint16_t leg_compare(std::int64_t w, std::int32_t period_x4) {
+  std::int32_t duty_q30 = static_cast<std::int32_t>(w >> 32);
   duty_q30 = duty_q30 < 0 ? 0 : (duty_q30 > kOneQ30 ? kOneQ30 : duty_q30);
   const std::int64_t ticks = std::int64_t{duty_q30} * period_x4 + (std::int64_t{1} << 31U);
   return static_cast<std::uint16_t>(ticks >> 32U);
@@ -53,22 +52,21 @@ inline std::uint16_t leg_compare(std::int64_t v, std::int64_t base, std::int32_t
 // (zero vector -> (period + 1) / 2). Saturates (clips to [0, period]) and reports it.
 // CALLED IN INTERRUPT CONTEXT.
 SvpwmOut svpwm(AlphaBeta v_ab, std::uint16_t period_ticks) {
-  const std::int64_t h = std::int64_t{v_ab.alpha} * (std::int64_t{1} << 29);  // alpha/2
-  const std::int64_t t = (std::int64_t{v_ab.beta} * kSqrt3Half) >> 1;        // beta sqrt(3)/2
-  const std::int64_t v_a = 2 * h;
-  const std::int64_t v_b = t - h;
-  const std::int64_t v_c = -t - h;  // v_a + v_b + v_c = 0 exactly
-  // Order without sorting: v_b, v_c = -h +- t, so max(v_b, v_c) = |t| - h, min = -|t| - h, and
-  // v_a = 2h lies above both iff 3h > |t|, below both iff 3h < -|t|. Median (= -(max + min)):
-  // |t| - h, -|t| - h or v_a; spread max - min = |t| + max(|t|, |3h|) (|3h| <= 1.5 * 2^61).
+  // Phase voltages (units 2^-61): h = alpha/2, t = floor(beta sqrt(3)/2 in 2^-62) / 2, v_a = 2h,
+  // v_b = t - h, v_c = -t - h (sum 0 exactly). No sort: max(v_b, v_c) = |t| - h, min = -|t| - h,
+  // and v_a = 2h is above both iff 3h > |t|, below both iff 3h < -|t|; so the median is |t| - h,
+  // -|t| - h or 2h, i.e. median - 2h = clamp(3h, -|t|, |t|) - 3h, and the spread max - min =
+  // |t| + max(|t|, |3h|). With x = 2^61 + 2^31 + median - 2h (|x| < 2.5 * 2^61) the legs' duties
+  // W + 2^31 = 2^61 + 2 v + median + 2^31 are x + 6h, x + 2t, x - 2t.
+  const std::int64_t t = (std::int64_t{v_ab.beta} * kSqrt3Half) >> 1;
+  const std::int64_t h3 = std::int64_t{v_ab.alpha} * (std::int64_t{3} << 29);  // 3h, |3h| <= 1.5 * 2^61
   const std::int64_t t_abs = t < 0 ? -t : t;
-  const std::int64_t h3 = std::int64_t{v_ab.alpha} * (std::int64_t{3} << 29);
-  const std::int64_t median = h3 > t_abs ? t_abs - h : (h3 < -t_abs ? -t_abs - h : v_a);
+  const std::int64_t h3_clamped = h3 > t_abs ? t_abs : (h3 < -t_abs ? -t_abs : h3);
+  const std::int64_t x = kTwoTo61 + (std::int64_t{1} << 31) + (h3_clamped - h3);
   const std::int64_t h3_abs = h3 < 0 ? -h3 : h3;
   const std::int64_t spread = t_abs + (h3_abs > t_abs ? h3_abs : t_abs);
-  const std::int64_t base = kTwoTo61 + (std::int64_t{1} << 31) + median;
   const std::int32_t p4 = std::int32_t{period_ticks} * 4;
-  const Compare3 cmp{leg_compare(v_a, base, p4), leg_compare(v_b, base, p4), leg_compare(v_c, base, p4)};
+  const Compare3 cmp{leg_compare((x + h3) + h3, p4), leg_compare(x + 2 * t, p4), leg_compare(x - 2 * t, p4)};
   return SvpwmOut{cmp, spread > kTwoTo61};  // clipped iff spread > 1
 }
 
