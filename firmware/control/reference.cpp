@@ -20,8 +20,13 @@ std::int32_t omega_after(const RefSegment& s, std::uint32_t k) {
 // the contract: a blend evaluated at k >= Nb); Q1.31 products rounded to nearest, int64 sums.
 // The reference the fast path of ref_eval must equal bit for bit. Out of line: never on the
 // ISR path of a valid table. CALLED IN INTERRUPT CONTEXT.
-// Returns the blend's omega term (2^-32 rad/s); sets r's domega and d2omega.
-[[gnu::noinline]] std::int64_t blend_general(const RefSegment& s, std::int32_t x, RefSample& r) {
+// Returns the blend's omega term (2^-32 rad/s), domega and d2omega.
+struct BlendTerms {
+  std::int64_t om;
+  std::int32_t domega_Q12_radps2;
+  std::int32_t d2omega_Q8_radps3;
+};
+[[gnu::noinline]] BlendTerms blend_general(const RefSegment& s, std::int32_t x) {
   auto mh = [](std::int32_t a, std::int32_t b) {
     return static_cast<std::int32_t>((std::int64_t{a} * b + (std::int64_t{1} << 30)) >> 31);
   };
@@ -30,10 +35,10 @@ std::int32_t omega_after(const RefSegment& s, std::uint32_t k) {
   const std::int64_t p_a64 = 3 * std::int64_t{x2} - 2 * std::int64_t{x3};
   const auto p_a = static_cast<std::int32_t>(p_a64 > fx::kQ31Max ? fx::kQ31Max : p_a64);
   const std::int32_t p_j = x - x2;
-  r.domega_Q12_radps2 = fx::sat_q31(std::int64_t{s.a0_Q12_radps2} +
-                                    ((std::int64_t{s.da_Q12_radps2} * p_a + (std::int64_t{1} << 30)) >> 31));
-  r.d2omega_Q8_radps3 = static_cast<std::int32_t>((std::int64_t{s.jc6_Q8_radps3} * p_j + (std::int64_t{1} << 30)) >> 31);
-  return (std::int64_t{s.b_Q16_radps} * p_om + (std::int64_t{1} << 14)) >> 15;
+  return BlendTerms{(std::int64_t{s.b_Q16_radps} * p_om + (std::int64_t{1} << 14)) >> 15,
+                    fx::sat_q31(std::int64_t{s.a0_Q12_radps2} +
+                                ((std::int64_t{s.da_Q12_radps2} * p_a + (std::int64_t{1} << 30)) >> 31)),
+                    static_cast<std::int32_t>((std::int64_t{s.jc6_Q8_radps3} * p_j + (std::int64_t{1} << 30)) >> 31)};
 }
 
 // round(a b / 2^31) for 0 <= a, b < 2^31 as the high word of (2a) b + 2^31 (2a < 2^32: one
@@ -75,7 +80,8 @@ RefSample ref_eval(const RefProfile& p, std::uint32_t n, RefCursor& cursor) {
   // final hold (inc == 0) can last that long.
   const std::uint32_t k31 = k < 0x7FFFFFFFU ? k : 0x7FFFFFFFU;
   std::int64_t om = std::int64_t{s.omega0_Q16_radps} * 65536 + std::int64_t{s.inc_Q32_radps} * static_cast<std::int32_t>(k31);
-  RefSample r{0, s.a0_Q12_radps2, 0};
+  std::int32_t domega = s.a0_Q12_radps2;
+  std::int32_t d2omega = 0;
   if (s.len_periods > 0U) {
     // s in Q1.31 = round(k * round(2^52 / Nb) / 2^21): k < Nb < 2^16, so the product is < 2^53 and
     // s <= 2^31 - 2^31/Nb + 1 < 2^31 (no wrap); its error is < 2^-31 + k 2^-53 (negligible).
@@ -95,16 +101,18 @@ RefSample ref_eval(const RefProfile& p, std::uint32_t n, RefCursor& cursor) {
       // |da * p_a / 2^31| < 2^31: the rounded quotient fits int32 (low 32 bits of the shift)
       const auto dp = static_cast<std::int32_t>(static_cast<std::uint32_t>(
           static_cast<std::uint64_t>(std::int64_t{s.da_Q12_radps2} * p_a + (std::int64_t{1} << 30)) >> 31U));
-      r.domega_Q12_radps2 = add_sat_s32(s.a0_Q12_radps2, dp);
+      domega = add_sat_s32(s.a0_Q12_radps2, dp);
       // |jc6 * p_j / 2^31| <= |jc6| / 4: cannot overflow; round(jc6 p_j / 2^31) = hi(jc6 2p_j + 2^31)
-      r.d2omega_Q8_radps3 = static_cast<std::int32_t>(static_cast<std::uint32_t>(
+      d2omega = static_cast<std::int32_t>(static_cast<std::uint32_t>(
           static_cast<std::uint64_t>(std::int64_t{s.jc6_Q8_radps3} * p_j2 + (std::int64_t{1} << 31)) >> 32U));
     } else {
-      om += blend_general(s, x, r);
+      const BlendTerms b = blend_general(s, x);
+      om += b.om;
+      domega = b.domega_Q12_radps2;
+      d2omega = b.d2omega_Q8_radps3;
     }
   }
-  r.omega_Q16_radps = fx::acc_to_q31(om, 16U);
-  return r;
+  return RefSample{fx::acc_to_q31(om, 16U), domega, d2omega};
 }
 
 // CALLED IN INTERRUPT CONTEXT. Q8.24 scale; rounds to nearest (ties up); saturates.
