@@ -79,7 +79,11 @@ constexpr std::int32_t kThirdQ32 = 1431655766;
 // hi32(2h d + 2^31), t = floor(hd/3) in Q1.31 = hi32(hd * 2^32/3); then
 // sin = s0 + round((c0 (d - t) - s0 h) / 2^31) = s0 + hi32(c0 2(d-t) + s0 (-2h) + 2^31), exactly
 // round((s0 2^31 + c0 d - s0 h - c0 t) / 2^31), likewise cos. |d| < 2^25, |h| < 2^18, |hd| <
-// 2^12: the doubled factors fit int32. Rounds to nearest; saturates to the symmetric range.
+// 2^12: the doubled factors fit int32. Rounds to nearest. Overflow: none, the sums stay in the
+// symmetric range: at an entry where sin (cos) is +-1, c0 (s0) is 0 and the correction
+// round(-s0 h / 2^31) has the opposite sign of s0 (|.| <= 2^18), so the result stays between 0
+// and s0; at every other entry |sin|, |cos| <= cos(pi/256) = 1 - 7.5e-5 and the error is < 1e-8.
+// (Checked for all 2^32 angles; tests/unit SinCos.PeakRegionsStayInTheSymmetricRange.)
 SinCos sincos(angle_q32 theta) {
   const std::uint32_t idx = (theta + (1U << 23U)) >> 24U;  // nearest entry, 0..255
   // 8 * offset from the entry, offset in [-2^23, 2^23) (2^-32 turn): |8 off| < 2^26 fits.
@@ -96,7 +100,7 @@ SinCos sincos(angle_q32 theta) {
   const std::int32_t nh2 = -2 * h;        // -2 (d^2/2)
   const std::int32_t ds = hi32(std::int64_t{c0} * sn2 + std::int64_t{s0} * nh2 + kHalf);
   const std::int32_t dc = hi32(std::int64_t{s0} * nsn2 + std::int64_t{c0} * nh2 + kHalf);
-  return SinCos{add_sat_s32(s0, ds), add_sat_s32(c0, dc)};
+  return SinCos{s0 + ds, c0 + dc};
 }
 
 // d = delta in Q1.31 radians (|d| <= pi/128 < 2^26); cos(d) - 1 = -d^2/2 (truncation d^4/24 <=

@@ -37,7 +37,8 @@ struct SinCos {
 
 // sin and cos of a binary angle, both Q1.31. 256-entry table + third-order Taylor expansion
 // about the nearest entry; max abs error ~2^-30 (bound asserted by tests: <= 2^-20).
-// Rounding: to nearest. Overflow: saturates to the symmetric range (sin(90 deg) = 1 - 2^-31).
+// Rounding: to nearest. Overflow: none; results always in the symmetric range (sin(90 deg) =
+// 1 - 2^-31; the reason is in angle.cpp).
 SinCos sincos(angle_q32 theta);
 
 // Rotate a (sin, cos) pair by a small angle: returns sincos(theta + delta) given sincos(theta),

@@ -88,6 +88,22 @@ TEST(SinCos, NeverLeavesSymmetricRangeAndNormIsOne) {
   }
 }
 
+// sincos has no saturation: at the four entries where sin or cos is +-1 the result must stay
+// within the symmetric range and on the inner side of the peak. Every angle those entries
+// serve (theta within 2^23 of the peak, 4 x 2^24 angles) is checked; elsewhere |sin|, |cos| <=
+// cos(pi/256), far inside (angle.cpp). A wrapped sum would show as a value of the wrong sign.
+TEST(SinCos, PeakRegionsStayInTheSymmetricRange) {
+  for (const angle_q32 peak : {0U, kAngleQuarter, kAngleHalf, kAngleHalf + kAngleQuarter}) {
+    for (std::int32_t off = -(1 << 23); off < (1 << 23); ++off) {
+      const SinCos sc = sincos(peak + static_cast<angle_q32>(off));
+      const q31 at_peak = peak == 0U ? sc.cos : peak == kAngleQuarter ? sc.sin : peak == kAngleHalf ? -sc.cos : -sc.sin;
+      ASSERT_GE(sc.sin, kQ31Min) << peak << " + " << off;
+      ASSERT_GE(sc.cos, kQ31Min) << peak << " + " << off;
+      ASSERT_GT(at_peak, 2147000000) << peak << " + " << off;  // cos(pi/256) * 2^31 = 2147321740
+    }
+  }
+}
+
 TEST(Angle, WrapAndDiff) {
   EXPECT_EQ(angle_add(0xFFFFFFF0U, 0x20), 0x10U);
   EXPECT_EQ(angle_add(0x10U, -0x20), 0xFFFFFFF0U);
