@@ -56,7 +56,7 @@ FaultResult run(const std::string& name, Metrics* out = nullptr) {
   EXPECT_EQ(m.injected.size(), 1U);
   const FaultResult r = m.injected.empty() ? FaultResult{} : m.injected[0];
   Row row{name, r.fault_code >= 0 ? std::to_string(r.fault_code) + " " + r.fault_text : (r.watchdog ? "watchdog (emulator)" : "none"),
-          fmt(r.latency_periods, "%.4g") + " (from condition " + fmt(r.latency_from_condition_periods, "%.3g") + ")",
+          r.gates_were_off ? std::string("gates never on") : fmt(r.latency_periods, "%.4g") + " (from condition " + fmt(r.latency_from_condition_periods, "%.3g") + ")",
           fmt(r.detect_latency_periods, "%.4g"), fmt(r.peak_over_trip, "%.3f") + " (" + fmt(r.peak_phase_current_A, "%.3f") + " A)",
           r.peak_switch_current_A > 0 ? fmt(r.peak_switch_current_A, "%.1f") + " A" : "-"};
   std::printf("[ faults ] | %s | %s | gate-off %s periods | detect %s | peak/trip %s | switch %s |\n", row.name.c_str(),
