@@ -147,14 +147,15 @@ void detect(const Drive& d, const ProtectSample& s, const ProtectSample& prev, b
 }
 
 // ---- text output (no stdio) ----
+// Main-loop text: kept out of line and optimised for size ([[gnu::cold]]: not on any time path).
 struct Line {
   char buf[224];
   std::size_t n = 0;
-  Line& s(const char* t) {
+  [[gnu::noinline, gnu::cold]] Line& s(const char* t) {
     while (*t && n + 1 < sizeof buf) buf[n++] = *t++;
     return *this;
   }
-  Line& i(std::int64_t v) {
+  [[gnu::noinline, gnu::cold]] Line& i(std::int64_t v) {
     char tmp[24];
     int k = 0;
     const bool neg = v < 0;
@@ -167,7 +168,7 @@ struct Line {
     while (k > 0 && n + 1 < sizeof buf) buf[n++] = tmp[--k];
     return *this;
   }
-  void send() {
+  [[gnu::noinline, gnu::cold]] void send() {
     buf[n++] = '\n';  // n + 1 < sizeof buf always holds after s()/i()
     hal::stream_write(reinterpret_cast<const std::uint8_t*>(buf), n);
   }
@@ -222,7 +223,7 @@ void protect_reset() {
   g_det = Detect{};
 }
 
-FaultCode protect_boot_check() {
+[[gnu::cold]] FaultCode protect_boot_check() {
   g_det.boot_done = true;
   const ctl::GainTableStatus st = check_table();
   if (st == ctl::GainTableStatus::kOk) return FaultCode::none;
@@ -261,7 +262,7 @@ void protect_background(Drive& d) {
   }
 }
 
-bool protect_command(char* const* tok, int nt) {
+[[gnu::cold]] bool protect_command(char* const* tok, int nt) {
   const char* c = tok[0];
   if (eq(c, "ping")) {
     Line().s("ok ping").send();
@@ -300,7 +301,7 @@ bool protect_command(char* const* tok, int nt) {
   return false;
 }
 
-const char* protect_clear_refusal(FaultCode f) {
+[[gnu::cold]] const char* protect_clear_refusal(FaultCode f) {
   // The ISR's latest measurement (stored every period, also in fault, when the period counter
   // stands still); word-sized fields: a read across one ISR mixes two periods, harmless here.
   const ProtectSample s = g_protect.sample;
@@ -322,7 +323,7 @@ const char* protect_clear_refusal(FaultCode f) {
   }
 }
 
-void protect_report_fault(FaultCode f) {
+[[gnu::cold]] void protect_report_fault(FaultCode f) {
   const FaultSnapshot& s = g_protect.snap;
   Line l;
   l.s("fault ").s(fault_text(f)).s("; code=").i(static_cast<int>(f)).s(" detail=").i(s.detail);
