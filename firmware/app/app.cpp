@@ -261,7 +261,9 @@ void isr_adc_eoc() {
         bool ok = true;
         for (int k = 0; k < 3; ++k) {
           const std::int64_t dev = std::int64_t{d.off_sum[k]} - nominal_sum;
-          if (ok && (dev > tol_sum || dev < -tol_sum)) g_protect.isr_detail = static_cast<std::int32_t>(dev >> kOffsetLog2Periods);  // counts
+          if (ok && (dev > tol_sum || dev < -tol_sum)) {
+            g_protect.isr_detail = static_cast<std::int32_t>(dev >> kOffsetLog2Periods);  // snapshot detail, counts
+          }
           ok = ok && dev <= tol_sum && dev >= -tol_sum;
           d.offset_pu[k] = static_cast<q31>(d.off_sum[k] << (kAdcToQ31Shift - kOffsetLog2Periods));
         }

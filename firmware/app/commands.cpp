@@ -16,7 +16,8 @@
 //   limits <a_max rad/s^2> <j_max rad/s^3>   limits of constant / speed commands
 //   speed rpm|rad_s <value>              while running: a new jerk-limited move from the current
 //                                        reference; otherwise the same as `ref constant`
-//   run | stop | clear | status
+//   run | stop | clear | status        clear: only when the fault's cause is gone (app/protect.h)
+//   keepalive <ms> | ping | inject table_bitflip <w> <b>   protections (app/protect.cpp)
 // Configuration commands (motor, design, angle, ref, limits) are accepted only while the drive
 // is idle or in fault.
 #include <cstddef>
