@@ -322,7 +322,8 @@ void isr_adc_eoc() {
   std::atomic_signal_fence(std::memory_order_release);
   d.n_published.store(d.n, std::memory_order_relaxed);
   publish(d, pr);
-  telemetry_isr(d, d.frames, pr.i_d, pr.i_q, pr.v_d, pr.v_q, pr.w_ref, pr.theta, vb);  // framed telemetry (frames.h)
+  telemetry_isr(d.frames, pr.i_d, pr.i_q, pr.v_d, pr.v_q, pr.w_ref, d.omega_hat_Q16_radps, pr.theta, vb,
+                static_cast<std::uint8_t>(d.state), d.fault);  // framed telemetry snapshot (frames.h)
 }
 
 }  // namespace hinf::app

@@ -123,6 +123,7 @@ void queue_status(std::uint8_t seq) {
   if (s.status_pending >= kMaxPendingStatus) return send_status(seq);
   s.status_seq[s.status_pending++] = seq;
   s.snap_request.store(true, std::memory_order_release);
+  s.armed.store(static_cast<std::uint8_t>(s.armed.load(std::memory_order_relaxed) | 2U), std::memory_order_release);
 }
 
 void send_params(std::uint8_t seq) {
@@ -158,7 +159,7 @@ void send_counters(std::uint8_t seq) {
       rx.rejected[static_cast<std::size_t>(proto::Reject::crc)],
       rx.rejected[static_cast<std::size_t>(proto::Reject::version)],
       c.unknown_type, c.bad_length, c.out_of_range, c.bad_state, c.plan_failed, c.binary_lines, c.tx_short,
-      s.overruns,  // written by the ISR: a word load (lock-free on Cortex-M), approximate by nature
+      s.overruns.load(std::memory_order_relaxed),
   };
   std::uint8_t p[proto::kCountersLen] = {};
   for (std::size_t k = 0U; k < sizeof v / sizeof v[0]; ++k) proto::put_u32(p + 4U * k, v[k]);
@@ -210,7 +211,10 @@ void handle(const proto::Frame& f) {
     case Msg::set_telemetry: {
       const std::uint16_t dec = proto::get_u16(f.payload);
       if (dec != 0U && dec < proto::kMinTelemetryDecimation) return out_of_range(f);
-      fs().decimation.store(dec, std::memory_order_relaxed);
+      FramesState& s = fs();
+      s.decimation.store(dec, std::memory_order_relaxed);
+      const auto a = static_cast<std::uint8_t>((s.armed.load(std::memory_order_relaxed) & 2U) | (dec != 0U ? 1U : 0U));
+      s.armed.store(a, std::memory_order_release);
       return reply_empty(f.type, f.seq);
     }
     case Msg::get_counters: return send_counters(f.seq);
@@ -270,31 +274,6 @@ void frames_background() {
   proto::put_i32(p + 38, proto::kAngleErrUnknown);
   send(Msg::telemetry, s.telemetry_seq++, p, sizeof p);
   proto::count_sat(s.telemetry_sent);
-}
-
-// CALLED IN INTERRUPT CONTEXT (from telemetry_isr, only when due). Stores only.
-void telemetry_latch(Drive& d, FramesState& s, bool for_telemetry, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu,
-                     fx::q31 v_q_pu, std::int32_t w_ref_Q16, fx::angle_q32 theta_q32, std::uint16_t v_bus_counts) {
-  if (for_telemetry) s.countdown = s.decimation.load(std::memory_order_relaxed);
-  if (s.snap_ready.load(std::memory_order_relaxed)) {  // the main loop has not taken the last one
-    if (for_telemetry) proto::count_sat(s.overruns);
-    return;  // (a status request stays pending: served by the next latch)
-  }
-  s.snap_request.store(false, std::memory_order_relaxed);
-  TelemetrySnapshot& t = s.snap;
-  t.period = s.isr_periods;
-  t.i_d_pu = i_d_pu;
-  t.i_q_pu = i_q_pu;
-  t.v_d_pu = v_d_pu;
-  t.v_q_pu = v_q_pu;
-  t.w_ref_Q16 = w_ref_Q16;
-  t.w_hat_Q16 = d.omega_hat_Q16_radps;
-  t.theta_q32 = theta_q32;
-  t.v_bus_counts = v_bus_counts;
-  t.state = static_cast<std::uint8_t>(d.state);
-  t.fault = d.fault.load(std::memory_order_relaxed);
-  t.for_telemetry = for_telemetry;
-  s.snap_ready.store(true, std::memory_order_release);
 }
 
 }  // namespace hinf::app

@@ -55,9 +55,15 @@ struct FramesState {
   std::atomic<std::uint16_t> decimation{0U};  // written by the main loop, read by the ISR; 0 = off
   std::uint16_t countdown = 0U;                // ISR-owned
   std::uint32_t isr_periods = 0U;              // ISR-owned
-  std::uint32_t overruns = 0U;                 // ISR-owned: due, but the main loop had not taken the last one
+  std::atomic<std::uint32_t> overruns{0U};     // written by the ISR only (load + store, saturating): due, but
+                                               // the main loop had not taken the last one; read by the main loop
   std::atomic<bool> snap_ready{false};
   std::atomic<bool> snap_request{false};       // main loop sets (status request), the ISR clears when it latches
+  // Nonzero while telemetry is on or a status request waits: the ISR's one check per period when
+  // idle. Bit 0 = telemetry on, bit 1 = status request. The main loop sets/clears bit 0 and sets
+  // bit 1; the ISR clears bit 1. The main loop's load-modify-store can at worst re-set a bit the
+  // ISR has just cleared (one extra snapshot), never lose one: the ISR runs to completion.
+  std::atomic<std::uint8_t> armed{0U};
   TelemetrySnapshot snap;    // ISR writes while !snap_ready; main loop reads while snap_ready
   TelemetrySnapshot latest;  // main loop: last snapshot taken (status replies)
   std::uint8_t telemetry_seq = 0U;
@@ -79,26 +85,49 @@ void frames_count_binary_line();
 // MAIN LOOP: sends the telemetry frame when a snapshot is ready and telemetry is on.
 void frames_background();
 
-// CALLED IN INTERRUPT CONTEXT: writes the snapshot (frames.cpp, out of line: only when due).
-void telemetry_latch(Drive& d, FramesState& s, bool for_telemetry, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu,
-                     fx::q31 v_q_pu, std::int32_t w_ref_Q16, fx::angle_q32 theta_q32, std::uint16_t v_bus_counts);
-
 // CALLED IN INTERRUPT CONTEXT, once per PWM period after the law (inline at its one call site in
-// app.cpp): counts the period, latches the snapshot when the telemetry countdown (decimation N:
-// every N-th period) or a status request makes it due. Formats: currents/voltages Q1.31 pu,
-// speeds Q15.16 rad/s, angle binary (angle_q32). The period counter wraps modulo 2^32.
-inline void telemetry_isr(Drive& d, FramesState& s, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu, fx::q31 v_q_pu,
-                          std::int32_t w_ref_Q16, fx::angle_q32 theta_q32, std::uint16_t v_bus_counts) {
+// app.cpp): counts the period and, when the telemetry countdown (decimation N: every N-th period)
+// or a status request makes it due, writes the snapshot (stores only). Formats: currents and
+// voltages Q1.31 pu, speeds Q15.16 rad/s, angle binary (angle_q32), bus ADC counts. The period
+// counter wraps modulo 2^32. Cost on the Cortex-M4 replay: see firmware/proto/README.md.
+inline void telemetry_isr(FramesState& s, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu, fx::q31 v_q_pu,
+                          std::int32_t w_ref_Q16, std::int32_t w_hat_Q16, fx::angle_q32 theta_q32,
+                          std::uint16_t v_bus_counts, std::uint8_t state, const std::atomic<std::uint8_t>& fault) {
   ++s.isr_periods;
+  if (s.armed.load(std::memory_order_relaxed) == 0U) return;  // telemetry off, no status request
   const std::uint16_t dec = s.decimation.load(std::memory_order_relaxed);
   bool due = false;
   if (dec != 0U) {
     if (s.countdown == 0U || s.countdown > dec) s.countdown = dec;  // (re)armed after a rate change
     due = --s.countdown == 0U;
+    if (due) s.countdown = dec;
   }
-  if (due || s.snap_request.load(std::memory_order_relaxed)) {
-    telemetry_latch(d, s, due, i_d_pu, i_q_pu, v_d_pu, v_q_pu, w_ref_Q16, theta_q32, v_bus_counts);
+  if (!due && !s.snap_request.load(std::memory_order_relaxed)) return;
+  if (s.snap_ready.load(std::memory_order_relaxed)) {  // the main loop has not taken the last one
+    if (due) {  // load + store (the main loop only reads it): no read-modify-write needed
+      const std::uint32_t o = s.overruns.load(std::memory_order_relaxed);
+      if (o != 0xFFFFFFFFU) s.overruns.store(o + 1U, std::memory_order_relaxed);
+    }
+    return;  // (a status request stays pending: served by the next latch)
   }
+  if (s.snap_request.load(std::memory_order_relaxed)) {
+    s.snap_request.store(false, std::memory_order_relaxed);
+    s.armed.store(static_cast<std::uint8_t>(s.armed.load(std::memory_order_relaxed) & 1U), std::memory_order_relaxed);
+  }
+  TelemetrySnapshot& t = s.snap;
+  t.period = s.isr_periods;
+  t.i_d_pu = i_d_pu;
+  t.i_q_pu = i_q_pu;
+  t.v_d_pu = v_d_pu;
+  t.v_q_pu = v_q_pu;
+  t.w_ref_Q16 = w_ref_Q16;
+  t.w_hat_Q16 = w_hat_Q16;
+  t.theta_q32 = theta_q32;
+  t.v_bus_counts = v_bus_counts;
+  t.state = state;
+  t.fault = fault.load(std::memory_order_relaxed);
+  t.for_telemetry = due;
+  s.snap_ready.store(true, std::memory_order_release);
 }
 
 }  // namespace hinf::app
