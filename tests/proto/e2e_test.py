@@ -43,6 +43,15 @@ def main():
         return pty_test(a)
     os.makedirs(a.out, exist_ok=True)
     scen = os.path.join(a.src, "config", "scenarios", "fig4_hinf_nominal.toml")
+    # bad stream options: exit status 2 and a message naming the option
+    for bad, needle in ((["--tcp", "70000"], "--tcp: expected a port number"),
+                        (["--tcp", "x"], "--tcp: expected a port number"),
+                        (["--realtime", "2"], "--realtime: only with --tcp or --pty"),
+                        (["--tcp", "0", "--realtime", "-1"], "--realtime: expected a factor")):
+        r = subprocess.run([a.hil, "run", scen, "--no-plot", "--out", os.path.join(a.out, "bad")] + bad,
+                           capture_output=True, text=True, timeout=30)
+        if r.returncode != 2 or needle not in r.stderr:
+            fail("hil %s: expected exit 2 and '%s', got %d: %s" % (" ".join(bad), needle, r.returncode, r.stderr))
     # 30 s of emulated time at real time: far more than the test needs; it is stopped at the end
     hil = subprocess.Popen([a.hil, "run", scen, "--design", "pi", "--angle", "true", "--duration", "30", "--tcp", "0",
                             "--realtime", "1", "--no-plot", "--out", os.path.join(a.out, "run")],
