@@ -3,8 +3,9 @@
 //
 // Protocol (one command per line, replies "ok ..." or "err <command>: <why>"; the emulator's
 // `hil` speaks it). The framed binary protocol (frames.cpp, firmware/proto/README.md) shares the
-// stream: a 0x00 byte starts a frame; a line holding a non-text byte is dropped (counted). Numbers are decimals with an
-// optional exponent (parsed to integers: no floating point in the firmware).
+// stream: a 0x00 byte starts a frame; a line holding a non-text byte is dropped (counted).
+// Numbers are decimals with an optional exponent (parsed to integers: no floating point in the
+// firmware).
 //   id                                   -> ok id hinf-fw <design> ...
 //   motor R_ohm L_H phi_Wb p J_kgm2 F_Nms KT_NmPerA
 //                                        checks the values against the compiled-in motor file
@@ -369,7 +370,7 @@ void report_events() {
     d.fault_reported = false;
   }
   if (service_speed_command(d) != ctl::PlanStatus::kOk) Out().s("err speed: cannot plan the move (limits or range)").send();
-  frames_background();  // framed protocol: telemetry
+  frames_background();  // framed protocol: telemetry frames, status replies
 }
 
 }  // namespace hinf::app
