@@ -133,10 +133,13 @@ def main():
     head = spd[:k_change]
     if not all(abs(v - 300) < 60 for v in head):
         fail("speed not near 300 rpm before the change")
-    # the emulator's bridge fills in the true angle error (encoder angle: ~0)
+    # the emulator's bridge fills in the true angle error. With the encoder angle the firmware's
+    # theta_hat is the true angle at the ISR instant: 0 up to the urad rounding. 1e-4 rad is far
+    # below what a bridge matching the wrong ISR period would show (one period at 300 rpm:
+    # 31.4 rad/s * 50 us = 1.6e-3 rad)
     ae = [r["angle_err_rad"] for r in rows]
-    if any(v == "" for v in ae) or max(abs(float(v)) for v in ae) > 5e-3:
-        fail("angle error column missing or above 5 mrad with the encoder angle")
+    if any(v == "" for v in ae) or max(abs(float(v)) for v in ae) > 1e-4:
+        fail("angle error column missing or above 1e-4 rad with the encoder angle")
     if "state run" not in status:
         fail("status after the test: " + status)
     m = re.search(r"frames_ok\s+(\d+)", counters)
