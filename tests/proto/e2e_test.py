@@ -43,6 +43,15 @@ def main():
         return pty_test(a)
     os.makedirs(a.out, exist_ok=True)
     scen = os.path.join(a.src, "config", "scenarios", "fig4_hinf_nominal.toml")
+    # bad stream options: exit status 2 and a message naming the option
+    for bad, needle in ((["--tcp", "70000"], "--tcp: expected a port number"),
+                        (["--tcp", "x"], "--tcp: expected a port number"),
+                        (["--realtime", "2"], "--realtime: only with --tcp or --pty"),
+                        (["--tcp", "0", "--realtime", "-1"], "--realtime: expected a factor")):
+        r = subprocess.run([a.hil, "run", scen, "--no-plot", "--out", os.path.join(a.out, "bad")] + bad,
+                           capture_output=True, text=True, timeout=30)
+        if r.returncode != 2 or needle not in r.stderr:
+            fail("hil %s: expected exit 2 and '%s', got %d: %s" % (" ".join(bad), needle, r.returncode, r.stderr))
     # 30 s of emulated time at real time: far more than the test needs; it is stopped at the end
     hil = subprocess.Popen([a.hil, "run", scen, "--design", "pi", "--angle", "true", "--duration", "30", "--tcp", "0",
                             "--realtime", "1", "--no-plot", "--out", os.path.join(a.out, "run")],
@@ -124,10 +133,13 @@ def main():
     head = spd[:k_change]
     if not all(abs(v - 300) < 60 for v in head):
         fail("speed not near 300 rpm before the change")
-    # the emulator's bridge fills in the true angle error (encoder angle: ~0)
+    # the emulator's bridge fills in the true angle error. With the encoder angle the firmware's
+    # theta_hat is the true angle at the ISR instant: 0 up to the urad rounding. 1e-4 rad is far
+    # below what a bridge matching the wrong ISR period would show (one period at 300 rpm:
+    # 31.4 rad/s * 50 us = 1.6e-3 rad)
     ae = [r["angle_err_rad"] for r in rows]
-    if any(v == "" for v in ae) or max(abs(float(v)) for v in ae) > 5e-3:
-        fail("angle error column missing or above 5 mrad with the encoder angle")
+    if any(v == "" for v in ae) or max(abs(float(v)) for v in ae) > 1e-4:
+        fail("angle error column missing or above 1e-4 rad with the encoder angle")
     if "state run" not in status:
         fail("status after the test: " + status)
     m = re.search(r"frames_ok\s+(\d+)", counters)
