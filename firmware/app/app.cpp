@@ -253,7 +253,6 @@ template <class Law>
   const ctl::LawInput in{i_dq, ref, iref, gains, v_max, omega_meas};
   const ctl::LawOutput out = law.step(in);
   const foc::VoltageLimitOut lim = foc::limit_voltage(out.v_pu, v_max);
-  law.commit(lim.v, lim.limited);
   // compare values apply from the next update event: advance by kAdvancePeriods of the speed.
   // The advanced frame is the Park frame rotated by a small angle (the law's correction plus
   // the advance): rotate_small costs a third of a second sincos; beyond 2.8 deg, sincos.
@@ -263,6 +262,8 @@ template <class Law>
            small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
                  : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv))),  // wraps
            vb, ia, ib, ic);
+  // after the compare values are written: the law's state update (off the ADC -> compare path)
+  law.commit(lim.v, lim.limited);
   return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps, lim.limited};
 }
 

@@ -229,7 +229,8 @@ LawOutput RobustLaw::step(const LawInput& in) {
   v_ff_ = robust_voltage_ff(in.ref, in.i_ref, i0, app::kFeedforward);
   if (g == nullptr) {
     u3_ = 0;
-    s_.theta += static_cast<std::uint64_t>(std::int64_t{w_e} * kThetaInc);
+    g_ = nullptr;
+    w_hat_ = w_e;
     return LawOutput{v_ff_, theta_now, w_e};
   }
   // innovation r = y - C z_p, y = (i_d - I0, i_q - i*): exact in int64, saturated
@@ -251,23 +252,30 @@ LawOutput RobustLaw::step(const LawInput& in) {
   const std::int32_t u3 = k_row<2>(g, zz);
   // voltage request v = v_ff + L nu (nu stored as L nu in V pu)
   const foc::DQ v{fx::add_sat(v_ff_.d, nu_d), fx::add_sat(v_ff_.q, nu_q)};
-  // predict with the voltage applied during this period (nu_prev) and this period's u3
-  s_.a = predict<0>(g, zz, s_.nu_d, s_.nu_q, u3);
-  s_.b = predict<1>(g, zz, s_.nu_d, s_.nu_q, u3);
-  s_.x3 = predict<2>(g, zz, s_.nu_d, s_.nu_q, u3);
-  s_.delta = predict<3>(g, zz, s_.nu_d, s_.nu_q, u3);
-  s_.d = predict<4>(g, zz, s_.nu_d, s_.nu_q, u3);
   for (int i = 0; i < 5; ++i) zf_[i] = zz[i];
-  // x5 += Ts u3 (Q24 rad), theta_hat += Ts (p omega* + u3)
-  s_.x5 = fx::add_sat(s_.x5, apply(u3, kX5Inc));
-  const std::int32_t w_hat = fx::add_sat(w_e, u3);
-  s_.theta += static_cast<std::uint64_t>(std::int64_t{w_hat} * kThetaInc);
   u3_ = u3;
-  return LawOutput{v, theta_now, w_hat};
+  g_ = g;
+  w_hat_ = fx::add_sat(w_e, u3);
+  return LawOutput{v, theta_now, w_hat_};
 }
 
-// CALLED IN INTERRUPT CONTEXT. Q1.31 V pu; exact difference, saturates.
+// CALLED IN INTERRUPT CONTEXT, after the compare values are written (the state update is off the
+// ADC -> compare path). Predicts with the voltage applied during this period (nu_prev, still the
+// stored one) and this period's u3, advances x5 and theta_hat, then stores the APPLIED voltage as
+// the next nu_prev. Q1.31 V pu; exact differences, saturates.
 void RobustLaw::commit(foc::DQ v_applied_pu, bool /*limited*/) {
+  if (g_ != nullptr) {
+    const std::int32_t* g = g_;
+    s_.a = predict<0>(g, zf_, s_.nu_d, s_.nu_q, u3_);
+    s_.b = predict<1>(g, zf_, s_.nu_d, s_.nu_q, u3_);
+    s_.x3 = predict<2>(g, zf_, s_.nu_d, s_.nu_q, u3_);
+    s_.delta = predict<3>(g, zf_, s_.nu_d, s_.nu_q, u3_);
+    s_.d = predict<4>(g, zf_, s_.nu_d, s_.nu_q, u3_);
+    // x5 += Ts u3 (Q24 rad)
+    s_.x5 = fx::add_sat(s_.x5, apply(u3_, kX5Inc));
+  }
+  // theta_hat += Ts (p omega* + u3)
+  s_.theta += static_cast<std::uint64_t>(std::int64_t{w_hat_} * kThetaInc);
   s_.nu_d = fx::sub_sat(v_applied_pu.d, v_ff_.d);
   s_.nu_q = fx::sub_sat(v_applied_pu.q, v_ff_.q);
 }

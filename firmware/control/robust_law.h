@@ -7,11 +7,12 @@
 //   z_f = z_p + Lk (y - C z_p)                               C = [I2 0], z = (a, b, x3, delta, d)
 //   U   = (nu_d, nu_q, u3) = -K [z_f; nu_prev; x5]
 //   v   = v_ff + L nu                                        (limited by the app, see commit)
+// step() ends here (the ADC -> compare path); commit(), after the app wrote the compare values:
 //   z_p <- Az z_f + Bz [nu_prev; u3]                          (nu_prev: the voltage being applied
 //                                                              during this period, one-period delay)
 //   x5  <- x5 + Ts u3                                        (x5 = theta_hat - theta*)
 //   theta_hat <- theta_hat + Ts (p omega* + u3)
-//   commit: nu_prev <- (v_applied - v_ff) / L                 (anti-windup by construction)
+//   nu_prev <- (v_applied - v_ff) / L                         (anti-windup by construction)
 // The returned frame speed p omega* + u3 is what the app advances the inverse Park by (1.5 Ts).
 //
 // State formats (int32 each; value = raw * scale; saturate when stored):
@@ -81,9 +82,10 @@ class RobustLaw {
   // CALLED IN INTERRUPT CONTEXT.
   LawOutput step(const LawInput& in);
 
-  // Feeds the APPLIED (limited) voltage back: nu_prev = v_applied - v_ff (Q1.31 V pu, exact
-  // difference, saturates). `limited` is not needed (the observer sees what was applied).
-  // CALLED IN INTERRUPT CONTEXT.
+  // After the compare values are written: the state prediction z_p <- Az z_f + Bz [nu_prev; u3],
+  // x5 and theta_hat advance, then nu_prev = v_applied - v_ff, the APPLIED (limited) voltage
+  // (Q1.31 V pu, exact difference, saturates). `limited` is not needed (the observer sees what
+  // was applied). Must follow every step, in the same ISR call. CALLED IN INTERRUPT CONTEXT.
   void commit(foc::DQ v_applied_pu, bool limited);
 
   fx::angle_q32 theta_q32() const { return static_cast<fx::angle_q32>(s_.theta >> 31U); }
@@ -100,6 +102,8 @@ class RobustLaw {
   RobustState s_{0, 0, 0, 0, 0, 0, 0, 0, 0U};
   foc::DQ v_ff_{0, 0};
   std::int32_t u3_ = 0;
+  std::int32_t w_hat_ = 0;           // p omega* + u3 of the last step (theta_hat's rate)
+  const std::int32_t* g_ = nullptr;  // the gains of the last step (valid until its commit, same ISR call)
   std::int32_t zf_[5] = {0, 0, 0, 0, 0};
 };
 

@@ -94,7 +94,11 @@ endif()
 #   isr_icount (target)         the same measurement as a report: build/.../isr_icount/isr_icount.md
 # Built only when HINF_BOARD is the board the vectors were recorded with.
 set(HINF_ISR_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/replay/isr_vectors.h)
-set(HINF_ISR_ICOUNT_MAX 1500 CACHE STRING "CI gate: maximum Cortex-M4 instructions per ISR call (design.md Budgets)")
+set(HINF_ISR_ICOUNT_MAX 1500 CACHE STRING
+    "CI gate: maximum Cortex-M4 instructions from ISR entry to the compare write (design.md Budgets: ADC -> compare values)")
+# The whole ISR also carries the laws' state update after the compare write: gated for CPU time,
+# 2000 instructions ~ 3000 cycles with flash/CCM wait states ~ 18 us of the 50 us period at 170 MHz.
+set(HINF_ISR_TOTAL_MAX 2000 CACHE STRING "CI gate: maximum Cortex-M4 instructions per whole ISR call")
 if(TARGET hinf_fw_app AND EXISTS ${HINF_ISR_VECTORS})
   file(STRINGS ${HINF_ISR_VECTORS} _rec_board REGEX "^inline constexpr char kBoardName\\[\\] = ")
   string(REGEX REPLACE ".*= \"([^\"]*)\".*" "\\1" _rec_board "${_rec_board}")
@@ -124,7 +128,7 @@ if(TARGET hinf_fw_app AND EXISTS ${HINF_ISR_VECTORS})
       if(HINF_PYTHON)
         set(_isr_icount ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/isr_icount.py --qemu ${HINF_QEMU_ARM}
             --nm ${HINF_ARM_NM} --image $<TARGET_FILE:hinf_isr_replay> --workdir ${CMAKE_CURRENT_BINARY_DIR}/isr_icount
-            --max ${HINF_ISR_ICOUNT_MAX})
+            --max ${HINF_ISR_ICOUNT_MAX} --total-max ${HINF_ISR_TOTAL_MAX})
         add_test(NAME target.isr_icount COMMAND ${_isr_icount})
         set_tests_properties(target.isr_icount PROPERTIES LABELS target TIMEOUT 900)
         add_custom_target(isr_icount

@@ -66,9 +66,10 @@ def count_with_breakdown(trace, harness_range, entry, funcs):
             return funcs[i][2]
         return "?"
 
-    calls, hal = [], []
+    calls, hal, to_cmp = [], [], []
     worst, cur = (-1, {}), {}
     in_call, in_harness_ctx, n, n_hal, lines = False, False, 0, 0, 0
+    in_pwc, n_cmp = False, None  # inside hinf::hal::pwm_write_compare; instructions up to its return
     cache = {}
     with open(trace, "r", encoding="ascii", errors="replace") as f:
         for line in f:
@@ -81,6 +82,7 @@ def count_with_breakdown(trace, harness_range, entry, funcs):
                 if in_call:
                     calls.append(n)
                     hal.append(n_hal)
+                    to_cmp.append(n_cmp if n_cmp is not None else n)
                     if n > worst[0]:
                         worst = (n, cur)
                 in_call, in_harness_ctx = False, True
@@ -90,6 +92,7 @@ def count_with_breakdown(trace, harness_range, entry, funcs):
             elif in_harness_ctx:
                 if pc == entry:
                     in_call, n, n_hal, cur = True, 1, 0, {}
+                    in_pwc, n_cmp = False, None
                 else:
                     in_harness_ctx = False
                     continue
@@ -101,9 +104,15 @@ def count_with_breakdown(trace, harness_range, entry, funcs):
             cur[fn] = cur.get(fn, 0) + 1
             if fn.startswith("hinf::hal::"):
                 n_hal += 1
+            # ADC -> compare values: up to the return of the call's first compare write
+            if n_cmp is None:
+                if fn.startswith("hinf::hal::pwm_write_compare"):
+                    in_pwc = True
+                elif in_pwc:
+                    n_cmp = n - 1
     if lines == 0:
         icount.fail(f"{trace}: no 'Trace' lines")
-    return calls, hal, worst, lines
+    return calls, hal, worst, lines, to_cmp
 
 
 def main():
@@ -112,7 +121,9 @@ def main():
     ap.add_argument("--nm", required=True)
     ap.add_argument("--image", required=True)
     ap.add_argument("--workdir", required=True)
-    ap.add_argument("--max", type=int, required=True, help="gate: maximum instructions per ISR call")
+    ap.add_argument("--max", type=int, required=True,
+                    help="gate: maximum instructions from ISR entry to the return of the first compare write")
+    ap.add_argument("--total-max", type=int, required=True, help="gate: maximum instructions per whole ISR call")
     ap.add_argument("--report")
     ap.add_argument("--no-fail", action="store_true")
     a = ap.parse_args()
@@ -136,7 +147,7 @@ def main():
     t = threading.Thread(target=drain)
     t.start()
     try:
-        c, hal, worst, lines = count_with_breakdown(fifo, ranges[HARNESS], entry, function_table(a.nm, a.image))
+        c, hal, worst, lines, c2 = count_with_breakdown(fifo, ranges[HARNESS], entry, function_table(a.nm, a.image))
     finally:
         t.join()
         os.remove(fifo)
@@ -165,18 +176,21 @@ def main():
         if not m:
             continue
         n = int(m.group(3))
-        part = c[k0:k0 + n]
+        part, part2 = c[k0:k0 + n], c2[k0:k0 + n]
         if part:
-            per_design.append((m.group(1), m.group(2), part))
+            per_design.append((m.group(1), m.group(2), part, part2))
         k0 += n
     design_rows = "".join(
-        f"| {d} (angle {ang}) | {len(part)} | {min(part)} | {statistics.median(part):g} | {max(part)} | {a.max} |\n"
-        for d, ang, part in per_design)
+        f"| {d} (angle {ang}): ADC -> compare values | {len(p2)} | {min(p2)} | {statistics.median(p2):g} | {max(p2)} | {a.max} |\n"
+        f"| {d} (angle {ang}): whole ISR (with the state update after the compare write) | {len(part)} | {min(part)} | "
+        f"{statistics.median(part):g} | {max(part)} | {a.total_max} |\n"
+        for d, ang, part, p2 in per_design)
     report = ("Cortex-M4 instructions per hinf::app::isr_adc_eoc call on the recorded ISR replay (QEMU "
               + " ".join(icount.QEMU_TRACE) + f", {lines} traced instructions)\n\n"
               + "\n".join(replay_lines) + "\n\n"
               + "| routine | calls | min | median | max | gate |\n|---|---:|---:|---:|---:|---:|\n"
-              + f"| isr_adc_eoc (full ISR path, replay HAL leaves included) | {len(c)} | {lo} | {med:g} | {hi} | {a.max} |\n"
+              + f"| isr_adc_eoc, ADC -> compare values (entry to the compare write's return), all designs | {len(c2)} | {min(c2)} | {statistics.median(c2):g} | {max(c2)} | {a.max} |\n"
+              + f"| isr_adc_eoc, whole call (replay HAL leaves included), all designs | {len(c)} | {lo} | {med:g} | {hi} | {a.total_max} |\n"
               + design_rows
               + f"| of which in the replay HAL's leaf functions (hinf::hal::*) | {len(c)} | {min(hal)} | {statistics.median(hal):g} | {max(hal)} | - |\n"
               + f"| isr_adc_eoc without the HAL leaves | {len(c)} | {min(own)} | {statistics.median(own):g} | {max(own)} | - |\n"
@@ -187,10 +201,16 @@ def main():
     if a.report:
         with open(a.report, "w", encoding="utf-8") as f:
             f.write(report)
-    if hi > a.max:
-        print(f"isr_icount.py: GATE EXCEEDED: isr_adc_eoc max {hi} > {a.max} instructions (design.md Budgets)", file=sys.stderr)
-        if not a.no_fail:
-            return 1
+    bad = False
+    if max(c2) > a.max:
+        print(f"isr_icount.py: GATE EXCEEDED: ADC -> compare values max {max(c2)} > {a.max} instructions (design.md Budgets)",
+              file=sys.stderr)
+        bad = True
+    if hi > a.total_max:
+        print(f"isr_icount.py: GATE EXCEEDED: whole ISR max {hi} > {a.total_max} instructions", file=sys.stderr)
+        bad = True
+    if bad and not a.no_fail:
+        return 1
     return 0
 
 

@@ -132,6 +132,7 @@ TEST(RobustLaw, ZeroErrorGivesZeroCorrection) {
     EXPECT_EQ(out.v_pu.q, law.v_ff_pu().q);
     EXPECT_EQ(out.theta_q32, th0);
     EXPECT_EQ(out.omega_e_Q16_radps, wq * motor::pole_pairs);
+    law.commit(out.v_pu, false);  // the state update (prediction, theta_hat) happens in commit
     const RobustState& st = law.state();
     EXPECT_EQ(st.a, 0);
     EXPECT_EQ(st.b, 0);
@@ -200,10 +201,13 @@ TEST(RobustLaw, AntiWindupObserverSeesTheAppliedVoltage) {
   EXPECT_NE(a.state().nu_q, b.state().nu_q);
   ga.commit(oa.v_pu.d * kVB / k2_31, oa.v_pu.q * kVB / k2_31);
   gb.commit(lim.d * kVB / k2_31, lim.q * kVB / k2_31);
-  a.step(in.fx);
-  b.step(in.fx);
-  ga.step(in.g, s.si);
-  gb.step(in.g, s.si);
+  const ctl::LawOutput a2 = a.step(in.fx), b2 = b.step(in.fx);
+  const golden::RobustOut ga2 = ga.step(in.g, s.si), gb2 = gb.step(in.g, s.si);
+  // the fixed-point prediction happens in commit (after the compare write); commit the request
+  a.commit(a2.v_pu, false);
+  b.commit(b2.v_pu, false);
+  ga.commit(ga2.v_d_V, ga2.v_q_V);
+  gb.commit(gb2.v_d_V, gb2.v_q_V);
   double ea[8], eb[8];
   state_err(a.state(), ga.s, ea);
   state_err(b.state(), gb.s, eb);
