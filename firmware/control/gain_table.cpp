@@ -40,6 +40,9 @@ std::uint32_t gain_table_payload_crc32(const GainTable& table) {
       c = crc32_update_u32(c, static_cast<std::uint32_t>(table.mantissa[i]));
     }
   } else if (table.mantissa16 != nullptr) {
+    if (table.mantissa_base != nullptr) {
+      for (std::uint32_t e = 0; e < h.entry_count; ++e) c = crc32_update_u32(c, static_cast<std::uint32_t>(table.mantissa_base[e]));
+    }
     for (std::uint32_t i = 0; i < n; ++i) {
       const auto u = static_cast<std::uint16_t>(table.mantissa16[i]);
       c = crc32_update(c, static_cast<std::uint8_t>(u & 0xFFU));
@@ -52,7 +55,8 @@ std::uint32_t gain_table_payload_crc32(const GainTable& table) {
 GainTableStatus verify_gain_table(const GainTable& table, std::uint32_t required_flags) {
   const GainTableHeader& h = table.header;
   if (h.design_name == nullptr || table.grid_mantissa == nullptr || table.entry_shift == nullptr ||
-      (table.mantissa == nullptr) == (table.mantissa16 == nullptr)) {
+      (table.mantissa == nullptr) == (table.mantissa16 == nullptr) ||
+      (table.mantissa16 == nullptr) != (table.mantissa_base == nullptr)) {
     return GainTableStatus::kNullPointer;
   }
   if (h.format_version != kGainTableFormatVersion) return GainTableStatus::kBadVersion;
@@ -80,8 +84,13 @@ GainTableStatus verify_gain_table(const GainTable& table, std::uint32_t required
   }
   const std::uint32_t n = std::uint32_t{h.grid_points} * std::uint32_t{h.entry_count};
   for (std::uint32_t i = 0; i < n; ++i) {
-    if (table.mantissa != nullptr ? table.mantissa[i] == INT32_MIN : table.mantissa16[i] == INT16_MIN)
-      return GainTableStatus::kBadMantissa;
+    if (table.mantissa != nullptr) {
+      if (table.mantissa[i] == INT32_MIN) return GainTableStatus::kBadMantissa;
+    } else {
+      // base + offset must be a symmetric int32 mantissa
+      const std::int64_t m = std::int64_t{table.mantissa_base[i % h.entry_count]} + table.mantissa16[i];
+      if (table.mantissa16[i] == INT16_MIN || m <= INT32_MIN || m > INT32_MAX) return GainTableStatus::kBadMantissa;
+    }
   }
   if (gain_table_payload_crc32(table) != h.crc32) return GainTableStatus::kCrcMismatch;
   if ((h.flags & required_flags) != required_flags) return GainTableStatus::kMissingFlags;

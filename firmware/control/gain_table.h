@@ -14,15 +14,19 @@
 //   entry_shift[e],  e = 0..entry_count-1.
 //   mantissa[k * entry_count + e]  (point-major: one row of entry_count values per grid point),
 //       stored as int32 (`mantissa`) or, for a table quantised to <= 16 bits (design file
-//       [table] mantissa_bits), as int16 (`mantissa16`, half the flash); exactly one is set.
+//       [table] mantissa_bits), as int16 offsets from a per-entry int32 base: mantissa =
+//       mantissa_base[e] + mantissa16[k * entry_count + e] (half the flash; the shift is chosen for
+//       the entry's RANGE over the grid, so an entry that varies little about a large value keeps
+//       its resolution). Exactly one of `mantissa` and `mantissa16` is set; `mantissa_base` goes
+//       with `mantissa16`.
 //   The meaning of entry e (matrix and index) is listed in the generated header as
 //   k<Design>EntryNames and k<Design>Entry_<name> index constants.
 //
 // CRC-32 (util/crc32.h, IEEE 802.3) over the payload, serialised little-endian field by field:
 //   format_version u32, schedule u8, grid_points u16, entry_count u16, grid_shift u8 (two's
 //   complement), sample_period_ns u32, flags u32, design_name bytes up to and including its NUL,
-//   grid_mantissa[] (u32 each), entry_shift[] (u8 each), mantissa[] (u32 each, point-major; u16
-//   each for an int16 table).
+//   grid_mantissa[] (u32 each), entry_shift[] (u8 each), mantissa[] (u32 each, point-major; for
+//   an int16 table: mantissa_base[] (u32 each), then mantissa16[] (u16 each, point-major)).
 // The tool computes the same serialisation; header.crc32 holds the result.
 //
 // Firmware rules: integer only, no heap, no exceptions, no asserts: verify_gain_table returns a
@@ -81,12 +85,15 @@ struct GainTable {
   const std::int32_t* grid_mantissa;  // [grid_points]
   const std::int8_t* entry_shift;     // [entry_count]
   const std::int32_t* mantissa;       // [grid_points * entry_count], point-major (or nullptr)
-  const std::int16_t* mantissa16;     // the same as int16 (or nullptr); exactly one is non-null
+  const std::int16_t* mantissa16;     // int16 offsets [grid_points * entry_count] (or nullptr); exactly one is non-null
+  const std::int32_t* mantissa_base;  // [entry_count], with mantissa16 (else nullptr)
 };
 
-// Mantissa i (point-major index) of either storage. Exact. MAIN LOOP (gain_interp).
+// Mantissa i (point-major index) of either storage: int32, or base + int16 offset (the sum is
+// checked to lie in the symmetric int32 range by verify_gain_table). Exact. MAIN LOOP (gain_interp).
 inline std::int32_t gain_mantissa(const GainTable& t, std::uint32_t i) {
-  return t.mantissa != nullptr ? t.mantissa[i] : std::int32_t{t.mantissa16[i]};
+  if (t.mantissa != nullptr) return t.mantissa[i];
+  return t.mantissa_base[i % t.header.entry_count] + std::int32_t{t.mantissa16[i]};
 }
 
 // CRC-32 of the payload as described above (does not read header.crc32).

@@ -79,7 +79,7 @@ constexpr Work build_work() {
   double mmax[kRobustWorkWords] = {};
   for (std::uint32_t k = 0; k < T::kGridPoints; ++k)
     for (std::uint32_t e = 0; e < kRobustWorkWords; ++e) {
-      const double m = dabs(static_cast<double>(T::kMantissa[k * kRobustWorkWords + e]));
+      const double m = dabs(static_cast<double>(T::mantissa_at(k * kRobustWorkWords + e)));
       if (m > mmax[e]) mmax[e] = m;
     }
   // largest working magnitude per group (before the row shift)

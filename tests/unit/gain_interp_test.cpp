@@ -45,20 +45,22 @@ struct Synthetic {
   }
 };
 
-// The int16 storage (gain_table.h, mantissa16): the same table with 16-bit mantissas interpolates
-// exactly like its int32 copy, verifies, and the checker rejects a table with both or neither
-// storage, an INT16_MIN mantissa and a flipped bit (CRC over the u16 serialisation).
+// The int16 storage (gain_table.h: per-entry int32 base + int16 offsets): the same table
+// interpolates exactly like its int32 copy (base + offset), verifies, and the checker rejects both
+// or neither storage, a missing base, an INT16_MIN offset and a flipped bit (base or offset).
 TEST(GainInterp, Int16StorageInterpolatesLikeInt32AndIsVerified) {
   Synthetic s;
   std::vector<std::int16_t> m16(Synthetic::kP * Synthetic::kE);
-  std::vector<std::int32_t> m32(m16.size());
+  std::vector<std::int32_t> m32(m16.size()), base(Synthetic::kE);
+  for (int e = 0; e < Synthetic::kE; ++e) base[static_cast<std::size_t>(e)] = 1000000 * (e - 2);  // per-entry base
   for (std::size_t i = 0; i < m16.size(); ++i) {
-    m16[i] = static_cast<std::int16_t>(s.mant[i] >> 16);
-    m32[i] = m16[i];
+    m16[i] = static_cast<std::int16_t>(s.mant[i] >> 17);
+    m32[i] = base[i % Synthetic::kE] + m16[i];
   }
   GainTable t16 = s.table, t32 = s.table;
   t16.mantissa = nullptr;
   t16.mantissa16 = m16.data();
+  t16.mantissa_base = base.data();
   t32.mantissa = m32.data();
   t16.header.crc32 = gain_table_payload_crc32(t16);
   t32.header.crc32 = gain_table_payload_crc32(t32);
@@ -77,6 +79,12 @@ TEST(GainInterp, Int16StorageInterpolatesLikeInt32AndIsVerified) {
   GainTable neither = t16;
   neither.mantissa16 = nullptr;
   EXPECT_EQ(verify_gain_table(neither, 0U), GainTableStatus::kNullPointer);
+  GainTable no_base = t16;
+  no_base.mantissa_base = nullptr;
+  EXPECT_EQ(verify_gain_table(no_base, 0U), GainTableStatus::kNullPointer);
+  base[1] ^= 0x10;  // the base is under the CRC too
+  EXPECT_EQ(verify_gain_table(t16, 0U), GainTableStatus::kCrcMismatch);
+  base[1] ^= 0x10;
   m16[3] ^= 0x0100;
   EXPECT_EQ(verify_gain_table(t16, 0U), GainTableStatus::kCrcMismatch);
   m16[3] = INT16_MIN;

@@ -351,9 +351,12 @@ inline constexpr std::int32_t kMantissa[kGridPoints * kEntryCount] = {
     858664532, 948165310, 866331142, 948165310, 923916460, 991253222,
 };
 
+// Mantissa i (point-major), whatever the storage (compile-time readers, e.g. the laws' format checks).
+constexpr std::int32_t mantissa_at(std::uint32_t i) { return kMantissa[i]; }
+
 inline constexpr ctl::GainTable kTable = {
     {ctl::kGainTableFormatVersion, "paper", static_cast<ctl::ScheduleVariable>(1U),
      kGridPoints, kEntryCount, kGridShift, kSamplePeriod_ns, 0U, 0x333903E2U},
-    kGridMantissa, kEntryShift, kMantissa, nullptr};
+    kGridMantissa, kEntryShift, kMantissa, nullptr, nullptr};
 
 }  // namespace hinf::tables::paper

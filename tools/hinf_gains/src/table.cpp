@@ -49,16 +49,46 @@ Quantised quantise(const TableSpec& t, const TableFormat& f) {
   q.max_abs.assign(ne, 0.0);
   q.shift_clamped.assign(ne, false);
   q.mantissa.resize(np * ne);
+  q.int16_storage = f.mantissa_bits <= 16;
+  if (q.int16_storage) {
+    q.mantissa16.resize(np * ne);
+    q.base.assign(ne, 0);
+  }
   for (size_t e = 0; e < ne; ++e) {
-    for (size_t k = 0; k < np; ++k) q.max_abs[e] = std::max(q.max_abs[e], std::abs(t.rows[k][e]));
+    double vmin = 0, vmax = 0;
+    for (size_t k = 0; k < np; ++k) {
+      const double v = t.rows[k][e];
+      q.max_abs[e] = std::max(q.max_abs[e], std::abs(v));
+      vmin = k ? std::min(vmin, v) : v;
+      vmax = k ? std::max(vmax, v) : v;
+    }
     bool c = false;
-    const int s = choose_shift(q.max_abs[e], limit, c);
+    int s = 0;
+    if (!q.int16_storage) {
+      s = choose_shift(q.max_abs[e], limit, c);
+    } else {
+      // int16 offsets from a per-entry int32 base (gain_table.h): the shift keeps the base in
+      // int32 (one bit of headroom) and the half-range, plus 2 LSB of rounding, in the int16 limit
+      bool c1 = false, c2 = false;
+      const int s_mag = choose_shift(q.max_abs[e], std::ldexp(1.0, 30), c1);
+      const int s_rng = choose_shift(0.5 * (vmax - vmin), limit - 2.0, c2);
+      s = (vmax - vmin) > 0 ? std::min(s_mag, s_rng) : s_mag;
+      c = c1 || ((vmax - vmin) > 0 && s_rng < s_mag && c2);
+    }
     q.shift[e] = static_cast<std::int8_t>(s);
     q.shift_clamped[e] = c;
     q.bound[e] = std::ldexp(0.5, -s);
+    const double base = q.int16_storage ? std::round(std::ldexp(0.5 * (vmin + vmax), s)) : 0.0;
+    if (q.int16_storage) q.base[e] = static_cast<std::int32_t>(base);
     for (size_t k = 0; k < np; ++k) {
       double m = std::round(std::ldexp(t.rows[k][e], s));
-      m = std::clamp(m, -limit, limit);
+      if (q.int16_storage) {
+        const double off = std::clamp(m - base, -limit, limit);
+        q.mantissa16[k * ne + e] = static_cast<std::int16_t>(off);
+        m = base + off;
+      } else {
+        m = std::clamp(m, -limit, limit);
+      }
       q.mantissa[k * ne + e] = static_cast<std::int32_t>(m);
       q.worst_abs_err[e] = std::max(q.worst_abs_err[e], std::abs(std::ldexp(m, -s) - t.rows[k][e]));
     }
@@ -75,14 +105,12 @@ Quantised quantise(const TableSpec& t, const TableFormat& f) {
   g.header.flags = t.flags;
   g.grid_mantissa = q.grid_mantissa.data();
   g.entry_shift = q.shift.data();
-  std::vector<std::int16_t> m16;
-  if (f.mantissa_bits <= 16) {  // stored as int16 (half the flash)
-    m16.assign(q.mantissa.begin(), q.mantissa.end());
-    g.mantissa16 = m16.data();
+  if (q.int16_storage) {  // int16 offsets + per-entry base (half the flash)
+    g.mantissa16 = q.mantissa16.data();
+    g.mantissa_base = q.base.data();
   } else {
     g.mantissa = q.mantissa.data();
   }
-  q.int16_storage = f.mantissa_bits <= 16;
   q.crc32 = ctl::gain_table_payload_crc32(g);
   return q;
 }
@@ -109,22 +137,30 @@ std::string write_header(const TableSpec& t, const Quantised& q) {
   for (size_t k = 0; k < np; ++k) o << (k % 6 == 0 ? "\n    " : " ") << q.grid_mantissa[k] << ",";
   o << "\n};\n\ninline constexpr std::int8_t kEntryShift[kEntryCount] = {";
   for (size_t e = 0; e < ne; ++e) o << (e % 12 == 0 ? "\n    " : " ") << int(q.shift[e]) << ",";
-  o << "\n};\n\n// [point][entry], point-major.\ninline constexpr std::" << (q.int16_storage ? "int16_t" : "int32_t")
-    << " kMantissa[kGridPoints * kEntryCount] = {";
+  if (q.int16_storage) {
+    o << "\n};\n\n// Per-entry base of the int16 offsets: mantissa = kMantissaBase[e] + kMantissa[k * kEntryCount + e].\n"
+      << "inline constexpr std::int32_t kMantissaBase[kEntryCount] = {";
+    for (size_t e = 0; e < ne; ++e) o << (e % 6 == 0 ? "\n    " : " ") << q.base[e] << ",";
+  }
+  o << "\n};\n\n// [point][entry], point-major" << (q.int16_storage ? " (int16 offsets from kMantissaBase)" : "")
+    << ".\ninline constexpr std::" << (q.int16_storage ? "int16_t" : "int32_t") << " kMantissa[kGridPoints * kEntryCount] = {";
   for (size_t k = 0; k < np; ++k) {
     o << "\n    // point " << k;
     for (size_t e = 0; e < ne; ++e) {
-      const std::int32_t m = q.mantissa[k * ne + e];
+      const std::int32_t m = q.int16_storage ? q.mantissa16[k * ne + e] : q.mantissa[k * ne + e];
       o << (e % 6 == 0 ? "\n    " : " ");
-      if (m == INT32_MIN) o << "INT32_MIN,"; else o << m << ",";  // (never: the range is symmetric)
+      o << m << ",";
     }
   }
+  o << "\n};\n\n// Mantissa i (point-major), whatever the storage (compile-time readers, e.g. the laws' format checks).\n"
+    << "constexpr std::int32_t mantissa_at(std::uint32_t i) { return "
+    << (q.int16_storage ? "kMantissaBase[i % kEntryCount] + kMantissa[i]" : "kMantissa[i]") << "; }\n";
   std::snprintf(buf, sizeof buf, "0x%08XU", q.crc32);
-  o << "\n};\n\ninline constexpr ctl::GainTable kTable = {\n"
+  o << "\ninline constexpr ctl::GainTable kTable = {\n"
     << "    {ctl::kGainTableFormatVersion, \"" << t.design_name << "\", static_cast<ctl::ScheduleVariable>("
     << int(t.schedule) << "U),\n     kGridPoints, kEntryCount, kGridShift, kSamplePeriod_ns, "
     << t.flags << "U, " << buf << "},\n    kGridMantissa, kEntryShift, "
-    << (q.int16_storage ? "nullptr, kMantissa" : "kMantissa, nullptr") << "};\n\n"
+    << (q.int16_storage ? "nullptr, kMantissa, kMantissaBase" : "kMantissa, nullptr, nullptr") << "};\n\n"
     << "}  // namespace hinf::tables::" << t.design_name << "\n";
   return o.str();
 }

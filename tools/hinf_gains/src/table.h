@@ -32,7 +32,9 @@ struct Quantised {
   double grid_worst_err = 0;
   std::uint32_t sample_period_ns = 0;
   std::uint32_t crc32 = 0;
-  bool int16_storage = false;  // mantissa_bits <= 16: the header stores int16 mantissas
+  bool int16_storage = false;            // mantissa_bits <= 16: int16 offsets from a per-entry base
+  std::vector<std::int16_t> mantissa16;  // [point * entries + entry] offsets (int16 storage)
+  std::vector<std::int32_t> base;        // [entry] (int16 storage); mantissa = base + offset
 };
 
 Quantised quantise(const TableSpec& t, const TableFormat& f);
