@@ -182,11 +182,18 @@ void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, q31 ia, q
 
 // MAIN LOOP: interpolates the active design's gains at this period's scheduling variable into
 // the buffer the ISR does not read, then publishes it (control/gain_interp.h).
+// The buffer already holds the gains of an unchanged scheduling value: nothing to do (the ISR
+// keeps reading the same, complete buffer). Exact comparison, so the result is identical.
+std::int32_t g_sched_paper_x = INT32_MIN, g_sched_robust_w = INT32_MIN;  // MAIN LOOP
+
 void schedule_gains(Design des) {
   const Drive& d = g_drive;
   if (des == Design::paper || des == Design::paper_without_hinf) {
     std::int32_t interp[tables::paper_20k::kEntryCount];
     const q31 i_pu = d.i_ref_published_pu.load(std::memory_order_relaxed);
+    const std::int32_t x = ctl::apply(i_pu, kPaperGrid.c) ^ (des == Design::paper_without_hinf ? 1 : 0);  // (design in bit 0)
+    if (x == g_sched_paper_x) return;
+    g_sched_paper_x = x;
     ctl::gain_interp(tables::paper_20k::kTable, ctl::apply(i_pu, kPaperGrid.c), interp);
     std::int32_t* out = g_paper_gains.begin_write();
     ctl::paper_prepare_gains(kPaperCfg, interp, out);
@@ -195,7 +202,10 @@ void schedule_gains(Design des) {
     }
     g_paper_gains.publish();
   } else if (des == Design::robust) {
-    ctl::robust_schedule(d.omega_ref_published_Q16.load(std::memory_order_relaxed), g_robust_gains.begin_write());
+    const std::int32_t w = d.omega_ref_published_Q16.load(std::memory_order_relaxed);
+    if (w == g_sched_robust_w) return;
+    g_sched_robust_w = w;
+    ctl::robust_schedule(w, g_robust_gains.begin_write());
     g_robust_gains.publish();
   }
 }
@@ -292,16 +302,15 @@ void init() {
   g_drive.~Drive();
   new (&g_drive) Drive{};
   reset_law(g_drive);
-  // both buffers hold the gains at omega* = 0 / i* = 0 before anything runs
+  // the published buffers hold the gains at omega* = 0 / i* = 0 before anything runs
   // the tables are checked once at start (CRC-32 over flash, format, grid; paper_20k must carry
   // the tool's discrete-loop-stability flag); a design whose table fails is refused by `design`
   g_drive.table_ok_paper =
       ctl::verify_gain_table(tables::paper_20k::kTable, ctl::kGainTableFlagDiscreteLoopStable) == ctl::GainTableStatus::kOk;
   g_drive.table_ok_robust = ctl::verify_gain_table(tables::robust::kTable, 0U) == ctl::GainTableStatus::kOk;
-  for (int k = 0; k < 2; ++k) {  // both halves of each buffer
-    if (g_drive.table_ok_paper) schedule_gains(Design::paper);
-    if (g_drive.table_ok_robust) schedule_gains(Design::robust);
-  }
+  g_sched_paper_x = g_sched_robust_w = INT32_MIN;  // schedule afresh
+  if (g_drive.table_ok_paper) schedule_gains(Design::paper);
+  if (g_drive.table_ok_robust) schedule_gains(Design::robust);
   write_zero_vector();
   protect_reset();
   poll_commands();

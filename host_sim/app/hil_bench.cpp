@@ -2,8 +2,9 @@
 // perturbation (33), 20 kHz, switching-edge inverter with dead time, 12-bit ADC) with the linked
 // firmware application, no file output. Prints the real-time factor (emulated s per wall s).
 // Not a ctest test: performance figures come from running this target.
-//   hil_bench [scenario.toml] [repetitions] [design]
+//   hil_bench [scenario.toml] [repetitions] [design] [angle]
 //                                             the scenario with the linked firmware application
+//                                             (design and angle source: the scenario's by default)
 //   hil_bench --emulator-only [repetitions]   the emulator alone: 10 s, 20 kHz, dead time, ADC,
 //                                             a trivial ISR (rotating 4 V vector at 25 Hz)
 #include <chrono>
@@ -67,8 +68,8 @@ int main(int argc, char** argv) {
     const hinf::sim::Scenario sc = hinf::sim::load_scenario(file);
     hinf::sim::RunOptions opt;
     opt.plot = false;
-    opt.angle = "true";  // the stand-in supports only the true angle
     if (argc > 3) opt.design = argv[3];
+    if (argc > 4) opt.angle = argv[4];
     const hinf::sim::AppHooks app{&hinf::app::init, &hinf::app::isr_adc_eoc, &hinf::app::background};
     double best = 0, best_cpu = 0;
     for (int r = 0; r < (reps > 0 ? reps : 1); ++r) {
