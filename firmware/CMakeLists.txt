@@ -223,6 +223,10 @@ if(NOT HINF_TARGET STREQUAL "host")
                          ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_table.cpp ${CMAKE_CURRENT_SOURCE_DIR}/control/reference_plan.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_interp.cpp ${CMAKE_CURRENT_SOURCE_DIR}/util/crc32.cpp)
   set_source_files_properties(${_main_loop_sources} PROPERTIES COMPILE_OPTIONS "-Os")
+  # the app (ISR body and the laws' RUN step): -O2 (-O3's inlining and unrolling cost 1.5 KiB of
+  # code; the ISR count moves by < 25 instructions, measured with isr_icount)
+  set(HINF_FW_O2_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/app/app.cpp CACHE INTERNAL "")
+  set_source_files_properties(${HINF_FW_O2_SOURCES} PROPERTIES COMPILE_OPTIONS "-O2")
   set(HINF_FW_MAIN_LOOP_SOURCES ${_main_loop_sources} CACHE INTERNAL "main-loop-only firmware sources (-Os on the MCU)")
 endif()
 if(HINF_TARGET STREQUAL "host")

@@ -186,7 +186,8 @@ void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, q31 ia, q
 // keeps reading the same, complete buffer). Exact comparison, so the result is identical.
 std::int32_t g_sched_paper_x = INT32_MIN, g_sched_robust_w = INT32_MIN;  // MAIN LOOP
 
-void schedule_gains(Design des) {
+// (cold: main-loop code, compiled for size like the other main-loop sources on the MCU)
+[[gnu::cold]] void schedule_gains(Design des) {
   const Drive& d = g_drive;
   if (des == Design::paper || des == Design::paper_without_hinf) {
     std::int32_t interp[tables::paper_20k::kEntryCount];
@@ -212,7 +213,7 @@ void schedule_gains(Design des) {
 
 // MAIN LOOP: the loss-of-synchronism monitor (app/sync.h) on the ISR's latest RUN sample; a
 // trip is posted to the ISR, which turns the gates off at its next period (protect_post).
-void sync_background(const Drive& d) {
+[[gnu::cold]] void sync_background(const Drive& d) {
   if (d.angle != AngleSource::estimated || static_cast<DriveState>(d.state_published.load(std::memory_order_acquire)) != DriveState::run) {
     g_sync.reset();
     g_sync_seen = g_sync_seq.load(std::memory_order_acquire);
@@ -297,7 +298,7 @@ ctl::RefSample slot_sample(std::uint8_t slot, std::uint32_t n, ctl::RefCursor& c
   return ctl::ref_scale(r, g_drive.scale_Q24[slot]);
 }
 
-void init() {
+[[gnu::cold]] void init() {
   hal::gates_disable();
   g_drive.~Drive();
   new (&g_drive) Drive{};

@@ -65,6 +65,7 @@ function(hinf_stm32_image board)
     add_library(${_app} STATIC ${_srcs})
     # source properties are per directory: the main-loop sources are -Os here too (firmware/CMakeLists.txt)
     set_source_files_properties(${HINF_FW_MAIN_LOOP_SOURCES} PROPERTIES COMPILE_OPTIONS "-Os")
+    set_source_files_properties(${HINF_FW_O2_SOURCES} PROPERTIES COMPILE_OPTIONS "-O2")
     set_target_properties(${_app} PROPERTIES OUTPUT_NAME hinf_fw_app_${board})
     _hinf_app_links(_links ${_cfg})
     target_include_directories(${_app} BEFORE PRIVATE ${_gen})
@@ -80,6 +81,9 @@ function(hinf_stm32_image board)
 
   set(_img hinf_${board})
   add_executable(${_img} src/startup.cpp src/main.cpp src/hal_stm32g4.cpp $<TARGET_OBJECTS:hinf_board_check_${board}>)
+  # the back end is mostly start-up code (clock tree, peripherals): for size. Its ISR-path leaves
+  # (ADC results, compare write, probe ring) are a few loads and stores either way.
+  set_source_files_properties(src/startup.cpp src/main.cpp src/hal_stm32g4.cpp PROPERTIES COMPILE_OPTIONS "-Os")
   set_target_properties(${_img} PROPERTIES SUFFIX .elf LINK_DEPENDS ${HINF_STM32_LD})
   target_include_directories(${_img} BEFORE PRIVATE ${_gen} ${_pins} ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(${_img} PRIVATE ${_app} ${_cfg} hinf_hal_contract hinf_cpu_cm4 hinf_firmware_options)
