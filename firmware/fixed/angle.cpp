@@ -158,11 +158,12 @@ std::uint32_t isqrt64(std::uint64_t v) {
     const auto xyy = static_cast<std::uint32_t>((std::uint64_t{xy} * y) >> 30U);  // X*Y^2, UQ2.30
     y = static_cast<std::uint32_t>((std::uint64_t{y} * (3221225472U - xyy)) >> 31U);
   }
-  std::uint64_t r = ((std::uint64_t{x} * y) >> 30U) >> (e >> 1U);  // sqrt(m) / 2^(e/2)
-  if (r > 0xFFFFFFFFU) r = 0xFFFFFFFFU;
-  while (r * r > v) --r;                                 // r <= 2^32 - 1: r*r fits
-  while (r < 0xFFFFFFFFU && (r + 1U) * (r + 1U) <= v) ++r;
-  return static_cast<std::uint32_t>(r);
+  const std::uint64_t r64 = ((std::uint64_t{x} * y) >> 30U) >> (e >> 1U);  // sqrt(m) / 2^(e/2)
+  // the fix-up in uint32 (r <= 2^32 - 1): each square is one UMULL
+  std::uint32_t r = r64 > 0xFFFFFFFFU ? 0xFFFFFFFFU : static_cast<std::uint32_t>(r64);
+  while (std::uint64_t{r} * r > v) --r;
+  while (r < 0xFFFFFFFFU && std::uint64_t{r + 1U} * (r + 1U) <= v) ++r;
+  return r;
 }
 
 // sqrt(x / 2^31) * 2^31 = sqrt(x * 2^31): floor, exact.
