@@ -40,12 +40,21 @@ constexpr std::int64_t rshift_round(std::int64_t v, unsigned n) {
   return (v + (std::int64_t{1} << (n - 1U))) >> n;
 }
 
-// q31 + q31 -> q31. Exact sum, then saturates to the symmetric range.
-constexpr q31 add_sat(q31 a, q31 b) { return sat_q31(std::int64_t{a} + b); }
-// q31 - q31 -> q31. Exact difference, then saturates.
-constexpr q31 sub_sat(q31 a, q31 b) { return sat_q31(std::int64_t{a} - b); }
+// q31 + q31 -> q31. Exact sum, then saturates to the symmetric range. (As sat_q31 of the int64
+// sum, computed in 32 bits: an overflow has the sign of a; -2^31 is the only other clamp.)
+constexpr q31 add_sat(q31 a, q31 b) {
+  q31 r = 0;
+  if (__builtin_add_overflow(a, b, &r)) return a < 0 ? kQ31Min : kQ31Max;
+  return r < kQ31Min ? kQ31Min : r;
+}
+// q31 - q31 -> q31. Exact difference, then saturates (32-bit form as add_sat).
+constexpr q31 sub_sat(q31 a, q31 b) {
+  q31 r = 0;
+  if (__builtin_sub_overflow(a, b, &r)) return a < 0 ? kQ31Min : kQ31Max;
+  return r < kQ31Min ? kQ31Min : r;
+}
 // -q31 -> q31. Exact; INT32_MIN saturates to +max.
-constexpr q31 neg_sat(q31 a) { return sat_q31(-std::int64_t{a}); }
+constexpr q31 neg_sat(q31 a) { return a < kQ31Min ? kQ31Max : -a; }
 // |q31| -> q31. Exact; INT32_MIN saturates to +max.
 constexpr q31 abs_sat(q31 a) { return a < 0 ? neg_sat(a) : a; }
 
