@@ -47,13 +47,6 @@ inline std::int32_t mh_pos(std::uint32_t a2, std::int32_t b) {
   return static_cast<std::int32_t>((std::uint64_t{a2} * static_cast<std::uint32_t>(b) + (std::uint64_t{1} << 31U)) >> 32U);
 }
 
-// a + b -> int32, the exact sum saturated to the symmetric range (= fx::sat_q31(int64 a + b)).
-inline std::int32_t add_sat_s32(std::int32_t a, std::int32_t b) {
-  std::int32_t r = 0;
-  if (__builtin_add_overflow(a, b, &r)) return a < 0 ? fx::kQ31Min : fx::kQ31Max;
-  return r < fx::kQ31Min ? fx::kQ31Min : r;
-}
-
 }  // namespace
 
 // CALLED IN INTERRUPT CONTEXT.
@@ -101,7 +94,7 @@ RefSample ref_eval(const RefProfile& p, std::uint32_t n, RefCursor& cursor) {
       // |da * p_a / 2^31| < 2^31: the rounded quotient fits int32 (low 32 bits of the shift)
       const auto dp = static_cast<std::int32_t>(static_cast<std::uint32_t>(
           static_cast<std::uint64_t>(std::int64_t{s.da_Q12_radps2} * p_a + (std::int64_t{1} << 30)) >> 31U));
-      domega = add_sat_s32(s.a0_Q12_radps2, dp);
+      domega = fx::add_sat(s.a0_Q12_radps2, dp);
       // |jc6 * p_j / 2^31| <= |jc6| / 4: cannot overflow; round(jc6 p_j / 2^31) = hi(jc6 2p_j + 2^31)
       d2omega = static_cast<std::int32_t>(static_cast<std::uint32_t>(
           static_cast<std::uint64_t>(std::int64_t{s.jc6_Q8_radps3} * p_j2 + (std::int64_t{1} << 31)) >> 32U));

@@ -54,14 +54,6 @@ inline std::int32_t hi32(std::int64_t x) {
   return static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(x) >> 32U));
 }
 
-// a + b for int32 -> q31, the exact sum saturated to the symmetric range (= add_sat): an
-// overflow takes the sign of a (it can only happen when a and b have the same sign).
-inline q31 add_sat_s32(std::int32_t a, std::int32_t b) {
-  std::int32_t r = 0;
-  if (__builtin_add_overflow(a, b, &r)) return a < 0 ? kQ31Min : kQ31Max;
-  return r < kQ31Min ? kQ31Min : r;
-}
-
 // x * 2^n in int32, wrapping (through uint32: no undefined behaviour). Exact when it fits.
 inline std::int32_t shl_wrap(std::int32_t x, unsigned n) {
   return static_cast<std::int32_t>(static_cast<std::uint32_t>(x) << n);
@@ -124,7 +116,7 @@ SinCos rotate_small(SinCos sc, std::int32_t delta) {
   const std::int32_t nh2 = shl_wrap(-h, 1U);      // 2 (cos(d) - 1)
   const std::int32_t ds = hi32(std::int64_t{c0} * sn2 + std::int64_t{s0} * nh2 + kHalf);
   const std::int32_t dc = hi32(std::int64_t{s0} * nsn2 + std::int64_t{c0} * nh2 + kHalf);
-  return SinCos{add_sat_s32(s0, ds), add_sat_s32(c0, dc)};
+  return SinCos{add_sat(s0, ds), add_sat(c0, dc)};
 }
 
 // 1/sqrt(X) for X = (k + 0.5)/32, k = 8..31, in UQ2.30: the Newton start of isqrt64.
