@@ -45,11 +45,11 @@ std::string fmt(double v, const char* f = "%.3g") {
   return b;
 }
 
-FaultResult run(const std::string& name, Metrics* out = nullptr) {
+FaultResult run(const std::string& name, Metrics* out = nullptr, const char* design = "pi", const char* angle = "true") {
   const Scenario sc = load_scenario(scenario(name));
   RunOptions o;
-  o.design = "pi";
-  o.angle = "true";
+  o.design = design;
+  o.angle = angle;
   o.plot = false;
   const Metrics m = run_scenario(sc, o, kApp);
   if (out) *out = m;
@@ -147,6 +147,22 @@ TEST(Faults, LockedRotorStallWithin50ms) {
   EXPECT_LE(r.latency_periods, 0.050 / kTs);
   EXPECT_EQ(field(r, "omega_mrad_s"), 0) << "a locked rotor reads zero speed";
   expect_common(r);
+}
+// Sensorless (design robust): a locked rotor, or a load beyond the motor's torque, leaves the
+// frame turning without the back-EMF it expects. Two protections can see it: the software
+// overcurrent (the law pushes current into the stalled rotor) and the loss-of-synchronism
+// monitor (app/sync.h: ~3 ms filter + 20 ms window, main loop, then one period to the gates).
+// Whichever acts first must stop the drive within the 50 ms (loss of synchronism/stall).
+void expect_sensorless_stop(const FaultResult& r) {
+  EXPECT_TRUE(r.fault_code == code(FaultCode::loss_of_sync) || r.fault_code == code(FaultCode::overcurrent)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  expect_common(r);
+}
+TEST(Faults, SensorlessLockedRotorStopsWithin50ms) {
+  expect_sensorless_stop(run("locked_rotor_sensorless", nullptr, "robust", "estimated"));
+}
+TEST(Faults, SensorlessLoadStepStopsWithin50ms) {
+  expect_sensorless_stop(run("load_step_sensorless", nullptr, "robust", "estimated"));
 }
 TEST(Faults, LoadStepBeyondTheTorqueStallWithin50ms) {
   const FaultResult r = run("load_step");

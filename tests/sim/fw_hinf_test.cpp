@@ -8,6 +8,8 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <fstream>
+#include <vector>
 #include <string>
 
 #include "hal/hal.h"
@@ -110,13 +112,53 @@ TEST(FwHinf, PaperTrueAngleReproducesTheLoadDrivenSpeedError) {
 }
 
 // Paper, sensorless angle (30): it cannot hold synchronism under load (design.md item 3); the
-// loss-of-synchronism monitor must stop the drive. Measured: detected at 1.29 s, peak 1.05 A.
-TEST(FwHinf, PaperEstimatedAngleLosesSynchronismAndStops) {
-  const Metrics m = run("fig4_hinf_nominal.toml", "paper", "estimated", 3.0);
+// loss-of-synchronism monitor must stop the drive within 50 ms (issue 7) of the loss becoming
+// observable: |theta - theta_hat| > 45 degrees (the monitor's criterion) while the speed is above
+// the monitor's 60 rad/s (below it the back-EMF is too small to judge; design.md: unobservable
+// at standstill). Measured on the 1-period trace (the reference speed as the speed): the angle
+// error passes 45 deg at 0.53 s already (unobservable there); both conditions hold from 1.2639 s;
+// the fault comes at 1.2868 s: 22.9 ms; peak 1.05 A.
+TEST(FwHinf, PaperEstimatedAngleLosesSynchronismAndStopsWithin50ms) {
+  Scenario sc = load_scenario(scenario("fig4_hinf_nominal.toml"));
+  RunOptions o;
+  o.design = "paper";
+  o.angle = "estimated";
+  o.plot = false;
+  o.duration_s = 1.5;
+  o.decimation = 1;
+  o.out_dir = ::testing::TempDir() + "/fw_hinf_paper_estimated";
+  const Metrics m = run_scenario(sc, o, kApp);
   ASSERT_FALSE(m.faults.empty()) << "no fault: the drive ran away or held synchronism";
   EXPECT_NE(m.faults[0].kind.find("loss of synchronism"), std::string::npos) << m.faults[0].kind;
   EXPECT_FALSE(m.gates_on_at_end);
   EXPECT_LT(m.peak_phase_current_A, 1.2 * 1.9);
+  // the trace: first period with |angle error| > pi/4 while the gates are on
+  std::ifstream csv(o.out_dir + "/trace.csv");
+  std::string line;
+  std::getline(csv, line);  // header
+  double t_cross = -1;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> f;
+    std::size_t a = 0, b;
+    while ((b = line.find(',', a)) != std::string::npos) {
+      f.push_back(line.substr(a, b - a));
+      a = b + 1;
+    }
+    f.push_back(line.substr(a));
+    ASSERT_GE(f.size(), 24U);
+    const double t = std::stod(f[0]), aerr = f[15] == "nan" ? 0.0 : std::stod(f[15]);
+    const double w_ref_radps = std::fabs(std::stod(f[2])) * 2 * M_PI / 60;  // pole_pairs = 1
+    if (std::stod(f[23]) > 0.5 && std::fabs(aerr) > M_PI / 4 && w_ref_radps >= 60.0) {
+      t_cross = t;
+      break;
+    }
+  }
+  ASSERT_GT(t_cross, 0) << "the angle error never passed 45 degrees above 60 rad/s";
+  const double latency_s = m.faults[0].t_s - t_cross;
+  std::printf("paper sensorless: |angle error| > 45 deg above 60 rad/s from %.4f s, loss_of_sync fault at %.4f s: %.1f ms\n", t_cross,
+              m.faults[0].t_s, latency_s * 1e3);
+  EXPECT_GT(latency_s, 0.0);
+  EXPECT_LE(latency_s, 0.050);
 }
 
 }  // namespace
