@@ -29,6 +29,7 @@
 #include <cstdint>
 
 #include "app/drive.h"
+#include "app/text_line.h"
 #include "app/executor.h"  // shared with the framed protocol (frames.cpp)
 #include "app/frames.h"
 #include "app/protect.h"
@@ -43,31 +44,7 @@ namespace {
 namespace hal = hinf::hal;
 
 // ---- small text helpers (no heap, no stdio) ----
-struct Out {
-  char buf[160];
-  std::size_t n = 0;
-  Out& s(const char* t) {
-    while (*t && n + 1 < sizeof buf) buf[n++] = *t++;
-    return *this;
-  }
-  Out& i(std::int64_t v) {
-    char tmp[24];
-    int k = 0;
-    const bool neg = v < 0;
-    std::uint64_t u = neg ? static_cast<std::uint64_t>(-(v + 1)) + 1U : static_cast<std::uint64_t>(v);
-    do {
-      tmp[k++] = static_cast<char>('0' + u % 10U);
-      u /= 10U;
-    } while (u && k < 23);
-    if (neg && n + 1 < sizeof buf) buf[n++] = '-';
-    while (k > 0 && n + 1 < sizeof buf) buf[n++] = tmp[--k];
-    return *this;
-  }
-  void send() {
-    if (n + 1 <= sizeof buf) buf[n++] = '\n';
-    hal::stream_write(reinterpret_cast<const std::uint8_t*>(buf), n);
-  }
-};
+using Out = TextLine;  // app/text_line.h
 
 bool eq(const char* a, const char* b) {
   while (*a && *a == *b) ++a, ++b;

@@ -2,6 +2,8 @@
 // fault report (see protect.h). Main loop unless marked CALLED IN INTERRUPT CONTEXT.
 #include "app/protect.h"
 
+#include "app/text_line.h"
+
 #include <cstddef>
 #include <new>
 
@@ -148,33 +150,8 @@ void detect(const Drive& d, const ProtectSample& s, const ProtectSample& prev, b
   }
 }
 
-// ---- text output (no stdio) ----
-// Main-loop text: kept out of line and optimised for size ([[gnu::cold]]: not on any time path).
-struct Line {
-  char buf[224];
-  std::size_t n = 0;
-  [[gnu::noinline, gnu::cold]] Line& s(const char* t) {
-    while (*t && n + 1 < sizeof buf) buf[n++] = *t++;
-    return *this;
-  }
-  [[gnu::noinline, gnu::cold]] Line& i(std::int64_t v) {
-    char tmp[24];
-    int k = 0;
-    const bool neg = v < 0;
-    std::uint64_t u = neg ? static_cast<std::uint64_t>(-(v + 1)) + 1U : static_cast<std::uint64_t>(v);
-    do {
-      tmp[k++] = static_cast<char>('0' + u % 10U);
-      u /= 10U;
-    } while (u && k < 23);
-    if (neg && n + 1 < sizeof buf) buf[n++] = '-';
-    while (k > 0 && n + 1 < sizeof buf) buf[n++] = tmp[--k];
-    return *this;
-  }
-  [[gnu::noinline, gnu::cold]] void send() {
-    buf[n++] = '\n';  // n + 1 < sizeof buf always holds after s()/i()
-    hal::stream_write(reinterpret_cast<const std::uint8_t*>(buf), n);
-  }
-};
+// ---- text output (no stdio): app/text_line.h ----
+using Line = TextLine;
 
 // Decimal digits only (0 .. 4294967295); false on anything else.
 bool parse_u32(const char* t, std::uint32_t max, std::uint32_t& out) {

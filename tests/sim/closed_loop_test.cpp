@@ -7,18 +7,14 @@
 
 #include "hal/hal.h"
 #include "sim/runner.h"
+#include "app_run_util.h"
 
 namespace hinf::sim {
 namespace {
 
-const AppHooks kApp{&hinf::app::init, &hinf::app::isr_adc_eoc, &hinf::app::background};
-
-bool short_mode() {
-  const char* e = std::getenv("HINF_SIM_SHORT");
-  return e && *e && *e != '0';
-}
-
-std::string scenario(const char* name) { return std::string(HINF_SOURCE_DIR) + "/config/scenarios/" + name; }
+using test::kApp;
+using test::scenario;
+using test::short_mode;
 
 TEST(SimClosedLoop, Fig4ScenarioWithTrueAngleTracksTheReference) {
   const Scenario sc = load_scenario(scenario("fig4_hinf_nominal.toml"));

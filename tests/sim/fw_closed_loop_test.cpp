@@ -9,17 +9,14 @@
 
 #include "hal/hal.h"
 #include "sim/runner.h"
+#include "app_run_util.h"
 
 namespace hinf::sim {
 namespace {
 
-const AppHooks kApp{&hinf::app::init, &hinf::app::isr_adc_eoc, &hinf::app::background};
-
-bool short_mode() {
-  const char* e = std::getenv("HINF_SIM_SHORT");
-  return e && *e && *e != '0';
-}
-std::string scenario(const char* name) { return std::string(HINF_SOURCE_DIR) + "/config/scenarios/" + name; }
+using test::kApp;
+using test::scenario;
+using test::short_mode;
 
 // A speed step to 1000 rpm without load or perturbation. The firmware follows it as a jerk-
 // limited move (1000 rad/s^2, 1e5 rad/s^3) from RUN at 0.3 s; it is complete by 0.42 s, so the
