@@ -62,4 +62,5 @@ std::size_t stream_write(const std::uint8_t* src, std::size_t len) {
   return n;
 }
 void probe(Probe, std::int32_t) {}
+void watchdog_kick() {}  // the fuzzers do not model the watchdog
 }  // namespace hinf::hal
