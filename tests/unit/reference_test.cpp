@@ -166,11 +166,14 @@ RefSample blend_model(const RefSegment& s, std::uint32_t k) {
     auto mh = [](std::int32_t a, std::int32_t b) {
       return static_cast<std::int32_t>((std::int64_t{a} * b + (std::int64_t{1} << 30)) >> 31);
     };
+    auto sub_wrap = [](std::int32_t a, std::int32_t b) {  // x < 0 (invalid tables): wraps
+      return static_cast<std::int32_t>(static_cast<std::uint32_t>(a) - static_cast<std::uint32_t>(b));
+    };
     const std::int32_t x2 = mh(x, x), x3 = mh(x2, x), x4 = mh(x2, x2);
-    const std::int32_t p_om = x3 - (x4 >> 1);
+    const std::int32_t p_om = sub_wrap(x3, x4 >> 1);
     const std::int64_t p_a64 = 3 * std::int64_t{x2} - 2 * std::int64_t{x3};
     const auto p_a = static_cast<std::int32_t>(p_a64 > 2147483647 ? 2147483647 : p_a64);
-    const std::int32_t p_j = x - x2;
+    const std::int32_t p_j = sub_wrap(x, x2);
     om += (std::int64_t{s.b_Q16_radps} * p_om + (std::int64_t{1} << 14)) >> 15;
     r.domega_Q12_radps2 = sat_i32(std::int64_t{s.a0_Q12_radps2} + ((std::int64_t{s.da_Q12_radps2} * p_a + (std::int64_t{1} << 30)) >> 31));
     r.d2omega_Q8_radps3 = static_cast<std::int32_t>((std::int64_t{s.jc6_Q8_radps3} * p_j + (std::int64_t{1} << 30)) >> 31);
