@@ -41,9 +41,9 @@ std::string faults_text(const Metrics& m) {
 
 // Robust, sensorless, Fig. 4 (reference (31) in rpm, load (32), perturbation (33)), from three
 // initial rotor angles: the alignment pulls the rotor to the frame whatever its angle.
-// Measured (10 s): max speed error after 0.5 s 48.6 / 40.3 / 46.4 rpm, max angle error 0.28 rad,
+// Measured (10 s): max speed error after 0.5 s 49.0 / 44.2 / 51.4 rpm, max angle error 0.28 rad,
 // voltage limit active in 2.1 % of RUN periods. The target (<= 20 rpm) is NOT reached:
-// the bound is a regression bound (measured + 25 %). Angle <= 0.5 rad and <= 5 % saturation are the
+// the bound is a regression bound (the largest measured + 17 %). Angle <= 0.5 rad and <= 5 % saturation are the
 // issue's bounds.
 TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
   for (const double th0 : {0.0, 2.0, -2.5}) {
@@ -62,7 +62,7 @@ TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
 }
 
 // Robust, Fig. 5 (non-vanishing perturbation (34): 10 mA at 0.5 Hz on the measured currents).
-// Measured: 58.1 rpm, 0.44 rad, 1.9 %. Target 25 rpm NOT reached (regression bound measured + 20 %).
+// Measured: 55.0 rpm, 0.44 rad, 1.9 %. Target 25 rpm NOT reached (regression bound measured + 27 %).
 TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
   const Metrics m = run("fig5_nonvanishing.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
@@ -71,7 +71,7 @@ TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
   EXPECT_LT(m.voltage_limited_fraction, 0.05);
 }
 
-// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 47.5 rpm, 0.27 rad.
+// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 51.2 rpm, 0.28 rad.
 TEST(FwHinf, RobustFig9FrictionVariation) {
   const Metrics m = run("fig9_F_pm25.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
