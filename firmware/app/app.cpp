@@ -303,27 +303,28 @@ ctl::RefSample slot_sample(std::uint8_t slot, std::uint32_t n, ctl::RefCursor& c
   g_drive.~Drive();
   new (&g_drive) Drive{};
   reset_law(g_drive);
-  // the published buffers hold the gains at omega* = 0 / i* = 0 before anything runs
-  // the tables are checked once at start (CRC-32 over flash, format, grid; paper_20k must carry
-  // the tool's discrete-loop-stability flag); a design whose table fails is refused by `design`
-  g_drive.table_ok_paper =
-      ctl::verify_gain_table(tables::paper_20k::kTable, ctl::kGainTableFlagDiscreteLoopStable) == ctl::GainTableStatus::kOk;
-  g_drive.table_ok_robust = ctl::verify_gain_table(tables::robust::kTable, 0U) == ctl::GainTableStatus::kOk;
-  g_sched_paper_x = g_sched_robust_w = INT32_MIN;  // schedule afresh
-  if (g_drive.table_ok_paper) schedule_gains(Design::paper);
-  if (g_drive.table_ok_robust) schedule_gains(Design::robust);
   write_zero_vector();
   protect_reset();
   poll_commands();
-  // Boot check of the gain table after the boot command batch (a test may inject a corruption).
-  if (const FaultCode f = protect_boot_check(); f != FaultCode::none) enter_fault(g_drive, f);
+  // Boot check of every shipped gain table (protect.cpp: CRC-32, format, grid; paper_20k must
+  // carry the tool's discrete-loop flag), after the boot command batch (a test may inject a
+  // corruption). A failure faults the drive (it cannot run); only checked tables are scheduled.
+  if (const FaultCode f = protect_boot_check(); f != FaultCode::none) {
+    enter_fault(g_drive, f);
+    return;
+  }
+  g_drive.tables_ok = true;
+  // the published buffers hold the gains at omega* = 0 / i* = 0 before anything runs
+  g_sched_paper_x = g_sched_robust_w = INT32_MIN;  // schedule afresh
+  schedule_gains(Design::paper);
+  schedule_gains(Design::robust);
 }
 
 void background() {
   poll_commands();
   protect_background(g_drive);
   sync_background(g_drive);
-  schedule_gains(g_drive.design);
+  if (g_drive.tables_ok) schedule_gains(g_drive.design);
   report_events();
 }
 

@@ -10,9 +10,9 @@
 //   motor R_ohm L_H phi_Wb p J_kgm2 F_Nms KT_NmPerA
 //                                        checks the values against the compiled-in motor file
 //                                        (12 significant digits); "err motor: ..." if different
-//   design pi|paper|paper_without_hinf|robust   control law of RUN (drive.h: Design); paper and robust are
-//                                        refused if their gain table fails its check. pi sets the
-//                                        angle source `true`, robust `estimated`
+//   design pi|paper|paper_without_hinf|robust   control law of RUN (drive.h: Design); a gain table
+//                                        failing its boot check faults the drive (table_check).
+//                                        pi sets the angle source `true`, robust `estimated`
 //   angle true|estimated                 encoder angle, or the law's estimate (pi: true only,
 //                                        robust: estimated only, paper: both)
 //   ref paper31 rpm|rad_s [scale]        the paper's (31), C^2-blended, in the stated unit
@@ -200,11 +200,8 @@ void command(char* line) {
     if (eq(tok[1], "pi")) {
       des = Design::pi;
     } else if (eq(tok[1], "paper") || eq(tok[1], "paper_without_hinf")) {
-      if (!d.table_ok_paper)
-        return Out().s("err design ").s(tok[1]).s(": gain table paper_20k fails its check (CRC, format or loop-stability flag)").send();
       des = eq(tok[1], "paper") ? Design::paper : Design::paper_without_hinf;
     } else if (eq(tok[1], "robust")) {
-      if (!d.table_ok_robust) return Out().s("err design robust: gain table robust fails its check (CRC or format)").send();
       des = Design::robust;
     } else {
       return Out().s("err design ").s(tok[1]).s(": unknown design (available: pi, paper, paper_without_hinf, robust)").send();

@@ -111,7 +111,7 @@ struct Drive {
   std::int32_t speed_cmd_target_Q16 = 0;
   bool constant_ref = false;
   bool fault_reported = false;
-  bool table_ok_paper = false, table_ok_robust = false;  // gain-table checks at init()
+  bool tables_ok = false;  // the boot check of the gain tables passed (init())
   // framed protocol front end and telemetry snapshot (frames.h: ownership rules there)
   FramesState frames;
 };
