@@ -64,15 +64,8 @@ constexpr SyncCoefs kSyncPaper = make_sync_coefs(ctl::kPaper20kDesign.R_ohm, ctl
 static_assert(kSyncMotor.ok && kSyncPaper.ok, "sync monitor coefficients fit");
 SyncMonitor g_sync;          // MAIN LOOP (sync_background)
 foc::DQ g_v_applied{0, 0};  // ISR: the limited voltage of the previous period (applied during this one)
-// The ISR's latest sample for the monitor, published with a sequence number (written last,
-// release): the main loop copies it and keeps the copy only if the number did not change.
-struct SyncSample {
-  foc::DQ v_applied, i;
-  std::int32_t w_e_Q16;
-};
-SyncSample g_sync_sample{};
-std::atomic<std::uint32_t> g_sync_seq{0U};
-std::uint32_t g_sync_seen = 0U;  // MAIN LOOP
+// (the monitor reads the ISR's sample through the protections' consistent copy, protect.h)
+std::uint32_t g_sync_seen = 0U;  // MAIN LOOP: sequence number of the last sample judged
 
 // Dead-time compensation of the modulator: the board's dead time, 20 mA ramp (foc/deadtime.h).
 constexpr foc::DeadtimeComp kDeadtime = foc::make_deadtime_comp(board::dead_time_ticks, 0.02 / kIBase_A);
@@ -214,20 +207,19 @@ std::int32_t g_sched_paper_x = INT32_MIN, g_sched_robust_w = INT32_MIN;  // MAIN
 // MAIN LOOP: the loss-of-synchronism monitor (app/sync.h) on the ISR's latest RUN sample; a
 // trip is posted to the ISR, which turns the gates off at its next period (protect_post).
 [[gnu::cold]] void sync_background(const Drive& d) {
-  if (d.angle != AngleSource::estimated || static_cast<DriveState>(d.state_published.load(std::memory_order_acquire)) != DriveState::run) {
+  ProtectSample s;
+  std::uint32_t seq = 0U;
+  if (!protect_read_sample(d, s, seq)) return;  // the ISR kept writing: next time
+  if (d.angle != AngleSource::estimated || static_cast<DriveState>(s.state) != DriveState::run) {
     g_sync.reset();
-    g_sync_seen = g_sync_seq.load(std::memory_order_acquire);
+    g_sync_seen = seq;
     return;
   }
-  const std::uint32_t seq = g_sync_seq.load(std::memory_order_acquire);
   if (seq == g_sync_seen) return;
-  const SyncSample s = g_sync_sample;
-  std::atomic_signal_fence(std::memory_order_acquire);
-  if (g_sync_seq.load(std::memory_order_relaxed) != seq) return;  // the ISR wrote meanwhile: next time
   const std::uint32_t dn = seq - g_sync_seen;
   g_sync_seen = seq;
   const SyncCoefs& c = d.design == Design::paper || d.design == Design::paper_without_hinf ? kSyncPaper : kSyncMotor;
-  if (g_sync.step(s.v_applied, s.i, s.w_e_Q16, c, dn)) protect_post(d, FaultCode::loss_of_sync, 0);
+  if (g_sync.step(s.v_prev_pu, s.i_frame_pu, s.w_frame_Q16, c, dn)) protect_post(d, FaultCode::loss_of_sync, 0);
 }
 
 // Resets the active law at ALIGN -> RUN. CALLED IN INTERRUPT CONTEXT.
@@ -333,6 +325,8 @@ void background() {
 void isr_adc_eoc() {
   Drive& d = g_drive;
   Probes pr;
+  foc::DQ sync_i{0, 0}, sync_v{0, 0};  // RUN: frame currents, previous voltage (loss-of-sync sample)
+  std::int32_t sync_w = 0;
   const hal::AdcInjected adc = hal::adc_read_injected();
   // ADC counts -> Q1.31 pu: a shift, minus the calibrated offset (saturating).
   // (masked to the ADC width: a count can never exceed full scale, so the shift cannot overflow)
@@ -502,12 +496,10 @@ void isr_adc_eoc() {
           user = g_pi.iq_cmd_pu();
           break;
       }
-      // sample for the loss-of-synchronism monitor (main loop, sensorless runs only)
-      if (d.angle == AngleSource::estimated) {
-        g_sync_sample = SyncSample{g_v_applied, r.i_dq, r.omega_e_Q16};
-        std::atomic_signal_fence(std::memory_order_release);
-        g_sync_seq.store(g_sync_seq.load(std::memory_order_relaxed) + 1U, std::memory_order_relaxed);
-      }
+      // for the loss-of-synchronism monitor (main loop; protect_isr_publish below)
+      sync_i = r.i_dq;
+      sync_v = g_v_applied;
+      sync_w = r.omega_e_Q16;
       g_v_applied = r.v;
       const std::int32_t w_hat =
           d.angle == AngleSource::sensor ? d.omega_hat_Q16_radps : r.omega_e_Q16 / static_cast<std::int32_t>(motor::pole_pairs);
@@ -516,7 +508,7 @@ void isr_adc_eoc() {
     }
   }
   if (d.state != DriveState::idle && d.state != DriveState::fault && d.n != 0xFFFFFFFFU) ++d.n;
-  protect_isr_publish(pr.w_ref, pr.iq_cmd, pr.theta);  // n_published below is its sequence number
+  protect_isr_publish(pr.w_ref, pr.iq_cmd, pr.theta, sync_i, sync_v, sync_w);  // n_published below is its sequence number
   std::atomic_signal_fence(std::memory_order_release);
   d.n_published.store(d.n, std::memory_order_relaxed);
   publish(d, pr);

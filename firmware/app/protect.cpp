@@ -70,24 +70,6 @@ ctl::GainTableStatus check_table() {
   return st != ctl::GainTableStatus::kOk ? st : ctl::verify_gain_table(tables::robust::kTable, 0U);
 }
 
-// A consistent copy of the ISR's latest sample (sequence number Drive::n_published unchanged
-// across the copy); state and speed estimate from Drive in the same copy.
-bool read_sample(const Drive& d, ProtectSample& out, std::uint32_t& seq) {
-  for (int tries = 0; tries < 4; ++tries) {
-    const std::uint32_t s1 = d.n_published.load(std::memory_order_acquire);
-    out = g_protect.sample;
-    out.state = d.state_published.load(std::memory_order_relaxed);
-    out.omega_Q16 = d.omega_hat_Q16_radps;
-    std::atomic_signal_fence(std::memory_order_acq_rel);
-    const std::uint32_t s2 = d.n_published.load(std::memory_order_relaxed);
-    if (s1 == s2) {
-      seq = s1;
-      return true;
-    }
-  }
-  return false;
-}
-
 void post(const Drive& d, FaultCode f, std::int32_t detail) {
   if (d.fault.load(std::memory_order_acquire) != 0U) return;
   if (g_protect.req_fault.load(std::memory_order_relaxed) != 0U) return;
@@ -210,6 +192,24 @@ void protect_reset() {
   return FaultCode::table_check;
 }
 
+// A consistent copy of the ISR's latest sample (sequence number Drive::n_published unchanged
+// across the copy); state and speed estimate from Drive in the same copy.
+bool protect_read_sample(const Drive& d, ProtectSample& out, std::uint32_t& seq) {
+  for (int tries = 0; tries < 4; ++tries) {
+    const std::uint32_t s1 = d.n_published.load(std::memory_order_acquire);
+    out = g_protect.sample;
+    out.state = d.state_published.load(std::memory_order_relaxed);
+    out.omega_Q16 = d.omega_hat_Q16_radps;
+    std::atomic_signal_fence(std::memory_order_acq_rel);
+    const std::uint32_t s2 = d.n_published.load(std::memory_order_relaxed);
+    if (s1 == s2) {
+      seq = s1;
+      return true;
+    }
+  }
+  return false;
+}
+
 void protect_post(const Drive& d, FaultCode f, std::int32_t detail) { post(d, f, detail); }
 
 void protect_note_command() { g_det.last_cmd_seq = drive().n_published.load(std::memory_order_acquire); }
@@ -218,7 +218,7 @@ void protect_background(Drive& d) {
   hal::watchdog_kick();
   ProtectSample s;
   std::uint32_t seq = 0U;
-  if (read_sample(d, s, seq) && seq != g_det.seq_seen) {
+  if (protect_read_sample(d, s, seq) && seq != g_det.seq_seen) {
     if (seq < g_det.seq_seen) {  // a new `run` restarted the period counter: detectors from scratch
       g_det.stall_periods = 0U;
       reset_window(0U);

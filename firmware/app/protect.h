@@ -33,6 +33,7 @@
 #include "app/scaling.h"
 #include "fixed/angle.h"
 #include "fixed/q.h"
+#include "foc/transforms.h"
 
 namespace hinf::app {
 
@@ -77,6 +78,10 @@ struct ProtectSample {
   fx::q31 iq_cmd_pu;          // q current command (ALIGN: the d command), Q1.31 pu
   fx::angle_q32 theta_q32;    // Park angle of the period
   std::int32_t omega_Q16;     // speed estimate, Q15.16 rad/s (main loop: copied from Drive)
+  // RUN only (zero otherwise), for the loss-of-synchronism monitor (app/sync.h):
+  foc::DQ i_frame_pu;         // currents in the control frame, Q1.31 pu
+  foc::DQ v_prev_pu;          // the limited voltage of the previous period (applied during this one)
+  std::int32_t w_frame_Q16;   // control frame speed (electrical), Q15.16 rad/s
 };
 
 struct FaultSnapshot {
@@ -112,11 +117,15 @@ inline void protect_isr_measure(fx::q31 ia, fx::q31 ib, fx::q31 ic, std::uint16_
 inline FaultCode protect_isr_pending() { return static_cast<FaultCode>(g_protect.req_fault.load(std::memory_order_relaxed)); }
 // End of the period, BEFORE Drive::n_published is stored (the sequence number): what the
 // main-loop detectors need.
-inline void protect_isr_publish(std::int32_t w_ref_Q16, fx::q31 iq_cmd_pu, fx::angle_q32 theta_q32) {
+inline void protect_isr_publish(std::int32_t w_ref_Q16, fx::q31 iq_cmd_pu, fx::angle_q32 theta_q32, foc::DQ i_frame_pu,
+                                foc::DQ v_prev_pu, std::int32_t w_frame_Q16) {
   ProtectSample& s = g_protect.sample;
   s.w_ref_Q16 = w_ref_Q16;
   s.iq_cmd_pu = iq_cmd_pu;
   s.theta_q32 = theta_q32;
+  s.i_frame_pu = i_frame_pu;
+  s.v_prev_pu = v_prev_pu;
+  s.w_frame_Q16 = w_frame_Q16;
 }
 // Latches the snapshot; called by enter_fault AFTER gates_disable() and BEFORE the fault code is
 // published (the main loop reads the code with acquire, then the snapshot). Not on the normal
@@ -131,6 +140,9 @@ FaultCode protect_boot_check();
 void protect_background(Drive& d);
 // Every received command line (keep-alive timer).
 void protect_note_command();
+// MAIN LOOP: a consistent copy of the ISR's latest sample (Drive::n_published, its sequence
+// number, unchanged across the copy); false if the ISR kept writing during four tries.
+bool protect_read_sample(const Drive& d, ProtectSample& out, std::uint32_t& seq);
 // MAIN LOOP: posts a fault for the ISR to enter at its next period (gates off first there);
 // the first posting wins until the ISR has taken it. Used by the loss-of-synchronism monitor.
 void protect_post(const Drive& d, FaultCode f, std::int32_t detail);
