@@ -63,8 +63,16 @@ constexpr double coef_value(Coef c) {
   return v;
 }
 // x * coef -> int32: round(x * m / 2^shift). Rounds to nearest (ties up). Saturates to q31.
-// CALLED IN INTERRUPT CONTEXT.
-constexpr std::int32_t apply(std::int32_t x, Coef c) { return fx::mul_shift(x, c.m, c.shift); }
+// A compile-time coefficient with shift >= 30 is below 1 in magnitude (|m| < 2^30): then
+// |x m| / 2^shift <= 2^31 - 2 for every int32 x, the saturation can never act, and the product
+// is rounded without it (the same value, fewer instructions). CALLED IN INTERRUPT CONTEXT.
+constexpr std::int32_t apply(std::int32_t x, Coef c) {
+  if (__builtin_constant_p(c.shift) && c.shift >= 30U && c.shift <= 62U) {
+    return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{x} * c.m, c.shift));
+  }
+  return fx::mul_shift(x, c.m, c.shift);
+}
+
 
 // Motor constants and the per-unit bases (compile time, SI units).
 struct FeedforwardParams {
@@ -144,11 +152,11 @@ inline foc::DQ paper_voltage_ff(const RefSample& r, CurrentRef i_ref, foc::DQ i_
 // Q1.31 of V_base. Rounds to nearest (<= 7 LSB + 2^-30 relative). Saturates.
 // CALLED IN INTERRUPT CONTEXT.
 inline foc::DQ robust_voltage_ff(const RefSample& r, CurrentRef i_ref, fx::q31 i0_pu, const FeedforwardCoeffs& c) {
-  const std::int32_t w = r.omega_Q16_radps;
-  const fx::q31 vd = fx::sub_sat(apply(i0_pu, c.v_per_i), apply(w_times_i(w, i_ref.i_ref_pu), c.v_per_wi));
+  const std::int32_t w = fx::pin32(r.omega_Q16_radps), i = fx::pin32(i_ref.i_ref_pu), i0 = fx::pin32(i0_pu);
+  const fx::q31 vd = fx::sub_sat(apply(i0, c.v_per_i), apply(fx::pin32(w_times_i(w, i)), c.v_per_wi));
   // the terms are summed exactly in int64 and saturated once
-  const std::int64_t vq = std::int64_t{apply(i_ref.i_ref_pu, c.v_per_i)} + apply(w, c.v_per_w) +
-                          apply(w_times_i(w, i0_pu), c.v_per_wi) + apply(i_ref.di_ref_Q16_Aps, c.v_per_di);
+  const std::int64_t vq = std::int64_t{apply(i, c.v_per_i)} + apply(w, c.v_per_w) +
+                          apply(fx::pin32(w_times_i(w, i0)), c.v_per_wi) + apply(fx::pin32(i_ref.di_ref_Q16_Aps), c.v_per_di);
   return foc::DQ{vd, fx::sat_q31(vq)};
 }
 

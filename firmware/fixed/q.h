@@ -7,8 +7,9 @@
 //    INT32_MIN / INT16_MIN is accepted as input and treated as -1.0 (it saturates on output).
 //  * "round" means round to nearest, ties toward +infinity: add 2^(n-1), then arithmetic shift.
 //  * int64 accumulation: a product of two int32 is exact in int64; sums are the caller's bound.
-// Every routine states its Q format, rounding and overflow in one line. All are constexpr and
-// header-only so the same code is bit-exact on the host and on the Cortex-M.
+// Every routine states its Q format, rounding and overflow in one line. All are constexpr (but
+// pin32, an identity for code generation) and header-only so the same code is bit-exact on the
+// host and on the Cortex-M.
 //
 // Trapping debug mode (host preset `host-trap`, CMake option HINF_TRAP_OVERFLOW): the build adds
 // -fsanitize=signed-integer-overflow,shift with traps and defines HINF_FX_CHECK=1, with which the
@@ -150,6 +151,16 @@ constexpr q31 q15_to_q31(q15 v) { return static_cast<q31>(static_cast<std::uint3
 // Q1.31 -> Q1.15. Rounds to nearest (ties up). Saturates.
 constexpr q15 q31_to_q15(q31 v) {
   return sat_q15(static_cast<std::int32_t>(rshift_round(v, 16U)));
+}
+
+// Identity on an int32 (no instruction; not constexpr: for run-time code only). The empty asm
+// statement keeps the value in one 32-bit register, so that the compiler multiplies a saturated
+// result as a sign-extended int32 (SMULL/SMLAL) instead of the 64-bit pair it was saturated
+// from (a 64 x 32 multiply). A compile-time constant is left as it is (it folds). Exact.
+inline std::int32_t pin32(std::int32_t v) {
+  if (__builtin_constant_p(v)) return v;
+  asm("" : "+r"(v));
+  return v;
 }
 
 // ---- compile-time conversions (constants and tables only; never called at run time) ----

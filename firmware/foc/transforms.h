@@ -112,8 +112,10 @@ inline AlphaBeta clarke3(q31 i_a, q31 i_b, q31 i_c) {
 // round to nearest, saturates. sc in the symmetric range (sincos guarantees it) keeps each sum
 // < 2^63 even for INT32_MIN inputs. CALLED IN INTERRUPT CONTEXT.
 inline DQ park(AlphaBeta ab, fx::SinCos sc) {
-  const std::int64_t acc_d = fx::mac(std::int64_t{ab.alpha} * sc.cos, ab.beta, sc.sin);
-  const std::int64_t acc_q = std::int64_t{ab.beta} * sc.cos - std::int64_t{ab.alpha} * sc.sin;
+  // (pin32: 32 x 32 multiplies of clarke3's saturated results, the same values)
+  const std::int32_t alpha = fx::pin32(ab.alpha), beta = fx::pin32(ab.beta);
+  const std::int64_t acc_d = fx::mac(std::int64_t{alpha} * sc.cos, beta, sc.sin);
+  const std::int64_t acc_q = std::int64_t{beta} * sc.cos - std::int64_t{alpha} * sc.sin;
   return DQ{fx::acc_to_q31(acc_d, 31U), fx::acc_to_q31(acc_q, 31U)};
 }
 
