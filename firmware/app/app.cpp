@@ -163,9 +163,10 @@ void enter(Drive& d, DriveState s) {
 void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, q31 ia, q31 ib, q31 ic) {
   const foc::AlphaBeta ab = foc::inv_park(v_pu, sc);
   // v / v_bus = v_pu * 2^bits / counts = (v_pu * (2^31 / counts)) >> (31 - bits). One UDIV.
-  const std::uint32_t r = 0x80000000U / v_bus_counts;
-  const foc::AlphaBeta n{fx::acc_to_q31(std::int64_t{ab.alpha} * r, kAdcToQ31Shift),
-                         fx::acc_to_q31(std::int64_t{ab.beta} * r, kAdcToQ31Shift)};
+  // (r < 2^31 / 16 fits int32: 32 x 32 multiplies, pin32 as in foc::park)
+  const auto r = static_cast<std::int32_t>(0x80000000U / v_bus_counts);
+  const foc::AlphaBeta n{fx::acc_to_q31(std::int64_t{fx::pin32(ab.alpha)} * r, kAdcToQ31Shift),
+                         fx::acc_to_q31(std::int64_t{fx::pin32(ab.beta)} * r, kAdcToQ31Shift)};
   const std::uint16_t arr = hal::pwm_arr_ticks();
   const foc::SvpwmOut s = foc::svpwm(n, arr);
   const foc::Compare3 c = foc::deadtime_compensate(s.compare, ia, ib, ic, kDeadtime, arr);
