@@ -71,6 +71,7 @@ struct Work {
   Coef f[kRobustWorkWords];        // working mantissa = round(table mantissa * f)
   bool use[kRobustWorkWords];      // entry takes part in the step
   std::uint8_t shift[kGroups];     // output = round(sum / 2^shift)
+  bool in_range[kGroups];          // |round(sum / 2^shift)| <= 2^31 - 1 for every input (see below)
   bool ok;
 };
 constexpr Work build_work() {
@@ -107,6 +108,18 @@ constexpr Work build_work() {
     w.use[e] = mmax[e] > 0.0 && mmax[e] * f >= 0.5;
     if (w.use[e] && !c.ok) w.ok = false;
     w.f[e] = w.use[e] ? c.c : Coef{0, 1U};
+  }
+  // A group whose sum of products can never leave the symmetric q31 range needs no saturation:
+  // the interpolated mantissa lies between two grid values (|m| <= mmax, gain_interp.h), so
+  // |working mantissa| <= mmax |f| + 1/2; with |inputs| <= 2^31 the rounded output is within
+  // 2^31 - 1 when sum |working mantissa| <= 2^shift (1 - 2^-20) (margin for the rounding add).
+  for (int g = 0; g < kGroups; ++g) {
+    double sum = 0.0;
+    for (int e = 0; e < kRobustWorkWords; ++e) {
+      if (entry_map(e).group != g || !w.use[e]) continue;
+      sum += mmax[e] * dabs(coef_value(w.f[e])) + 0.5;
+    }
+    w.in_range[g] = sum <= p2(w.shift[g]) * (1.0 - p2(-20));
   }
   return w;
 }
@@ -175,7 +188,8 @@ inline std::int32_t k_row(const std::int32_t* g, const std::int32_t* zz) {
   mac<kk(I, 7)>(acc, g, zz[7]);
   return reg32(-out_round<10 + I>(acc));
 }
-// z_p,i = Az_i z_f + Bz_i [nu_prev; u3]. CALLED IN INTERRUPT CONTEXT.
+// z_p,i = Az_i z_f + Bz_i [nu_prev; u3]; rows whose range the table bounds (Work::in_range) skip
+// the saturation, which could not act. CALLED IN INTERRUPT CONTEXT.
 template <int I>
 inline std::int32_t predict(const std::int32_t* g, const std::int32_t* zf, std::int32_t nd, std::int32_t nq,
                             std::int32_t u3) {
@@ -188,7 +202,11 @@ inline std::int32_t predict(const std::int32_t* g, const std::int32_t* zf, std::
   mac<bz(I, 0)>(acc, g, nd);
   mac<bz(I, 1)>(acc, g, nq);
   mac<bz(I, 2)>(acc, g, u3);
-  return reg32(out_round<I>(acc));
+  if constexpr (kWork.in_range[I]) {
+    return static_cast<std::int32_t>(out_round<I>(acc));  // cannot leave the range (build_work)
+  } else {
+    return reg32(out_round<I>(acc));
+  }
 }
 
 }  // namespace
