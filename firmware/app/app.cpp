@@ -245,10 +245,14 @@ struct RunResult {
 
 // One RUN period of any law of control/law.h (static dispatch: the caller's switch picks Law).
 // CALLED IN INTERRUPT CONTEXT.
-// Not inlined into isr_adc_eoc and outside the anonymous namespace on purpose: the laws' code runs
-// from flash (ART accelerator) and the ISR body from CCM SRAM (hal/stm32g4/stm32g431xb.ld).
+// run_law: not inlined into isr_adc_eoc and outside the anonymous namespace on purpose: the laws'
+// code runs from flash (ART accelerator) and the ISR body from CCM SRAM
+// (hal/stm32g4/stm32g431xb.ld). run_law_body, the same code inlined into isr_adc_eoc (so in CCM),
+// is what the robust design calls: its law step and commit are out-of-line functions of
+// robust_law.cpp anyway (flash), and the call, its 11 arguments and the returned RunResult cost
+// ~40 instructions of the robust ISR (isr_icount), which is the design with the least margin.
 template <class Law>
-[[gnu::noinline]] RunResult run_law(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
+[[gnu::always_inline]] inline RunResult run_law_body(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
                   fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
   const fx::angle_q32 th = law.park_angle(theta_s);
   const fx::SinCos sc_park = fx::sincos(th);
@@ -269,6 +273,11 @@ template <class Law>
   // after the compare values are written: the law's state update (off the ADC -> compare path)
   law.commit(lim.v, lim.limited);
   return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps, lim.limited};
+}
+template <class Law>
+[[gnu::noinline]] RunResult run_law(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
+                  fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
+  return run_law_body(law, gains, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, omega_meas);
 }
 
 }  // namespace run
@@ -489,7 +498,7 @@ void isr_adc_eoc() {
           r = run::run_law(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
           break;
         case Design::robust:
-          r = run::run_law(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
+          r = run::run_law_body(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
           break;
         case Design::pi:
         default:
