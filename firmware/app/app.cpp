@@ -235,6 +235,12 @@ void reset_law(const Drive& d) {
 }  // namespace
 
 namespace run {
+// Law::kStepKeepsParkFrame (when declared): step's theta_q32 always equals park_angle's.
+template <class Law>
+constexpr auto keeps_park_frame(int) -> decltype(Law::kStepKeepsParkFrame) { return Law::kStepKeepsParkFrame; }
+template <class Law>
+constexpr bool keeps_park_frame(long) { return false; }
+
 // What one RUN period of a law leaves for the probes and the sync monitor.
 struct RunResult {
   fx::angle_q32 theta;
@@ -264,7 +270,9 @@ template <class Law>
   // compare values apply from the next update event: advance by kAdvancePeriods of the speed.
   // The advanced frame is the Park frame rotated by a small angle (the law's correction plus
   // the advance): rotate_small costs a third of a second sincos; beyond 2.8 deg, sincos.
-  const std::int64_t adv = std::int64_t{fx::angle_diff(out.theta_q32, th)} + ctl::apply(out.omega_e_Q16_radps, kAdvance);
+  // (a law whose step keeps the Park frame, Law::kStepKeepsParkFrame, adds angle_diff = 0)
+  std::int64_t adv = ctl::apply(out.omega_e_Q16_radps, kAdvance);
+  if constexpr (!keeps_park_frame<Law>(0)) adv += fx::angle_diff(out.theta_q32, th);
   const bool small = adv <= fx::kRotateSmallMax && adv >= -fx::kRotateSmallMax;
   modulate(lim.v,
            small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
@@ -477,7 +485,9 @@ void isr_adc_eoc() {
     }
     case DriveState::run: {
       // Reference double buffer: switch to a published plan once its first period has come.
-      const std::uint8_t pend = d.ref_pending.load(std::memory_order_acquire);
+      // (single core: a compiler fence orders it as an acquire load, no DMB; see take() above)
+      const std::uint8_t pend = d.ref_pending.load(std::memory_order_relaxed);
+      std::atomic_signal_fence(std::memory_order_acquire);
       std::uint8_t act = d.ref_active.load(std::memory_order_relaxed);
       if (pend != act && d.n >= slot_profile(pend).seg[0].n_start) {
         act = pend;

@@ -75,6 +75,9 @@ class RobustLaw {
   // theta_hat at this period's sampling instant. Sensorless: the sensor angle is ignored.
   // CALLED IN INTERRUPT CONTEXT.
   fx::angle_q32 park_angle(fx::angle_q32 /*sensor_q32*/) const { return theta_q32(); }
+  // step's LawOutput::theta_q32 is this same angle (theta_hat moves in commit only): the app's
+  // computation-delay advance needs no frame difference (app.cpp, run_law_body).
+  static constexpr bool kStepKeepsParkFrame = true;
 
   // One PWM period (see top). in.gains: the working buffer of robust_schedule (must not be
   // null; if it is, the law outputs the feedforward only and integrates theta_hat at omega*).
