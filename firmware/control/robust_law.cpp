@@ -209,6 +209,55 @@ inline std::int32_t predict(const std::int32_t* g, const std::int32_t* zf, std::
   }
 }
 
+// ---- the feedforward of robust_voltage_ff (control/feedforward.h), with a fast path ----------
+// Its products apply(x, c) = sat(round(x m / 2^s)) saturate only for large inputs: with
+// |omega*| <= kFfW and |di*/dt| <= kFfDi no term can reach the clamps (|term| <= 2^31 - 2,
+// bounds below, exact integer arithmetic), so the saturations of the terms are left out and the
+// result is the same value (the final saturations of v_d and of the int64 sum v_q are kept).
+// Outside that range, robust_voltage_ff itself.
+constexpr FeedforwardCoeffs kFf = app::kFeedforward;
+// largest |x| with |x m| + 2^(s-1) <= (2^31 - 2) 2^s: |round(x m / 2^s)| <= 2^31 - 2
+constexpr std::int64_t no_sat_bound(Coef c) {
+  const std::int64_t m = c.m < 0 ? -std::int64_t{c.m} : std::int64_t{c.m};
+  return ((std::int64_t{2147483646} << c.shift) - (std::int64_t{1} << (c.shift - 1U))) / m;
+}
+static_assert(kFf.v_per_i.shift >= 30U, "R i terms: |coef| < 1, never saturate (feedforward.h apply)");
+static_assert(kFf.v_per_w.shift < 32U && kFf.v_per_wi.shift < 32U && kFf.v_per_di.shift < 32U,
+              "bounds computed in int64 (shift < 32)");
+// |omega*|: the phi p omega* term, and (|w i / 2^31| <= |w| + 1 for any q31 i) both L p omega* i terms
+constexpr std::int64_t kFfWBound =
+    no_sat_bound(kFf.v_per_w) < no_sat_bound(kFf.v_per_wi) - 1 ? no_sat_bound(kFf.v_per_w) : no_sat_bound(kFf.v_per_wi) - 1;
+constexpr std::int64_t kFfDiBound = no_sat_bound(kFf.v_per_di);
+static_assert(kFfWBound > 0 && kFfWBound < 1073741824 && kFfDiBound > 0 && kFfDiBound < 2147483647,
+              "fast-path bounds: |w| < 2^30 (w i0, w i below 2^61), 2 * bound < 2^32");
+constexpr auto kFfW = static_cast<std::uint32_t>(kFfWBound);
+constexpr auto kFfDi = static_cast<std::uint32_t>(kFfDiBound);
+// round(x m / 2^s) without the saturation (|result| <= 2^31 - 2 in the fast path). Exact.
+template <const Coef& C>
+inline std::int32_t apply_in_range(std::int32_t x) {
+  return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{x} * C.m, C.shift));
+}
+constexpr Coef kFfVperI = kFf.v_per_i, kFfVperW = kFf.v_per_w, kFfVperWi = kFf.v_per_wi, kFfVperDi = kFf.v_per_di;
+
+// robust_voltage_ff(r, i_ref, i0, kFf), the same value. Q1.31 of V_base. Rounds to nearest (as
+// robust_voltage_ff). Saturates. CALLED IN INTERRUPT CONTEXT.
+inline foc::DQ robust_ff(const RefSample& r, CurrentRef i_ref, fx::q31 i0_pu) {
+  const std::int32_t w = fx::pin32(r.omega_Q16_radps), di = fx::pin32(i_ref.di_ref_Q16_Aps);
+  // |w| <= kFfW <=> w + kFfW in [0, 2 kFfW] (uint32 arithmetic, wraps)
+  if (__builtin_expect(static_cast<std::uint32_t>(w) + kFfW > 2U * kFfW ||
+                           static_cast<std::uint32_t>(di) + kFfDi > 2U * kFfDi, 0)) {
+    return robust_voltage_ff(r, i_ref, i0_pu, kFf);
+  }
+  const std::int32_t i = fx::pin32(i_ref.i_ref_pu), i0 = fx::pin32(i0_pu);
+  // w i / 2^31 rounded: |w i| < 2^30 2^31, no saturation (w_times_i's clamp cannot act)
+  const std::int32_t wi = fx::pin32(static_cast<std::int32_t>(fx::rshift_round(std::int64_t{w} * i, 31U)));
+  const std::int32_t wi0 = fx::pin32(static_cast<std::int32_t>(fx::rshift_round(std::int64_t{w} * i0, 31U)));
+  const fx::q31 vd = fx::sub_sat(apply_in_range<kFfVperI>(i0), apply_in_range<kFfVperWi>(wi));
+  const std::int64_t vq = std::int64_t{apply_in_range<kFfVperI>(i)} + apply_in_range<kFfVperW>(w) +
+                          apply_in_range<kFfVperWi>(wi0) + apply_in_range<kFfVperDi>(di);
+  return foc::DQ{vd, fx::sat_q31(vq)};
+}
+
 }  // namespace
 
 // MAIN LOOP ONLY. See robust_law.h.
@@ -244,7 +293,7 @@ LawOutput RobustLaw::step(const LawInput& in) {
   const fx::angle_q32 theta_now = theta_q32();
   const std::int32_t w_e = fx::sat_q31(std::int64_t{in.ref.omega_Q16_radps} * motor::pole_pairs);
   const fx::q31 i0 = g != nullptr ? g[kI0] : 0;
-  v_ff_ = robust_voltage_ff(in.ref, in.i_ref, i0, app::kFeedforward);
+  v_ff_ = robust_ff(in.ref, in.i_ref, i0);
   if (g == nullptr) {
     u3_ = 0;
     g_ = nullptr;
