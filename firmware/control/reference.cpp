@@ -67,8 +67,11 @@ RefSample ref_eval(const RefProfile& p, std::uint32_t n, RefCursor& cursor) {
   const std::uint32_t k = (n - s.n_start) & (0U - static_cast<std::uint32_t>(n >= s.n_start));
   // k clamped to 2^31 - 1 (29.8 h at 20 kHz) so inc * k is a signed 32x32 -> 64 product; only a
   // final hold (inc == 0) can last that long.
+  // (fx::pin32: a signed 32 x 32 multiply; the compiler's knowledge that k31 >= 0 otherwise turns
+  // the product into an unsigned multiply with a sign correction)
   const std::uint32_t k31 = k < 0x7FFFFFFFU ? k : 0x7FFFFFFFU;
-  std::int64_t om = std::int64_t{s.omega0_Q16_radps} * 65536 + std::int64_t{s.inc_Q32_radps} * static_cast<std::int32_t>(k31);
+  std::int64_t om = std::int64_t{s.omega0_Q16_radps} * 65536 +
+                    std::int64_t{s.inc_Q32_radps} * fx::pin32(static_cast<std::int32_t>(k31));
   std::int32_t domega = s.a0_Q12_radps2;
   std::int32_t d2omega = 0;
   if (s.len_periods > 0U) {
@@ -84,7 +87,7 @@ RefSample ref_eval(const RefProfile& p, std::uint32_t n, RefCursor& cursor) {
       const std::int32_t p_om = x3 - (x4 >> 1);  // s^3 - s^4/2, [0, 1/2]
       // smoothstep 3 s^2 - 2 s^3 = x2 + 2 (x2 - x3) in [0, 2^31 + 2] (< 2^32: exact in uint32)
       const std::uint32_t p_a_u = static_cast<std::uint32_t>(x2) * 3U - static_cast<std::uint32_t>(x3) * 2U;
-      const std::int32_t p_a = p_a_u > 0x7FFFFFFFU ? fx::kQ31Max : static_cast<std::int32_t>(p_a_u);
+      const std::int32_t p_a = fx::pin32(p_a_u > 0x7FFFFFFFU ? fx::kQ31Max : static_cast<std::int32_t>(p_a_u));
       const std::int32_t p_j2 = 2 * (x - x2);  // 2 (s - s^2), [0, 2^30]
       om += (std::int64_t{s.b_Q16_radps} * p_om + (std::int64_t{1} << 14)) >> 15;  // Q16*Q31 -> 2^-32
       // |da * p_a / 2^31| < 2^31: the rounded quotient fits int32 (low 32 bits of the shift)
