@@ -30,6 +30,9 @@ struct DeadtimeComp {
   std::int32_t ramp_m;      // 1 / i_band as ramp_m * 2^-ramp_shift (pu^-1)
   std::uint8_t ramp_shift;  // 1..62
   bool ok;                  // false: i_band out of range (the caller static_asserts ok)
+  // The ramp saturates exactly for i >= i_sat_hi (to +max) and i <= i_sat_lo (to -max): with
+  // ramp_m > 0, floor((i m + 2^(s-1)) / 2^s) is monotone in i (thresholds exact, integers).
+  std::int32_t i_sat_hi = 0, i_sat_lo = 0;
 };
 
 // Builds the coefficients from the dead time and the deadband half-width i_band (pu, > 0; e.g.
@@ -48,6 +51,19 @@ constexpr DeadtimeComp make_deadtime_comp(std::uint16_t td_ticks, double i_band_
   c.ramp_m = static_cast<std::int32_t>(m + 0.5);
   c.ramp_shift = static_cast<std::uint8_t>(shift);
   c.ok = true;
+  // +max iff i m + h >= M 2^s; -max iff i m + h < (1 - M) 2^s (M = 2^31 - 1, h = 2^(s-1)); the
+  // int64 arithmetic needs shift <= 31 (2^31 2^31 + ... < 2^63)
+  if (shift > 31) return DeadtimeComp{td_ticks, 0, 1U, false};
+  const std::int64_t h = std::int64_t{1} << (shift - 1);
+  const std::int64_t mm = c.ramp_m;
+  const std::int64_t p = std::int64_t{2147483647} * (std::int64_t{1} << shift) - h;        // > 0
+  const std::int64_t n = std::int64_t{-2147483646} * (std::int64_t{1} << shift) - h;       // < 0
+  const std::int64_t hi = (p + mm - 1) / mm;  // ceil(p / m)
+  const std::int64_t lo = n / mm - 1;         // i m < n <=> i < n / m <=> i <= ceil(n / m) - 1 (/ truncates)
+  // (1 / i_band >= 1: both lie within int32; checked)
+  if (hi > 2147483647 || lo < -2147483647 - 1) return DeadtimeComp{td_ticks, 0, 1U, false};
+  c.i_sat_hi = static_cast<std::int32_t>(hi);
+  c.i_sat_lo = static_cast<std::int32_t>(lo);
   return c;
 }
 
@@ -57,7 +73,15 @@ constexpr DeadtimeComp make_deadtime_comp(std::uint16_t td_ticks, double i_band_
 // The correction of one leg in ticks (signed): round(ramp(i) * Td / 2). ramp Q1.31 (saturated);
 // ramp * td / 2 = ramp * td / 2^32 rounded. CALLED IN INTERRUPT CONTEXT.
 inline std::int32_t deadtime_ticks(q31 i, const DeadtimeComp& k) {
-  const q31 ramp = fx::mul_shift(i, k.ramp_m, k.ramp_shift);
+  // (the saturated ramp, the common case beyond the band, found by two 32-bit compares against
+  // the exact thresholds instead of two 64-bit compares after the product; the same value)
+  q31 ramp = fx::kQ31Max;
+  if (i <= k.i_sat_lo) {
+    ramp = fx::kQ31Min;
+  } else if (i < k.i_sat_hi) {
+    // |.| < 2^31 - 1 (pin32: a 32-bit value for the product below)
+    ramp = fx::pin32(static_cast<q31>(fx::rshift_round(std::int64_t{i} * k.ramp_m, k.ramp_shift)));
+  }
   return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{ramp} * k.td_ticks, 32U));
 }
 
