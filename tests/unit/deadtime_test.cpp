@@ -59,3 +59,44 @@ TEST(Deadtime, ClampsToThePeriod) {
 }
 
 }  // namespace
+
+namespace {
+// The ramp's definition, saturated product then the Td product (deadtime_ticks decides the
+// saturation by compile-time current thresholds instead): must agree for every current.
+std::int32_t ticks_by_definition(fx::q31 i, const foc::DeadtimeComp& k) {
+  const fx::q31 ramp = fx::mul_shift(i, k.ramp_m, k.ramp_shift);
+  return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{ramp} * k.td_ticks, 32U));
+}
+}  // namespace
+
+TEST(Deadtime, SaturationThresholdsAreExact) {
+  for (const double band_A : {0.02, 0.001, 0.5, 3.9}) {
+    for (const std::uint16_t td : {std::uint16_t{1}, std::uint16_t{85}, std::uint16_t{1000}}) {
+      const foc::DeadtimeComp k = foc::make_deadtime_comp(td, band_A / kIBase_A);
+      ASSERT_TRUE(k.ok) << band_A;
+      // the ramp saturates exactly from the thresholds on, and not one LSB before
+      EXPECT_EQ(fx::mul_shift(k.i_sat_hi, k.ramp_m, k.ramp_shift), fx::kQ31Max) << band_A;
+      EXPECT_LT(fx::mul_shift(k.i_sat_hi - 1, k.ramp_m, k.ramp_shift), fx::kQ31Max) << band_A;
+      EXPECT_EQ(fx::mul_shift(k.i_sat_lo, k.ramp_m, k.ramp_shift), fx::kQ31Min) << band_A;
+      EXPECT_GT(fx::mul_shift(k.i_sat_lo + 1, k.ramp_m, k.ramp_shift), fx::kQ31Min) << band_A;
+      for (const std::int64_t c : {std::int64_t{k.i_sat_hi}, std::int64_t{k.i_sat_lo}, std::int64_t{0},
+                                   std::int64_t{INT32_MAX}, std::int64_t{INT32_MIN}}) {
+        for (std::int64_t d = -3; d <= 3; ++d) {
+          const std::int64_t i = c + d;
+          if (i < INT32_MIN || i > INT32_MAX) continue;
+          EXPECT_EQ(foc::deadtime_ticks(static_cast<fx::q31>(i), k), ticks_by_definition(static_cast<fx::q31>(i), k))
+              << band_A << " " << i;
+        }
+      }
+      std::uint64_t x = 0x9E3779B97F4A7C15ULL;  // xorshift: currents over the whole range
+      for (int n = 0; n < 20000; ++n) {
+        x ^= x << 13U;
+        x ^= x >> 7U;
+        x ^= x << 17U;
+        const auto i = static_cast<fx::q31>(static_cast<std::uint32_t>(x) >> (1U + (x >> 59U) % 31U));  // every magnitude
+        const fx::q31 s = (x & 1U) != 0U ? -i : i;
+        ASSERT_EQ(foc::deadtime_ticks(s, k), ticks_by_definition(s, k)) << band_A << " " << s;
+      }
+    }
+  }
+}

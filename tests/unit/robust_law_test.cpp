@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <random>
 
 #include "app/motor_ff.h"
@@ -222,6 +223,55 @@ TEST(RobustLaw, AntiWindupObserverSeesTheAppliedVoltage) {
 }
 
 // ---- golden model: random inputs, one step from identical states -----------------------------
+
+// The law computes its feedforward with a fast path (robust_law.cpp: no term can saturate below
+// compile-time bounds of |omega*| and |di*/dt|): it must equal robust_voltage_ff bit for bit for
+// ANY input, inside, at and beyond the bounds (full int32 range, saturating terms included).
+TEST(RobustLaw, FeedforwardEqualsRobustVoltageFfBitForBit) {
+  std::mt19937_64 rng(777);
+  const Sched s = schedule(static_cast<std::int32_t>(20 * 65536));
+  auto any32 = [&] { return static_cast<std::int32_t>(static_cast<std::uint32_t>(rng())); };
+  // magnitudes spread over every octave (the bounds lie near 2^26..2^31), both signs
+  auto octave = [&] {
+    const int e = static_cast<int>(rng() % 32U);
+    const auto v = static_cast<std::int32_t>(rng() % (std::uint64_t{1} << e));
+    return (rng() & 1U) != 0U ? -v : v;
+  };
+  const std::int32_t edges[] = {0, 1, -1, INT32_MAX, INT32_MIN, INT32_MIN + 1, 1 << 26, -(1 << 26), 1 << 27, -(1 << 27),
+                                170000000, -170000000, 1 << 30, -(1 << 30), 1160000000, -1160000000};
+  int n = 0;
+  for (int k = 0; k < 200000; ++k) {
+    const int mode = k % 4;
+    const std::int32_t w = mode == 0 ? any32() : mode == 3 ? edges[rng() % std::size(edges)] : octave();
+    const std::int32_t di = mode == 0 ? any32() : mode == 3 ? edges[rng() % std::size(edges)] : octave();
+    const std::int32_t ir = mode == 0 ? any32() : octave();
+    const ctl::RefSample ref{w, 0, 0};
+    const ctl::CurrentRef iref{ir, di};
+    RobustLaw law;
+    law.step(ctl::LawInput{foc::DQ{0, 0}, ref, iref, s.work, fx::kQ31Max, 0});
+    const foc::DQ want = ctl::robust_voltage_ff(ref, iref, s.work[T::kEntry_I0], app::kFeedforward);
+    ASSERT_EQ(law.v_ff_pu().d, want.d) << "w " << w << " di " << di << " i* " << ir;
+    ASSERT_EQ(law.v_ff_pu().q, want.q) << "w " << w << " di " << di << " i* " << ir;
+    ++n;
+  }
+  // also at a holding current of the other sign and magnitude (I0 enters w I0 and R I0)
+  std::int32_t work[ctl::kRobustWorkWords];
+  std::copy(std::begin(s.work), std::end(s.work), work);
+  for (const std::int32_t i0 : {INT32_MIN, -(1 << 29), 1 << 29, INT32_MAX}) {
+    work[T::kEntry_I0] = i0;
+    for (int k = 0; k < 20000; ++k) {
+      const ctl::RefSample ref{octave(), 0, 0};
+      const ctl::CurrentRef iref{octave(), octave()};
+      RobustLaw law;
+      law.step(ctl::LawInput{foc::DQ{0, 0}, ref, iref, work, fx::kQ31Max, 0});
+      const foc::DQ want = ctl::robust_voltage_ff(ref, iref, i0, app::kFeedforward);
+      ASSERT_EQ(law.v_ff_pu().d, want.d);
+      ASSERT_EQ(law.v_ff_pu().q, want.q);
+      ++n;
+    }
+  }
+  EXPECT_EQ(n, 280000);
+}
 
 TEST(RobustLawGolden, RandomSingleSteps) {
   std::mt19937_64 rng(12345);
