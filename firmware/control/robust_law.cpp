@@ -23,6 +23,12 @@ constexpr std::uint16_t az(int i, int j) { return static_cast<std::uint16_t>(i *
 constexpr std::uint16_t bz(int i, int j) { return static_cast<std::uint16_t>(25 + i * 3 + j); }
 constexpr std::uint16_t lk(int i, int j) { return static_cast<std::uint16_t>(40 + i * 2 + j); }
 constexpr std::uint16_t kk(int i, int j) { return static_cast<std::uint16_t>(50 + i * 8 + j); }
+// Position of K(i, j) in the WORKING buffer: the K block is stored by columns (the three rows'
+// entries of one column next to each other), the other entries where the table has them.
+constexpr std::uint16_t kpos(int i, int j) { return static_cast<std::uint16_t>(50 + j * 3 + i); }
+constexpr std::uint16_t work_pos(std::uint16_t e) {
+  return e >= kk(0, 0) && e <= kk(2, 7) ? kpos((e - kk(0, 0)) / 8, (e - kk(0, 0)) % 8) : e;
+}
 constexpr std::uint16_t kI0 = 74U;
 
 constexpr double kTwoPi = 6.283185307179586476925286766559;
@@ -174,19 +180,20 @@ inline std::int32_t correct(std::int32_t zp, const std::int32_t* g, std::int32_t
   mac<lk(I, 1)>(acc, g, r1);
   return reg32(zp + out_round<5 + I>(acc));
 }
-// K row I times [z_f; nu_prev; x5]. CALLED IN INTERRUPT CONTEXT.
+// Column J of -K times input z into the three control accumulators (the K block is stored by
+// columns and negated, see robust_work_from_mantissas). CALLED IN INTERRUPT CONTEXT.
+template <int J>
+inline void k_col(std::int64_t* u, const std::int32_t* g, std::int32_t z) {
+  if constexpr (kWork.use[kk(0, J)]) u[0] += std::int64_t{g[kpos(0, J)]} * z;
+  if constexpr (kWork.use[kk(1, J)]) u[1] += std::int64_t{g[kpos(1, J)]} * z;
+  if constexpr (kWork.use[kk(2, J)]) u[2] += std::int64_t{g[kpos(2, J)]} * z;
+}
+// U_i = -round(S / 2^s), S = K_i [z_f; nu_prev; x5]: -floor((S + 2^(s-1)) / 2^s) =
+// floor((-S + 2^(s-1) - 1) / 2^s) exactly, so the accumulator of -K starts at 2^(s-1) - 1 and the
+// output is its plain shift (the same value as negating the rounded sum, ties up).
 template <int I>
-inline std::int32_t k_row(const std::int32_t* g, const std::int32_t* zz) {
-  std::int64_t acc = acc_init<10 + I>();
-  mac<kk(I, 0)>(acc, g, zz[0]);
-  mac<kk(I, 1)>(acc, g, zz[1]);
-  mac<kk(I, 2)>(acc, g, zz[2]);
-  mac<kk(I, 3)>(acc, g, zz[3]);
-  mac<kk(I, 4)>(acc, g, zz[4]);
-  mac<kk(I, 5)>(acc, g, zz[5]);
-  mac<kk(I, 6)>(acc, g, zz[6]);
-  mac<kk(I, 7)>(acc, g, zz[7]);
-  return reg32(-out_round<10 + I>(acc));
+inline constexpr std::int64_t k_init() {
+  return acc_init<10 + I>() - 1;
 }
 // z_p,i = Az_i z_f + Bz_i [nu_prev; u3]; rows whose range the table bounds (Work::in_range) skip
 // the saturation, which could not act. CALLED IN INTERRUPT CONTEXT.
@@ -265,7 +272,10 @@ void robust_work_from_mantissas(const std::int32_t* interp, std::int32_t* work) 
   for (std::uint16_t e = 0; e < kRobustWorkWords; ++e) {
     // |m| < 2^31 and |f.m| < 2^30: the product is exact in int64; the result is <= 2^28 (rows)
     // or <= the I0 range (Q1.31 pu), so the saturation never acts.
-    work[e] = kWork.use[e] ? fx::mul_shift(interp[e], kWork.f[e].m, kWork.f[e].shift) : 0;
+    // The K entries are stored negated (-K, exact: |value| <= 2^28; see k_init) and by columns
+    // (work_pos).
+    const std::int32_t v = kWork.use[e] ? fx::mul_shift(interp[e], kWork.f[e].m, kWork.f[e].shift) : 0;
+    work[work_pos(e)] = e >= kk(0, 0) && e <= kk(2, 7) ? -v : v;
   }
 }
 
@@ -304,19 +314,25 @@ LawOutput RobustLaw::step(const LawInput& in) {
   const std::int32_t r0 = reg32(std::int64_t{in.i_meas_pu.d} - i0 - s_.a);
   const std::int32_t r1 = reg32(std::int64_t{in.i_meas_pu.q} - in.i_ref.i_ref_pu - s_.b);
   // correct
-  std::int32_t zz[8];
+  std::int32_t zz[5];
   zz[0] = correct<0>(s_.a, g, r0, r1);
   zz[1] = correct<1>(s_.b, g, r0, r1);
   zz[2] = correct<2>(s_.x3, g, r0, r1);
   zz[3] = correct<3>(s_.delta, g, r0, r1);
   zz[4] = correct<4>(s_.d, g, r0, r1);
-  zz[5] = s_.nu_d;
-  zz[6] = s_.nu_q;
-  zz[7] = s_.x5;
-  // control
-  const std::int32_t nu_d = k_row<0>(g, zz);
-  const std::int32_t nu_q = k_row<1>(g, zz);
-  const std::int32_t u3 = k_row<2>(g, zz);
+  // control U = -K [z_f; nu_prev; x5], column by column
+  std::int64_t u[3] = {k_init<0>(), k_init<1>(), k_init<2>()};
+  k_col<0>(u, g, zz[0]);
+  k_col<1>(u, g, zz[1]);
+  k_col<2>(u, g, zz[2]);
+  k_col<3>(u, g, zz[3]);
+  k_col<4>(u, g, zz[4]);
+  k_col<5>(u, g, s_.nu_d);
+  k_col<6>(u, g, s_.nu_q);
+  k_col<7>(u, g, s_.x5);
+  const std::int32_t nu_d = reg32(out_round<10>(u[0]));
+  const std::int32_t nu_q = reg32(out_round<11>(u[1]));
+  const std::int32_t u3 = reg32(out_round<12>(u[2]));
   // voltage request v = v_ff + L nu (nu stored as L nu in V pu)
   const foc::DQ v{fx::add_sat(v_ff_.d, nu_d), fx::add_sat(v_ff_.q, nu_q)};
   for (int i = 0; i < 5; ++i) zf_[i] = zz[i];

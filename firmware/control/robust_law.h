@@ -43,7 +43,9 @@
 namespace hinf::ctl {
 
 // Words of the working gain buffer: the table's 75 entries in the table's order (Az, Bz, Lk, K,
-// I0), the last (I0) as Q1.31 per unit of I_base.
+// I0) except the K block (words 50..73), which holds -K by columns (-K(i, j) at 50 + 3 j + i: the
+// law accumulates U = (-K) [z_f; nu_prev; x5] column by column); the last (I0) as Q1.31 per unit
+// of I_base.
 inline constexpr std::uint16_t kRobustWorkWords = 75U;
 
 // Scales (raw per SI unit, as exponents where they are powers of two).
