@@ -347,20 +347,23 @@ LawOutput RobustLaw::step(const LawInput& in) {
 // stored one) and this period's u3, advances x5 and theta_hat, then stores the APPLIED voltage as
 // the next nu_prev. Q1.31 V pu; exact differences, saturates.
 void RobustLaw::commit(foc::DQ v_applied_pu, bool /*limited*/) {
+  // (the new nu_prev first, from the arguments; the prediction uses the one applied during this
+  // period, kept in nd, nq)
+  const std::int32_t nd = s_.nu_d, nq = s_.nu_q;
+  s_.nu_d = fx::sub_sat(v_applied_pu.d, v_ff_.d);
+  s_.nu_q = fx::sub_sat(v_applied_pu.q, v_ff_.q);
+  // theta_hat += Ts (p omega* + u3)
+  s_.theta += static_cast<std::uint64_t>(std::int64_t{w_hat_} * kThetaInc);
   if (g_ != nullptr) {
     const std::int32_t* g = g_;
-    s_.a = predict<0>(g, zf_, s_.nu_d, s_.nu_q, u3_);
-    s_.b = predict<1>(g, zf_, s_.nu_d, s_.nu_q, u3_);
-    s_.x3 = predict<2>(g, zf_, s_.nu_d, s_.nu_q, u3_);
-    s_.delta = predict<3>(g, zf_, s_.nu_d, s_.nu_q, u3_);
-    s_.d = predict<4>(g, zf_, s_.nu_d, s_.nu_q, u3_);
+    s_.a = predict<0>(g, zf_, nd, nq, u3_);
+    s_.b = predict<1>(g, zf_, nd, nq, u3_);
+    s_.x3 = predict<2>(g, zf_, nd, nq, u3_);
+    s_.delta = predict<3>(g, zf_, nd, nq, u3_);
+    s_.d = predict<4>(g, zf_, nd, nq, u3_);
     // x5 += Ts u3 (Q24 rad)
     s_.x5 = fx::add_sat(s_.x5, apply(u3_, kX5Inc));
   }
-  // theta_hat += Ts (p omega* + u3)
-  s_.theta += static_cast<std::uint64_t>(std::int64_t{w_hat_} * kThetaInc);
-  s_.nu_d = fx::sub_sat(v_applied_pu.d, v_ff_.d);
-  s_.nu_q = fx::sub_sat(v_applied_pu.q, v_ff_.q);
 }
 
 }  // namespace hinf::ctl
