@@ -63,11 +63,13 @@ constexpr double coef_value(Coef c) {
   return v;
 }
 // x * coef -> int32: round(x * m / 2^shift). Rounds to nearest (ties up). Saturates to q31.
-// A compile-time coefficient with shift >= 30 is below 1 in magnitude (|m| < 2^30): then
-// |x m| / 2^shift <= 2^31 - 2 for every int32 x, the saturation can never act, and the product
-// is rounded without it (the same value, fewer instructions). CALLED IN INTERRUPT CONTEXT.
+// A compile-time coefficient with shift >= 30 (and |m| < 2^30, as make_coef builds) is below 1
+// in magnitude: then |x m| / 2^shift <= 2^31 - 2 for every int32 x, the saturation can never act,
+// and the product is rounded without it (the same value, fewer instructions).
+// CALLED IN INTERRUPT CONTEXT.
 constexpr std::int32_t apply(std::int32_t x, Coef c) {
-  if (__builtin_constant_p(c.shift) && c.shift >= 30U && c.shift <= 62U) {
+  if (__builtin_constant_p(c.shift) && __builtin_constant_p(c.m) && c.shift >= 30U && c.shift <= 62U &&
+      c.m > -(1 << 30) && c.m < (1 << 30)) {
     return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{x} * c.m, c.shift));
   }
   return fx::mul_shift(x, c.m, c.shift);
