@@ -280,6 +280,11 @@ TEST_F(BadInput, RefinementKeys) {
   EXPECT_NE(input_error(replace(base, "max_points = 320", "max_points = 600")).find("'grid.max_points': must be 2..512"), std::string::npos);
   EXPECT_NE(input_error(replace(base, "max_points = 320", "max_points = 20")).find("base grid already has 37 points"), std::string::npos);
   EXPECT_NE(input_error(replace(base, "max_points = 320", "max_points = 3.5")).find("'grid.max_points': expected an integer"), std::string::npos);
+  // The running d-axis floor: optional (default 0), never above the holding current.
+  EXPECT_NE(input_error(replace(base, "run_current_A = 0.2", "run_current_A = 1.5")).find("'controller.run_current_A': must be <= hold_current_A"), std::string::npos);
+  EXPECT_NE(input_error(replace(base, "run_current_A = 0.2", "run_current_A = -0.1")).find("'controller.run_current_A'"), std::string::npos);
+  write("design.toml", replace(base, "run_current_A = 0.2", ""));
+  EXPECT_DOUBLE_EQ(load_design((dir_ / "design.toml").string()).robust.run_current_A, 0.0);
   // Defaults: budget 1e-3, cap = the firmware format's 512 points.
   EXPECT_EQ(input_error(replace(replace(base, "interp_budget = 1e-3", ""), "max_points = 320", "")), "");
   write("design.toml", replace(replace(base, "interp_budget = 1e-3", ""), "max_points = 320", ""));

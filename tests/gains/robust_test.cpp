@@ -121,16 +121,20 @@ TEST(RobustDesign, DiscreteLoopStableAtPointsAndMidpoints) {
 }
 
 TEST(RobustDesign, HoldingCurrentTaper) {
+  // robust.toml: 1 A up to 20 rad/s, raised cosine down to the running floor run_current_A
+  // (0.2 A) at 45 rad/s and above.
   const RunOutputs& o = robust_run();
+  const double floor_A = load_design(std::string(HINF_SOURCE_DIR) + "/config/designs/robust.toml").robust.run_current_A;
+  EXPECT_DOUBLE_EQ(floor_A, 0.2);
   const size_t i0 = o.table.names.size() - 1;
   for (size_t k = 0; k < o.table.grid.size(); ++k) {
     const double w = std::abs(o.table.grid[k]), I0 = o.table.rows[k][i0];
     if (w <= 20.0) {
       EXPECT_DOUBLE_EQ(I0, 1.0) << w;
     } else if (w >= 45.0) {
-      EXPECT_DOUBLE_EQ(I0, 0.0) << w;
+      EXPECT_DOUBLE_EQ(I0, floor_A) << w;
     } else {
-      EXPECT_TRUE(I0 > 0.0 && I0 < 1.0) << w;
+      EXPECT_TRUE(I0 > floor_A && I0 < 1.0) << w;
     }
   }
 }

@@ -105,14 +105,15 @@ TEST(RobustLaw, ScheduleMatchesInterpolationAndHoldsI0) {
     ctl::robust_schedule(wq, work);
     const Sched s = schedule(wq);
     for (int e = 0; e < ctl::kRobustWorkWords; ++e) EXPECT_EQ(work[e], s.work[e]) << "entry " << e << " at " << w;
-    // I0 in pu: the holding current of the table (1 A at standstill, 0 at speed)
+    // I0 in pu: the holding current of the table (1 A at standstill, 0.2 A at speed)
     EXPECT_NEAR(work[T::kEntry_I0] * kIB / k2_31, s.si[T::kEntry_I0], 2.0 * kIB / k2_31);
   }
   std::int32_t work[ctl::kRobustWorkWords];
   ctl::robust_schedule(0, work);
   EXPECT_NEAR(work[T::kEntry_I0] * kIB / k2_31, 1.0, 1e-6);  // design.md: hold 1 A at omega* = 0
   ctl::robust_schedule(static_cast<std::int32_t>(150 * 65536), work);
-  EXPECT_EQ(work[T::kEntry_I0], 0);
+  // robust.toml run_current_A = 0.2 A; the table's int16 quantisation is <= 2^-16 of 1 A
+  EXPECT_NEAR(work[T::kEntry_I0] * kIB / k2_31, 0.2, 2e-5);
 }
 
 TEST(RobustLaw, ZeroErrorGivesZeroCorrection) {

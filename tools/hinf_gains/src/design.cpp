@@ -306,6 +306,8 @@ Design load_design(const std::string& path, const std::string& motor_override) {
     r.hold_full_radps = sc.nonneg("hold_full_radps");
     r.hold_zero_radps = sc.positive("hold_zero_radps");
     if (!(r.hold_zero_radps > r.hold_full_radps)) sc.fail(root["controller"]["hold_zero_radps"].node(), "hold_zero_radps", "must be > hold_full_radps");
+    r.run_current_A = sc.nonneg("run_current_A", false, 0.0);
+    if (!(r.run_current_A <= r.hold_current_A)) sc.fail(root["controller"]["run_current_A"].node(), "run_current_A", "must be <= hold_current_A");
     r.emf_start_radps = sc.nonneg("emf_start_radps");
     r.emf_full_radps = sc.positive("emf_full_radps");
     if (!(r.emf_full_radps > r.emf_start_radps)) sc.fail(root["controller"]["emf_full_radps"].node(), "emf_full_radps", "must be > emf_start_radps");

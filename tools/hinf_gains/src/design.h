@@ -64,6 +64,7 @@ struct RobustController {
   double q_ab = 1, q_x3 = 1e-2, q_delta = 1, q_theta = 1;
   double r_nu = 1e-9, r_u3 = 1e-6;
   double hold_current_A = 1.0, hold_full_radps = 20.0, hold_zero_radps = 45.0;
+  double run_current_A = 0.0;  // I0 floor at every speed (optional key; 0 = none)
   double emf_start_radps = 8.0, emf_full_radps = 20.0;
 };
 

@@ -35,7 +35,9 @@ OpPoint op_point(const Design& d, double w0) {
   const Motor& m = d.motor;
   OpPoint o;
   o.w0 = w0;
-  o.I0 = c.hold_current_A * raised_cosine_down(std::abs(w0), c.hold_full_radps, c.hold_zero_radps);
+  // holding current at low speed, tapering to the running floor (which keeps the current vector
+  // off zero at a load zero crossing: there the dead time is least predictable)
+  o.I0 = c.run_current_A + (c.hold_current_A - c.run_current_A) * raised_cosine_down(std::abs(w0), c.hold_full_radps, c.hold_zero_radps);
   o.i0 = m.F_Nms * w0 / m.KT_NmPerA;
   o.we_emf = m.pole_pairs * w0 * (1.0 - raised_cosine_down(std::abs(w0), c.emf_start_radps, c.emf_full_radps));
   return o;
@@ -405,9 +407,9 @@ RunOutputs run_robust(const Design& d, const RunOptions& opt) {
     << fmtv("| process noise W (a, b, x3, delta, d) | %.4g, %.4g, %.4g, %.4g, %.4g (continuous; Van Loan) |\n", c.W_process(0), c.W_process(1), c.W_process(2), c.W_process(3), c.W_process(4))
     << fmtv("| measurement noise | %.4g A rms per axis |\n| state weights | a, b %.4g; x3 %.4g; delta %.4g; delta + x5 %.4g |\n| input weights | r_nu %.4g, r_u3 %.4g |\n",
             c.meas_noise_A, c.q_ab, c.q_x3, c.q_delta, c.q_theta, c.r_nu, c.r_u3)
-    << fmtv("| load-acceleration model | d' = -%.4g d |\n| holding current | %.4g A for |omega*| <= %.4g rad/s, raised cosine to 0 at %.4g rad/s |\n"
+    << fmtv("| load-acceleration model | d' = -%.4g d |\n| holding current | %.4g A for |omega*| <= %.4g rad/s, raised cosine to %.4g A at %.4g rad/s and above |\n"
             "| back-EMF angle term | 0 below %.4g rad/s, raised cosine to full at %.4g rad/s |\n",
-            c.lambda_d_per_s, c.hold_current_A, c.hold_full_radps, c.hold_zero_radps, c.emf_start_radps, c.emf_full_radps);
+            c.lambda_d_per_s, c.hold_current_A, c.hold_full_radps, c.run_current_A, c.hold_zero_radps, c.emf_start_radps, c.emf_full_radps);
   if (c.gamma > 0) r << fmtv("| gamma | %.4g (the tool solves the large-gamma limit: LQG pair) |\n", c.gamma);
   if (!d.notes.empty()) { r << "\nNotes:\n\n"; for (const auto& n : d.notes) r << "- " << n << "\n"; }
   r << "\n## Table entries\n\nPer grid point: Az (5x5) and Bz (5x3, columns nu_prev_d, nu_prev_q, u3) of the exact ZOH "
