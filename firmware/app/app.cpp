@@ -508,11 +508,12 @@ void isr_adc_eoc() {
     }
   }
   if (d.state != DriveState::idle && d.state != DriveState::fault && d.n != 0xFFFFFFFFU) ++d.n;
+  d.omega_drive_Q16_radps = d.state == DriveState::run ? pr.w_hat : d.omega_hat_Q16_radps;
   protect_isr_publish(pr.w_ref, pr.iq_cmd, pr.theta, sync_i, sync_v, sync_w);  // n_published below is its sequence number
   std::atomic_signal_fence(std::memory_order_release);
   d.n_published.store(d.n, std::memory_order_relaxed);
   publish(d, pr);
-  telemetry_isr(d.frames, pr.i_d, pr.i_q, pr.v_d, pr.v_q, pr.w_ref, d.omega_hat_Q16_radps, pr.theta, vb,
+  telemetry_isr(d.frames, pr.i_d, pr.i_q, pr.v_d, pr.v_q, pr.w_ref, d.omega_drive_Q16_radps, pr.theta, vb,
                 static_cast<std::uint8_t>(d.state), d.fault);  // framed telemetry snapshot (frames.h)
 }
 

@@ -85,7 +85,11 @@ struct Drive {
   fx::q31 id_align_pu = 0;
   fx::angle_q32 theta_prev_q32 = 0U;
   bool have_theta = false;
-  std::int32_t omega_hat_Q16_radps = 0;
+  std::int32_t omega_hat_Q16_radps = 0;  // encoder speed estimate (Q15.16 rad/s mechanical)
+  // The speed the drive runs on, for reports (telemetry frame, fault snapshot), Q15.16 rad/s
+  // mechanical: sensorless in RUN the control frame's speed / p, else the encoder estimate.
+  // ISR-written at the end of each period.
+  std::int32_t omega_drive_Q16_radps = 0;
   ctl::RefCursor cursor;
   std::uint8_t probe_rr = 0U;        // round-robin index of the diagnostic probe (app.cpp publish)
   ctl::RefProfile profile{nullptr, 0U};  // profile of ref_active (set when it changes)

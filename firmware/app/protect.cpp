@@ -169,7 +169,7 @@ void protect_isr_latch(const Drive& d, FaultCode f) {
   s.i_pu[2] = p.sample.i_pu[2];
   s.v_bus_counts = p.sample.v_bus_counts;
   s.state = static_cast<std::uint8_t>(d.state);
-  s.omega_Q16 = d.omega_hat_Q16_radps;
+  s.omega_Q16 = d.omega_drive_Q16_radps;  // the previous period's: sensorless, the frame speed
   s.n = d.n;
   const bool posted = p.req_fault.load(std::memory_order_relaxed) == static_cast<std::uint8_t>(f);
   std::atomic_signal_fence(std::memory_order_acquire);

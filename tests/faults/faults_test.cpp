@@ -13,6 +13,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -156,6 +157,9 @@ TEST(Faults, LockedRotorStallWithin50ms) {
 void expect_sensorless_stop(const FaultResult& r) {
   EXPECT_TRUE(r.fault_code == code(FaultCode::loss_of_sync) || r.fault_code == code(FaultCode::overcurrent)) << r.fault_line;
   EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  // the snapshot's speed is the one the drive ran on: the control frame's (there is no encoder;
+  // its estimate stays 0). Measured: the frame running away, 571 and 221 rad/s.
+  EXPECT_GT(std::labs(field(r, "omega_mrad_s")), 10000L) << r.fault_line;
   expect_common(r);
 }
 TEST(Faults, SensorlessLockedRotorStopsWithin50ms) {
