@@ -168,7 +168,7 @@ void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, q31 ia, q
                          fx::acc_to_q31(std::int64_t{ab.beta} * r, kAdcToQ31Shift)};
   const std::uint16_t arr = hal::pwm_arr_ticks();
   const foc::SvpwmOut s = foc::svpwm(n, arr);
-  const foc::Compare3 c = foc::deadtime_compensate(s.compare, ia, ib, ic, kDeadtime, arr);
+  const foc::Compare3 c = g_drive.deadtime_comp ? foc::deadtime_compensate(s.compare, ia, ib, ic, kDeadtime, arr) : s.compare;
   hal::pwm_write_compare(hal::PwmCompare{c.a, c.b, c.c});
 }
 

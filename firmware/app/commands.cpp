@@ -211,6 +211,11 @@ void command(char* line) {
     if (des == Design::robust) d.angle = AngleSource::estimated;
     d.design = des;
     Out().s("ok design ").s(design_text(des)).s(" angle ").s(d.angle == AngleSource::sensor ? "true" : "estimated").send();
+  } else if (eq(c, "deadtime_comp")) {
+    if (nt != 2 || (!eq(tok[1], "on") && !eq(tok[1], "off"))) return Out().s("err deadtime_comp: expected on|off").send();
+    if (!configurable(d)) return err_busy(c, d);
+    d.deadtime_comp = eq(tok[1], "on");
+    Out().s("ok deadtime_comp ").s(d.deadtime_comp ? "on" : "off").send();
   } else if (eq(c, "angle")) {
     if (nt != 2) return Out().s("err angle: expected true|estimated").send();
     if (!configurable(d)) return err_busy(c, d);

@@ -108,6 +108,9 @@ struct Drive {
   std::uint8_t ref_start_slot = kSlotPaperRpm;  // slot selected by `ref`, armed by `run`
   Design design = Design::pi;
   AngleSource angle = AngleSource::sensor;
+  // Dead-time compensation in the modulator (foc/deadtime.h); command `deadtime_comp on|off`
+  // (idle only). Off only for an inverter without dead time (the emulator's validation mode).
+  bool deadtime_comp = true;
   ctl::RefPlan plan[2] = {};
   ctl::RefLimits limits{1000 * 4096, 100000 * 256};  // 1000 rad/s^2, 1e5 rad/s^3 (command `limits`)
   std::int32_t constant_target_Q16 = 0;

@@ -280,6 +280,9 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     link.send(m.str());
     link.send("design " + mt.design);
     link.send("angle " + mt.angle_source);
+    // an inverter without dead time ([inverter] dead_time = false, validation): the firmware must
+    // not compensate one (0.48 V per phase at 500 ns, 48 V)
+    if (!sc.dead_time_enabled) link.send("deadtime_comp off");
     link.send("id");  // after the configuration: the reply names the design and angle source in use
     const std::string unit = sc.ref_unit == SpeedUnit::rpm ? "rpm" : "rad_s";
     if (sc.ref_profile == RefProfile::paper31) {

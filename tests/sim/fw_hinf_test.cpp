@@ -23,9 +23,11 @@ using test::kApp;
 using test::scenario;
 using test::short_mode;
 
-Metrics run(const char* file, const char* design, const char* angle, double duration_s = 0, double theta0 = 0) {
+Metrics run(const char* file, const char* design, const char* angle, double duration_s = 0, double theta0 = 0,
+            bool dead_time = true) {
   Scenario sc = load_scenario(scenario(file));
   sc.theta0_rad = theta0;
+  sc.dead_time_enabled = dead_time;
   RunOptions o;
   o.design = design;
   o.angle = angle;
@@ -60,6 +62,22 @@ TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
                 "limited %.1f %%\n", th0, m.max_speed_err_rpm, m.rms_speed_err_rpm, m.max_abs_angle_err_rad,
                 100 * m.voltage_limited_fraction);
   }
+}
+
+// The same law with an inverter without dead time (the runner then turns the firmware's
+// compensation off, `deadtime_comp off`): design.md's figure for this design "under firmware
+// conditions" (about 18 rpm) is reached, and the issue's 20 rpm target with it. So the law is
+// not what misses the target above: the dead time is (its 0.48 V per phase, compensated from the
+// sampled currents, leaves a limit cycle near i_q = 0). Measured 14.2 rpm, 0.28 rad; the bound
+// is the issue's target itself.
+TEST(FwHinf, RobustFig4WithoutDeadTimeMeetsTheTarget) {
+  const Metrics m = run("fig4_hinf_nominal.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0, 0.0, false);
+  EXPECT_TRUE(m.faults.empty()) << faults_text(m);
+  EXPECT_LE(m.max_speed_err_rpm, 20.0);
+  EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
+  EXPECT_LT(m.voltage_limited_fraction, 0.05);
+  std::printf("robust fig4 without dead time: max speed error %.1f rpm (rms %.1f), max angle error %.3f rad\n",
+              m.max_speed_err_rpm, m.rms_speed_err_rpm, m.max_abs_angle_err_rad);
 }
 
 // Robust, Fig. 5 (non-vanishing perturbation (34): 10 mA at 0.5 Hz on the measured currents).

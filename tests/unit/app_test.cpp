@@ -209,6 +209,10 @@ TEST_F(App, CommandsAndErrors) {
   EXPECT_EQ(cmd("design foo").at(0).rfind("err design foo: unknown", 0), 0U);
   EXPECT_EQ(cmd("angle sideways").at(0).rfind("err angle sideways: expected", 0), 0U);
   EXPECT_EQ(cmd("angle true").at(0), "ok angle true");
+  EXPECT_EQ(cmd("deadtime_comp off").at(0), "ok deadtime_comp off");
+  EXPECT_EQ(cmd("deadtime_comp maybe").at(0), "err deadtime_comp: expected on|off");
+  EXPECT_EQ(cmd("deadtime_comp").at(0), "err deadtime_comp: expected on|off");
+  EXPECT_EQ(cmd("deadtime_comp on").at(0), "ok deadtime_comp on");
   EXPECT_EQ(cmd("ref paper31 rpm 1").at(0), "ok ref paper31 rpm");
   EXPECT_EQ(cmd("ref paper31 furlongs").at(0).rfind("err ref: expected", 0), 0U);
   EXPECT_EQ(cmd("ref paper31 rpm x1").at(0).rfind("err ref: scale 'x1'", 0), 0U);
