@@ -30,7 +30,8 @@ struct Detect {
   // open phase window
   std::uint64_t sum[3] = {0U, 0U, 0U};  // sum of |i| >> 8 (Q1.23 pu each)
   std::uint32_t count = 0U;
-  std::uint64_t turn = 0U;              // sum of |d theta| (angle_q32 units)
+  std::int64_t turn = 0;                // net frame rotation, sum of d theta (angle_q32 units, signed):
+                                        // a frame that dithers about one angle does not count
   fx::angle_q32 theta_prev = 0U;
   std::uint8_t win_state = 0U;
   // keep-alive
@@ -82,7 +83,7 @@ std::uint32_t abs_u32(std::int32_t v) { return v < 0 ? 0U - static_cast<std::uin
 void reset_window(std::uint8_t st) {
   g_det.sum[0] = g_det.sum[1] = g_det.sum[2] = 0U;
   g_det.count = 0U;
-  g_det.turn = 0U;
+  g_det.turn = 0;
   g_det.win_state = st;
 }
 
@@ -114,10 +115,10 @@ void detect(const Drive& d, const ProtectSample& s, const ProtectSample& prev, b
   for (int k = 0; k < 3; ++k) g_det.sum[k] += abs_u32(s.i_pu[k]) >> 8U;
   ++g_det.count;
   if (st == DriveState::run && have_prev && prev.state == s.state) {
-    g_det.turn += abs_u32(fx::angle_diff(s.theta_q32, prev.theta_q32));
+    g_det.turn += fx::angle_diff(s.theta_q32, prev.theta_q32);
   }
   const bool decide = (st == DriveState::align && g_det.count >= kOpenPhaseAlignPeriods) ||
-                      (st == DriveState::run && g_det.turn >= kOpenPhaseTurn);
+                      (st == DriveState::run && (g_det.turn >= kOpenPhaseTurn || -g_det.turn >= kOpenPhaseTurn));
   if (decide) {
     int kmax = 0, kmin = 0;
     for (int k = 1; k < 3; ++k) {

@@ -64,7 +64,7 @@ inline constexpr fx::q31 kOpenPhaseMinMean_pu = amps_pu(0.15);
 inline constexpr std::uint32_t kOpenPhaseRatio = 8U;
 inline constexpr std::uint32_t kOpenPhaseAlignPeriods = kPwmPeriodsPerSecond / 50U;  // 20 ms
 inline constexpr std::uint32_t kOpenPhaseMaxPeriods = kPwmPeriodsPerSecond / 4U;     // 0.25 s
-inline constexpr std::uint64_t kOpenPhaseTurn = 0x55555555ULL;                      // 1/3 turn
+inline constexpr std::int64_t kOpenPhaseTurn = 0x55555555LL;                        // 1/3 turn
 
 // Command keep-alive: `keepalive <ms>` (1..60000, 0 = off) while the drive is active.
 inline constexpr std::uint32_t kKeepaliveMax_ms = 60000U;

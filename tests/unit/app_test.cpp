@@ -228,6 +228,37 @@ TEST_F(App, CommandsAndErrors) {
   EXPECT_EQ(cmd("status").at(0), "ok status run fault none");
 }
 
+// The open-phase detector decides over 1/3 electrical turn of the frame. A frame that dithers
+// about one angle (a sensorless estimate near standstill, speed reversal) does not turn: with one
+// phase current near zero it must not trip. The same currents with the frame really turning
+// (one third of a turn, one way) do trip it.
+TEST_F(App, OpenPhaseNeedsNetFrameRotationNotDither) {
+  go_to(DriveState::run);
+  // a current vector perpendicular to phase c: +0.3 A in a, -0.3 A in b, 0 in c (counts, 1 mA)
+  auto hold = [] {
+    fake_hal::s().adc.i_a_counts = 2048 + 293;
+    fake_hal::s().adc.i_b_counts = 2048 - 293;
+    fake_hal::s().adc.i_c_counts = 2048;
+  };
+  const std::uint32_t base = fake_hal::s().theta_q32;
+  const std::uint32_t step = 0x02000000U;  // 2.8 deg per period, back and forth
+  for (int k = 0; k < 4000; ++k) {           // 0.2 s: the sum of |d theta| is 31 turns
+    hold();
+    fake_hal::s().theta_q32 = base + ((k & 1) ? step : 0U);
+    isr();
+    hinf::app::background();
+  }
+  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::none);
+  EXPECT_EQ(state(), DriveState::run);
+  for (int k = 0; k < 200 && state() == DriveState::run; ++k) {  // 1/3 turn takes 11 periods
+    hold();
+    fake_hal::s().theta_q32 += step;
+    isr();
+    hinf::app::background();
+  }
+  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::open_phase);
+}
+
 TEST_F(App, SpeedCommandWhileRunningIsFollowedWithinLimits) {
   ASSERT_EQ(cmd("limits 500 20000").at(0), "ok limits");
   go_to(DriveState::run);
