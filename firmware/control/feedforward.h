@@ -140,6 +140,46 @@ inline foc::DQ paper_voltage_ff(const RefSample& r, CurrentRef i_ref, foc::DQ i_
   return foc::DQ{vd, fx::sat_q31(vq)};
 }
 
+// The motor's steady voltage at the current i and speed w (mechanical Q16 rad/s) in a frame
+// aligned with the rotor: v_d = R i_d - p w L i_q, v_q = R i_q + p phi w + p w L i_d (no L di/dt).
+// Q1.31 of V_base. Rounds to nearest (<= 7 LSB). Saturates. CALLED IN INTERRUPT CONTEXT.
+inline foc::DQ motor_voltage(foc::DQ i, std::int32_t w, const FeedforwardCoeffs& c) {
+  const fx::q31 vd = fx::sub_sat(apply(i.d, c.v_per_i), apply(w_times_i(w, i.q), c.v_per_wi));
+  const std::int64_t vq = std::int64_t{apply(i.q, c.v_per_i)} + apply(w, c.v_per_w) + apply(w_times_i(w, i.d), c.v_per_wi);
+  return foc::DQ{vd, fx::sat_q31(vq)};
+}
+
+// The current predictor of the dead-time compensation: the dq current (frame of sample k) at the
+// centre of the interval the new compare values act in (samples k+1 to k+2; the legs' dead-time
+// edges lie around k+1.5), from the motor model:
+//   i(k+1.5) = i(k) + Ts/L [ v_now + v_next / 2 - 1.5 v_motor(i(k), w) ]
+// v_now: the voltage acting during k..k+1 (computed last period); v_next: the new, limited one;
+// v_motor: motor_voltage above; w: the reference speed omega* (mechanical Q16; the frame speed
+// carries the sensorless law's correction noise). Why: the sampled current alone is 1.5 periods
+// late; with the robust law's gain that delay turned the dead-time error near a phase current
+// zero into a limit cycle (issue 5 note).
+struct CurrentPredictor {
+  FeedforwardCoeffs ff;
+  Coef amps_per_volt_period;  // Ts V_base / (L I_base): pu A per pu V over one period
+  bool ok;
+};
+constexpr CurrentPredictor make_current_predictor(const FeedforwardParams& m, double f_sample_Hz) {
+  const FeedforwardCoeffs ff = make_feedforward_coeffs(m);
+  const CoefBuild k = make_coef(m.v_base_V / (f_sample_Hz * m.L_H * m.i_base_A));
+  return CurrentPredictor{ff, k.c, ff.ok && k.ok && f_sample_Hz > 0.0 && m.L_H > 0.0};
+}
+// Q1.31 pu in and out; the excess voltage is summed exactly in int64, halved with rounding to
+// nearest and saturated to Q1.31; the result saturates. CALLED IN INTERRUPT CONTEXT.
+inline foc::DQ predict_current(foc::DQ i, foc::DQ v_now, foc::DQ v_next, std::int32_t w, const CurrentPredictor& p) {
+  const foc::DQ vm = motor_voltage(i, w, p.ff);
+  const auto excess = [](fx::q31 now, fx::q31 next, fx::q31 motor) {
+    const std::int64_t two_dv = 2 * std::int64_t{now} + next - 3 * std::int64_t{motor};  // 2 (now + next/2 - 1.5 motor)
+    return fx::sat_q31(fx::rshift_round(two_dv, 1U));
+  };
+  return foc::DQ{fx::add_sat(i.d, apply(excess(v_now.d, v_next.d, vm.d), p.amps_per_volt_period)),
+                 fx::add_sat(i.q, apply(excess(v_now.q, v_next.q, vm.q), p.amps_per_volt_period))};
+}
+
 // Voltage feedforward of the robust design (see top). i0_pu: holding d current I0 (pu).
 // Q1.31 of V_base. Rounds to nearest (<= 7 LSB + 2^-30 relative). Saturates.
 // CALLED IN INTERRUPT CONTEXT.

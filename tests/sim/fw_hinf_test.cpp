@@ -43,10 +43,11 @@ std::string faults_text(const Metrics& m) {
 
 // Robust, sensorless, Fig. 4 (reference (31) in rpm, load (32), perturbation (33)), from three
 // initial rotor angles: the alignment pulls the rotor to the frame whatever its angle.
-// Measured (10 s): max speed error after 0.5 s 38.7 / 35.5 / 38.4 rpm, max angle error 0.28 rad,
-// voltage limit active in 0.0 % of RUN periods (2.1 % before the 0.2 A running d-axis floor of
-// robust.toml). The target (<= 20 rpm) is NOT reached: the bound is a regression bound
-// (the largest measured + 19 %). Angle <= 0.5 rad and <= 5 % saturation are the
+// Measured (10 s): max speed error after 0.5 s 18.6 / 19.9 / 22.7 rpm, max angle error 0.28 rad,
+// voltage limit active in 0.0 % of RUN periods (with the dead-time compensation fed the predicted
+// current, app.cpp / ctl::predict_current; 38.7 / 35.5 / 38.4 rpm from the sampled current). The
+// issue's target (<= 20 rpm) is met from two of the three angles, NOT from -2.5 rad: the bound is
+// a regression bound (the largest measured + 19 %). Angle <= 0.5 rad and <= 5 % saturation are the
 // issue's bounds.
 TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
   for (const double th0 : {0.0, 2.0, -2.5}) {
@@ -54,7 +55,7 @@ TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
     SCOPED_TRACE("initial angle " + std::to_string(th0) + " rad");
     EXPECT_TRUE(m.faults.empty()) << faults_text(m);
     EXPECT_EQ(m.controller.rfind("hinf-fw robust angle estimated", 0), 0U) << m.controller;
-    EXPECT_LT(m.max_speed_err_rpm, 46.0);
+    EXPECT_LT(m.max_speed_err_rpm, 27.0);
     EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
     EXPECT_LT(m.voltage_limited_fraction, 0.05);
     EXPECT_TRUE(m.gates_on_at_end);
@@ -81,7 +82,8 @@ TEST(FwHinf, RobustFig4WithoutDeadTimeMeetsTheTarget) {
 }
 
 // Robust, Fig. 5 (non-vanishing perturbation (34): 10 mA at 0.5 Hz on the measured currents).
-// Measured: 55.8 rpm, 0.45 rad, 0.0 %. Target 25 rpm NOT reached (regression bound measured + 25 %).
+// Measured: 55.2 rpm, 0.45 rad, 0.0 %. Target 25 rpm NOT reached (regression bound measured + 27 %);
+// without dead time the law gives 25.9 rpm (the 10 mA perturbation's floor, design.md).
 TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
   const Metrics m = run("fig5_nonvanishing.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
@@ -90,12 +92,12 @@ TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
   EXPECT_LT(m.voltage_limited_fraction, 0.05);
 }
 
-// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 38.9 rpm, 0.27 rad
-// (regression bound measured + 21 %).
+// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 25.5 rpm, 0.27 rad
+// (regression bound measured + 22 %).
 TEST(FwHinf, RobustFig9FrictionVariation) {
   const Metrics m = run("fig9_F_pm25.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
-  EXPECT_LT(m.max_speed_err_rpm, 47.0);
+  EXPECT_LT(m.max_speed_err_rpm, 31.0);
   EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
 }
 
