@@ -75,19 +75,15 @@ std::uint32_t g_sync_seen = 0U;  // MAIN LOOP: sequence number of the last sampl
 constexpr foc::DeadtimeComp kDeadtime = foc::make_deadtime_comp(board::dead_time_ticks, 0.0125 / kIBase_A);
 static_assert(kDeadtime.ok, "dead-time compensation coefficients");
 
-// The current predictor of the dead-time compensation (control/feedforward.h predict_current):
-// one per motor a design is made for, the compiled-in motor (pi, robust) and the paper design's
-// (L = 359 mH).
+// The current predictor of the dead-time compensation (control/feedforward.h predict_current) for
+// the compiled-in motor (pi, robust, alignment). The paper design runs on its own 359 mH motor,
+// whose current moves by at most ~2 mA in the 1.5 periods (Ts V / L at 12 V), well inside the
+// 12.5 mA ramp: it uses the sampled current (no predictor: code and ISR time).
 constexpr ctl::CurrentPredictor kDtMotor = ctl::make_current_predictor(
     ctl::FeedforwardParams{motor::R_ohm, motor::L_H, motor::phi_Wb, motor::F_Nms, motor::J_kgm2, motor::KT_NmPerA,
                            static_cast<int>(motor::pole_pairs), kIBase_A, kVBase_V},
     static_cast<double>(kPwmPeriodsPerSecond));
-constexpr ctl::CurrentPredictor kDtPaper = ctl::make_current_predictor(
-    ctl::FeedforwardParams{ctl::kPaper20kDesign.R_ohm, ctl::kPaper20kDesign.L_H, ctl::kPaper20kDesign.phi_Wb,
-                           ctl::kPaper20kDesign.F_Nms, ctl::kPaper20kDesign.J_kgm2, ctl::kPaper20kDesign.KT_NmPerA,
-                           ctl::kPaper20kDesign.pole_pairs, kIBase_A, kVBase_V},
-    static_cast<double>(kPwmPeriodsPerSecond));
-static_assert(kDtMotor.ok && kDtPaper.ok, "current predictor coefficients fit");
+static_assert(kDtMotor.ok, "current predictor coefficients fit");
 
 // Voltage limit: 0.57 v_bus (0.987 of the linear SVPWM range v_bus / sqrt(3)).
 constexpr q31 kVmaxPerBus = fx::q31_from_double(0.57);
@@ -176,6 +172,14 @@ void enter(Drive& d, DriveState s) {
   d.state_published.store(static_cast<std::uint8_t>(s), std::memory_order_release);
 }
 
+// The dead-time compensation of the compare values for the current i_dt_pu (dq, frame at sin/cos
+// sc) in its phases. Out of line: inlined, GCC duplicates modulate's saturation paths around it
+// (+0.6 KiB of code). CALLED IN INTERRUPT CONTEXT.
+[[gnu::noinline]] foc::Compare3 deadtime_comp(foc::Compare3 c, foc::DQ i_dt_pu, fx::SinCos sc, std::uint16_t arr) {
+  const foc::Phase3 i = foc::inv_clarke(foc::inv_park(i_dt_pu, sc));
+  return foc::deadtime_compensate(c, i.a, i.b, i.c, kDeadtime, arr);
+}
+
 // Voltage (dq, pu) -> compare values, frame at sin/cos sc; i_dt_pu: the current the dead-time
 // compensation assumes (dq, same frame). v_bus_counts >= kBusUnder_counts > 16 (checked before),
 // so the reciprocal 2^31 / counts is in range. CALLED IN INTERRUPT CONTEXT.
@@ -187,11 +191,7 @@ void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, foc::DQ i
                          fx::acc_to_q31(std::int64_t{ab.beta} * r, kAdcToQ31Shift)};
   const std::uint16_t arr = hal::pwm_arr_ticks();
   const foc::SvpwmOut s = foc::svpwm(n, arr);
-  foc::Compare3 c = s.compare;
-  if (g_drive.deadtime_comp) {
-    const foc::Phase3 i = foc::inv_clarke(foc::inv_park(i_dt_pu, sc));
-    c = foc::deadtime_compensate(c, i.a, i.b, i.c, kDeadtime, arr);
-  }
+  const foc::Compare3 c = g_drive.deadtime_comp ? deadtime_comp(s.compare, i_dt_pu, sc, arr) : s.compare;
   hal::pwm_write_compare(hal::PwmCompare{c.a, c.b, c.c});
 }
 
@@ -269,7 +269,19 @@ struct RunResult {
 // CALLED IN INTERRUPT CONTEXT.
 // Not inlined into isr_adc_eoc and outside the anonymous namespace on purpose: the laws' code runs
 // from flash (ART accelerator) and the ISR body from CCM SRAM (hal/stm32g4/stm32g431xb.ld).
-template <class Law, const ctl::CurrentPredictor& P>
+// The current the dead-time compensation assumes: predicted with P, or the sample (P null).
+template <const ctl::CurrentPredictor* P>
+foc::DQ dt_current(foc::DQ i_dq, foc::DQ v_next, std::int32_t w) {
+  if constexpr (P != nullptr) {
+    return ctl::predict_current<*P>(i_dq, g_v_applied, v_next, w);
+  } else {
+    (void)v_next;
+    (void)w;
+    return i_dq;
+  }
+}
+
+template <class Law, const ctl::CurrentPredictor* P>
 [[gnu::noinline]] RunResult run_law(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
                   fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
   const fx::angle_q32 th = law.park_angle(theta_s);
@@ -287,7 +299,7 @@ template <class Law, const ctl::CurrentPredictor& P>
   modulate(lim.v,
            small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
                  : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv))),  // wraps
-           vb, ctl::predict_current(i_dq, g_v_applied, lim.v, ref.omega_Q16_radps, P));
+           vb, dt_current<P>(i_dq, lim.v, ref.omega_Q16_radps));
   // after the compare values are written: the law's state update (off the ADC -> compare path)
   law.commit(lim.v, lim.limited);
   return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps, lim.limited};
@@ -480,7 +492,7 @@ void isr_adc_eoc() {
       const foc::DQ v_req = g_pi.current_step(foc::DQ{d.id_align_pu, 0}, i_dq, v_ff);
       const foc::VoltageLimitOut lim = foc::limit_voltage(v_req, fx::mul_q31(v_bus_pu, kVmaxPerBus));
       g_pi.current_commit(lim.limited);
-      modulate(lim.v, kAxis, vb, ctl::predict_current(i_dq, g_v_applied, lim.v, 0, kDtMotor));
+      modulate(lim.v, kAxis, vb, ctl::predict_current<kDtMotor>(i_dq, g_v_applied, lim.v, 0));
       g_v_applied = lim.v;
       pr = Probes{0U, 0, 0, i_dq.d, i_dq.q, lim.v.d, lim.v.q, d.id_align_pu, d.omega_hat_Q16_radps, lim.limited};
       if (d.n + 1U >= kRunStartPeriod) {
@@ -509,14 +521,14 @@ void isr_adc_eoc() {
       switch (d.design) {
         case Design::paper:
         case Design::paper_without_hinf:
-          r = run::run_law<ctl::PaperLaw<kPaperCfg>, kDtPaper>(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
+          r = run::run_law<ctl::PaperLaw<kPaperCfg>, nullptr>(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
           break;
         case Design::robust:
-          r = run::run_law<ctl::RobustLaw, kDtMotor>(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
+          r = run::run_law<ctl::RobustLaw, &kDtMotor>(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
           break;
         case Design::pi:
         default:
-          r = run::run_law<PiLaw, kDtMotor>(g_pi, nullptr, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
+          r = run::run_law<PiLaw, &kDtMotor>(g_pi, nullptr, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
           user = g_pi.iq_cmd_pu();
           break;
       }

@@ -140,44 +140,62 @@ inline foc::DQ paper_voltage_ff(const RefSample& r, CurrentRef i_ref, foc::DQ i_
   return foc::DQ{vd, fx::sat_q31(vq)};
 }
 
-// The motor's steady voltage at the current i and speed w (mechanical Q16 rad/s) in a frame
-// aligned with the rotor: v_d = R i_d - p w L i_q, v_q = R i_q + p phi w + p w L i_d (no L di/dt).
-// Q1.31 of V_base. Rounds to nearest (<= 7 LSB). Saturates. CALLED IN INTERRUPT CONTEXT.
-inline foc::DQ motor_voltage(foc::DQ i, std::int32_t w, const FeedforwardCoeffs& c) {
-  const fx::q31 vd = fx::sub_sat(apply(i.d, c.v_per_i), apply(w_times_i(w, i.q), c.v_per_wi));
-  const std::int64_t vq = std::int64_t{apply(i.q, c.v_per_i)} + apply(w, c.v_per_w) + apply(w_times_i(w, i.d), c.v_per_wi);
-  return foc::DQ{vd, fx::sat_q31(vq)};
-}
-
 // The current predictor of the dead-time compensation: the dq current (frame of sample k) at the
 // centre of the interval the new compare values act in (samples k+1 to k+2; the legs' dead-time
-// edges lie around k+1.5), from the motor model:
-//   i(k+1.5) = i(k) + Ts/L [ v_now + v_next / 2 - 1.5 v_motor(i(k), w) ]
+// edges lie around k+1.5), from the motor model L di/dt = v - R i - p w L J i - p phi w (J i =
+// (-i_q, i_d)):
+//   i(k+1.5) = i(k) + Ts/L [ v_now + v_next / 2 - 1.5 (R i + p w L J i + p phi w) ]
 // v_now: the voltage acting during k..k+1 (computed last period); v_next: the new, limited one;
-// v_motor: motor_voltage above; w: the reference speed omega* (mechanical Q16; the frame speed
-// carries the sensorless law's correction noise). Why: the sampled current alone is 1.5 periods
-// late; with the robust law's gain that delay turned the dead-time error near a phase current
-// zero into a limit cycle (issue 5 note).
+// w: the reference speed omega* (mechanical Q16; the frame speed carries the sensorless law's
+// correction noise). Why: the sampled current alone is 1.5 periods late; with the robust law's
+// gain that delay turned the dead-time error near a phase current zero into a limit cycle
+// (issue 5 note).
+// Coefficients folded at compile time, as mantissas m * 2^-shift with ONE shift for the per-axis
+// sum (each |m| < 2^29, shift <= 30: the five terms stay below 2^61 + 4 * 2^60 < 2^63):
+//   v:  Ts V_base / (L I_base)  (pu A per pu V; halved for v_next)   r: 1.5 Ts R / L
+//   a = 1.5 Ts p w  (the frame's turn over 1.5 periods, Q(shift) from w Q16 by mul_shift)
+//   e = 1.5 Ts p phi w / (L I_base)  (pu A, Q1.31 from w Q16 by mul_shift)
 struct CurrentPredictor {
-  FeedforwardCoeffs ff;
-  Coef amps_per_volt_period;  // Ts V_base / (L I_base): pu A per pu V over one period
+  std::int32_t m_v, m_v2, m_r;  // 2^-shift each
+  std::uint8_t shift;           // 16..30
+  Coef k_a;                     // w Q16 -> a in 2^-shift
+  Coef k_e;                     // w Q16 -> e, Q1.31 pu A
   bool ok;
 };
 constexpr CurrentPredictor make_current_predictor(const FeedforwardParams& m, double f_sample_Hz) {
-  const FeedforwardCoeffs ff = make_feedforward_coeffs(m);
-  const CoefBuild k = make_coef(m.v_base_V / (f_sample_Hz * m.L_H * m.i_base_A));
-  return CurrentPredictor{ff, k.c, ff.ok && k.ok && f_sample_Hz > 0.0 && m.L_H > 0.0};
+  CurrentPredictor c{0, 0, 0, 0U, Coef{0, 1U}, Coef{0, 1U}, false};
+  if (!(f_sample_Hz > 0.0) || !(m.L_H > 0.0)) return c;
+  const double ts = 1.0 / f_sample_Hz, p = static_cast<double>(m.pole_pairs);
+  const double kv = ts * m.v_base_V / (m.L_H * m.i_base_A), kr = 1.5 * ts * m.R_ohm / m.L_H;
+  const double big = kv > kr ? kv : kr;
+  int sh = 30;
+  while (sh > 16 && big * static_cast<double>(std::int64_t{1} << sh) >= 536870912.0) --sh;  // |m| < 2^29
+  const double sc = static_cast<double>(std::int64_t{1} << sh);
+  const auto rnd = [](double x) { return static_cast<std::int32_t>(x < 0 ? x - 0.5 : x + 0.5); };
+  const CoefBuild ka = make_coef(1.5 * ts * p * sc / 65536.0);
+  const CoefBuild ke = make_coef(1.5 * ts * p * m.phi_Wb / (m.L_H * m.i_base_A) * 2147483648.0 / 65536.0);
+  c = CurrentPredictor{rnd(kv * sc), rnd(kv * sc / 2.0), rnd(kr * sc), static_cast<std::uint8_t>(sh), ka.c, ke.c,
+                       ka.ok && ke.ok && big * sc < 536870912.0 && kv * sc >= 1048576.0};  // >= 2^20: 1e-6 relative
+  return c;
 }
-// Q1.31 pu in and out; the excess voltage is summed exactly in int64, halved with rounding to
-// nearest and saturated to Q1.31; the result saturates. CALLED IN INTERRUPT CONTEXT.
-inline foc::DQ predict_current(foc::DQ i, foc::DQ v_now, foc::DQ v_next, std::int32_t w, const CurrentPredictor& p) {
-  const foc::DQ vm = motor_voltage(i, w, p.ff);
-  const auto excess = [](fx::q31 now, fx::q31 next, fx::q31 motor) {
-    const std::int64_t two_dv = 2 * std::int64_t{now} + next - 3 * std::int64_t{motor};  // 2 (now + next/2 - 1.5 motor)
-    return fx::sat_q31(fx::rshift_round(two_dv, 1U));
+// Q1.31 pu in and out. The five terms of an axis are summed exactly in int64 (< 2^63, see above)
+// and rounded once (to nearest); a and e round to nearest; i - e saturates; the mantissas are
+// within 2^-20 relative of the coefficients. The result saturates. Inline with a constexpr predictor: every shift is
+// a compile-time constant. CALLED IN INTERRUPT CONTEXT.
+template <const CurrentPredictor& P>
+[[gnu::noinline]] foc::DQ predict_current(foc::DQ i, foc::DQ v_now, foc::DQ v_next, std::int32_t w) {
+  constexpr std::int64_t kOne = std::int64_t{1} << P.shift;
+  const std::int32_t a = apply(w, P.k_a);  // 1.5 Ts p w in 2^-shift (< 2^29 while 1.5 Ts p |w| < 2^(29 - shift) rad)
+  const fx::q31 e = apply(w, P.k_e);       // the back-EMF's current change over 1.5 periods, Q1.31
+  const auto axis = [a](fx::q31 i_self, fx::q31 i_other_signed, fx::q31 now, fx::q31 next, fx::q31 emf) {
+    std::int64_t acc = std::int64_t{fx::sub_sat(i_self, emf)} * kOne;  // < 2^31 * 2^30 = 2^61
+    acc += std::int64_t{now} * P.m_v;                                   // each of the four < 2^60
+    acc += std::int64_t{next} * P.m_v2;
+    acc -= std::int64_t{i_self} * P.m_r;
+    acc += std::int64_t{i_other_signed} * a;
+    return fx::acc_to_q31(acc, P.shift);
   };
-  return foc::DQ{fx::add_sat(i.d, apply(excess(v_now.d, v_next.d, vm.d), p.amps_per_volt_period)),
-                 fx::add_sat(i.q, apply(excess(v_now.q, v_next.q, vm.q), p.amps_per_volt_period))};
+  return foc::DQ{axis(i.d, i.q, v_now.d, v_next.d, 0), axis(i.q, fx::neg_sat(i.d), v_now.q, v_next.q, e)};
 }
 
 // Voltage feedforward of the robust design (see top). i0_pu: holding d current I0 (pu).

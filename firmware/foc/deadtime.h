@@ -12,10 +12,11 @@
 // chattering at the zero crossing (the diode state there is not known from a noisy sample).
 //
 // Formats: compare values in timer ticks (uint16, 0..period); currents Q1.31 per unit of the app's
-// current base; ramp Q1.31 (i * (1 / i_band) with a compile-time mantissa and shift, saturated
-// to +-(1 - 2^-31)). Rounding: to nearest (ties up), |error| <= 0.5 tick + Td * 2^-32.
-// Overflow: the ramp saturates; each compare value is clamped to [0, period_ticks].
-// Stateless. CALLED IN INTERRUPT CONTEXT.
+// current base; the correction is one multiply: ticks = round(i * M / 2^S) with the compile-time
+// mantissa M = Td / (2 i_band) 2^(S - 31) (ticks per pu), clamped to +-(Td / 2) (integer half,
+// floor). Rounding: to nearest (ties up), |error| <= 0.5 tick + M's 2^-30 relative error.
+// Overflow: |i * M| < 2^62 in int64; the clamp bounds the result; each compare value is clamped to
+// [0, period_ticks]. Stateless. CALLED IN INTERRUPT CONTEXT.
 #pragma once
 
 #include <cstdint>
@@ -27,38 +28,39 @@ namespace hinf::foc {
 
 struct DeadtimeComp {
   std::uint16_t td_ticks;   // dead time in timer ticks (the board's dead_time_ticks)
-  std::int32_t ramp_m;      // 1 / i_band as ramp_m * 2^-ramp_shift (pu^-1)
-  std::uint8_t ramp_shift;  // 1..62
-  bool ok;                  // false: i_band out of range (the caller static_asserts ok)
+  std::int32_t m;           // ticks per pu of current inside the band, as m * 2^-(shift - 31)
+  std::uint8_t shift;       // 32..62
+  std::int32_t half_ticks;  // the full correction td_ticks / 2 (floor)
+  bool ok;                  // false: i_band or the dead time out of range (the caller static_asserts ok)
 };
 
 // Builds the coefficients from the dead time and the deadband half-width i_band (pu, > 0; e.g.
-// 20 mA / I_base). COMPILE TIME ONLY (uses double).
+// 12.5 mA / I_base). COMPILE TIME ONLY (uses double).
 constexpr DeadtimeComp make_deadtime_comp(std::uint16_t td_ticks, double i_band_pu) {
-  DeadtimeComp c{td_ticks, 0, 1U, false};
-  if (!(i_band_pu > 0.0) || i_band_pu > 1.0) return c;
-  const double k = 1.0 / i_band_pu;  // >= 1
-  int shift = 0;
+  DeadtimeComp c{td_ticks, 0, 32U, static_cast<std::int32_t>(td_ticks / 2U), false};
+  if (!(i_band_pu > 0.0) || i_band_pu > 1.0 || td_ticks == 0U) return c;
+  const double k = static_cast<double>(td_ticks) / 2.0 / i_band_pu;  // ticks per pu
+  int shift = 31;
   double m = k;
-  while (m < 536870912.0 && shift < 62) {  // |m| in [2^29, 2^30)
+  while (m < 1073741824.0 && shift < 62) {  // |m| in [2^30, 2^31)
     m *= 2.0;
     ++shift;
   }
-  if (shift < 1 || m >= 1073741824.0) return c;
-  c.ramp_m = static_cast<std::int32_t>(m + 0.5);
-  c.ramp_shift = static_cast<std::uint8_t>(shift);
+  if (shift < 32 || m >= 2147483648.0) return c;
+  c.m = static_cast<std::int32_t>(m + 0.5 < 2147483647.0 ? m + 0.5 : 2147483647.0);
+  c.shift = static_cast<std::uint8_t>(shift);
   c.ok = true;
   return c;
 }
 
-// Inline (header): with the app's constexpr coefficients the shift and the multipliers are
-// compile-time constants in the ISR (a run-time shift costs a 64-bit shift sequence per leg).
+// Inline (header): with the app's constexpr coefficients the shift and the multiplier are
+// compile-time constants in the ISR.
 
-// The correction of one leg in ticks (signed): round(ramp(i) * Td / 2). ramp Q1.31 (saturated);
-// ramp * td / 2 = ramp * td / 2^32 rounded. CALLED IN INTERRUPT CONTEXT.
+// The correction of one leg in ticks (signed): clamp(round(i Td / (2 i_band)), +-Td/2).
+// One SMULL, rounding add, shift. CALLED IN INTERRUPT CONTEXT.
 inline std::int32_t deadtime_ticks(q31 i, const DeadtimeComp& k) {
-  const q31 ramp = fx::mul_shift(i, k.ramp_m, k.ramp_shift);
-  return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{ramp} * k.td_ticks, 32U));
+  const std::int64_t t = fx::rshift_round(std::int64_t{i} * k.m, k.shift);
+  return t > k.half_ticks ? k.half_ticks : (t < -k.half_ticks ? -k.half_ticks : static_cast<std::int32_t>(t));
 }
 
 namespace detail {

@@ -13,6 +13,8 @@ constexpr double kIBase_A = 4.0;  // a round base for the test; the function is 
 constexpr foc::DeadtimeComp kComp = foc::make_deadtime_comp(85U, 0.02 / kIBase_A);  // Td 85 ticks, band 20 mA
 static_assert(kComp.ok, "coefficients");
 static_assert(!foc::make_deadtime_comp(85U, 0.0).ok && !foc::make_deadtime_comp(85U, 2.0).ok, "bad band refused");
+static_assert(!foc::make_deadtime_comp(0U, 0.005).ok, "no dead time: nothing to compensate (the app turns it off instead)");
+static_assert(foc::make_deadtime_comp(136U, 0.0125 / 4.0).half_ticks == 68, "even dead time: the full half");
 
 fx::q31 amps(double a) { return static_cast<fx::q31>(std::lround(a / kIBase_A * 2147483648.0)); }
 

@@ -79,43 +79,38 @@ TEST(Feedforward, MatchesDouble) {
               e.i, kP.i_base_A, e.di, e.vpd, e.vpq, e.vrd, e.vrq, kP.v_base_V);
 }
 
-// The motor model and the dead-time current predictor against double precision:
-//   v_motor = (R i_d - p w L i_q, R i_q + p phi w + p w L i_d)
-//   i_pred  = i + Ts/L (v_now + v_next/2 - 1.5 v_motor)
-// Bounds: motor_voltage <= 7 LSB, as the feedforward's v_q above (three roundings of the coefficients, w_times_i's rounding
-// amplified by the coefficient); the prediction adds its own rounding and the amps coefficient's
-// 2^-30 relative error times the excess voltage: <= 8 LSB of Q1.31 pu (about 1.5e-8 A).
-TEST(Feedforward, MotorVoltageAndCurrentPredictorMatchDouble) {
-  constexpr CurrentPredictor kPred = make_current_predictor(kP, 20000.0);
-  static_assert(kPred.ok, "predictor coefficients fit");
+// The dead-time current predictor against double precision:
+//   i_pred = i + Ts/L (v_now + v_next/2 - 1.5 (R i + p w L J i + p phi w))
+// Bound: one rounding of the sum, the roundings of a and e, the mantissas' 2^-20 relative error
+// times the terms (|v| <= 0.4 pu): <= 4 LSB of Q1.31 pu (about 8e-9 A); measured 1.5.
+constexpr CurrentPredictor kPred = make_current_predictor(kP, 20000.0);
+static_assert(kPred.ok, "predictor coefficients fit");
+// the printed 359 mH motor with 4 pole pairs fits too
+static_assert(make_current_predictor(FeedforwardParams{4.3, 359e-3, 24.5e-3, 0.157e-3, 1.1e-6, 0.03675, 4, 4.0, 63.46}, 20000.0).ok);
+TEST(Feedforward, CurrentPredictorMatchesDouble) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> w(-300, 300), cur(-0.45, 0.45), volt(-0.4, 0.4);
-  double emv = 0, epr = 0;
-  const double Ibase = kP.i_base_A, Vbase = kP.v_base_V, Ts = 1.0 / 20000.0;
+  double epr = 0;
+  const double Ibase = kP.i_base_A, Vbase = kP.v_base_V, Ts = 1.0 / 20000.0, p = kP.pole_pairs;
   for (int n = 0; n < 100000; ++n) {
-    const double wr = w(rng), id = cur(rng), iq = cur(rng);
-    const double vnd = volt(rng), vnq = volt(rng), vxd = volt(rng), vxq = volt(rng);  // pu of V_base
     const auto qi = [&](double a) { return static_cast<std::int32_t>(std::llround(a / Ibase * kQ31)); };
     const auto qv = [&](double pu) { return static_cast<std::int32_t>(std::llround(pu * kQ31)); };
-    const std::int32_t wq = static_cast<std::int32_t>(std::llround(wr * kW));
-    const DQ i{qi(id), qi(iq)};
-    const double idd = i.d / kQ31 * Ibase, iqd = i.q / kQ31 * Ibase, wd = wq / kW;  // the quantised inputs
-    const double vmd = kP.R_ohm * idd - kP.pole_pairs * wd * kP.L_H * iqd;
-    const double vmq = kP.R_ohm * iqd + kP.pole_pairs * kP.phi_Wb * wd + kP.pole_pairs * wd * kP.L_H * idd;
-    const DQ vm = motor_voltage(i, wq, kC);
-    emv = std::max({emv, std::fabs(vm.d - vmd / Vbase * kQ31), std::fabs(vm.q - vmq / Vbase * kQ31)});
-    const DQ vn{qv(vnd), qv(vnq)}, vx{qv(vxd), qv(vxq)};
-    const DQ p = predict_current(i, vn, vx, wq, kPred);
+    const std::int32_t wq = static_cast<std::int32_t>(std::llround(w(rng) * kW));
+    const DQ i{qi(cur(rng)), qi(cur(rng))};
+    const DQ vn{qv(volt(rng)), qv(volt(rng))}, vx{qv(volt(rng)), qv(volt(rng))};
+    const double id = i.d / kQ31 * Ibase, iq = i.q / kQ31 * Ibase, wd = wq / kW;  // the quantised inputs
+    const double vmd = kP.R_ohm * id - p * wd * kP.L_H * iq;
+    const double vmq = kP.R_ohm * iq + p * kP.phi_Wb * wd + p * wd * kP.L_H * id;
     const double k = Ts / kP.L_H;
-    const double pd = idd + k * ((vn.d / kQ31 + vx.d / kQ31 / 2) * Vbase - 1.5 * vmd);
-    const double pq = iqd + k * ((vn.q / kQ31 + vx.q / kQ31 / 2) * Vbase - 1.5 * vmq);
-    epr = std::max({epr, std::fabs(p.d - pd / Ibase * kQ31), std::fabs(p.q - pq / Ibase * kQ31)});
+    const double pd = id + k * ((vn.d / kQ31 + vx.d / kQ31 / 2) * Vbase - 1.5 * vmd);
+    const double pq = iq + k * ((vn.q / kQ31 + vx.q / kQ31 / 2) * Vbase - 1.5 * vmq);
+    const DQ r = predict_current<kPred>(i, vn, vx, wq);
+    epr = std::max({epr, std::fabs(r.d - pd / Ibase * kQ31), std::fabs(r.q - pq / Ibase * kQ31)});
   }
-  EXPECT_LE(emv, 7.0);
-  EXPECT_LE(epr, 8.0);
-  std::printf("motor_voltage max error %.2f LSB, predict_current %.2f LSB\n", emv, epr);
+  EXPECT_LE(epr, 4.0);
+  std::printf("predict_current max error %.2f LSB (bound 4)\n", epr);
   // saturation instead of wrap: a full-scale excess voltage on a full-scale current
-  const DQ big = predict_current(DQ{2147483000, -2147483000}, DQ{2147483647, -2147483647}, DQ{2147483647, -2147483647}, 0, kPred);
+  const DQ big = predict_current<kPred>(DQ{2147483000, -2147483000}, DQ{2147483647, -2147483647}, DQ{2147483647, -2147483647}, 0);
   EXPECT_EQ(big.d, 2147483647);
   EXPECT_EQ(big.q, -2147483647);
 }
