@@ -186,9 +186,10 @@ void enter(Drive& d, DriveState s) {
 void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, foc::DQ i_dt_pu) {
   const foc::AlphaBeta ab = foc::inv_park(v_pu, sc);
   // v / v_bus = v_pu * 2^bits / counts = (v_pu * (2^31 / counts)) >> (31 - bits). One UDIV.
-  const std::uint32_t r = 0x80000000U / v_bus_counts;
-  const foc::AlphaBeta n{fx::acc_to_q31(std::int64_t{ab.alpha} * r, kAdcToQ31Shift),
-                         fx::acc_to_q31(std::int64_t{ab.beta} * r, kAdcToQ31Shift)};
+  // (r < 2^31 / 16 fits int32: 32 x 32 multiplies, pin32 as in foc::park)
+  const auto r = static_cast<std::int32_t>(0x80000000U / v_bus_counts);
+  const foc::AlphaBeta n{fx::acc_to_q31(std::int64_t{fx::pin32(ab.alpha)} * r, kAdcToQ31Shift),
+                         fx::acc_to_q31(std::int64_t{fx::pin32(ab.beta)} * r, kAdcToQ31Shift)};
   const std::uint16_t arr = hal::pwm_arr_ticks();
   const foc::SvpwmOut s = foc::svpwm(n, arr);
   const foc::Compare3 c = g_drive.deadtime_comp ? deadtime_comp(s.compare, i_dt_pu, sc, arr) : s.compare;
@@ -257,6 +258,12 @@ void reset_law(const Drive& d) {
 }  // namespace
 
 namespace run {
+// Law::kStepKeepsParkFrame (when declared): step's theta_q32 always equals park_angle's.
+template <class Law>
+constexpr auto keeps_park_frame(int) -> decltype(Law::kStepKeepsParkFrame) { return Law::kStepKeepsParkFrame; }
+template <class Law>
+constexpr bool keeps_park_frame(long) { return false; }
+
 // What one RUN period of a law leaves for the probes and the sync monitor.
 struct RunResult {
   fx::angle_q32 theta;
@@ -267,9 +274,8 @@ struct RunResult {
 
 // One RUN period of any law of control/law.h (static dispatch: the caller's switch picks Law).
 // CALLED IN INTERRUPT CONTEXT.
-// Not inlined into isr_adc_eoc and outside the anonymous namespace on purpose: the laws' code runs
-// from flash (ART accelerator) and the ISR body from CCM SRAM (hal/stm32g4/stm32g431xb.ld).
 // The current the dead-time compensation assumes: predicted with P, or the sample (P null).
+// CALLED IN INTERRUPT CONTEXT.
 template <const ctl::CurrentPredictor* P>
 foc::DQ dt_current(foc::DQ i_dq, foc::DQ v_next, std::int32_t w) {
   if constexpr (P != nullptr) {
@@ -281,8 +287,15 @@ foc::DQ dt_current(foc::DQ i_dq, foc::DQ v_next, std::int32_t w) {
   }
 }
 
+// run_law: not inlined into isr_adc_eoc and outside the anonymous namespace on purpose: the laws'
+// code runs from flash (ART accelerator) and the ISR body from CCM SRAM
+// (hal/stm32g4/stm32g431xb.ld). run_law_body, the same code inlined into isr_adc_eoc (so in CCM),
+// is what the robust design calls: its law step and commit are out-of-line functions of
+// robust_law.cpp anyway (flash), and the call, its 11 arguments and the returned RunResult cost
+// ~40 instructions of the robust ISR (isr_icount), which is the design with the least margin.
+// P: the dead-time compensation's current predictor (dt_current).
 template <class Law, const ctl::CurrentPredictor* P>
-[[gnu::noinline]] RunResult run_law(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
+[[gnu::always_inline]] inline RunResult run_law_body(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
                   fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
   const fx::angle_q32 th = law.park_angle(theta_s);
   const fx::SinCos sc_park = fx::sincos(th);
@@ -294,7 +307,9 @@ template <class Law, const ctl::CurrentPredictor* P>
   // compare values apply from the next update event: advance by kAdvancePeriods of the speed.
   // The advanced frame is the Park frame rotated by a small angle (the law's correction plus
   // the advance): rotate_small costs a third of a second sincos; beyond 2.8 deg, sincos.
-  const std::int64_t adv = std::int64_t{fx::angle_diff(out.theta_q32, th)} + ctl::apply(out.omega_e_Q16_radps, kAdvance);
+  // (a law whose step keeps the Park frame, Law::kStepKeepsParkFrame, adds angle_diff = 0)
+  std::int64_t adv = ctl::apply(out.omega_e_Q16_radps, kAdvance);
+  if constexpr (!keeps_park_frame<Law>(0)) adv += fx::angle_diff(out.theta_q32, th);
   const bool small = adv <= fx::kRotateSmallMax && adv >= -fx::kRotateSmallMax;
   modulate(lim.v,
            small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
@@ -303,6 +318,11 @@ template <class Law, const ctl::CurrentPredictor* P>
   // after the compare values are written: the law's state update (off the ADC -> compare path)
   law.commit(lim.v, lim.limited);
   return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps, lim.limited};
+}
+template <class Law, const ctl::CurrentPredictor* P>
+[[gnu::noinline]] RunResult run_law(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
+                  fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
+  return run_law_body<Law, P>(law, gains, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, omega_meas);
 }
 
 }  // namespace run
@@ -503,7 +523,9 @@ void isr_adc_eoc() {
     }
     case DriveState::run: {
       // Reference double buffer: switch to a published plan once its first period has come.
-      const std::uint8_t pend = d.ref_pending.load(std::memory_order_acquire);
+      // (single core: a compiler fence orders it as an acquire load, no DMB; see take() above)
+      const std::uint8_t pend = d.ref_pending.load(std::memory_order_relaxed);
+      std::atomic_signal_fence(std::memory_order_acquire);
       std::uint8_t act = d.ref_active.load(std::memory_order_relaxed);
       if (pend != act && d.n >= slot_profile(pend).seg[0].n_start) {
         act = pend;
@@ -524,7 +546,7 @@ void isr_adc_eoc() {
           r = run::run_law<ctl::PaperLaw<kPaperCfg>, nullptr>(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
           break;
         case Design::robust:
-          r = run::run_law<ctl::RobustLaw, &kDtMotor>(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
+          r = run::run_law_body<ctl::RobustLaw, &kDtMotor>(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
           break;
         case Design::pi:
         default:
