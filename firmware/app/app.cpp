@@ -172,14 +172,6 @@ void enter(Drive& d, DriveState s) {
   d.state_published.store(static_cast<std::uint8_t>(s), std::memory_order_release);
 }
 
-// The dead-time compensation of the compare values for the current i_dt_pu (dq, frame at sin/cos
-// sc) in its phases. Out of line: inlined, GCC duplicates modulate's saturation paths around it
-// (+0.6 KiB of code). CALLED IN INTERRUPT CONTEXT.
-[[gnu::noinline]] foc::Compare3 deadtime_comp(foc::Compare3 c, foc::DQ i_dt_pu, fx::SinCos sc, std::uint16_t arr) {
-  const foc::Phase3 i = foc::inv_clarke(foc::inv_park(i_dt_pu, sc));
-  return foc::deadtime_compensate(c, i.a, i.b, i.c, kDeadtime, arr);
-}
-
 // Voltage (dq, pu) -> compare values, frame at sin/cos sc; i_dt_pu: the current the dead-time
 // compensation assumes (dq, same frame). v_bus_counts >= kBusUnder_counts > 16 (checked before),
 // so the reciprocal 2^31 / counts is in range. CALLED IN INTERRUPT CONTEXT.
@@ -192,7 +184,7 @@ void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, foc::DQ i
                          fx::acc_to_q31(std::int64_t{fx::pin32(ab.beta)} * r, kAdcToQ31Shift)};
   const std::uint16_t arr = hal::pwm_arr_ticks();
   const foc::SvpwmOut s = foc::svpwm(n, arr);
-  const foc::Compare3 c = g_drive.deadtime_comp ? deadtime_comp(s.compare, i_dt_pu, sc, arr) : s.compare;
+  const foc::Compare3 c = g_drive.deadtime_comp ? foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtime, arr) : s.compare;
   hal::pwm_write_compare(hal::PwmCompare{c.a, c.b, c.c});
 }
 

@@ -56,10 +56,11 @@ constexpr DeadtimeComp make_deadtime_comp(std::uint16_t td_ticks, double i_band_
 // Inline (header): with the app's constexpr coefficients the shift and the multiplier are
 // compile-time constants in the ISR.
 
-// The correction of one leg in ticks (signed): clamp(round(i Td / (2 i_band)), +-Td/2).
-// One SMULL, rounding add, shift. CALLED IN INTERRUPT CONTEXT.
-inline std::int32_t deadtime_ticks(q31 i, const DeadtimeComp& k) {
-  const std::int64_t t = fx::rshift_round(std::int64_t{i} * k.m, k.shift);
+// The correction of one leg in ticks (signed): clamp(round(i Td / (2 i_band)), +-Td/2), the
+// current i in Q(31 - extra_shift) (extra_shift 0: Q1.31 pu; 1: Q2.30). One SMULL, rounding add,
+// shift, clamp. CALLED IN INTERRUPT CONTEXT.
+inline std::int32_t deadtime_ticks(std::int32_t i, const DeadtimeComp& k, unsigned extra_shift = 0U) {
+  const std::int64_t t = fx::rshift_round(std::int64_t{i} * k.m, k.shift - extra_shift);
   return t > k.half_ticks ? k.half_ticks : (t < -k.half_ticks ? -k.half_ticks : static_cast<std::int32_t>(t));
 }
 
@@ -69,14 +70,25 @@ inline std::uint16_t add_clamp(std::uint16_t c, std::int32_t delta, std::uint16_
   const std::int32_t v = std::int32_t{c} + delta;
   return static_cast<std::uint16_t>(v < 0 ? 0 : (v > period ? period : v));
 }
+// sqrt(3)/2 in Q1.31 (1859775393).
+inline constexpr std::int32_t kHalfSqrt3Q31 = 1859775393;
 }  // namespace detail
 
-// Adds the compensation to each leg's compare value (see top). i_a, i_b, i_c: phase currents of
-// this period's sample, Q1.31 pu. CALLED IN INTERRUPT CONTEXT.
-inline Compare3 deadtime_compensate(Compare3 c, q31 i_a, q31 i_b, q31 i_c, const DeadtimeComp& k, std::uint16_t period_ticks) {
-  return Compare3{detail::add_clamp(c.a, deadtime_ticks(i_a, k), period_ticks),
-                  detail::add_clamp(c.b, deadtime_ticks(i_b, k), period_ticks),
-                  detail::add_clamp(c.c, deadtime_ticks(i_c, k), period_ticks)};
+// Adds the compensation to each leg's compare value (see top) for the current i_dq (Q1.31 pu) in
+// the frame at sin/cos sc: its phase currents a = alpha, b, c = -alpha/2 +- (sqrt3/2) beta are
+// formed at half scale (Q2.30, truncated: 2^-30 pu steps, far below any ramp width; |i| <= 1 pu
+// keeps every product and phase in int32) with no saturation, which the ramp's clamp makes
+// unnecessary. CALLED IN INTERRUPT CONTEXT.
+inline Compare3 deadtime_compensate(Compare3 c, DQ i_dq, fx::SinCos sc, const DeadtimeComp& k, std::uint16_t period_ticks) {
+  // (the int64 products fit; >> 32 of a signed value: arithmetic on every target (GCC, Clang))
+  const auto hi = [](std::int64_t v) { return static_cast<std::int32_t>(v >> 32U); };
+  const std::int32_t alpha = hi(std::int64_t{i_dq.d} * sc.cos - std::int64_t{i_dq.q} * sc.sin);  // Q2.30
+  const std::int32_t beta = hi(std::int64_t{i_dq.d} * sc.sin + std::int64_t{i_dq.q} * sc.cos);
+  const std::int32_t hb = hi(std::int64_t{beta} * detail::kHalfSqrt3Q31 * 2);                    // (sqrt3/2) beta, Q2.30
+  const std::int32_t half_alpha = alpha / 2;
+  return Compare3{detail::add_clamp(c.a, deadtime_ticks(alpha, k, 1U), period_ticks),
+                  detail::add_clamp(c.b, deadtime_ticks(hb - half_alpha, k, 1U), period_ticks),
+                  detail::add_clamp(c.c, deadtime_ticks(-hb - half_alpha, k, 1U), period_ticks)};
 }
 
 }  // namespace hinf::foc

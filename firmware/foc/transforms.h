@@ -50,17 +50,6 @@ inline DQ park(AlphaBeta ab, fx::SinCos sc);
 // Saturates. Same precondition on sc as park. CALLED IN INTERRUPT CONTEXT.
 inline AlphaBeta inv_park(DQ dq, fx::SinCos sc);
 
-struct Phase3 {
-  q31 a;
-  q31 b;
-  q31 c;
-};
-
-// Inverse Clarke (amplitude invariant): a = alpha, b = -alpha/2 + (sqrt3/2) beta,
-// c = -alpha/2 - (sqrt3/2) beta. Q1.31. Rounds to nearest (<= 0.5 LSB + the constant's 0.3 LSB
-// relative). Saturates. CALLED IN INTERRUPT CONTEXT.
-inline Phase3 inv_clarke(AlphaBeta ab);
-
 struct SvpwmOut {
   Compare3 compare;
   bool clipped;  // a leg's duty left [0, 1]: the vector was beyond the hexagon
@@ -96,7 +85,6 @@ namespace detail {
 inline constexpr std::int32_t kInvSqrt3Q31 = fx::q31_from_double(0.57735026918962576451);  // 1/sqrt(3): 1239850262 (-0.253)
 inline constexpr std::int32_t kTwoThirdsQ31 = fx::q31_from_double(2.0 / 3.0);  // 1431655765 (-1/3)
 inline constexpr std::int32_t kThirdQ31 = fx::q31_from_double(1.0 / 3.0);      // 715827883 (+1/3)
-inline constexpr std::int32_t kHalfSqrt3Q31 = fx::q31_from_double(0.86602540378443864676);  // sqrt(3)/2: 1859775393
 constexpr q31 sym(q31 v) { return v < fx::kQ31Min ? fx::kQ31Min : v; }  // INT32_MIN -> -1 + 2^-31
 }  // namespace detail
 
@@ -137,14 +125,6 @@ inline AlphaBeta inv_park(DQ dq, fx::SinCos sc) {
   const std::int64_t acc_alpha = std::int64_t{dq.d} * sc.cos - std::int64_t{dq.q} * sc.sin;
   const std::int64_t acc_beta = fx::mac(std::int64_t{dq.d} * sc.sin, dq.q, sc.cos);
   return AlphaBeta{fx::acc_to_q31(acc_alpha, 31U), fx::acc_to_q31(acc_beta, 31U)};
-}
-
-// b, c = round((-alpha 2^30 +- beta K) / 2^31), K = sqrt(3)/2 in Q1.31; |acc| < 2^62. Q1.31,
-// round to nearest, saturates. CALLED IN INTERRUPT CONTEXT.
-inline Phase3 inv_clarke(AlphaBeta ab) {
-  const std::int64_t half = std::int64_t{ab.alpha} * -(std::int64_t{1} << 30U);  // exact
-  const std::int64_t kb = std::int64_t{ab.beta} * detail::kHalfSqrt3Q31;
-  return Phase3{detail::sym(ab.alpha), fx::acc_to_q31(half + kb, 31U), fx::acc_to_q31(half - kb, 31U)};
 }
 
 }  // namespace hinf::foc

@@ -208,36 +208,6 @@ TEST(Clarke, BalancedCurrentsKeepTheirAmplitude) {
   std::printf("clarke3 balanced amplitude: max | |ab| - A | %.3f LSB (bound 3.76)\n", static_cast<double>(e.value));
 }
 
-// Inverse Clarke: within 0.5 LSB + the sqrt(3)/2 constant's rounding (0.38 LSB times |beta|)
-// of the exact values; a balanced set of the Clarke inverse returns the phases (round trip); it
-// saturates instead of wrapping (|b| reaches 1.37 for alpha = -0.5, beta = 1).
-TEST(InvClarke, ErrorVsDoubleAndRoundTripAndSaturation) {
-  std::mt19937 rng(31);
-  std::uniform_real_distribution<double> u(-0.7, 0.7);
-  ld worst = 0;
-  for (int i = 0; i < 200000; ++i) {
-    const q31 al = static_cast<q31>(std::llround(u(rng) * kS)), be = static_cast<q31>(std::llround(u(rng) * kS));
-    const Phase3 p = inv_clarke(AlphaBeta{al, be});
-    const ld h = std::sqrt(3.0L) / 2;
-    const ld eb = L(p.b) - (-L(al) / 2 + h * L(be)), ec = L(p.c) - (-L(al) / 2 - h * L(be));
-    EXPECT_EQ(p.a, al);
-    const ld bound = 0.5L + kErrSqrt3Half * std::fabs(L(be)) / kS;  // rounding + the constant's
-    ASSERT_LE(std::fabs(eb), bound) << i;
-    ASSERT_LE(std::fabs(ec), bound) << i;
-    worst = std::max({worst, std::fabs(eb), std::fabs(ec)});
-    // round trip through clarke3: within the two transforms' bounds (1.5 + 1 LSB)
-    const AlphaBeta back = clarke3(p.a, p.b, p.c);
-    ASSERT_LE(std::abs(std::int64_t{back.alpha} - al), 2) << i;
-    ASSERT_LE(std::abs(std::int64_t{back.beta} - be), 2) << i;
-  }
-  std::printf("inv_clarke: max error %.3f LSB (bound 0.5 + 0.38 |beta|)\n", static_cast<double>(worst));
-  const Phase3 s = inv_clarke(AlphaBeta{-kQ31Half, kQ31Max});
-  EXPECT_EQ(s.b, kQ31Max);                 // 0.5 + 0.866 > 1: saturated
-  EXPECT_LT(s.c, -kQ31Half);               // 0.5 - 0.866
-  EXPECT_EQ(inv_clarke(AlphaBeta{kQ31Min, 0}).a, kQ31Min);
-  EXPECT_EQ(inv_clarke(AlphaBeta{INT32_MIN, 0}).a, kQ31Min);  // -1 maps to the symmetric minimum
-}
-
 // ---------------------------------------------------------------- Park / inverse Park
 
 // Against the double-precision rotation by the SAME sin/cos values: one rounding, 0.5 LSB.
