@@ -184,7 +184,14 @@ void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, foc::DQ i
                          fx::acc_to_q31(std::int64_t{fx::pin32(ab.beta)} * r, kAdcToQ31Shift)};
   const std::uint16_t arr = hal::pwm_arr_ticks();
   const foc::SvpwmOut s = foc::svpwm(n, arr);
-  const foc::Compare3 c = g_drive.deadtime_comp ? foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtime, arr) : s.compare;
+  foc::Compare3 c = g_drive.deadtime_comp ? foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtime, arr) : s.compare;
+  if (g_drive.deadzone_Q16_counts != 0) {
+    // dz / v_bus * arr in ticks: dz_Q16 * r / 2^15 = dz / counts in Q32 (truncated; dz_Q16 < 2^24
+    // (<= 2 V), r < 2^27: < 2^51), times arr (< 2^16) and rounded from Q32; at most 2^13 ticks.
+    const std::int64_t ratio_Q32 = (std::int64_t{g_drive.deadzone_Q16_counts} * r) >> 15U;  // both >= 0
+    const std::int64_t t = fx::rshift_round(ratio_Q32 * arr, 32U);
+    c = foc::deadzone_compensate(s.compare, c, t > 8192 ? 8192 : static_cast<std::int32_t>(t), arr);
+  }
   hal::pwm_write_compare(hal::PwmCompare{c.a, c.b, c.c});
 }
 

@@ -142,6 +142,9 @@ constexpr Dec kMotor12[7] = {sig12_of(motor::R_ohm),  sig12_of(motor::L_H),    s
 constexpr const char* kMotorKeys[7] = {"R_ohm", "L_H", "phi_Wb", "pole_pairs", "J_kgm2", "F_Nms", "KT_NmPerA"};
 
 // rpm -> rad/s in Q2.30.
+// volts (any Q16 value) -> bus-ADC counts (same Q16): 1 / bus_V_per_count.
+constexpr ctl::Coef kVoltsToBusCounts = ctl::make_coef(1.0 / board::bus_V_per_count).c;
+static_assert(ctl::make_coef(1.0 / board::bus_V_per_count).ok, "bus scale fits");
 constexpr std::int64_t kRpmToRadpsQ30 = static_cast<std::int64_t>(6.283185307179586476925286766559 / 60.0 * 1073741824.0 + 0.5);
 
 // Speed value token in a unit -> Q16 rad/s.
@@ -216,6 +219,15 @@ void command(char* line) {
     if (!configurable(d)) return err_busy(c, d);
     d.deadtime_comp = eq(tok[1], "on");
     Out().s("ok deadtime_comp ").s(d.deadtime_comp ? "on" : "off").send();
+  } else if (eq(c, "deadzone_comp")) {
+    // dz in V (0 .. 2) -> bus-ADC counts, Q16: round(dz 2^16) * (1 / bus_V_per_count)
+    Dec v;
+    std::int64_t dz_Q16 = 0;
+    if (nt != 2 || !parse_dec(tok[1], v) || v.neg || !to_fixed(v, 16U, std::int64_t{2} << 16U, dz_Q16))
+      return Out().s("err deadzone_comp: expected a voltage in V, 0 (off) .. 2").send();
+    if (!configurable(d)) return err_busy(c, d);
+    d.deadzone_Q16_counts = ctl::apply(static_cast<std::int32_t>(dz_Q16), kVoltsToBusCounts);
+    Out().s("ok deadzone_comp ").i((dz_Q16 * 1000 + (1 << 15)) >> 16U).s(" mV").send();
   } else if (eq(c, "angle")) {
     if (nt != 2) return Out().s("err angle: expected true|estimated").send();
     if (!configurable(d)) return err_busy(c, d);

@@ -111,6 +111,9 @@ struct Drive {
   // Dead-time compensation in the modulator (foc/deadtime.h); command `deadtime_comp on|off`
   // (idle only). Off only for an inverter without dead time (the emulator's validation mode).
   bool deadtime_comp = true;
+  // Input dead-zone compensation (foc/deadtime.h deadzone_compensate): dz in bus-ADC counts,
+  // Q16 (0: off); command `deadzone_comp <V>` (idle only, 0 .. 2 V).
+  std::int32_t deadzone_Q16_counts = 0;
   ctl::RefPlan plan[2] = {};
   ctl::RefLimits limits{1000 * 4096, 100000 * 256};  // 1000 rad/s^2, 1e5 rad/s^3 (command `limits`)
   std::int32_t constant_target_Q16 = 0;

@@ -91,4 +91,23 @@ inline Compare3 deadtime_compensate(Compare3 c, DQ i_dq, fx::SinCos sc, const De
                   detail::add_clamp(c.c, deadtime_ticks(-hb - half_alpha, k, 1U), period_ticks)};
 }
 
+// Input dead-zone compensation (design.md: "a 0.25 V input dead zone costs ~130 rpm unless
+// compensated"; the emulator's [inverter] dead_zone_V): an inverter that drops dz of each phase
+// voltage's differential part is inverted by adding dz sgn(x_k) to each leg, x_k = c_k - mean(c)
+// of the modulator's compare values (their common mode does not reach a star-connected motor).
+// The sign is a ramp as wide as the dead zone: the correction is clamp(x_k, -dz, +dz), so a
+// phase voltage near zero (where noise flips the sign) gets at most its own size added.
+// dz_ticks in 0 .. 2^13 (dz / v_bus * period; the caller clamps). Integer arithmetic: 3 x_k =
+// 3 c_k - sum exactly (|.| <= 2 period), clamped to +-3 dz, divided by 3 (toward zero); each leg
+// clamped to [0, period]. CALLED IN INTERRUPT CONTEXT.
+inline Compare3 deadzone_compensate(Compare3 sign_from, Compare3 c, std::int32_t dz_ticks, std::uint16_t period_ticks) {
+  const std::int32_t sum = std::int32_t{sign_from.a} + sign_from.b + sign_from.c;
+  const std::int32_t lim = 3 * dz_ticks;
+  const auto leg = [&](std::uint16_t s, std::uint16_t out) {
+    const std::int32_t x3 = 3 * std::int32_t{s} - sum;
+    return detail::add_clamp(out, (x3 > lim ? lim : (x3 < -lim ? -lim : x3)) / 3, period_ticks);
+  };
+  return Compare3{leg(sign_from.a, c.a), leg(sign_from.b, c.b), leg(sign_from.c, c.c)};
+}
+
 }  // namespace hinf::foc

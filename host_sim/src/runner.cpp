@@ -283,6 +283,13 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     // an inverter without dead time ([inverter] dead_time = false, validation): the firmware must
     // not compensate one (0.48 V per phase at 500 ns, 48 V)
     if (!sc.dead_time_enabled) link.send("deadtime_comp off");
+    // a known input dead zone ([inverter] dead_zone_V, kind dead_zone): the firmware inverts it
+    // (a backlash is a different nonlinearity: not compensated)
+    if (sc.dead_zone_V > 0 && sc.dead_zone_kind == DeadZoneKind::dead_zone) {
+      std::ostringstream z;
+      z << std::setprecision(6) << "deadzone_comp " << sc.dead_zone_V;
+      link.send(z.str());
+    }
     link.send("id");  // after the configuration: the reply names the design and angle source in use
     const std::string unit = sc.ref_unit == SpeedUnit::rpm ? "rpm" : "rad_s";
     if (sc.ref_profile == RefProfile::paper31) {
@@ -309,6 +316,11 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
       if (l.rfind("err", 0) == 0) {
         // the motor line is informational: a firmware with the motor compiled in may refuse it
         if (l.rfind("err motor", 0) == 0 || l.rfind("err unknown", 0) == 0) continue;
+        // the inverter-compensation commands are optional: a controller without them (the
+        // stand-in) answers "unknown command" and runs uncompensated
+        if ((l.rfind("err deadtime_comp", 0) == 0 || l.rfind("err deadzone_comp", 0) == 0) &&
+            l.find("unknown command") != std::string::npos)
+          continue;
         if (opt.bridge && setup_done) continue;
         throw SimError("the firmware application refused a command: " + l);
       }

@@ -81,6 +81,24 @@ TEST(FwHinf, RobustFig4WithoutDeadTimeMeetsTheTarget) {
               m.max_speed_err_rpm, m.rms_speed_err_rpm, m.max_abs_angle_err_rad);
 }
 
+// Fig. 6's 0.25 V input dead zone alone (its 15 dB noise removed): the runner sends
+// `deadzone_comp 0.25` and the modulator inverts it. Measured 36.1 rpm, 0.29 rad (uncompensated:
+// 148 rpm, design.md "~130 rpm unless compensated"); bound measured + 25 %.
+TEST(FwHinf, RobustFig6DeadZoneAloneIsCompensated) {
+  Scenario sc = load_scenario(scenario("fig6_noise_deadzone.toml"));
+  sc.snr_set = false;  // its 15 dB noise removed
+  sc.noise_A_rms = 0.0;
+  RunOptions o;
+  o.design = "robust";
+  o.angle = "estimated";
+  o.plot = false;
+  o.duration_s = short_mode() ? 2.0 : 0.0;
+  const Metrics m = run_scenario(sc, o, kApp);
+  EXPECT_TRUE(m.faults.empty()) << faults_text(m);
+  EXPECT_LT(m.max_speed_err_rpm, 45.0);
+  EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
+}
+
 // Robust, Fig. 5 (non-vanishing perturbation (34): 10 mA at 0.5 Hz on the measured currents).
 // Measured: 55.2 rpm, 0.45 rad, 0.0 %. Target 25 rpm NOT reached (regression bound measured + 27 %);
 // without dead time the law gives 25.9 rpm (the 10 mA perturbation's floor, design.md).

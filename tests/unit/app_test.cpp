@@ -213,6 +213,10 @@ TEST_F(App, CommandsAndErrors) {
   EXPECT_EQ(cmd("deadtime_comp maybe").at(0), "err deadtime_comp: expected on|off");
   EXPECT_EQ(cmd("deadtime_comp").at(0), "err deadtime_comp: expected on|off");
   EXPECT_EQ(cmd("deadtime_comp on").at(0), "ok deadtime_comp on");
+  EXPECT_EQ(cmd("deadzone_comp 0.25").at(0), "ok deadzone_comp 250 mV");
+  EXPECT_EQ(cmd("deadzone_comp 0").at(0), "ok deadzone_comp 0 mV");
+  for (const char* bad : {"deadzone_comp -0.1", "deadzone_comp 2.5", "deadzone_comp x", "deadzone_comp"})
+    EXPECT_EQ(cmd(bad).at(0), "err deadzone_comp: expected a voltage in V, 0 (off) .. 2") << bad;
   EXPECT_EQ(cmd("ref paper31 rpm 1").at(0), "ok ref paper31 rpm");
   EXPECT_EQ(cmd("ref paper31 furlongs").at(0).rfind("err ref: expected", 0), 0U);
   EXPECT_EQ(cmd("ref paper31 rpm x1").at(0).rfind("err ref: scale 'x1'", 0), 0U);

@@ -80,6 +80,27 @@ TEST(Deadtime, PhasesOfTheDqCurrentAtAnyAngle) {
   }
 }
 
+// Input dead-zone inverse: each leg gets clamp(x_k, +-dz), x_k its compare value minus the mean.
+TEST(Deadzone, AddsTheDeadZoneInTheDirectionOfEachPhaseVoltage) {
+  // mean 2000: x = +300, -290, -10 ticks; dz 22 ticks: +22, -22, -10 (inside the ramp: itself)
+  const foc::Compare3 in{2300U, 1710U, 1990U};
+  const foc::Compare3 o = foc::deadzone_compensate(in, in, 22, 4250U);
+  EXPECT_EQ(o.a, 2322U);
+  EXPECT_EQ(o.b, 1688U);
+  EXPECT_EQ(o.c, 1980U);
+  // the correction's sign comes from the first argument, it is added to the second
+  const foc::Compare3 o2 = foc::deadzone_compensate(in, foc::Compare3{100U, 100U, 4240U}, 22, 4250U);
+  EXPECT_EQ(o2.a, 122U);
+  EXPECT_EQ(o2.b, 78U);
+  EXPECT_EQ(o2.c, 4230U);
+  // zero dead zone, equal legs: nothing; clamped to the period at both ends
+  EXPECT_EQ(foc::deadzone_compensate(in, in, 0, 4250U).a, 2300U);
+  const foc::Compare3 e = foc::deadzone_compensate(foc::Compare3{4250U, 0U, 2125U}, foc::Compare3{4240U, 5U, 2125U}, 22, 4250U);
+  EXPECT_EQ(e.a, 4250U);
+  EXPECT_EQ(e.b, 0U);
+  EXPECT_EQ(e.c, 2125U);
+}
+
 TEST(Deadtime, ClampsToThePeriod) {
   // i_a = -1 A, i_b = +0.5 A, i_c = +0.5 A (i_d = -1 A at angle 0)
   const foc::Compare3 o = foc::deadtime_compensate({10U, 4240U, 4249U}, foc::DQ{amps(-1.0), 0}, kAxis0, kComp, 4250U);
