@@ -15,6 +15,8 @@
 //                                        pi sets the angle source `true`, robust `estimated`
 //   angle true|estimated                 encoder angle, or the law's estimate (pi: true only,
 //                                        robust: estimated only, paper: both)
+//   deadtime_comp on|off                 dead-time compensation (off: an inverter without dead time)
+//   deadzone_comp <V>                    input dead-zone inverse, 0 (off) .. 2 V
 //   ref paper31 rpm|rad_s [scale]        the paper's (31), C^2-blended, in the stated unit
 //   ref constant rpm|rad_s <value>       jerk-limited ramp from 0 to value when RUN starts (0.3 s)
 //   ref zero
@@ -23,7 +25,8 @@
 //                                        reference; otherwise the same as `ref constant`
 //   run | stop | clear | status        clear: only when the fault's cause is gone (app/protect.h)
 //   keepalive <ms> | ping | inject table_bitflip <w> <b>   protections (app/protect.cpp)
-// Configuration commands (motor, design, angle, ref, limits) are accepted only while the drive
+// Configuration commands (motor, design, angle, deadtime_comp, deadzone_comp, ref, limits) are
+// accepted only while the drive
 // is idle or in fault.
 #include <cstddef>
 #include <cstdint>
