@@ -26,8 +26,7 @@
 //   run | stop | clear | status        clear: only when the fault's cause is gone (app/protect.h)
 //   keepalive <ms> | ping | inject table_bitflip <w> <b>   protections (app/protect.cpp)
 // Configuration commands (motor, design, angle, deadtime_comp, deadzone_comp, ref, limits) are
-// accepted only while the drive
-// is idle or in fault.
+// accepted only while the drive is idle or in fault.
 #include <cstddef>
 #include <cstdint>
 
