@@ -110,12 +110,12 @@ TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
   EXPECT_LT(m.voltage_limited_fraction, 0.05);
 }
 
-// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 25.5 rpm, 0.27 rad
-// (regression bound measured + 22 %).
+// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 23.8 rpm, 0.27 rad
+// (regression bound measured + 26 %).
 TEST(FwHinf, RobustFig9FrictionVariation) {
   const Metrics m = run("fig9_F_pm25.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
-  EXPECT_LT(m.max_speed_err_rpm, 31.0);
+  EXPECT_LT(m.max_speed_err_rpm, 30.0);
   EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
 }
 
