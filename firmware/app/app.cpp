@@ -67,9 +67,23 @@ foc::DQ g_v_applied{0, 0};  // ISR: the limited voltage of the previous period (
 // (the monitor reads the ISR's sample through the protections' consistent copy, protect.h)
 std::uint32_t g_sync_seen = 0U;  // MAIN LOOP: sequence number of the last sample judged
 
-// Dead-time compensation of the modulator: the board's dead time, 20 mA ramp (foc/deadtime.h).
-constexpr foc::DeadtimeComp kDeadtime = foc::make_deadtime_comp(board::dead_time_ticks, 0.02 / kIBase_A);
+// Dead-time compensation of the modulator: the board's dead time, 12.5 mA ramp (foc/deadtime.h),
+// applied to the phase currents PREDICTED for the interval the compare values act in
+// (ctl::predict_current below). Ramp width: measured on the robust Fig. 4 scenario from six
+// initial angles with 7.5 / 10 / 12.5 / 15 mA; 12.5 mA gave the smallest largest error (issue 5
+// note).
+constexpr foc::DeadtimeComp kDeadtime = foc::make_deadtime_comp(board::dead_time_ticks, 0.0125 / kIBase_A);
 static_assert(kDeadtime.ok, "dead-time compensation coefficients");
+
+// The current predictor of the dead-time compensation (control/feedforward.h predict_current) for
+// the compiled-in motor (pi, robust, alignment). The paper design runs on its own 359 mH motor,
+// whose current moves by at most ~2 mA in the 1.5 periods (Ts V / L at 12 V), well inside the
+// 12.5 mA ramp: it uses the sampled current (no predictor: code and ISR time).
+constexpr ctl::CurrentPredictor kDtMotor = ctl::make_current_predictor(
+    ctl::FeedforwardParams{motor::R_ohm, motor::L_H, motor::phi_Wb, motor::F_Nms, motor::J_kgm2, motor::KT_NmPerA,
+                           static_cast<int>(motor::pole_pairs), kIBase_A, kVBase_V},
+    static_cast<double>(kPwmPeriodsPerSecond));
+static_assert(kDtMotor.ok, "current predictor coefficients fit");
 
 // Voltage limit: 0.57 v_bus (0.987 of the linear SVPWM range v_bus / sqrt(3)).
 constexpr q31 kVmaxPerBus = fx::q31_from_double(0.57);
@@ -158,9 +172,10 @@ void enter(Drive& d, DriveState s) {
   d.state_published.store(static_cast<std::uint8_t>(s), std::memory_order_release);
 }
 
-// Voltage (dq, pu) -> compare values, frame at sin/cos sc. v_bus_counts >= kBusUnder_counts > 16
-// (checked before), so the reciprocal 2^31 / counts is in range. CALLED IN INTERRUPT CONTEXT.
-void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, q31 ia, q31 ib, q31 ic) {
+// Voltage (dq, pu) -> compare values, frame at sin/cos sc; i_dt_pu: the current the dead-time
+// compensation assumes (dq, same frame). v_bus_counts >= kBusUnder_counts > 16 (checked before),
+// so the reciprocal 2^31 / counts is in range. CALLED IN INTERRUPT CONTEXT.
+void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, foc::DQ i_dt_pu) {
   const foc::AlphaBeta ab = foc::inv_park(v_pu, sc);
   // v / v_bus = v_pu * 2^bits / counts = (v_pu * (2^31 / counts)) >> (31 - bits). One UDIV.
   // (r < 2^31 / 16 fits int32: 32 x 32 multiplies, pin32 as in foc::park)
@@ -169,7 +184,14 @@ void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, q31 ia, q
                          fx::acc_to_q31(std::int64_t{fx::pin32(ab.beta)} * r, kAdcToQ31Shift)};
   const std::uint16_t arr = hal::pwm_arr_ticks();
   const foc::SvpwmOut s = foc::svpwm(n, arr);
-  const foc::Compare3 c = foc::deadtime_compensate(s.compare, ia, ib, ic, kDeadtime, arr);
+  foc::Compare3 c = g_drive.deadtime_comp ? foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtime, arr) : s.compare;
+  if (g_drive.deadzone_Q16_counts != 0) {
+    // dz / v_bus * arr in ticks: dz_Q16 * r / 2^15 = dz / counts in Q32 (truncated; dz_Q16 < 2^24
+    // (<= 2 V), r < 2^27: < 2^51), times arr (< 2^16) and rounded from Q32; at most 2^13 ticks.
+    const std::int64_t ratio_Q32 = (std::int64_t{g_drive.deadzone_Q16_counts} * r) >> 15U;  // both >= 0
+    const std::int64_t t = fx::rshift_round(ratio_Q32 * arr, 32U);
+    c = foc::deadzone_compensate(s.compare, c, t > 8192 ? 8192 : static_cast<std::int32_t>(t), arr);
+  }
   hal::pwm_write_compare(hal::PwmCompare{c.a, c.b, c.c});
 }
 
@@ -251,13 +273,27 @@ struct RunResult {
 
 // One RUN period of any law of control/law.h (static dispatch: the caller's switch picks Law).
 // CALLED IN INTERRUPT CONTEXT.
+// The current the dead-time compensation assumes: predicted with P, or the sample (P null).
+// CALLED IN INTERRUPT CONTEXT.
+template <const ctl::CurrentPredictor* P>
+foc::DQ dt_current(foc::DQ i_dq, foc::DQ v_next, std::int32_t w) {
+  if constexpr (P != nullptr) {
+    return ctl::predict_current<*P>(i_dq, g_v_applied, v_next, w);
+  } else {
+    (void)v_next;
+    (void)w;
+    return i_dq;
+  }
+}
+
 // run_law: not inlined into isr_adc_eoc and outside the anonymous namespace on purpose: the laws'
 // code runs from flash (ART accelerator) and the ISR body from CCM SRAM
 // (hal/stm32g4/stm32g431xb.ld). run_law_body, the same code inlined into isr_adc_eoc (so in CCM),
 // is what the robust design calls: its law step and commit are out-of-line functions of
 // robust_law.cpp anyway (flash), and the call, its 11 arguments and the returned RunResult cost
 // ~40 instructions of the robust ISR (isr_icount), which is the design with the least margin.
-template <class Law>
+// P: the dead-time compensation's current predictor (dt_current).
+template <class Law, const ctl::CurrentPredictor* P>
 [[gnu::always_inline]] inline RunResult run_law_body(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
                   fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
   const fx::angle_q32 th = law.park_angle(theta_s);
@@ -277,15 +313,15 @@ template <class Law>
   modulate(lim.v,
            small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
                  : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv))),  // wraps
-           vb, ia, ib, ic);
+           vb, dt_current<P>(i_dq, lim.v, ref.omega_Q16_radps));
   // after the compare values are written: the law's state update (off the ADC -> compare path)
   law.commit(lim.v, lim.limited);
   return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps, lim.limited};
 }
-template <class Law>
+template <class Law, const ctl::CurrentPredictor* P>
 [[gnu::noinline]] RunResult run_law(Law& law, const std::int32_t* gains, const ctl::RefSample& ref, const ctl::CurrentRef& iref,
                   fx::angle_q32 theta_s, q31 ia, q31 ib, q31 ic, q31 v_bus_pu, std::uint16_t vb, std::int32_t omega_meas) {
-  return run_law_body(law, gains, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, omega_meas);
+  return run_law_body<Law, P>(law, gains, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, omega_meas);
 }
 
 }  // namespace run
@@ -475,7 +511,8 @@ void isr_adc_eoc() {
       const foc::DQ v_req = g_pi.current_step(foc::DQ{d.id_align_pu, 0}, i_dq, v_ff);
       const foc::VoltageLimitOut lim = foc::limit_voltage(v_req, fx::mul_q31(v_bus_pu, kVmaxPerBus));
       g_pi.current_commit(lim.limited);
-      modulate(lim.v, kAxis, vb, ia, ib, ic);
+      modulate(lim.v, kAxis, vb, ctl::predict_current<kDtMotor>(i_dq, g_v_applied, lim.v, 0));
+      g_v_applied = lim.v;
       pr = Probes{0U, 0, 0, i_dq.d, i_dq.q, lim.v.d, lim.v.q, d.id_align_pu, d.omega_hat_Q16_radps, lim.limited};
       if (d.n + 1U >= kRunStartPeriod) {
         reset_law(d);
@@ -505,14 +542,14 @@ void isr_adc_eoc() {
       switch (d.design) {
         case Design::paper:
         case Design::paper_without_hinf:
-          r = run::run_law(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
+          r = run::run_law<ctl::PaperLaw<kPaperCfg>, nullptr>(g_paper, g_paper_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
           break;
         case Design::robust:
-          r = run::run_law_body(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
+          r = run::run_law_body<ctl::RobustLaw, &kDtMotor>(g_robust, g_robust_gains.latest(), ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, 0);
           break;
         case Design::pi:
         default:
-          r = run::run_law(g_pi, nullptr, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
+          r = run::run_law<PiLaw, &kDtMotor>(g_pi, nullptr, ref, iref, theta_s, ia, ib, ic, v_bus_pu, vb, d.omega_hat_Q16_radps);
           user = g_pi.iq_cmd_pu();
           break;
       }
@@ -528,11 +565,12 @@ void isr_adc_eoc() {
     }
   }
   if (d.state != DriveState::idle && d.state != DriveState::fault && d.n != 0xFFFFFFFFU) ++d.n;
+  d.omega_drive_Q16_radps = d.state == DriveState::run ? pr.w_hat : d.omega_hat_Q16_radps;
   protect_isr_publish(pr.w_ref, pr.iq_cmd, pr.theta, sync_i, sync_v, sync_w);  // n_published below is its sequence number
   std::atomic_signal_fence(std::memory_order_release);
   d.n_published.store(d.n, std::memory_order_relaxed);
   publish(d, pr);
-  telemetry_isr(d.frames, pr.i_d, pr.i_q, pr.v_d, pr.v_q, pr.w_ref, d.omega_hat_Q16_radps, pr.theta, vb,
+  telemetry_isr(d.frames, pr.i_d, pr.i_q, pr.v_d, pr.v_q, pr.w_ref, d.omega_drive_Q16_radps, pr.theta, vb,
                 static_cast<std::uint8_t>(d.state), d.fault);  // framed telemetry snapshot (frames.h)
 }
 

@@ -85,7 +85,11 @@ struct Drive {
   fx::q31 id_align_pu = 0;
   fx::angle_q32 theta_prev_q32 = 0U;
   bool have_theta = false;
-  std::int32_t omega_hat_Q16_radps = 0;
+  std::int32_t omega_hat_Q16_radps = 0;  // encoder speed estimate (Q15.16 rad/s mechanical)
+  // The speed the drive runs on, for reports (telemetry frame, fault snapshot), Q15.16 rad/s
+  // mechanical: sensorless in RUN the control frame's speed / p, else the encoder estimate.
+  // ISR-written at the end of each period.
+  std::int32_t omega_drive_Q16_radps = 0;
   ctl::RefCursor cursor;
   std::uint8_t probe_rr = 0U;        // round-robin index of the diagnostic probe (app.cpp publish)
   ctl::RefProfile profile{nullptr, 0U};  // profile of ref_active (set when it changes)
@@ -104,6 +108,12 @@ struct Drive {
   std::uint8_t ref_start_slot = kSlotPaperRpm;  // slot selected by `ref`, armed by `run`
   Design design = Design::pi;
   AngleSource angle = AngleSource::sensor;
+  // Dead-time compensation in the modulator (foc/deadtime.h); command `deadtime_comp on|off`
+  // (idle only). Off only for an inverter without dead time (the emulator's validation mode).
+  bool deadtime_comp = true;
+  // Input dead-zone compensation (foc/deadtime.h deadzone_compensate): dz in bus-ADC counts,
+  // Q16 (0: off); command `deadzone_comp <V>` (idle only, 0 .. 2 V).
+  std::int32_t deadzone_Q16_counts = 0;
   ctl::RefPlan plan[2] = {};
   ctl::RefLimits limits{1000 * 4096, 100000 * 256};  // 1000 rad/s^2, 1e5 rad/s^3 (command `limits`)
   std::int32_t constant_target_Q16 = 0;

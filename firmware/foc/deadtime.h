@@ -12,10 +12,11 @@
 // chattering at the zero crossing (the diode state there is not known from a noisy sample).
 //
 // Formats: compare values in timer ticks (uint16, 0..period); currents Q1.31 per unit of the app's
-// current base; ramp Q1.31 (i * (1 / i_band) with a compile-time mantissa and shift, saturated
-// to +-(1 - 2^-31)). Rounding: to nearest (ties up), |error| <= 0.5 tick + Td * 2^-32.
-// Overflow: the ramp saturates; each compare value is clamped to [0, period_ticks].
-// Stateless. CALLED IN INTERRUPT CONTEXT.
+// current base; the correction is one multiply: ticks = round(i * M / 2^S) with the compile-time
+// mantissa M = Td / (2 i_band) 2^(S - 31) (ticks per pu), clamped to +-(Td / 2) (integer half,
+// floor). Rounding: to nearest (ties up), |error| <= 0.5 tick + M's 2^-30 relative error.
+// Overflow: |i * M| < 2^62 in int64; the clamp bounds the result; each compare value is clamped to
+// [0, period_ticks]. Stateless. CALLED IN INTERRUPT CONTEXT.
 #pragma once
 
 #include <cstdint>
@@ -27,62 +28,40 @@ namespace hinf::foc {
 
 struct DeadtimeComp {
   std::uint16_t td_ticks;   // dead time in timer ticks (the board's dead_time_ticks)
-  std::int32_t ramp_m;      // 1 / i_band as ramp_m * 2^-ramp_shift (pu^-1)
-  std::uint8_t ramp_shift;  // 1..62
-  bool ok;                  // false: i_band out of range (the caller static_asserts ok)
-  // The ramp saturates exactly for i >= i_sat_hi (to +max) and i <= i_sat_lo (to -max): with
-  // ramp_m > 0, floor((i m + 2^(s-1)) / 2^s) is monotone in i (thresholds exact, integers).
-  std::int32_t i_sat_hi = 0, i_sat_lo = 0;
+  std::int32_t m;           // ticks per pu of current inside the band, as m * 2^-(shift - 31)
+  std::uint8_t shift;       // 32..62
+  std::int32_t half_ticks;  // the full correction td_ticks / 2 (floor)
+  bool ok;                  // false: i_band or the dead time out of range (the caller static_asserts ok)
 };
 
 // Builds the coefficients from the dead time and the deadband half-width i_band (pu, > 0; e.g.
-// 20 mA / I_base). COMPILE TIME ONLY (uses double).
+// 12.5 mA / I_base). COMPILE TIME ONLY (uses double).
 constexpr DeadtimeComp make_deadtime_comp(std::uint16_t td_ticks, double i_band_pu) {
-  DeadtimeComp c{td_ticks, 0, 1U, false};
-  if (!(i_band_pu > 0.0) || i_band_pu > 1.0) return c;
-  const double k = 1.0 / i_band_pu;  // >= 1
-  int shift = 0;
+  DeadtimeComp c{td_ticks, 0, 32U, static_cast<std::int32_t>(td_ticks / 2U), false};
+  if (!(i_band_pu > 0.0) || i_band_pu > 1.0 || td_ticks == 0U) return c;
+  const double k = static_cast<double>(td_ticks) / 2.0 / i_band_pu;  // ticks per pu
+  int shift = 31;
   double m = k;
-  while (m < 536870912.0 && shift < 62) {  // |m| in [2^29, 2^30)
+  while (m < 1073741824.0 && shift < 62) {  // |m| in [2^30, 2^31)
     m *= 2.0;
     ++shift;
   }
-  if (shift < 1 || m >= 1073741824.0) return c;
-  c.ramp_m = static_cast<std::int32_t>(m + 0.5);
-  c.ramp_shift = static_cast<std::uint8_t>(shift);
+  if (shift < 32 || m >= 2147483648.0) return c;
+  c.m = static_cast<std::int32_t>(m + 0.5 < 2147483647.0 ? m + 0.5 : 2147483647.0);
+  c.shift = static_cast<std::uint8_t>(shift);
   c.ok = true;
-  // +max iff i m + h >= M 2^s; -max iff i m + h < (1 - M) 2^s (M = 2^31 - 1, h = 2^(s-1)); the
-  // int64 arithmetic needs shift <= 31 (2^31 2^31 + ... < 2^63)
-  if (shift > 31) return DeadtimeComp{td_ticks, 0, 1U, false};
-  const std::int64_t h = std::int64_t{1} << (shift - 1);
-  const std::int64_t mm = c.ramp_m;
-  const std::int64_t p = std::int64_t{2147483647} * (std::int64_t{1} << shift) - h;        // > 0
-  const std::int64_t n = std::int64_t{-2147483646} * (std::int64_t{1} << shift) - h;       // < 0
-  const std::int64_t hi = (p + mm - 1) / mm;  // ceil(p / m)
-  const std::int64_t lo = n / mm - 1;         // i m < n <=> i < n / m <=> i <= ceil(n / m) - 1 (/ truncates)
-  // (1 / i_band >= 1: both lie within int32; checked)
-  if (hi > 2147483647 || lo < -2147483647 - 1) return DeadtimeComp{td_ticks, 0, 1U, false};
-  c.i_sat_hi = static_cast<std::int32_t>(hi);
-  c.i_sat_lo = static_cast<std::int32_t>(lo);
   return c;
 }
 
-// Inline (header): with the app's constexpr coefficients the shift and the multipliers are
-// compile-time constants in the ISR (a run-time shift costs a 64-bit shift sequence per leg).
+// Inline (header): with the app's constexpr coefficients the shift and the multiplier are
+// compile-time constants in the ISR.
 
-// The correction of one leg in ticks (signed): round(ramp(i) * Td / 2). ramp Q1.31 (saturated);
-// ramp * td / 2 = ramp * td / 2^32 rounded. CALLED IN INTERRUPT CONTEXT.
-inline std::int32_t deadtime_ticks(q31 i, const DeadtimeComp& k) {
-  // (the saturated ramp, the common case beyond the band, found by two 32-bit compares against
-  // the exact thresholds instead of two 64-bit compares after the product; the same value)
-  q31 ramp = fx::kQ31Max;
-  if (i <= k.i_sat_lo) {
-    ramp = fx::kQ31Min;
-  } else if (i < k.i_sat_hi) {
-    // |.| < 2^31 - 1 (pin32: a 32-bit value for the product below)
-    ramp = fx::pin32(static_cast<q31>(fx::rshift_round(std::int64_t{i} * k.ramp_m, k.ramp_shift)));
-  }
-  return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{ramp} * k.td_ticks, 32U));
+// The correction of one leg in ticks (signed): clamp(round(i Td / (2 i_band)), +-Td/2), the
+// current i in Q(31 - extra_shift) (extra_shift 0: Q1.31 pu; 1: Q2.30). One SMULL, rounding add,
+// shift, clamp. CALLED IN INTERRUPT CONTEXT.
+inline std::int32_t deadtime_ticks(std::int32_t i, const DeadtimeComp& k, unsigned extra_shift = 0U) {
+  const std::int64_t t = fx::rshift_round(std::int64_t{i} * k.m, k.shift - extra_shift);
+  return t > k.half_ticks ? k.half_ticks : (t < -k.half_ticks ? -k.half_ticks : static_cast<std::int32_t>(t));
 }
 
 namespace detail {
@@ -91,14 +70,44 @@ inline std::uint16_t add_clamp(std::uint16_t c, std::int32_t delta, std::uint16_
   const std::int32_t v = std::int32_t{c} + delta;
   return static_cast<std::uint16_t>(v < 0 ? 0 : (v > period ? period : v));
 }
+// sqrt(3)/2 in Q1.31 (1859775393).
+inline constexpr std::int32_t kHalfSqrt3Q31 = 1859775393;
 }  // namespace detail
 
-// Adds the compensation to each leg's compare value (see top). i_a, i_b, i_c: phase currents of
-// this period's sample, Q1.31 pu. CALLED IN INTERRUPT CONTEXT.
-inline Compare3 deadtime_compensate(Compare3 c, q31 i_a, q31 i_b, q31 i_c, const DeadtimeComp& k, std::uint16_t period_ticks) {
-  return Compare3{detail::add_clamp(c.a, deadtime_ticks(i_a, k), period_ticks),
-                  detail::add_clamp(c.b, deadtime_ticks(i_b, k), period_ticks),
-                  detail::add_clamp(c.c, deadtime_ticks(i_c, k), period_ticks)};
+// Adds the compensation to each leg's compare value (see top) for the current i_dq (Q1.31 pu) in
+// the frame at sin/cos sc: its phase currents a = alpha, b, c = -alpha/2 +- (sqrt3/2) beta are
+// formed at half scale (Q2.30, truncated: 2^-30 pu steps, far below any ramp width; |i| <= 1 pu
+// keeps every product and phase in int32) with no saturation, which the ramp's clamp makes
+// unnecessary. CALLED IN INTERRUPT CONTEXT.
+inline Compare3 deadtime_compensate(Compare3 c, DQ i_dq, fx::SinCos sc, const DeadtimeComp& k, std::uint16_t period_ticks) {
+  // (the int64 products fit; >> 32 of a signed value: arithmetic on every target (GCC, Clang))
+  const auto hi = [](std::int64_t v) { return static_cast<std::int32_t>(v >> 32U); };
+  const std::int32_t alpha = hi(std::int64_t{i_dq.d} * sc.cos - std::int64_t{i_dq.q} * sc.sin);  // Q2.30
+  const std::int32_t beta = hi(std::int64_t{i_dq.d} * sc.sin + std::int64_t{i_dq.q} * sc.cos);
+  const std::int32_t hb = hi(std::int64_t{beta} * detail::kHalfSqrt3Q31 * 2);                    // (sqrt3/2) beta, Q2.30
+  const std::int32_t half_alpha = alpha / 2;
+  return Compare3{detail::add_clamp(c.a, deadtime_ticks(alpha, k, 1U), period_ticks),
+                  detail::add_clamp(c.b, deadtime_ticks(hb - half_alpha, k, 1U), period_ticks),
+                  detail::add_clamp(c.c, deadtime_ticks(-hb - half_alpha, k, 1U), period_ticks)};
+}
+
+// Input dead-zone compensation (design.md: "a 0.25 V input dead zone costs ~130 rpm unless
+// compensated"; the emulator's [inverter] dead_zone_V): an inverter that drops dz of each phase
+// voltage's differential part is inverted by adding dz sgn(x_k) to each leg, x_k = c_k - mean(c)
+// of the modulator's compare values (their common mode does not reach a star-connected motor).
+// The sign is a ramp as wide as the dead zone: the correction is clamp(x_k, -dz, +dz), so a
+// phase voltage near zero (where noise flips the sign) gets at most its own size added.
+// dz_ticks in 0 .. 2^13 (dz / v_bus * period; the caller clamps). Integer arithmetic: 3 x_k =
+// 3 c_k - sum exactly (|.| <= 2 period), clamped to +-3 dz, divided by 3 (toward zero); each leg
+// clamped to [0, period]. CALLED IN INTERRUPT CONTEXT.
+inline Compare3 deadzone_compensate(Compare3 sign_from, Compare3 c, std::int32_t dz_ticks, std::uint16_t period_ticks) {
+  const std::int32_t sum = std::int32_t{sign_from.a} + sign_from.b + sign_from.c;
+  const std::int32_t lim = 3 * dz_ticks;
+  const auto leg = [&](std::uint16_t s, std::uint16_t out) {
+    const std::int32_t x3 = 3 * std::int32_t{s} - sum;
+    return detail::add_clamp(out, (x3 > lim ? lim : (x3 < -lim ? -lim : x3)) / 3, period_ticks);
+  };
+  return Compare3{leg(sign_from.a, c.a), leg(sign_from.b, c.b), leg(sign_from.c, c.c)};
 }
 
 }  // namespace hinf::foc

@@ -23,9 +23,11 @@ using test::kApp;
 using test::scenario;
 using test::short_mode;
 
-Metrics run(const char* file, const char* design, const char* angle, double duration_s = 0, double theta0 = 0) {
+Metrics run(const char* file, const char* design, const char* angle, double duration_s = 0, double theta0 = 0,
+            bool dead_time = true) {
   Scenario sc = load_scenario(scenario(file));
   sc.theta0_rad = theta0;
+  sc.dead_time_enabled = dead_time;
   RunOptions o;
   o.design = design;
   o.angle = angle;
@@ -41,9 +43,11 @@ std::string faults_text(const Metrics& m) {
 
 // Robust, sensorless, Fig. 4 (reference (31) in rpm, load (32), perturbation (33)), from three
 // initial rotor angles: the alignment pulls the rotor to the frame whatever its angle.
-// Measured (10 s): max speed error after 0.5 s 49.0 / 44.2 / 51.4 rpm, max angle error 0.28 rad,
-// voltage limit active in 2.1 % of RUN periods. The issue's target (<= 20 rpm) is NOT reached:
-// the bound is a regression bound (the largest measured + 17 %). Angle <= 0.5 rad and <= 5 % saturation are the
+// Measured (10 s): max speed error after 0.5 s 18.6 / 19.9 / 22.7 rpm, max angle error 0.28 rad,
+// voltage limit active in 0.0 % of RUN periods (with the dead-time compensation fed the predicted
+// current, app.cpp / ctl::predict_current; 38.7 / 35.5 / 38.4 rpm from the sampled current). The
+// issue's target (<= 20 rpm) is met from two of the three angles, NOT from -2.5 rad: the bound is
+// a regression bound (the largest measured + 19 %). Angle <= 0.5 rad and <= 5 % saturation are the
 // issue's bounds.
 TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
   for (const double th0 : {0.0, 2.0, -2.5}) {
@@ -51,7 +55,7 @@ TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
     SCOPED_TRACE("initial angle " + std::to_string(th0) + " rad");
     EXPECT_TRUE(m.faults.empty()) << faults_text(m);
     EXPECT_EQ(m.controller.rfind("hinf-fw robust angle estimated", 0), 0U) << m.controller;
-    EXPECT_LT(m.max_speed_err_rpm, 60.0);
+    EXPECT_LT(m.max_speed_err_rpm, 27.0);
     EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
     EXPECT_LT(m.voltage_limited_fraction, 0.05);
     EXPECT_TRUE(m.gates_on_at_end);
@@ -61,8 +65,43 @@ TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
   }
 }
 
+// The same law with an inverter without dead time (the runner then turns the firmware's
+// compensation off, `deadtime_comp off`): design.md's figure for this design "under firmware
+// conditions" (about 18 rpm) is reached, and the issue's 20 rpm target with it. So the law is
+// not what misses the target above: the dead time is (its 0.48 V per phase, compensated from the
+// sampled currents, leaves a limit cycle near i_q = 0). Measured 14.2 rpm, 0.28 rad; the bound
+// is the issue's target itself.
+TEST(FwHinf, RobustFig4WithoutDeadTimeMeetsTheTarget) {
+  const Metrics m = run("fig4_hinf_nominal.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0, 0.0, false);
+  EXPECT_TRUE(m.faults.empty()) << faults_text(m);
+  EXPECT_LE(m.max_speed_err_rpm, 20.0);
+  EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
+  EXPECT_LT(m.voltage_limited_fraction, 0.05);
+  std::printf("robust fig4 without dead time: max speed error %.1f rpm (rms %.1f), max angle error %.3f rad\n",
+              m.max_speed_err_rpm, m.rms_speed_err_rpm, m.max_abs_angle_err_rad);
+}
+
+// Fig. 6's 0.25 V input dead zone alone (its 15 dB noise removed): the runner sends
+// `deadzone_comp 0.25` and the modulator inverts it. Measured 36.1 rpm, 0.29 rad (uncompensated:
+// 148 rpm, design.md "~130 rpm unless compensated"); bound measured + 25 %.
+TEST(FwHinf, RobustFig6DeadZoneAloneIsCompensated) {
+  Scenario sc = load_scenario(scenario("fig6_noise_deadzone.toml"));
+  sc.snr_set = false;  // its 15 dB noise removed
+  sc.noise_A_rms = 0.0;
+  RunOptions o;
+  o.design = "robust";
+  o.angle = "estimated";
+  o.plot = false;
+  o.duration_s = short_mode() ? 2.0 : 0.0;
+  const Metrics m = run_scenario(sc, o, kApp);
+  EXPECT_TRUE(m.faults.empty()) << faults_text(m);
+  EXPECT_LT(m.max_speed_err_rpm, 45.0);
+  EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
+}
+
 // Robust, Fig. 5 (non-vanishing perturbation (34): 10 mA at 0.5 Hz on the measured currents).
-// Measured: 55.0 rpm, 0.44 rad, 1.9 %. Target 25 rpm NOT reached (regression bound measured + 27 %).
+// Measured: 55.2 rpm, 0.45 rad, 0.0 %. Target 25 rpm NOT reached (regression bound measured + 27 %);
+// without dead time the law gives 25.9 rpm (the 10 mA perturbation's floor, design.md).
 TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
   const Metrics m = run("fig5_nonvanishing.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
@@ -71,11 +110,12 @@ TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
   EXPECT_LT(m.voltage_limited_fraction, 0.05);
 }
 
-// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 51.2 rpm, 0.28 rad.
+// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 23.8 rpm, 0.27 rad
+// (regression bound measured + 26 %).
 TEST(FwHinf, RobustFig9FrictionVariation) {
   const Metrics m = run("fig9_F_pm25.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
-  EXPECT_LT(m.max_speed_err_rpm, 60.0);
+  EXPECT_LT(m.max_speed_err_rpm, 30.0);
   EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
 }
 

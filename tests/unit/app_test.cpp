@@ -209,6 +209,14 @@ TEST_F(App, CommandsAndErrors) {
   EXPECT_EQ(cmd("design foo").at(0).rfind("err design foo: unknown", 0), 0U);
   EXPECT_EQ(cmd("angle sideways").at(0).rfind("err angle sideways: expected", 0), 0U);
   EXPECT_EQ(cmd("angle true").at(0), "ok angle true");
+  EXPECT_EQ(cmd("deadtime_comp off").at(0), "ok deadtime_comp off");
+  EXPECT_EQ(cmd("deadtime_comp maybe").at(0), "err deadtime_comp: expected on|off");
+  EXPECT_EQ(cmd("deadtime_comp").at(0), "err deadtime_comp: expected on|off");
+  EXPECT_EQ(cmd("deadtime_comp on").at(0), "ok deadtime_comp on");
+  EXPECT_EQ(cmd("deadzone_comp 0.25").at(0), "ok deadzone_comp 250 mV");
+  EXPECT_EQ(cmd("deadzone_comp 0").at(0), "ok deadzone_comp 0 mV");
+  for (const char* bad : {"deadzone_comp -0.1", "deadzone_comp 2.5", "deadzone_comp x", "deadzone_comp"})
+    EXPECT_EQ(cmd(bad).at(0), "err deadzone_comp: expected a voltage in V, 0 (off) .. 2") << bad;
   EXPECT_EQ(cmd("ref paper31 rpm 1").at(0), "ok ref paper31 rpm");
   EXPECT_EQ(cmd("ref paper31 furlongs").at(0).rfind("err ref: expected", 0), 0U);
   EXPECT_EQ(cmd("ref paper31 rpm x1").at(0).rfind("err ref: scale 'x1'", 0), 0U);
@@ -222,6 +230,37 @@ TEST_F(App, CommandsAndErrors) {
   go_to(DriveState::run);
   EXPECT_EQ(cmd("ref zero").at(0), "err ref: drive is run; send 'stop' first");
   EXPECT_EQ(cmd("status").at(0), "ok status run fault none");
+}
+
+// The open-phase detector decides over 1/3 electrical turn of the frame. A frame that dithers
+// about one angle (a sensorless estimate near standstill, speed reversal) does not turn: with one
+// phase current near zero it must not trip. The same currents with the frame really turning
+// (one third of a turn, one way) do trip it.
+TEST_F(App, OpenPhaseNeedsNetFrameRotationNotDither) {
+  go_to(DriveState::run);
+  // a current vector perpendicular to phase c: +0.3 A in a, -0.3 A in b, 0 in c (counts, 1 mA)
+  auto hold = [] {
+    fake_hal::s().adc.i_a_counts = 2048 + 293;
+    fake_hal::s().adc.i_b_counts = 2048 - 293;
+    fake_hal::s().adc.i_c_counts = 2048;
+  };
+  const std::uint32_t base = fake_hal::s().theta_q32;
+  const std::uint32_t step = 0x02000000U;  // 2.8 deg per period, back and forth
+  for (int k = 0; k < 4000; ++k) {           // 0.2 s: the sum of |d theta| is 31 turns
+    hold();
+    fake_hal::s().theta_q32 = base + ((k & 1) ? step : 0U);
+    isr();
+    hinf::app::background();
+  }
+  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::none);
+  EXPECT_EQ(state(), DriveState::run);
+  for (int k = 0; k < 200 && state() == DriveState::run; ++k) {  // 1/3 turn takes 11 periods
+    hold();
+    fake_hal::s().theta_q32 += step;
+    isr();
+    hinf::app::background();
+  }
+  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::open_phase);
 }
 
 TEST_F(App, SpeedCommandWhileRunningIsFollowedWithinLimits) {
