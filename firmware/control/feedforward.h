@@ -195,14 +195,15 @@ constexpr CurrentPredictor make_current_predictor(const FeedforwardParams& m, do
 template <const CurrentPredictor& P>
 [[gnu::noinline]] foc::DQ predict_current(foc::DQ i, foc::DQ v_now, foc::DQ v_next, std::int32_t w) {
   constexpr std::int64_t kOne = std::int64_t{1} << P.shift;
-  const std::int32_t a = apply(w, P.k_a);  // 1.5 Ts p w in 2^-shift (< 2^29 while 1.5 Ts p |w| < 2^(29 - shift) rad)
+  // (fx::pin32: the saturated a and -i_d are multiplied as int32, SMLAL, not as 64-bit pairs)
+  const std::int32_t a = fx::pin32(apply(w, P.k_a));  // 1.5 Ts p w in 2^-shift (< 2^29 while 1.5 Ts p |w| < 2^(29 - shift) rad)
   const fx::q31 e = apply(w, P.k_e);       // the back-EMF's current change over 1.5 periods, Q1.31
   const auto axis = [a](fx::q31 i_self, fx::q31 i_other_signed, fx::q31 now, fx::q31 next, fx::q31 emf) {
     std::int64_t acc = std::int64_t{fx::sub_sat(i_self, emf)} * kOne;  // < 2^31 * 2^30 = 2^61
     acc += std::int64_t{now} * P.m_v;                                   // each of the four < 2^60
     acc += std::int64_t{next} * P.m_v2;
     acc -= std::int64_t{i_self} * P.m_r;
-    acc += std::int64_t{i_other_signed} * a;
+    acc += std::int64_t{fx::pin32(i_other_signed)} * a;
     return fx::acc_to_q31(acc, P.shift);
   };
   return foc::DQ{axis(i.d, i.q, v_now.d, v_next.d, 0), axis(i.q, fx::neg_sat(i.d), v_now.q, v_next.q, e)};
