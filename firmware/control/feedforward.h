@@ -63,11 +63,13 @@ constexpr double coef_value(Coef c) {
   return v;
 }
 // x * coef -> int32: round(x * m / 2^shift). Rounds to nearest (ties up). Saturates to q31.
-// A compile-time coefficient with shift >= 30 is below 1 in magnitude (|m| < 2^30): then
-// |x m| / 2^shift <= 2^31 - 2 for every int32 x, the saturation can never act, and the product
-// is rounded without it (the same value, fewer instructions). CALLED IN INTERRUPT CONTEXT.
+// A compile-time coefficient with shift >= 30 (and |m| < 2^30, as make_coef builds) is below 1
+// in magnitude: then |x m| / 2^shift <= 2^31 - 2 for every int32 x, the saturation can never act,
+// and the product is rounded without it (the same value, fewer instructions).
+// CALLED IN INTERRUPT CONTEXT.
 constexpr std::int32_t apply(std::int32_t x, Coef c) {
-  if (__builtin_constant_p(c.shift) && c.shift >= 30U && c.shift <= 62U) {
+  if (__builtin_constant_p(c.shift) && __builtin_constant_p(c.m) && c.shift >= 30U && c.shift <= 62U &&
+      c.m > -(1 << 30) && c.m < (1 << 30)) {
     return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{x} * c.m, c.shift));
   }
   return fx::mul_shift(x, c.m, c.shift);
@@ -193,14 +195,15 @@ constexpr CurrentPredictor make_current_predictor(const FeedforwardParams& m, do
 template <const CurrentPredictor& P>
 [[gnu::noinline]] foc::DQ predict_current(foc::DQ i, foc::DQ v_now, foc::DQ v_next, std::int32_t w) {
   constexpr std::int64_t kOne = std::int64_t{1} << P.shift;
-  const std::int32_t a = apply(w, P.k_a);  // 1.5 Ts p w in 2^-shift (< 2^29 while 1.5 Ts p |w| < 2^(29 - shift) rad)
+  // (fx::pin32: the saturated a and -i_d are multiplied as int32, SMLAL, not as 64-bit pairs)
+  const std::int32_t a = fx::pin32(apply(w, P.k_a));  // 1.5 Ts p w in 2^-shift (< 2^29 while 1.5 Ts p |w| < 2^(29 - shift) rad)
   const fx::q31 e = apply(w, P.k_e);       // the back-EMF's current change over 1.5 periods, Q1.31
   const auto axis = [a](fx::q31 i_self, fx::q31 i_other_signed, fx::q31 now, fx::q31 next, fx::q31 emf) {
     std::int64_t acc = std::int64_t{fx::sub_sat(i_self, emf)} * kOne;  // < 2^31 * 2^30 = 2^61
     acc += std::int64_t{now} * P.m_v;                                   // each of the four < 2^60
     acc += std::int64_t{next} * P.m_v2;
     acc -= std::int64_t{i_self} * P.m_r;
-    acc += std::int64_t{i_other_signed} * a;
+    acc += std::int64_t{fx::pin32(i_other_signed)} * a;
     return fx::acc_to_q31(acc, P.shift);
   };
   return foc::DQ{axis(i.d, i.q, v_now.d, v_next.d, 0), axis(i.q, fx::neg_sat(i.d), v_now.q, v_next.q, e)};
