@@ -79,10 +79,7 @@ static_assert(kDeadtime.ok, "dead-time compensation coefficients");
 // the compiled-in motor (pi, robust, alignment). The paper design runs on its own 359 mH motor,
 // whose current moves by at most ~2 mA in the 1.5 periods (Ts V / L at 12 V), well inside the
 // 12.5 mA ramp: it uses the sampled current (no predictor: code and ISR time).
-constexpr ctl::CurrentPredictor kDtMotor = ctl::make_current_predictor(
-    ctl::FeedforwardParams{motor::R_ohm, motor::L_H, motor::phi_Wb, motor::F_Nms, motor::J_kgm2, motor::KT_NmPerA,
-                           static_cast<int>(motor::pole_pairs), kIBase_A, kVBase_V},
-    static_cast<double>(kPwmPeriodsPerSecond));
+constexpr ctl::CurrentPredictor kDtMotor = ctl::make_current_predictor(kMotorParams, static_cast<double>(kPwmPeriodsPerSecond));
 static_assert(kDtMotor.ok, "current predictor coefficients fit");
 
 // Voltage limit: 0.57 v_bus (0.987 of the linear SVPWM range v_bus / sqrt(3)).

@@ -8,9 +8,11 @@
 
 namespace hinf::app {
 
-inline constexpr ctl::FeedforwardCoeffs kFeedforward = ctl::make_feedforward_coeffs(ctl::FeedforwardParams{
-    motor::R_ohm, motor::L_H, motor::phi_Wb, motor::F_Nms, motor::J_kgm2, motor::KT_NmPerA, motor::pole_pairs, kIBase_A,
-    kVBase_V});
+// The compiled-in motor in the app's bases (also the dead-time current predictor's model, app.cpp).
+inline constexpr ctl::FeedforwardParams kMotorParams{motor::R_ohm, motor::L_H,          motor::phi_Wb,
+                                                     motor::F_Nms, motor::J_kgm2,       motor::KT_NmPerA,
+                                                     motor::pole_pairs, kIBase_A,       kVBase_V};
+inline constexpr ctl::FeedforwardCoeffs kFeedforward = ctl::make_feedforward_coeffs(kMotorParams);
 static_assert(kFeedforward.ok, "feedforward coefficients of this motor and board fit the formats");
 
 }  // namespace hinf::app

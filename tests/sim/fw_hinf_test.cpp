@@ -23,11 +23,12 @@ using test::kApp;
 using test::scenario;
 using test::short_mode;
 
+// edit: an optional change to the loaded scenario (plant or measurement variants).
 Metrics run(const char* file, const char* design, const char* angle, double duration_s = 0, double theta0 = 0,
-            bool dead_time = true) {
+            void (*edit)(Scenario&) = nullptr) {
   Scenario sc = load_scenario(scenario(file));
   sc.theta0_rad = theta0;
-  sc.dead_time_enabled = dead_time;
+  if (edit != nullptr) edit(sc);
   RunOptions o;
   o.design = design;
   o.angle = angle;
@@ -72,7 +73,8 @@ TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
 // sampled currents, leaves a limit cycle near i_q = 0). Measured 14.2 rpm, 0.28 rad; the bound
 // is the target itself.
 TEST(FwHinf, RobustFig4WithoutDeadTimeMeetsTheTarget) {
-  const Metrics m = run("fig4_hinf_nominal.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0, 0.0, false);
+  const Metrics m = run("fig4_hinf_nominal.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0, 0.0,
+                        [](Scenario& sc) { sc.dead_time_enabled = false; });
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
   EXPECT_LE(m.max_speed_err_rpm, 20.0);
   EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
@@ -85,15 +87,10 @@ TEST(FwHinf, RobustFig4WithoutDeadTimeMeetsTheTarget) {
 // `deadzone_comp 0.25` and the modulator inverts it. Measured 36.1 rpm, 0.29 rad (uncompensated:
 // 148 rpm, design.md "~130 rpm unless compensated"); bound measured + 25 %.
 TEST(FwHinf, RobustFig6DeadZoneAloneIsCompensated) {
-  Scenario sc = load_scenario(scenario("fig6_noise_deadzone.toml"));
-  sc.snr_set = false;  // its 15 dB noise removed
-  sc.noise_A_rms = 0.0;
-  RunOptions o;
-  o.design = "robust";
-  o.angle = "estimated";
-  o.plot = false;
-  o.duration_s = short_mode() ? 2.0 : 0.0;
-  const Metrics m = run_scenario(sc, o, kApp);
+  const Metrics m = run("fig6_noise_deadzone.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0, 0.0, [](Scenario& sc) {
+    sc.snr_set = false;  // its 15 dB noise removed
+    sc.noise_A_rms = 0.0;
+  });
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
   EXPECT_LT(m.max_speed_err_rpm, 45.0);
   EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
