@@ -12,7 +12,8 @@ cmake --build --preset host -j "$(nproc)"
 
 bin=build/host
 if [ -x "${bin}/host_sim/hil" ]; then
-  "${bin}/host_sim/hil" report --out "${out}"
+  # the sensorless rows again from eight initial rotor angles (the three first): their spread
+  "${bin}/host_sim/hil" report --out "${out}" --initial-angles 0,2,-2.5,1,3,2.5,-1.5,-3
   echo "== report: ${out}/report.md (plots beside it)"
 else
   echo "run_main: the emulator (host_sim/hil) is not built yet; running the unit suite instead" >&2

@@ -2,6 +2,7 @@
 //   hil run <scenario.toml> --out <dir> [--design NAME] [--angle true|estimated] [--duration S]
 //           [--decimation N] [--no-plot] [--tcp PORT] [--pty] [--realtime F]
 //   hil report [--scenarios DIR] --out <dir> [--designs A,B] [--angle true|estimated] [--duration S]
+//              [--initial-angles A,B,...]
 //   (and --motor FILE for both)
 #include <unistd.h>
 
@@ -30,6 +31,9 @@ const char* kUsage =
     "  --design <name>        controller design passed to the firmware (overrides the scenario)\n"
     "  --designs <a,b,...>    report: run every scenario with each design (default: robust,paper;\n"
     "                         each on the motor of its gain table, config/designs/*.toml)\n"
+    "  --initial-angles <a,b,...>  report: repeat every sensorless row that ran without a fault\n"
+    "                         from each initial rotor angle (rad, each in [-3.1416, 3.1416], at most\n"
+    "                         32) and add the spread of the largest speed error to report.md\n"
     "  --motor <file>         motor file for the emulated plant (overrides the scenario and the table's)\n"
     "  --angle true|estimated angle source given to the firmware (overrides the scenario)\n"
     "  --duration <s>         emulated time (overrides the scenario)\n"
@@ -77,6 +81,7 @@ int main(int argc, char** argv) {
   opt.python = python_path();
   opt.plot_script = (fs::path(HINF_SOURCE_DIR) / "host_sim" / "plot" / "plot_run.py").string();
   std::vector<std::string> designs = {"robust", "paper"};
+  std::vector<double> initial_angles;
   hinf::sim::BridgeOptions bridge;
   bool realtime_given = false;
   std::string scenario, scen_dir = (fs::path(HINF_SOURCE_DIR) / "config" / "scenarios").string();
@@ -105,6 +110,25 @@ int main(int argc, char** argv) {
           cur += ch;
         }
       }
+    } else if (a == "--initial-angles" && cmd == "report") {
+      initial_angles.clear();
+      const std::string v = value();
+      std::string cur;
+      for (char ch : v + ",") {
+        if (ch != ',') {
+          cur += ch;
+          continue;
+        }
+        char* end = nullptr;
+        const double th = std::strtod(cur.c_str(), &end);
+        if (cur.empty() || !end || *end != '\0' || !(th >= -3.1416 && th <= 3.1416)) {
+          usage_error("--initial-angles: expected comma-separated angles in rad within [-3.1416, 3.1416], got '" + cur +
+                      "' in '" + v + "'");
+        }
+        initial_angles.push_back(th);
+        cur.clear();
+      }
+      if (initial_angles.size() > 32) usage_error("--initial-angles: at most 32 angles, got " + std::to_string(initial_angles.size()));
     } else if (a == "--motor") {
       opt.motor_file = value();
     } else if (a == "--angle") {
@@ -174,7 +198,7 @@ int main(int argc, char** argv) {
       std::vector<std::string> angles;
       if (opt.angle.empty()) angles = {"true", "estimated"};
       if (!opt.design.empty()) designs = {opt.design};
-      const hinf::sim::ReportResult rr = hinf::sim::run_report(files, opt, app, angles, designs);
+      const hinf::sim::ReportResult rr = hinf::sim::run_report(files, opt, app, angles, designs, initial_angles);
       std::fprintf(stderr, "hil: wrote %s (%d runs ok, %d not supported by the controller, %d stopped)\n", rr.path.c_str(),
                    rr.runs_ok, rr.runs_refused, rr.runs_failed);
       if (rr.runs_failed > 0) return 3;

@@ -479,7 +479,8 @@ std::string row_dir(const std::string& scenario, const std::string& design, cons
 }  // namespace
 
 ReportResult run_report(const std::vector<std::string>& files, const RunOptions& opt, const AppHooks& app,
-                        const std::vector<std::string>& angles, const std::vector<std::string>& designs) {
+                        const std::vector<std::string>& angles, const std::vector<std::string>& designs,
+                        const std::vector<double>& initial_angles) {
   struct Row {
     Scenario sc;
     std::string angle, design;
@@ -526,6 +527,49 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
       std::fprintf(stderr, "hil report: %s (angle %s): %s\n", r.sc.name.c_str(), r.angle.c_str(), r.status.c_str());
     }
   }
+  // Initial-angle sweep: each sensorless row that ran without a fault, once per initial rotor angle
+  // (metrics only, no files). The acceptance asks for several initial angles; the largest
+  // speed error depends on them (the alignment leaves the same rotor position, but the switching
+  // events that follow differ), so the report shows the spread, not one sample.
+  struct Sweep {
+    std::size_t row;
+    std::vector<Metrics> m;
+    std::vector<std::string> stopped;  // per angle: "" or why the run stopped
+  };
+  std::vector<Sweep> sweeps;
+  if (!initial_angles.empty()) {
+    for (std::size_t k = 0; k < rows.size(); ++k) {
+      const Row& r = rows[k];
+      if (!r.status.empty() || r.angle != "estimated" || !r.m.faults.empty()) continue;
+      Sweep sw{k, {}, {}};
+      for (const double th : initial_angles) {
+        Scenario sc = r.sc;
+        sc.theta0_rad = th;
+        RunOptions o = opt;
+        o.angle = r.angle;
+        o.design = r.design;
+        o.out_dir.clear();
+        o.plot = false;
+        o.progress = false;
+        try {
+          sw.m.push_back(run_scenario(sc, o, app));
+          sw.stopped.emplace_back();
+          sim_total += sw.m.back().duration_s;
+          wall_total += sw.m.back().wall_s;
+          ++res.runs_ok;
+        } catch (const SimError& e) {
+          sw.m.emplace_back();
+          sw.stopped.push_back(std::string("RUN STOPPED: ") + e.what());
+          ++res.runs_failed;
+          std::fprintf(stderr, "hil report: %s (initial angle %g rad): %s\n", r.sc.name.c_str(), th, e.what());
+        }
+      }
+      ReportResult::SweepRow out{r.sc.name, r.design, r.m.max_speed_err_rpm, {}};
+      for (std::size_t k = 0; k < sw.m.size(); ++k) out.max_speed_err_rpm.push_back(sw.stopped[k].empty() ? sw.m[k].max_speed_err_rpm : NAN);
+      res.sweeps.push_back(std::move(out));
+      sweeps.push_back(std::move(sw));
+    }
+  }
   res.path = (fs::path(opt.out_dir) / "report.md").string();
   std::ofstream md(res.path);
   auto f = [](double v, int prec = 3) {
@@ -567,6 +611,45 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
        << f(m.rms_speed_err_rpm, 3) << ") | " << (m.angle_published ? f(m.max_abs_angle_err_rad) : "—") << " | "
        << f(m.peak_phase_voltage_V) << " / " << f(m.peak_phase_current_A) << " | " << faults << " | "
        << f(m.settle_time_s) << " |\n";
+  }
+  if (!initial_angles.empty()) {
+    md << "\n## Initial rotor angle\n\nThe rows above start from each scenario's initial rotor angle ([initial] theta_rad, "
+          "default 0). Below, every sensorless row that ran without a fault is repeated from each angle of "
+          "`--initial-angles`: the largest speed error after the settle time per angle, then the worst and the median "
+          "over the angles; the worst max abs(angle error) and voltage-limited share; faults.\n\n";
+    md << "| fig | scenario (design) | initial angles rad | max speed error rpm, per angle | worst | median | "
+          "worst max abs(angle error) rad | worst voltage-limited % | faults |\n";
+    md << "|---|---|---|---|---|---|---|---|---|\n";
+    for (const Sweep& sw : sweeps) {
+      const Row& r = rows[sw.row];
+      std::ostringstream th, per, faults;
+      std::vector<double> ok;
+      double worst_angle = 0, worst_lim = 0;
+      int n_fault = 0;
+      for (std::size_t k = 0; k < initial_angles.size(); ++k) {
+        th << (k ? ", " : "") << f(initial_angles[k]);
+        const Metrics& m = sw.m[k];
+        if (!sw.stopped[k].empty()) {
+          per << (k ? ", " : "") << "stopped";
+          faults << (n_fault++ ? "; " : "") << f(initial_angles[k]) << " rad: " << sw.stopped[k];
+          continue;
+        }
+        per << (k ? ", " : "") << f(m.max_speed_err_rpm, 3);
+        if (!m.faults.empty()) {
+          faults << (n_fault++ ? "; " : "") << f(initial_angles[k]) << " rad: " << m.faults.front().kind;
+          continue;  // a faulted run's speed error is the coast-down, not the law's: not in worst/median
+        }
+        ok.push_back(m.max_speed_err_rpm);
+        worst_angle = std::max(worst_angle, m.max_abs_angle_err_rad);
+        worst_lim = std::max(worst_lim, 100.0 * m.voltage_limited_fraction);
+      }
+      std::sort(ok.begin(), ok.end());
+      const double med = ok.empty() ? NAN : (ok.size() % 2 ? ok[ok.size() / 2] : 0.5 * (ok[ok.size() / 2 - 1] + ok[ok.size() / 2]));
+      md << "| " << r.sc.figure << " | " << r.sc.name << " (`" << r.design << "`) | " << th.str() << " | " << per.str() << " | "
+         << (ok.empty() ? std::string("—") : f(ok.back(), 3)) << " | " << f(med, 3) << " | " << (ok.empty() ? "—" : f(worst_angle))
+         << " | " << (ok.empty() ? "—" : f(worst_lim, 2)) << " | " << (n_fault ? std::to_string(n_fault) + ": " + faults.str() : "none")
+         << " |\n";
+    }
   }
   md << "\nScenario descriptions:\n\n";
   for (const Scenario& s : scs) md << "- **" << s.name << "** (" << fs::path(s.file).filename().string() << "): " << s.description << "\n";

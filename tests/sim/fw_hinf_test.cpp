@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iterator>
 #include <vector>
 #include <string>
 
@@ -114,6 +115,32 @@ TEST(FwHinf, RobustFig9FrictionVariation) {
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
   EXPECT_LT(m.max_speed_err_rpm, 30.0);
   EXPECT_LT(m.max_abs_angle_err_rad, 0.5);
+}
+
+// `hil report --initial-angles`: every sensorless row that ran without a fault is repeated from
+// each initial rotor angle. The run from the scenario's own angle (0 rad) is the main row again,
+// bit for bit (the runner is deterministic and writing files does not change a run); the other
+// angle gives its own figure; the section is in report.md. (2 s of Fig. 4: the mechanism, not the
+// figures, is under test.)
+TEST(FwHinf, ReportInitialAngleSweepRepeatsTheSensorlessRows) {
+  const std::string out = std::string(::testing::TempDir()) + "/fw_hinf_report_sweep";
+  RunOptions o;
+  o.out_dir = out;
+  o.plot = false;
+  o.duration_s = 2.0;
+  const ReportResult r = run_report({scenario("fig4_hinf_nominal.toml")}, o, kApp, {"estimated"}, {"robust"}, {0.0, 2.0});
+  ASSERT_EQ(r.sweeps.size(), 1U);
+  EXPECT_EQ(r.sweeps[0].scenario, "fig4_hinf_nominal");
+  EXPECT_EQ(r.sweeps[0].design, "robust");
+  ASSERT_EQ(r.sweeps[0].max_speed_err_rpm.size(), 2U);
+  EXPECT_EQ(r.sweeps[0].max_speed_err_rpm[0], r.sweeps[0].main_max_speed_err_rpm);
+  EXPECT_TRUE(std::isfinite(r.sweeps[0].max_speed_err_rpm[1]));
+  EXPECT_GT(r.sweeps[0].max_speed_err_rpm[1], 0.0);
+  EXPECT_EQ(r.runs_ok, 3);
+  std::ifstream md(r.path);
+  const std::string text((std::istreambuf_iterator<char>(md)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("## Initial rotor angle"), std::string::npos);
+  EXPECT_NE(text.find("| 4 | fig4_hinf_nominal (`robust`) | 0, 2 |"), std::string::npos) << text;
 }
 
 // Figs. 7 (R +40 %) and 8 (L +-50 %) are beyond a fixed-parameter back-EMF design (design.md): the

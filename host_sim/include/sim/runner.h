@@ -81,11 +81,23 @@ std::string metrics_json(const Metrics& m);
 struct ReportResult {
   std::string path;
   int runs_ok = 0, runs_refused = 0, runs_failed = 0;
+  // the initial-angle sweep (run_report's initial_angles): per swept row, the largest speed error
+  // after the settle time from each angle (NaN where the run stopped), and the main row's
+  struct SweepRow {
+    std::string scenario, design;
+    double main_max_speed_err_rpm = 0;
+    std::vector<double> max_speed_err_rpm;
+  };
+  std::vector<SweepRow> sweeps;
 };
 // `designs` (empty: the scenario's own or opt.design): each scenario runs once per design and angle
 // (run_scenario puts each design on the motor its gain table was made for: design_motor_file).
+// initial_angles (rad, may be empty): each sensorless (angle `estimated`) row that ran without a
+// fault is run again from each initial rotor angle (metrics only) and report.md gets a section with
+// the per-angle largest speed error, its worst and median.
 ReportResult run_report(const std::vector<std::string>& scenario_files, const RunOptions& opt, const AppHooks& app,
-                        const std::vector<std::string>& angles, const std::vector<std::string>& designs = {});
+                        const std::vector<std::string>& angles, const std::vector<std::string>& designs = {},
+                        const std::vector<double>& initial_angles = {});
 
 // The motor file of the gain table a firmware design runs with: config/designs/<table>.toml,
 // [design] motor (table: paper -> paper_20k, the 20 kHz table the firmware uses; robust -> robust),
