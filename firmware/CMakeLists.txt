@@ -214,14 +214,16 @@ function(hinf_add_control_libraries suffix core cpu)
   endif()
 endfunction()
 # Main-loop-only sources are optimised for size on the MCU (the image's code budget is 32 KiB;
-# protect.cpp: its ISR part is the fault-path snapshot latch only, the per-period hooks are inline);
+# protect.cpp: its ISR part is the fault-path snapshot latch only, the per-period hooks are inline;
+# proto/proto.cpp: the ISR's telemetry latch is inline in app/frames.h and calls none of it);
 # the ISR path keeps the build type's -O3 (its instruction count is gated, not its size).
 if(NOT HINF_TARGET STREQUAL "host")
   # (the board images compile the app again in hal/stm32g4: the property is set there too)
   set(_main_loop_sources ${CMAKE_CURRENT_SOURCE_DIR}/app/commands.cpp ${CMAKE_CURRENT_SOURCE_DIR}/app/executor.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/app/frames.cpp ${CMAKE_CURRENT_SOURCE_DIR}/app/protect.cpp
                          ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_table.cpp ${CMAKE_CURRENT_SOURCE_DIR}/control/reference_plan.cpp
-                         ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_interp.cpp ${CMAKE_CURRENT_SOURCE_DIR}/util/crc32.cpp)
+                         ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_interp.cpp ${CMAKE_CURRENT_SOURCE_DIR}/util/crc32.cpp
+                         ${CMAKE_CURRENT_SOURCE_DIR}/proto/proto.cpp)
   set_source_files_properties(${_main_loop_sources} PROPERTIES COMPILE_OPTIONS "-Os")
   # the app (ISR body and the laws' RUN step): -O2 (-O3's inlining and unrolling cost 1.5 KiB of
   # code; the ISR count moves by < 25 instructions, measured with isr_icount)

@@ -363,7 +363,9 @@ ctl::RefSample slot_sample(std::uint8_t slot, std::uint32_t n, ctl::RefCursor& c
   schedule_gains(Design::robust);
 }
 
-void background() {
+// MAIN LOOP. (cold: compiled for size, like the other main-loop code; it inlines the sync
+// monitor's step)
+[[gnu::cold]] void background() {
   poll_commands();
   protect_background(g_drive);
   sync_background(g_drive);
