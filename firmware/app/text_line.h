@@ -12,6 +12,9 @@
 namespace hinf::app {
 
 struct TextLine {
+  // User-provided: `TextLine()` then does not zero the 224-byte buffer first (value
+  // initialisation would, at every reply); only buf[0, n) is ever read.
+  TextLine() {}
   char buf[224];
   std::size_t n = 0;
   [[gnu::noinline, gnu::cold]] TextLine& s(const char* t) {
