@@ -19,8 +19,9 @@ template class PaperLaw<paper_detail::kBuildCheck20k>;
 }  // namespace hinf::ctl
 
 namespace hinf::ctl {
-// MAIN LOOP. Rounds to nearest (ties up); |out| <= 2^28 by the alignment (no overflow).
-void paper_prepare_gains(const PaperConfig& c, const std::int32_t* interpolated, std::int32_t* out) {
+// MAIN LOOP (cold: compiled for size). Rounds to nearest (ties up); |out| <= 2^28 by the
+// alignment (no overflow).
+[[gnu::cold]] void paper_prepare_gains(const PaperConfig& c, const std::int32_t* interpolated, std::int32_t* out) {
   for (unsigned e = 0; e < kPaperPreparedEntries; ++e) {
     const std::int64_t m = c.times_i_base[e] ? std::int64_t{interpolated[c.src[e]]} * c.i_base.m : interpolated[c.src[e]];
     out[e] = c.align[e] == 0U ? static_cast<std::int32_t>(m) : static_cast<std::int32_t>(fx::rshift_round(m, c.align[e]));

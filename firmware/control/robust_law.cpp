@@ -279,8 +279,8 @@ void robust_work_from_mantissas(const std::int32_t* interp, std::int32_t* work) 
   }
 }
 
-// MAIN LOOP ONLY. See robust_law.h.
-void robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
+// MAIN LOOP ONLY (cold: compiled for size). See robust_law.h.
+[[gnu::cold]] void robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
   // omega (Q16 rad/s) -> grid units (2^-kGridShift rad/s), clamped to the grid's ends
   // (gain_interp holds the end point outside the grid anyway; the clamp keeps the shift in range).
   const std::int64_t lo = std::int64_t{T::kGridMantissa[0]}, hi = std::int64_t{T::kGridMantissa[T::kGridPoints - 1U]};
