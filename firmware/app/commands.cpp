@@ -186,7 +186,7 @@ void command(char* line) {
     Out().s("ok id hinf-fw ").s(design_text(d.design)).s(" angle ").s(d.angle == AngleSource::sensor ? "true" : "estimated")
         .s(" (fixed point; compiled-in motor ").s(motor::kName).s("; paper tables: L = 359 mH)").send();
   } else if (eq(c, "motor")) {
-    if (nt != 8) return Out().s("err motor: expected 7 values (R_ohm L_H phi_Wb pole_pairs J_kgm2 F_Nms KT_NmPerA)").send();
+    if (nt != 8) return Out::say("err motor: expected 7 values (R_ohm L_H phi_Wb pole_pairs J_kgm2 F_Nms KT_NmPerA)");
     for (int k = 0; k < 7; ++k) {
       Dec v;
       if (!parse_dec(tok[k + 1], v)) return Out().s("err motor: ").s(kMotorKeys[k]).s(": not a number").send();
@@ -199,7 +199,7 @@ void command(char* line) {
     }
     Out().s("ok motor (matches the compiled-in motor '").s(motor::kName).s("')").send();
   } else if (eq(c, "design")) {
-    if (nt != 2) return Out().s("err design: expected pi|paper|robust").send();
+    if (nt != 2) return Out::say("err design: expected pi|paper|robust");
     if (!configurable(d)) return err_busy(c, d);
     Design des = Design::pi;
     if (eq(tok[1], "pi")) {
@@ -217,7 +217,7 @@ void command(char* line) {
     d.design = des;
     Out().s("ok design ").s(design_text(des)).s(" angle ").s(d.angle == AngleSource::sensor ? "true" : "estimated").send();
   } else if (eq(c, "deadtime_comp")) {
-    if (nt != 2 || (!eq(tok[1], "on") && !eq(tok[1], "off"))) return Out().s("err deadtime_comp: expected on|off").send();
+    if (nt != 2 || (!eq(tok[1], "on") && !eq(tok[1], "off"))) return Out::say("err deadtime_comp: expected on|off");
     if (!configurable(d)) return err_busy(c, d);
     d.deadtime_comp = eq(tok[1], "on");
     Out().s("ok deadtime_comp ").s(d.deadtime_comp ? "on" : "off").send();
@@ -226,23 +226,23 @@ void command(char* line) {
     Dec v;
     std::int64_t dz_Q16 = 0;
     if (nt != 2 || !parse_dec(tok[1], v) || v.neg || !to_fixed(v, 16U, std::int64_t{2} << 16U, dz_Q16))
-      return Out().s("err deadzone_comp: expected a voltage in V, 0 (off) .. 2").send();
+      return Out::say("err deadzone_comp: expected a voltage in V, 0 (off) .. 2");
     if (!configurable(d)) return err_busy(c, d);
     d.deadzone_Q16_counts = ctl::apply(static_cast<std::int32_t>(dz_Q16), kVoltsToBusCounts);
     Out().s("ok deadzone_comp ").i((dz_Q16 * 1000 + (1 << 15)) >> 16U).s(" mV").send();
   } else if (eq(c, "angle")) {
-    if (nt != 2) return Out().s("err angle: expected true|estimated").send();
+    if (nt != 2) return Out::say("err angle: expected true|estimated");
     if (!configurable(d)) return err_busy(c, d);
     if (eq(tok[1], "true")) {
       if (d.design == Design::robust)
-        return Out().s("err angle true: design robust is sensorless (its frame is its own estimate; use paper or pi with the encoder)").send();
+        return Out::say("err angle true: design robust is sensorless (its frame is its own estimate; use paper or pi with the encoder)");
       d.angle = AngleSource::sensor;
-      Out().s("ok angle true").send();
+      Out::say("ok angle true");
     } else if (eq(tok[1], "estimated")) {
       if (d.design == Design::pi)
-        return Out().s("err angle estimated: design pi has no angle estimator (use paper or robust)").send();
+        return Out::say("err angle estimated: design pi has no angle estimator (use paper or robust)");
       d.angle = AngleSource::estimated;
-      Out().s("ok angle estimated").send();
+      Out::say("ok angle estimated");
     } else {
       Out().s("err angle ").s(tok[1]).s(": expected true|estimated").send();
     }
@@ -250,10 +250,10 @@ void command(char* line) {
     if (!configurable(d)) return err_busy(c, d);
     if (nt >= 2 && eq(tok[1], "zero") && nt == 2) {
       exec_ref_zero(d);
-      return Out().s("ok ref zero").send();
+      return Out::say("ok ref zero");
     }
     if (nt < 3 || (!eq(tok[2], "rpm") && !eq(tok[2], "rad_s")))
-      return Out().s("err ref: expected 'ref paper31|constant rpm|rad_s [value]' or 'ref zero'").send();
+      return Out::say("err ref: expected 'ref paper31|constant rpm|rad_s [value]' or 'ref zero'");
     if (eq(tok[1], "paper31")) {
       std::int64_t scale = std::int64_t{1} << 24;
       Dec v;
@@ -263,7 +263,7 @@ void command(char* line) {
       Out().s("ok ref paper31 ").s(tok[2]).send();
     } else if (eq(tok[1], "constant")) {
       std::int32_t w = 0;
-      if (nt != 4 || !parse_speed(tok[2], tok[3], w)) return Out().s("err ref constant: expected a speed value (|v| <= 1e5)").send();
+      if (nt != 4 || !parse_speed(tok[2], tok[3], w)) return Out::say("err ref constant: expected a speed value (|v| <= 1e5)");
       exec_ref_constant(d, w);
       Out().s("ok ref constant ").i(ctl::apply(w, ctl::make_coef(1000.0 / 65536.0).c)).s(" mrad/s").send();
     } else {
@@ -275,31 +275,31 @@ void command(char* line) {
     std::int64_t aq = 0, jq = 0;
     if (nt != 3 || !parse_dec(tok[1], a) || !parse_dec(tok[2], j) || a.neg || j.neg || !to_fixed(a, 12U, 2147483647, aq) ||
         !to_fixed(j, 8U, 2147483647, jq) || aq <= 0 || jq <= 0)
-      return Out().s("err limits: expected a_max (0, 524287] rad/s^2 and j_max (0, 8388607] rad/s^3").send();
+      return Out::say("err limits: expected a_max (0, 524287] rad/s^2 and j_max (0, 8388607] rad/s^3");
     exec_limits(d, ctl::RefLimits{static_cast<std::int32_t>(aq), static_cast<std::int32_t>(jq)});
-    Out().s("ok limits").send();
+    Out::say("ok limits");
   } else if (eq(c, "speed")) {
     std::int32_t w = 0;
-    if (nt != 3 || !parse_speed(tok[1], tok[2], w)) return Out().s("err speed: expected 'speed rpm|rad_s <value>'").send();
+    if (nt != 3 || !parse_speed(tok[1], tok[2], w)) return Out::say("err speed: expected 'speed rpm|rad_s <value>'");
     const ExecStatus st = exec_speed(d, w);
     if (st == ExecStatus::bad_state) return err_busy(c, d);
-    if (st == ExecStatus::plan_failed) Out().s("err speed: cannot plan the move (limits or range)").send();
-    Out().s("ok speed").send();
+    if (st == ExecStatus::plan_failed) Out::say("err speed: cannot plan the move (limits or range)");
+    Out::say("ok speed");
   } else if (eq(c, "run")) {
     const ExecStatus st = exec_start(d);
     if (st == ExecStatus::bad_state) {
       const DriveState s = published_state(d);
       return Out().s("err run: drive is ").s(state_text(s)).s(s == DriveState::fault ? " (send 'clear')" : "").send();
     }
-    if (st == ExecStatus::plan_failed) return Out().s("err run: cannot plan the reference (limits or range)").send();
-    Out().s("ok run").send();
+    if (st == ExecStatus::plan_failed) return Out::say("err run: cannot plan the reference (limits or range)");
+    Out::say("ok run");
   } else if (eq(c, "stop")) {
     exec_stop(d);
-    Out().s("ok stop").send();
+    Out::say("ok stop");
   } else if (eq(c, "clear")) {
     // only when the cause is gone (bus back inside its window with hysteresis, ...: protect.cpp)
     if (const char* why = exec_clear(d)) return Out().s("err clear: ").s(why).send();
-    Out().s("ok clear").send();
+    Out::say("ok clear");
   } else if (eq(c, "status")) {
     const auto s = static_cast<DriveState>(d.state_published.load(std::memory_order_acquire));
     Out().s("ok status ").s(state_text(s)).s(" fault ").s(fault_text(static_cast<FaultCode>(d.fault.load()))).send();
@@ -381,7 +381,7 @@ void poll_commands() {
       if (ch == '\n') {
         g_line[g_len] = '\0';
         if (g_overflow) {
-          Out().s("err line too long (max 127 characters)").send();
+          Out::say("err line too long (max 127 characters)");
         } else {
           command(g_line);
         }
@@ -407,7 +407,7 @@ void report_events() {
   } else if (f == FaultCode::none) {
     d.fault_reported = false;
   }
-  if (service_speed_command(d) != ctl::PlanStatus::kOk) Out().s("err speed: cannot plan the move (limits or range)").send();
+  if (service_speed_command(d) != ctl::PlanStatus::kOk) Out::say("err speed: cannot plan the move (limits or range)");
   frames_background();  // framed protocol: telemetry frames, status replies
 }
 

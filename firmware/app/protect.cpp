@@ -247,13 +247,13 @@ void protect_background(Drive& d) {
 [[gnu::cold]] bool protect_command(char* const* tok, int nt) {
   const char* c = tok[0];
   if (eq(c, "ping")) {
-    Line().s("ok ping").send();
+    Line::say("ok ping");
     return true;
   }
   if (eq(c, "keepalive")) {
     std::uint32_t ms = 0U;
     if (nt != 2 || !parse_u32(tok[1], kKeepaliveMax_ms, ms)) {
-      Line().s("err keepalive: expected a time in ms, 0 (off) .. 60000").send();
+      Line::say("err keepalive: expected a time in ms, 0 (off) .. 60000");
       return true;
     }
     g_det.keep_ms = ms;
@@ -267,11 +267,11 @@ void protect_background(Drive& d) {
     // boot check verifies. Only in the command batch before the boot check.
     std::uint32_t w = 0U, b = 0U;
     if (nt != 4 || !eq(tok[1], "table_bitflip") || !parse_u32(tok[2], 3U, w) || !parse_u32(tok[3], 31U, b)) {
-      Line().s("err inject: expected 'inject table_bitflip <header word 0..3> <bit 0..31>'").send();
+      Line::say("err inject: expected 'inject table_bitflip <header word 0..3> <bit 0..31>'");
       return true;
     }
     if (g_det.boot_done) {
-      Line().s("err inject: the boot check already ran (send it before the first interrupt)").send();
+      Line::say("err inject: the boot check already ran (send it before the first interrupt)");
       return true;
     }
     g_det.inject_table = true;

@@ -39,6 +39,9 @@ struct TextLine {
     buf[n++] = '\n';  // n + 1 < sizeof buf always holds after s()/i()
     hinf::hal::stream_write(reinterpret_cast<const std::uint8_t*>(buf), n);
   }
+  // TextLine().s(t).send() in one call (the reply lines that are one constant text; a call site
+  // costs one call instead of three plus the buffer set-up).
+  [[gnu::noinline, gnu::cold]] static void say(const char* t) { TextLine().s(t).send(); }
 };
 
 }  // namespace hinf::app
