@@ -157,3 +157,28 @@ if(HINF_ARM_OBJDUMP)
                          PASS_REGULAR_EXPRESSION "FAILED:.*isr_vector at 0x0, expected 0x08000000")
   endif()
 endif()
+
+# The images' own __udivmoddi4 (src/udivmoddi4.cpp) checked on an emulated Cortex-M4: the QEMU
+# test image start-up of tests/target plus test/udivmoddi4_check.cpp (exact q d + r = n, r < d on
+# edge, per-bit-length and random operands, also through the '/' and '%' operators).
+#   stm32.udivmoddi4            every division exact                         (label target)
+#   stm32.udivmoddi4_selftest   a wrong quotient is reported (exit 1)        (label target)
+find_program(HINF_QEMU_ARM qemu-system-arm)
+set(_tt ${PROJECT_SOURCE_DIR}/tests/target)
+if(HINF_QEMU_ARM AND EXISTS ${_tt}/mps2_an386.ld AND EXISTS ${_tt}/startup.cpp)
+  add_executable(hinf_udivmoddi4_check test/udivmoddi4_check.cpp src/udivmoddi4.cpp
+                 ${_tt}/startup.cpp ${_tt}/semihosting.cpp ${_tt}/golden_check.cpp)
+  set_target_properties(hinf_udivmoddi4_check PROPERTIES SUFFIX .elf LINK_DEPENDS ${_tt}/mps2_an386.ld)
+  target_include_directories(hinf_udivmoddi4_check PRIVATE ${_tt})
+  target_link_libraries(hinf_udivmoddi4_check PRIVATE hinf_fw hinf_cpu_cm4 hinf_firmware_options)
+  target_link_options(hinf_udivmoddi4_check PRIVATE -T${_tt}/mps2_an386.ld -nostartfiles --specs=nano.specs)
+  set(_qemu_args -M mps2-an386 -nographic -monitor none -semihosting-config enable=on,target=native)
+  add_test(NAME stm32.udivmoddi4 COMMAND ${HINF_QEMU_ARM} ${_qemu_args} -kernel $<TARGET_FILE:hinf_udivmoddi4_check>)
+  set_tests_properties(stm32.udivmoddi4 PROPERTIES LABELS target TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "UDIVMODDI4 OK" FAIL_REGULAR_EXPRESSION "MISMATCH")
+  add_test(NAME stm32.udivmoddi4_selftest
+    COMMAND ${CMAKE_COMMAND} -DQEMU=${HINF_QEMU_ARM} "-DARGS=${_qemu_args}"
+            -DIMAGE=$<TARGET_FILE:hinf_udivmoddi4_check> -DMODE=selftest -DEXPECT_RC=1
+            "-DEXPECT_OUTPUT=MISMATCH __udivmoddi4 n=" -P ${_tt}/run_qemu.cmake)
+  set_tests_properties(stm32.udivmoddi4_selftest PROPERTIES LABELS target TIMEOUT 120)
+endif()
