@@ -12,6 +12,9 @@
 namespace hinf::app {
 
 struct TextLine {
+  // User-provided: `TextLine()` then does not zero the 224-byte buffer first (value
+  // initialisation would, at every reply); only buf[0, n) is ever read.
+  TextLine() {}
   char buf[224];
   std::size_t n = 0;
   [[gnu::noinline, gnu::cold]] TextLine& s(const char* t) {
@@ -36,6 +39,9 @@ struct TextLine {
     buf[n++] = '\n';  // n + 1 < sizeof buf always holds after s()/i()
     hinf::hal::stream_write(reinterpret_cast<const std::uint8_t*>(buf), n);
   }
+  // TextLine().s(t).send() in one call (the reply lines that are one constant text; a call site
+  // costs one call instead of three plus the buffer set-up).
+  [[gnu::noinline, gnu::cold]] static void say(const char* t) { TextLine().s(t).send(); }
 };
 
 }  // namespace hinf::app
