@@ -645,10 +645,14 @@ void Emulator::update_event() {
 }
 
 void Emulator::build_events() {
-  n_ev_ = 0;
   const double A = arr_, P = 2.0 * arr_;
-  auto push = [&](double t, std::int8_t leg, Gate g) { ev_[n_ev_++] = Ev{t, leg, g}; };
+  // Each leg's events come out in time order (non-decreasing); the three lists are merged by time,
+  // ties to the lower leg: the order of a stable sort of the legs' events pushed leg by leg.
+  Ev per[3][10];
+  int cnt[3];
   for (int k = 0; k < 3; ++k) {
+    Ev* out = per[k];
+    int n = 0;
     // PWM mode 1: the reference is high while the counter is below the compare value; c1 acts
     // while counting up (valley -> peak), c2 while counting down (equal in valley mode).
     const double c1 = ccr_first_[k], c2 = ccr_active_[k];
@@ -677,14 +681,14 @@ void Emulator::build_events() {
     }
     const auto kk = static_cast<std::int8_t>(k);
     for (int e = 0; e < ne; ++e) {
-      if (pend >= 0 && pend < et[e]) push(pend, kk, lvl ? Gate::high : Gate::low);
-      push(et[e], kk, Gate::off);
+      if (pend >= 0 && pend < et[e]) out[n++] = Ev{pend, kk, lvl ? Gate::high : Gate::low};
+      out[n++] = Ev{et[e], kk, Gate::off};
       lvl = el[e];
       pend = et[e] + dt_ticks_;
     }
     if (pend >= 0) {
       if (pend < P) {
-        push(pend, kk, lvl ? Gate::high : Gate::low);
+        out[n++] = Ev{pend, kk, lvl ? Gate::high : Gate::low};
         pend = -1;
       } else {
         pend -= P;
@@ -692,17 +696,19 @@ void Emulator::build_events() {
     }
     ref_[k] = lvl;
     pending_on_[k] = pend;
+    cnt[k] = n;
   }
-  // insertion sort, stable (few entries, each leg's already in time order)
-  for (int i = 1; i < n_ev_; ++i) {
-    if (!(ev_[i - 1].t > ev_[i].t)) continue;
-    const Ev e = ev_[i];
-    int j = i - 1;
-    while (j >= 0 && ev_[j].t > e.t) {
-      ev_[j + 1] = ev_[j];
-      --j;
-    }
-    ev_[j + 1] = e;
+  int i0 = 0, i1 = 0, i2 = 0;
+  const int n0 = cnt[0], n1 = cnt[1], n2 = cnt[2];
+  n_ev_ = n0 + n1 + n2;
+  for (int e = 0; e < n_ev_; ++e) {
+    // smallest head time; on equal times the lower leg first
+    int j = -1;
+    double tj = 0;
+    if (i0 < n0) j = 0, tj = per[0][i0].t;
+    if (i1 < n1 && (j < 0 || per[1][i1].t < tj)) j = 1, tj = per[1][i1].t;
+    if (i2 < n2 && (j < 0 || per[2][i2].t < tj)) j = 2;
+    ev_[e] = j == 0 ? per[0][i0++] : j == 1 ? per[1][i1++] : per[2][i2++];
   }
 }
 
