@@ -112,13 +112,18 @@ void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl)
   const double c0 = ce_, s0 = se_;
   const double w0 = x.omega_rad_s;
   const double te0 = k.KT * (i0i * c0 - i0r * s0);
-  double w_used = w0;
+  // Critical path of the whole emulator: w0 -> w_pred -> we -> z -> phi1(z) -> i1 -> te1 -> w1 ->
+  // next step. Each shortening below gives the same bits as the plain formula (see the notes).
+  double w_used = w0, we;
   const bool free = cfg_.mech == EmulatorConfig::Mech::free;
   if (free) {
     const double w_pred = w0 + h * (te0 - k.F * w0 - tl) * k.inv_J;
-    w_used = 0.5 * (w0 + w_pred);
+    const double sum = w0 + w_pred;
+    w_used = 0.5 * sum;
+    we = k.half_pp * sum;  // = pp * (0.5 sum) bit for bit: the scaling by 1/2 is exact
+  } else {
+    we = k.pp * w_used;
   }
-  const double we = k.pp * w_used;
   const double ar = -k.a * h;
   const double phr = phi1(ar);
   const double ea = 1.0 + ar * phr;  // e^{-a h}
@@ -128,45 +133,30 @@ void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl)
   double pr, pi;
   if (z2 < 0.01) {
     // Horner on 1 + z/2 + z^2/6 + ...: to z^3/24 for |z| < 0.01 (error < |z|^4/120 < 1e-10),
-    // to z^4/120 for |z| < 0.04 (error < 4e-11), else to z^6/5040 (error < 3e-8 at |z| = 0.1)
+    // to z^4/120 for |z| < 0.04 (error < 4e-11), else to z^6/5040 (error < 3e-8 at |z| = 0.1).
+    // First step from (c, 0): (c zr - 0 zi + c', c zi + 0 zr) = (c zr + c', c zi) exactly, as
+    // zr = -a h < 0 (h > 0, a > 0) makes 0 zr = -0, and x - (+-0) = x for x != 0, x + (-0) = x.
     static constexpr double kc[] = {1.0 / 5040, 1.0 / 720, 1.0 / 120, 1.0 / 24, 1.0 / 6, 0.5, 1.0};
-    int kk;
+    auto step = [&](double c) {
+      const double nr = pr * zr - pi * zi + c, ni = pr * zi + pi * zr;
+      pr = nr, pi = ni;
+    };
     if (z2 < 1e-4) {
-      pr = kc[3];  // 1/24 + z (1/6 ...) : terms to z^3
-      kk = 4;
+      pr = kc[3] * zr + kc[4];  // terms to z^3
+      pi = kc[3] * zi;
     } else if (z2 < 1.6e-3) {
-      pr = kc[2];
-      kk = 3;
+      pr = kc[2] * zr + kc[3];
+      pi = kc[2] * zi;
+      step(kc[4]);
     } else {
-      pr = kc[0];
-      kk = 1;
+      pr = kc[0] * zr + kc[1];
+      pi = kc[0] * zi;
+      step(kc[2]);
+      step(kc[3]);
+      step(kc[4]);
     }
-    pi = 0.0;
-    switch (kk) {  // unrolled Horner steps, falling through
-      case 1: {
-        const double nr = pr * zr - pi * zi + kc[1], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-      }
-        [[fallthrough]];
-      case 2: {
-        const double nr = pr * zr - pi * zi + kc[2], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-      }
-        [[fallthrough]];
-      case 3: {
-        const double nr = pr * zr - pi * zi + kc[3], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-      }
-        [[fallthrough]];
-      default: {
-        double nr = pr * zr - pi * zi + kc[4], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-        nr = pr * zr - pi * zi + kc[5], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-        nr = pr * zr - pi * zi + kc[6], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-      }
-    }
+    step(kc[5]);
+    step(kc[6]);
   } else {
     const cplx ph = phi1(cplx(zr, zi));
     pr = ph.real();
@@ -196,7 +186,9 @@ void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl)
   if (free) {
     const double fr = -k.F_over_J * h;  // |fr| = F h / J < 0.01 for any PWM interval
     const double pf = std::fabs(fr) < 0.01 ? 1.0 + fr * (0.5 + fr * (1.0 / 6 + fr * (1.0 / 24))) : phi1(fr);
-    w1 = (1.0 + fr * pf) * w0 + (0.5 * (te0 + te1) - tl) * (h * pf * k.inv_J);
+    // (0.5 (te0 + te1) - tl) g computed as (te0 + te1 - 2 tl) (g / 2): the same bits (halving and
+    // doubling are exact), one multiplication less on the critical path
+    w1 = (1.0 + fr * pf) * w0 + (te0 + te1 - 2.0 * tl) * (0.5 * (h * pf * k.inv_J));
   }
   // energy accounting: currents are close to linear in t over one step (h << L/R)
   const double i2 = (i0r * i0r + i0i * i0i + i0r * i1r + i0i * i1i + i1r * i1r + i1i * i1i) * (1.0 / 3.0);
@@ -824,6 +816,7 @@ void Emulator::step_period() {
   k_.F_over_J = p_.F_Nms / p_.J_kgm2;
   k_.KT = p_.KT_NmPerA;
   k_.pp = p_.pole_pairs;
+  k_.half_pp = 0.5 * p_.pole_pairs;
   hal::host::Registers& r = hal::host::regs();
   // emulated IWDG: expired since its last kick -> outputs off (the MCU would reset)
   if (r.wdg_running && !r.wdg_expired && r.now_us - r.wdg_last_kick_us > r.wdg_timeout_us) {

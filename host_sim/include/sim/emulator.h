@@ -188,7 +188,7 @@ class Emulator {
   EmulatorConfig cfg_;
   PlantParams p0_, p_;
   struct Coeffs {
-    double R, a, inv_L, phi_over_L, inv_J, F, F_over_J, KT, pp;
+    double R, a, inv_L, phi_over_L, inv_J, F, F_over_J, KT, pp, half_pp;
   } k_{};
   PlantState x_;
   double ce_ = 1, se_ = 0;  // cos/sin of the electrical angle, rotated exactly per step
