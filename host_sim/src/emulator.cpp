@@ -75,6 +75,9 @@ Emulator::Emulator(const EmulatorConfig& cfg) : cfg_(cfg), rng_(cfg.seed) {
   ce_ = std::cos(theta_e_rad());
   se_ = std::sin(theta_e_rad());
   i_trip_A_ = cfg.i_trip_A == 0 ? cfg.board.i_trip_A : cfg.i_trip_A;
+  adc_fs_ = cfg.board.adc_full_scale();
+  adc_counts_per_V_ = adc_fs_ / cfg.board.adc_vref_V;
+  amp_V_per_A_ = cfg.board.amp_gain * cfg.board.shunt_ohm;
   ref_.fill(false);
   pending_on_.fill(-1.0);
   gate_cmd_.fill(Gate::low);
@@ -705,8 +708,15 @@ void Emulator::build_events() {
 }
 
 std::uint16_t Emulator::quantise(double v_adc) const {
-  // round half up of the clamped count (no library call: baseline x86-64 has no roundsd)
-  const double fs = cfg_.board.adc_full_scale();
+  // round half up of the clamped count c = v / vref * fs (no library call: baseline x86-64 has no
+  // roundsd). Fast path without the division: v * (fs / vref) differs from c by a few ulp
+  // (< 1e-11 counts), so its rounded count is c's unless it lies within 1e-7 of a rounding
+  // boundary (k + 1/2); there the exact expression decides. Same counts, bit for bit.
+  const double fs = adc_fs_;
+  const double cf = std::clamp(v_adc * adc_counts_per_V_, 0.0, fs) + 0.5;
+  const auto n = static_cast<std::uint16_t>(cf);
+  const double frac = cf - static_cast<double>(n);
+  if (frac > 1e-7 && frac < 1.0 - 1e-7) return n;
   const double c = std::clamp(v_adc / cfg_.board.adc_vref_V * fs, 0.0, fs);
   return static_cast<std::uint16_t>(c + 0.5);
 }
@@ -750,15 +760,15 @@ void Emulator::adc_sample_in_step(const PlantState& x0, double ce0, double se0, 
     // a leg shorted to +bus: its low switch carries the shoot-through V_bus / R_short through the shunt
     if (k == short_leg_ && short_plus_ && g == Gate::low) ik -= x0.v_bus_V / r_short_;
     double im = ik * (1.0 + cfg_.adc_gain_error) + w[k] + cfg_.adc_offset_A;
-    if (cfg_.adc_noise_A_rms > 0) im += cfg_.adc_noise_A_rms * gauss_(rng_);
-    jdr_pending_[static_cast<std::size_t>(k)] = quantise(b.amp_offset_V + b.amp_gain * b.shunt_ohm * im);
+    if (cfg_.adc_noise_A_rms > 0) im += cfg_.adc_noise_A_rms * next_gauss();
+    jdr_pending_[static_cast<std::size_t>(k)] = quantise(b.amp_offset_V + amp_V_per_A_ * im);  // gain * shunt * im
   }
   jdr_pending_[3] = quantise(x0.v_bus_V * b.bus_divider);
   for (int ch = 0; ch < 4; ++ch) {  // injected ADC faults
     if (adc_mode_[ch] == 1) {
       jdr_pending_[ch] = static_cast<std::uint16_t>(adc_counts_[ch]);
     } else if (adc_mode_[ch] == 2) {
-      const int c = std::clamp(static_cast<int>(jdr_pending_[ch]) + adc_counts_[ch], 0, static_cast<int>(b.adc_full_scale()));
+      const int c = std::clamp(static_cast<int>(jdr_pending_[ch]) + adc_counts_[ch], 0, static_cast<int>(adc_fs_));
       jdr_pending_[ch] = static_cast<std::uint16_t>(c);
     }
   }
@@ -776,6 +786,17 @@ void Emulator::call_isr(double theta_m) {
   r.encoder_q32 = angle_q32(theta_m * p_.pole_pairs);
   theta_isr_q32_ = r.encoder_q32;
   if (isr) isr();
+}
+
+// Standard normal deviates of the ADC noise, drawn from the generator in batches: the same
+// sequence as one draw per use (nothing else draws from rng_), and the batch's independent draws
+// overlap in the CPU (each needs a log, a division and a square root).
+double Emulator::next_gauss() {
+  if (gauss_pos_ == kGaussBatch) {
+    for (double& g : gauss_buf_) g = gauss_(rng_);
+    gauss_pos_ = 0;
+  }
+  return gauss_buf_[gauss_pos_++];
 }
 
 std::uint32_t Emulator::theta_e_q32() const { return angle_q32(theta_e_rad()); }

@@ -213,6 +213,11 @@ class Emulator {
   // adc
   std::mt19937_64 rng_;
   std::normal_distribution<double> gauss_{0.0, 1.0};
+  static constexpr int kGaussBatch = 64;
+  std::array<double, kGaussBatch> gauss_buf_{};
+  int gauss_pos_ = kGaussBatch;
+  double next_gauss();
+  double adc_fs_ = 4095, adc_counts_per_V_ = 0, amp_V_per_A_ = 0;  // per-run ADC constants
   std::array<std::uint16_t, 4> jdr_pending_{};
   std::array<double, 3> i_sample_{};
   double t_sample_ = 0, t_isr_ = 0;
