@@ -818,26 +818,33 @@ void Emulator::check_finite() const {
 void Emulator::step_period() {
   const double t0 = t_s();
   if (inputs) in_ = inputs(t0);
-  p_ = p0_;
-  p_.R_ohm *= in_.R_scale;
-  p_.L_H *= in_.L_scale;
-  p_.F_Nms *= in_.F_scale;
-  if (!(p_.R_ohm > 0 && p_.L_H > 0 && p_.F_Nms >= 0)) {
-    std::ostringstream os;
-    os << "non-physical motor parameters at t = " << t0 << " s: R_ohm = " << p_.R_ohm << ", L_H = " << p_.L_H
-       << ", F_Nms = " << p_.F_Nms;
-    throw SimError(os.str());
+  // Motor parameters and the integrator's coefficients (five divisions): recomputed only when a
+  // scale changed (the same values otherwise, so caching changes no bit).
+  if (!(in_.R_scale == scales_[0] && in_.L_scale == scales_[1] && in_.F_scale == scales_[2])) {
+    p_ = p0_;
+    p_.R_ohm *= in_.R_scale;
+    p_.L_H *= in_.L_scale;
+    p_.F_Nms *= in_.F_scale;
+    if (!(p_.R_ohm > 0 && p_.L_H > 0 && p_.F_Nms >= 0)) {
+      std::ostringstream os;
+      os << "non-physical motor parameters at t = " << t0 << " s: R_ohm = " << p_.R_ohm << ", L_H = " << p_.L_H
+         << ", F_Nms = " << p_.F_Nms;
+      throw SimError(os.str());
+    }
+    k_.R = p_.R_ohm;
+    k_.a = p_.R_ohm / p_.L_H;
+    k_.inv_L = 1.0 / p_.L_H;
+    k_.phi_over_L = p_.phi_Wb / p_.L_H;
+    k_.inv_J = 1.0 / p_.J_kgm2;
+    k_.F = p_.F_Nms;
+    k_.F_over_J = p_.F_Nms / p_.J_kgm2;
+    k_.KT = p_.KT_NmPerA;
+    k_.pp = p_.pole_pairs;
+    k_.half_pp = 0.5 * p_.pole_pairs;
+    scales_[0] = in_.R_scale;
+    scales_[1] = in_.L_scale;
+    scales_[2] = in_.F_scale;
   }
-  k_.R = p_.R_ohm;
-  k_.a = p_.R_ohm / p_.L_H;
-  k_.inv_L = 1.0 / p_.L_H;
-  k_.phi_over_L = p_.phi_Wb / p_.L_H;
-  k_.inv_J = 1.0 / p_.J_kgm2;
-  k_.F = p_.F_Nms;
-  k_.F_over_J = p_.F_Nms / p_.J_kgm2;
-  k_.KT = p_.KT_NmPerA;
-  k_.pp = p_.pole_pairs;
-  k_.half_pp = 0.5 * p_.pole_pairs;
   hal::host::Registers& r = hal::host::regs();
   // emulated IWDG: expired since its last kick -> outputs off (the MCU would reset)
   if (r.wdg_running && !r.wdg_expired && r.now_us - r.wdg_last_kick_us > r.wdg_timeout_us) {

@@ -24,6 +24,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <random>
@@ -190,6 +191,7 @@ class Emulator {
   struct Coeffs {
     double R, a, inv_L, phi_over_L, inv_J, F, F_over_J, KT, pp, half_pp;
   } k_{};
+  double scales_[3] = {NAN, NAN, NAN};  // R, L, F scales k_ and p_ were computed for (NaN: none yet)
   PlantState x_;
   double ce_ = 1, se_ = 0;  // cos/sin of the electrical angle, rotated exactly per step
   std::uint16_t arr_;
