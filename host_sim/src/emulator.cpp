@@ -105,7 +105,7 @@ double Emulator::kinetic_energy_J() const { return 0.5 * p_.J_kgm2 * x_.omega_ra
 // Electrical: L dI/dt = V - R I - j w phi e^{j theta_e}, I = i_alpha + j i_beta, solved exactly
 // for constant electrical speed w over the step (w from a predictor of the mechanical speed).
 // Mechanical: J dw/dt = Te - F w - TL with Te averaged (trapezoid) over the step, exact in F.
-void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl) {
+[[gnu::always_inline]] inline void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl) {
   // Plain real arithmetic with per-period coefficients (k_): no division, no library call on the
   // usual path (std::complex multiplication and abs call library helpers: too slow here).
   const Coeffs& k = k_;
