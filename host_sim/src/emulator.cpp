@@ -643,7 +643,7 @@ void Emulator::build_events() {
   const double A = arr_, P = 2.0 * arr_;
   // Each leg's events come out in time order (non-decreasing); the three lists are merged by time,
   // ties to the lower leg: the order of a stable sort of the legs' events pushed leg by leg.
-  Ev per[3][10];
+  Ev per[3][9];  // at most 8 events per leg and period, plus the sentinel
   int cnt[3];
   for (int k = 0; k < 3; ++k) {
     Ev* out = per[k];
@@ -693,17 +693,19 @@ void Emulator::build_events() {
     pending_on_[k] = pend;
     cnt[k] = n;
   }
-  int i0 = 0, i1 = 0, i2 = 0;
-  const int n0 = cnt[0], n1 = cnt[1], n2 = cnt[2];
-  n_ev_ = n0 + n1 + n2;
+  // merge behind a sentinel per leg (t = +inf): the smallest head time, on equal times the lower leg
+  n_ev_ = cnt[0] + cnt[1] + cnt[2];
+  for (int k = 0; k < 3; ++k) per[k][cnt[k]].t = HUGE_VAL;
+  const Ev *h0 = per[0], *h1 = per[1], *h2 = per[2];
   for (int e = 0; e < n_ev_; ++e) {
-    // smallest head time; on equal times the lower leg first
-    int j = -1;
-    double tj = 0;
-    if (i0 < n0) j = 0, tj = per[0][i0].t;
-    if (i1 < n1 && (j < 0 || per[1][i1].t < tj)) j = 1, tj = per[1][i1].t;
-    if (i2 < n2 && (j < 0 || per[2][i2].t < tj)) j = 2;
-    ev_[e] = j == 0 ? per[0][i0++] : j == 1 ? per[1][i1++] : per[2][i2++];
+    const double a = h0->t, b = h1->t, c = h2->t;
+    if (a <= b && a <= c) {
+      ev_[e] = *h0++;
+    } else if (b <= c) {
+      ev_[e] = *h1++;
+    } else {
+      ev_[e] = *h2++;
+    }
   }
 }
 
