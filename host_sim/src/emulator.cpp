@@ -460,7 +460,8 @@ void Emulator::on_gate(int k, Gate g) {
   if (!moe_) return;  // switches off: the diode states are the bridge's own (set_moe, crossings)
   if (k == open_leg_) return;  // disconnected: no current, no diode
   if (g == Gate::off) {
-    const double i = i_abc_A()[static_cast<std::size_t>(k)];
+    // the leg's phase current (as abc(), up to the sign of a zero, which the thresholds ignore)
+    const double i = x_.i_alpha_A * kUx[k][0] + x_.i_beta_A * kUx[k][1];
     diode_[k] = i > 1e-12 ? Diode::low : i < -1e-12 ? Diode::high : Diode::open;
   } else {
     diode_[k] = Diode::open;
