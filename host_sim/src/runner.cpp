@@ -352,12 +352,13 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
   const std::clock_t cpu0 = std::clock();
   const double e0 = emu.magnetic_energy_J() + emu.kinetic_energy_J();
   const auto& regs = hal::host::regs();
+  const bool faults = inj.active();  // without [[fault]] entries the injector's hooks do nothing
   for (std::uint64_t k = 0; k < n; ++k) {
-    inj.before_period(emu.t_s());
+    if (faults) inj.before_period(emu.t_s());
     emu.step_period();
-    if (inj.background_allowed(emu.t_s())) app.background();
     const double t = emu.t_s();
-    inj.after_period(t, [&link](const std::string& c) { link.send(c); });
+    if (!faults || inj.background_allowed(t)) app.background();
+    if (faults) inj.after_period(t, [&link](const std::string& c) { link.send(c); });
     if (!hal::host::regs().tx.empty()) check_replies(t);
     if (opt.bridge) {
       opt.bridge->period(t, isr_calls, theta_isr_q32, bridge_tx);
