@@ -864,7 +864,9 @@ void Emulator::step_period() {
   isr_done_ = false;
   const double w_start = x_.omega_rad_s;
   v_int_[0] = v_int_[1] = 0;
-  for (int e = 0; e < n_ev_; ++e) {
+  const double P = 2.0 * arr_;
+  ev_[n_ev_] = Ev{P, -1, Gate::off};  // sentinel: the period's end
+  for (int e = 0;; ++e) {
     const Ev& ev = ev_[e];
     if (ev.leg >= 0 && gate_event_changes_nothing(ev)) {
       // same leg voltage before and after: apply it without splitting the interval
@@ -872,12 +874,11 @@ void Emulator::step_period() {
       continue;
     }
     if (ev.t > t_in_period_) advance(ev.t - t_in_period_);
+    if (ev.leg < 0) break;
     t_in_period_ = ev.t;
     pred_.valid = false;
     on_gate(ev.leg, ev.gate);
   }
-  const double P = 2.0 * arr_;
-  if (P > t_in_period_) advance(P - t_in_period_);
   {
     // friction and load work over the period (trapezoid in the speed, which changes by < 1e-3
     // relative per period; the electrical terms are integrated per interval in step_exact)

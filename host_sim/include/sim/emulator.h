@@ -210,7 +210,7 @@ class Emulator {
   int n_open_ = 0;
   bool moe_ = false;
   std::array<double, 3> dz_state_{};    // backlash memory
-  Ev ev_[24];
+  Ev ev_[25];  // at most 8 per leg, plus the end-of-period sentinel
   int n_ev_ = 0;
   // adc
   std::mt19937_64 rng_;
