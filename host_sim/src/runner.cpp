@@ -348,6 +348,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
   std::uint64_t n_e = 0, n_run = 0, n_limited = 0;
   bool broke = false;
   bool iref_from_probe = false;
+  double peak_v2 = 0;  // peak squared period-average phase voltage
   const auto wall0 = std::chrono::steady_clock::now();
   const std::clock_t cpu0 = std::clock();
   const double e0 = emu.magnetic_energy_J() + emu.kinetic_energy_J();
@@ -382,8 +383,9 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     // angle error at the ISR instant, wrapped to [-pi, pi) by the binary-angle difference
     const double aerr = have_th ? static_cast<std::int32_t>(theta_isr_q32 - th_hat_q32) * (2 * M_PI / 4294967296.0) : NAN;
     const double serr = (x.omega_rad_s - ref.omega_rad_s) * kRpm;
-    const double vmag = std::sqrt(emu.v_alpha_avg_V() * emu.v_alpha_avg_V() + emu.v_beta_avg_V() * emu.v_beta_avg_V());
-    mt.peak_phase_voltage_V = std::max(mt.peak_phase_voltage_V, vmag);
+    // peak |v| as the root of the peak |v|^2 (sqrt is monotone and correctly rounded: the same value)
+    const double vmag2 = emu.v_alpha_avg_V() * emu.v_alpha_avg_V() + emu.v_beta_avg_V() * emu.v_beta_avg_V();
+    peak_v2 = std::max(peak_v2, vmag2);
     if (t >= mt.settle_time_s) {
       mt.max_abs_id_A = std::max(mt.max_abs_id_A, std::fabs(id));
       mt.max_abs_iq_err_A = std::max(mt.max_abs_iq_err_A, std::fabs(iq - iref));
@@ -431,6 +433,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     }
   }
   if (tty) std::fprintf(stderr, "\n");
+  mt.peak_phase_voltage_V = std::sqrt(peak_v2);
   if (emu.watchdog_fired()) mt.faults.push_back({emu.watchdog_time_s(), "watchdog: emulated IWDG expired, outputs forced off"});
   mt.injected = inj.finish();
   mt.iq_ref_source = iref_from_probe ? "firmware probe i_ref_uA" : "scenario reference through (21), nominal motor";
