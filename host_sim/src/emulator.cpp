@@ -75,6 +75,9 @@ Emulator::Emulator(const EmulatorConfig& cfg) : cfg_(cfg), rng_(cfg.seed) {
   ce_ = std::cos(theta_e_rad());
   se_ = std::sin(theta_e_rad());
   i_trip_A_ = cfg.i_trip_A == 0 ? cfg.board.i_trip_A : cfg.i_trip_A;
+  adc_fs_ = cfg.board.adc_full_scale();
+  adc_counts_per_V_ = adc_fs_ / cfg.board.adc_vref_V;
+  amp_V_per_A_ = cfg.board.amp_gain * cfg.board.shunt_ohm;
   ref_.fill(false);
   pending_on_.fill(-1.0);
   gate_cmd_.fill(Gate::low);
@@ -102,7 +105,7 @@ double Emulator::kinetic_energy_J() const { return 0.5 * p_.J_kgm2 * x_.omega_ra
 // Electrical: L dI/dt = V - R I - j w phi e^{j theta_e}, I = i_alpha + j i_beta, solved exactly
 // for constant electrical speed w over the step (w from a predictor of the mechanical speed).
 // Mechanical: J dw/dt = Te - F w - TL with Te averaged (trapezoid) over the step, exact in F.
-void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl) {
+[[gnu::always_inline]] inline void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl) {
   // Plain real arithmetic with per-period coefficients (k_): no division, no library call on the
   // usual path (std::complex multiplication and abs call library helpers: too slow here).
   const Coeffs& k = k_;
@@ -112,13 +115,18 @@ void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl)
   const double c0 = ce_, s0 = se_;
   const double w0 = x.omega_rad_s;
   const double te0 = k.KT * (i0i * c0 - i0r * s0);
-  double w_used = w0;
+  // Critical path of the whole emulator: w0 -> w_pred -> we -> z -> phi1(z) -> i1 -> te1 -> w1 ->
+  // next step. Each shortening below gives the same bits as the plain formula (see the notes).
+  double w_used = w0, we;
   const bool free = cfg_.mech == EmulatorConfig::Mech::free;
   if (free) {
     const double w_pred = w0 + h * (te0 - k.F * w0 - tl) * k.inv_J;
-    w_used = 0.5 * (w0 + w_pred);
+    const double sum = w0 + w_pred;
+    w_used = 0.5 * sum;
+    we = k.half_pp * sum;  // = pp * (0.5 sum) bit for bit: the scaling by 1/2 is exact
+  } else {
+    we = k.pp * w_used;
   }
-  const double we = k.pp * w_used;
   const double ar = -k.a * h;
   const double phr = phi1(ar);
   const double ea = 1.0 + ar * phr;  // e^{-a h}
@@ -128,45 +136,30 @@ void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl)
   double pr, pi;
   if (z2 < 0.01) {
     // Horner on 1 + z/2 + z^2/6 + ...: to z^3/24 for |z| < 0.01 (error < |z|^4/120 < 1e-10),
-    // to z^4/120 for |z| < 0.04 (error < 4e-11), else to z^6/5040 (error < 3e-8 at |z| = 0.1)
+    // to z^4/120 for |z| < 0.04 (error < 4e-11), else to z^6/5040 (error < 3e-8 at |z| = 0.1).
+    // First step from (c, 0): (c zr - 0 zi + c', c zi + 0 zr) = (c zr + c', c zi) exactly, as
+    // zr = -a h < 0 (h > 0, a > 0) makes 0 zr = -0, and x - (+-0) = x for x != 0, x + (-0) = x.
     static constexpr double kc[] = {1.0 / 5040, 1.0 / 720, 1.0 / 120, 1.0 / 24, 1.0 / 6, 0.5, 1.0};
-    int kk;
+    auto step = [&](double c) {
+      const double nr = pr * zr - pi * zi + c, ni = pr * zi + pi * zr;
+      pr = nr, pi = ni;
+    };
     if (z2 < 1e-4) {
-      pr = kc[3];  // 1/24 + z (1/6 ...) : terms to z^3
-      kk = 4;
+      pr = kc[3] * zr + kc[4];  // terms to z^3
+      pi = kc[3] * zi;
     } else if (z2 < 1.6e-3) {
-      pr = kc[2];
-      kk = 3;
+      pr = kc[2] * zr + kc[3];
+      pi = kc[2] * zi;
+      step(kc[4]);
     } else {
-      pr = kc[0];
-      kk = 1;
+      pr = kc[0] * zr + kc[1];
+      pi = kc[0] * zi;
+      step(kc[2]);
+      step(kc[3]);
+      step(kc[4]);
     }
-    pi = 0.0;
-    switch (kk) {  // unrolled Horner steps, falling through
-      case 1: {
-        const double nr = pr * zr - pi * zi + kc[1], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-      }
-        [[fallthrough]];
-      case 2: {
-        const double nr = pr * zr - pi * zi + kc[2], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-      }
-        [[fallthrough]];
-      case 3: {
-        const double nr = pr * zr - pi * zi + kc[3], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-      }
-        [[fallthrough]];
-      default: {
-        double nr = pr * zr - pi * zi + kc[4], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-        nr = pr * zr - pi * zi + kc[5], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-        nr = pr * zr - pi * zi + kc[6], ni = pr * zi + pi * zr;
-        pr = nr, pi = ni;
-      }
-    }
+    step(kc[5]);
+    step(kc[6]);
   } else {
     const cplx ph = phi1(cplx(zr, zi));
     pr = ph.real();
@@ -196,7 +189,9 @@ void Emulator::step_exact(PlantState& x, double h, const double v[3], double tl)
   if (free) {
     const double fr = -k.F_over_J * h;  // |fr| = F h / J < 0.01 for any PWM interval
     const double pf = std::fabs(fr) < 0.01 ? 1.0 + fr * (0.5 + fr * (1.0 / 6 + fr * (1.0 / 24))) : phi1(fr);
-    w1 = (1.0 + fr * pf) * w0 + (0.5 * (te0 + te1) - tl) * (h * pf * k.inv_J);
+    // (0.5 (te0 + te1) - tl) g computed as (te0 + te1 - 2 tl) (g / 2): the same bits (halving and
+    // doubling are exact), one multiplication less on the critical path
+    w1 = (1.0 + fr * pf) * w0 + (te0 + te1 - 2.0 * tl) * (0.5 * (h * pf * k.inv_J));
   }
   // energy accounting: currents are close to linear in t over one step (h << L/R)
   const double i2 = (i0r * i0r + i0i * i0i + i0r * i1r + i0i * i1i + i1r * i1r + i1i * i1i) * (1.0 / 3.0);
@@ -465,7 +460,8 @@ void Emulator::on_gate(int k, Gate g) {
   if (!moe_) return;  // switches off: the diode states are the bridge's own (set_moe, crossings)
   if (k == open_leg_) return;  // disconnected: no current, no diode
   if (g == Gate::off) {
-    const double i = i_abc_A()[static_cast<std::size_t>(k)];
+    // the leg's phase current (as abc(), up to the sign of a zero, which the thresholds ignore)
+    const double i = x_.i_alpha_A * kUx[k][0] + x_.i_beta_A * kUx[k][1];
     diode_[k] = i > 1e-12 ? Diode::low : i < -1e-12 ? Diode::high : Diode::open;
   } else {
     diode_[k] = Diode::open;
@@ -645,10 +641,14 @@ void Emulator::update_event() {
 }
 
 void Emulator::build_events() {
-  n_ev_ = 0;
   const double A = arr_, P = 2.0 * arr_;
-  auto push = [&](double t, std::int8_t leg, Gate g) { ev_[n_ev_++] = Ev{t, leg, g}; };
+  // Each leg's events come out in time order (non-decreasing); the three lists are merged by time,
+  // ties to the lower leg: the order of a stable sort of the legs' events pushed leg by leg.
+  Ev per[3][9];  // at most 8 events per leg and period, plus the sentinel
+  int cnt[3];
   for (int k = 0; k < 3; ++k) {
+    Ev* out = per[k];
+    int n = 0;
     // PWM mode 1: the reference is high while the counter is below the compare value; c1 acts
     // while counting up (valley -> peak), c2 while counting down (equal in valley mode).
     const double c1 = ccr_first_[k], c2 = ccr_active_[k];
@@ -677,14 +677,14 @@ void Emulator::build_events() {
     }
     const auto kk = static_cast<std::int8_t>(k);
     for (int e = 0; e < ne; ++e) {
-      if (pend >= 0 && pend < et[e]) push(pend, kk, lvl ? Gate::high : Gate::low);
-      push(et[e], kk, Gate::off);
+      if (pend >= 0 && pend < et[e]) out[n++] = Ev{pend, kk, lvl ? Gate::high : Gate::low};
+      out[n++] = Ev{et[e], kk, Gate::off};
       lvl = el[e];
       pend = et[e] + dt_ticks_;
     }
     if (pend >= 0) {
       if (pend < P) {
-        push(pend, kk, lvl ? Gate::high : Gate::low);
+        out[n++] = Ev{pend, kk, lvl ? Gate::high : Gate::low};
         pend = -1;
       } else {
         pend -= P;
@@ -692,23 +692,34 @@ void Emulator::build_events() {
     }
     ref_[k] = lvl;
     pending_on_[k] = pend;
+    cnt[k] = n;
   }
-  // insertion sort, stable (few entries, each leg's already in time order)
-  for (int i = 1; i < n_ev_; ++i) {
-    if (!(ev_[i - 1].t > ev_[i].t)) continue;
-    const Ev e = ev_[i];
-    int j = i - 1;
-    while (j >= 0 && ev_[j].t > e.t) {
-      ev_[j + 1] = ev_[j];
-      --j;
+  // merge behind a sentinel per leg (t = +inf): the smallest head time, on equal times the lower leg
+  n_ev_ = cnt[0] + cnt[1] + cnt[2];
+  for (int k = 0; k < 3; ++k) per[k][cnt[k]].t = HUGE_VAL;
+  const Ev *h0 = per[0], *h1 = per[1], *h2 = per[2];
+  for (int e = 0; e < n_ev_; ++e) {
+    const double a = h0->t, b = h1->t, c = h2->t;
+    if (a <= b && a <= c) {
+      ev_[e] = *h0++;
+    } else if (b <= c) {
+      ev_[e] = *h1++;
+    } else {
+      ev_[e] = *h2++;
     }
-    ev_[j + 1] = e;
   }
 }
 
 std::uint16_t Emulator::quantise(double v_adc) const {
-  // round half up of the clamped count (no library call: baseline x86-64 has no roundsd)
-  const double fs = cfg_.board.adc_full_scale();
+  // round half up of the clamped count c = v / vref * fs (no library call: baseline x86-64 has no
+  // roundsd). Fast path without the division: v * (fs / vref) differs from c by a few ulp
+  // (< 1e-11 counts), so its rounded count is c's unless it lies within 1e-7 of a rounding
+  // boundary (k + 1/2); there the exact expression decides. Same counts, bit for bit.
+  const double fs = adc_fs_;
+  const double cf = std::clamp(v_adc * adc_counts_per_V_, 0.0, fs) + 0.5;
+  const auto n = static_cast<std::uint16_t>(cf);
+  const double frac = cf - static_cast<double>(n);
+  if (frac > 1e-7 && frac < 1.0 - 1e-7) return n;
   const double c = std::clamp(v_adc / cfg_.board.adc_vref_V * fs, 0.0, fs);
   return static_cast<std::uint16_t>(c + 0.5);
 }
@@ -752,15 +763,15 @@ void Emulator::adc_sample_in_step(const PlantState& x0, double ce0, double se0, 
     // a leg shorted to +bus: its low switch carries the shoot-through V_bus / R_short through the shunt
     if (k == short_leg_ && short_plus_ && g == Gate::low) ik -= x0.v_bus_V / r_short_;
     double im = ik * (1.0 + cfg_.adc_gain_error) + w[k] + cfg_.adc_offset_A;
-    if (cfg_.adc_noise_A_rms > 0) im += cfg_.adc_noise_A_rms * gauss_(rng_);
-    jdr_pending_[static_cast<std::size_t>(k)] = quantise(b.amp_offset_V + b.amp_gain * b.shunt_ohm * im);
+    if (cfg_.adc_noise_A_rms > 0) im += cfg_.adc_noise_A_rms * next_gauss();
+    jdr_pending_[static_cast<std::size_t>(k)] = quantise(b.amp_offset_V + amp_V_per_A_ * im);  // gain * shunt * im
   }
   jdr_pending_[3] = quantise(x0.v_bus_V * b.bus_divider);
   for (int ch = 0; ch < 4; ++ch) {  // injected ADC faults
     if (adc_mode_[ch] == 1) {
       jdr_pending_[ch] = static_cast<std::uint16_t>(adc_counts_[ch]);
     } else if (adc_mode_[ch] == 2) {
-      const int c = std::clamp(static_cast<int>(jdr_pending_[ch]) + adc_counts_[ch], 0, static_cast<int>(b.adc_full_scale()));
+      const int c = std::clamp(static_cast<int>(jdr_pending_[ch]) + adc_counts_[ch], 0, static_cast<int>(adc_fs_));
       jdr_pending_[ch] = static_cast<std::uint16_t>(c);
     }
   }
@@ -778,6 +789,17 @@ void Emulator::call_isr(double theta_m) {
   r.encoder_q32 = angle_q32(theta_m * p_.pole_pairs);
   theta_isr_q32_ = r.encoder_q32;
   if (isr) isr();
+}
+
+// Standard normal deviates of the ADC noise, drawn from the generator in batches: the same
+// sequence as one draw per use (nothing else draws from rng_), and the batch's independent draws
+// overlap in the CPU (each needs a log, a division and a square root).
+double Emulator::next_gauss() {
+  if (gauss_pos_ == kGaussBatch) {
+    for (double& g : gauss_buf_) g = gauss_(rng_);
+    gauss_pos_ = 0;
+  }
+  return gauss_buf_[gauss_pos_++];
 }
 
 std::uint32_t Emulator::theta_e_q32() const { return angle_q32(theta_e_rad()); }
@@ -799,25 +821,33 @@ void Emulator::check_finite() const {
 void Emulator::step_period() {
   const double t0 = t_s();
   if (inputs) in_ = inputs(t0);
-  p_ = p0_;
-  p_.R_ohm *= in_.R_scale;
-  p_.L_H *= in_.L_scale;
-  p_.F_Nms *= in_.F_scale;
-  if (!(p_.R_ohm > 0 && p_.L_H > 0 && p_.F_Nms >= 0)) {
-    std::ostringstream os;
-    os << "non-physical motor parameters at t = " << t0 << " s: R_ohm = " << p_.R_ohm << ", L_H = " << p_.L_H
-       << ", F_Nms = " << p_.F_Nms;
-    throw SimError(os.str());
+  // Motor parameters and the integrator's coefficients (five divisions): recomputed only when a
+  // scale changed (the same values otherwise, so caching changes no bit).
+  if (!(in_.R_scale == scales_[0] && in_.L_scale == scales_[1] && in_.F_scale == scales_[2])) {
+    p_ = p0_;
+    p_.R_ohm *= in_.R_scale;
+    p_.L_H *= in_.L_scale;
+    p_.F_Nms *= in_.F_scale;
+    if (!(p_.R_ohm > 0 && p_.L_H > 0 && p_.F_Nms >= 0)) {
+      std::ostringstream os;
+      os << "non-physical motor parameters at t = " << t0 << " s: R_ohm = " << p_.R_ohm << ", L_H = " << p_.L_H
+         << ", F_Nms = " << p_.F_Nms;
+      throw SimError(os.str());
+    }
+    k_.R = p_.R_ohm;
+    k_.a = p_.R_ohm / p_.L_H;
+    k_.inv_L = 1.0 / p_.L_H;
+    k_.phi_over_L = p_.phi_Wb / p_.L_H;
+    k_.inv_J = 1.0 / p_.J_kgm2;
+    k_.F = p_.F_Nms;
+    k_.F_over_J = p_.F_Nms / p_.J_kgm2;
+    k_.KT = p_.KT_NmPerA;
+    k_.pp = p_.pole_pairs;
+    k_.half_pp = 0.5 * p_.pole_pairs;
+    scales_[0] = in_.R_scale;
+    scales_[1] = in_.L_scale;
+    scales_[2] = in_.F_scale;
   }
-  k_.R = p_.R_ohm;
-  k_.a = p_.R_ohm / p_.L_H;
-  k_.inv_L = 1.0 / p_.L_H;
-  k_.phi_over_L = p_.phi_Wb / p_.L_H;
-  k_.inv_J = 1.0 / p_.J_kgm2;
-  k_.F = p_.F_Nms;
-  k_.F_over_J = p_.F_Nms / p_.J_kgm2;
-  k_.KT = p_.KT_NmPerA;
-  k_.pp = p_.pole_pairs;
   hal::host::Registers& r = hal::host::regs();
   // emulated IWDG: expired since its last kick -> outputs off (the MCU would reset)
   if (r.wdg_running && !r.wdg_expired && r.now_us - r.wdg_last_kick_us > r.wdg_timeout_us) {
@@ -834,7 +864,9 @@ void Emulator::step_period() {
   isr_done_ = false;
   const double w_start = x_.omega_rad_s;
   v_int_[0] = v_int_[1] = 0;
-  for (int e = 0; e < n_ev_; ++e) {
+  const double P = 2.0 * arr_;
+  ev_[n_ev_] = Ev{P, -1, Gate::off};  // sentinel: the period's end
+  for (int e = 0;; ++e) {
     const Ev& ev = ev_[e];
     if (ev.leg >= 0 && gate_event_changes_nothing(ev)) {
       // same leg voltage before and after: apply it without splitting the interval
@@ -842,12 +874,11 @@ void Emulator::step_period() {
       continue;
     }
     if (ev.t > t_in_period_) advance(ev.t - t_in_period_);
+    if (ev.leg < 0) break;
     t_in_period_ = ev.t;
     pred_.valid = false;
     on_gate(ev.leg, ev.gate);
   }
-  const double P = 2.0 * arr_;
-  if (P > t_in_period_) advance(P - t_in_period_);
   {
     // friction and load work over the period (trapezoid in the speed, which changes by < 1e-3
     // relative per period; the electrical terms are integrated per interval in step_exact)

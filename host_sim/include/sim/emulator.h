@@ -24,6 +24,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <functional>
 #include <random>
@@ -188,8 +189,9 @@ class Emulator {
   EmulatorConfig cfg_;
   PlantParams p0_, p_;
   struct Coeffs {
-    double R, a, inv_L, phi_over_L, inv_J, F, F_over_J, KT, pp;
+    double R, a, inv_L, phi_over_L, inv_J, F, F_over_J, KT, pp, half_pp;
   } k_{};
+  double scales_[3] = {NAN, NAN, NAN};  // R, L, F scales k_ and p_ were computed for (NaN: none yet)
   PlantState x_;
   double ce_ = 1, se_ = 0;  // cos/sin of the electrical angle, rotated exactly per step
   std::uint16_t arr_;
@@ -208,11 +210,16 @@ class Emulator {
   int n_open_ = 0;
   bool moe_ = false;
   std::array<double, 3> dz_state_{};    // backlash memory
-  Ev ev_[24];
+  Ev ev_[25];  // at most 8 per leg, plus the end-of-period sentinel
   int n_ev_ = 0;
   // adc
   std::mt19937_64 rng_;
   std::normal_distribution<double> gauss_{0.0, 1.0};
+  static constexpr int kGaussBatch = 64;
+  std::array<double, kGaussBatch> gauss_buf_{};
+  int gauss_pos_ = kGaussBatch;
+  double next_gauss();
+  double adc_fs_ = 4095, adc_counts_per_V_ = 0, amp_V_per_A_ = 0;  // per-run ADC constants
   std::array<std::uint16_t, 4> jdr_pending_{};
   std::array<double, 3> i_sample_{};
   double t_sample_ = 0, t_isr_ = 0;
