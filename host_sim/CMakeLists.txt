@@ -11,22 +11,12 @@ add_library(hinf_sim STATIC
 )
 # The inner loop (one exponential step per switching edge) is the emulator's cost: optimise it
 # also in RelWithDebInfo/Debug-free builds. No -ffast-math: NaN detection must keep working.
-# HINF_SIM_AVX2 (default: on when the build machine has AVX2): emulator.cpp with the AVX2 (VEX)
-# encoding, ~6 % faster (three-operand instructions, fewer register moves). The same bits as the
-# baseline build: no FMA (-mno-fma) and no contraction (-ffp-contract=off), so every operation is
-# the same IEEE double operation. Turn it off for a binary that must run on pre-AVX2 x86-64.
-if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  include(CheckCXXSourceRuns)
-  set(CMAKE_REQUIRED_FLAGS -mavx2)
-  check_cxx_source_runs("int main() { return __builtin_cpu_supports(\"avx2\") ? 0 : 1; }" HINF_BUILD_HOST_HAS_AVX2)
-  unset(CMAKE_REQUIRED_FLAGS)
-endif()
-if(HINF_BUILD_HOST_HAS_AVX2)
-  set(_hinf_avx2_default ON)
-else()
-  set(_hinf_avx2_default OFF)
-endif()
-option(HINF_SIM_AVX2 "Build the emulator core with AVX2 encoding (same results; needs an AVX2 CPU to run)" ${_hinf_avx2_default})
+# HINF_SIM_AVX2 (default off; opt in with -DHINF_SIM_AVX2=ON): emulator.cpp with the AVX2 (VEX)
+# encoding, ~6 % faster on the emulator alone (three-operand instructions, fewer register moves).
+# The same bits as the default build: no FMA (-mno-fma) and no contraction (-ffp-contract=off), so
+# every operation is the same IEEE double operation. Off by default so that a build runs on any
+# x86-64 (a binary built with it stops with SIGILL on a CPU without AVX2).
+option(HINF_SIM_AVX2 "Build the emulator core with AVX2 encoding (same results; needs an AVX2 CPU to run)" OFF)
 if(NOT CMAKE_BUILD_TYPE STREQUAL "Debug")
   set(_hinf_emu_opts -O3 -fno-math-errno)
   if(HINF_SIM_AVX2)
