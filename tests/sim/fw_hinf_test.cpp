@@ -48,8 +48,9 @@ std::string faults_text(const Metrics& m) {
 // Measured (10 s): max speed error after 0.5 s 18.6 / 19.9 / 22.7 rpm, max angle error 0.28 rad,
 // voltage limit active in 0.0 % of RUN periods (with the dead-time compensation fed the predicted
 // current, app.cpp / ctl::predict_current; 38.7 / 35.5 / 38.4 rpm from the sampled current). The
-// issue's target (<= 20 rpm) is met from two of the three angles, NOT from -2.5 rad: the bound is
-// a regression bound (the largest measured + 19 %). Angle <= 0.5 rad and <= 5 % saturation are the
+// issue's target (<= 20 rpm) is met from two of the three angles, NOT from -2.5 rad (over the eight
+// angles of `tools/run_main.sh`'s report: worst 22.7, median 20.7): the bound is a regression bound
+// (the largest measured + 19 %). Angle <= 0.5 rad and <= 5 % saturation are the
 // issue's bounds.
 TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
   for (const double th0 : {0.0, 2.0, -2.5}) {
