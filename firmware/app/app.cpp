@@ -77,8 +77,8 @@ std::uint32_t g_sync_seen = 0U;  // MAIN LOOP: sequence number of the last sampl
 // ramp: Fig. 4 over 32 initial angles mean 19.2 rpm (this: 19.9) but worst 26.4 (23.5); holding
 // a leg's sign 5..40 periods after a flip: 60..190 rpm; a low-passed current: worse. What is left
 // are limit cycles of the current loop while a phase current crosses zero (about 1.4 kHz,
-// +-25 mA, 2..4 ms): the dead time's step is sharper than the predicted current is known (2.6 mA
-// rms against the emulator's current at the interval centre).
+// +-25 mA, 2..4 ms): the dead time's step is sharper than the predicted current is known (up to
+// 2.6 mA rms per phase against the emulator's current at the interval centre).
 constexpr foc::DeadtimeComp kDeadtime = foc::make_deadtime_comp(board::dead_time_ticks, 0.0125 / kIBase_A);
 static_assert(kDeadtime.ok, "dead-time compensation coefficients");
 
