@@ -497,9 +497,11 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
   std::vector<Row> rows;
   for (const Scenario& sc : scs) {
     std::vector<std::string> ds = designs;
-    // the scenario's own design runs too (fig3: paper_without_hinf)
+    // A scenario whose own design is not in the list is about that design (Fig. 3:
+    // paper_without_hinf, the paper's law without its H-infinity layer): it runs with that design
+    // alone. With any other design it is the same run as another figure's (Fig. 3 = Fig. 4).
     const std::string own = opt.design.empty() ? sc.design : opt.design;
-    if (std::find(ds.begin(), ds.end(), own) == ds.end()) ds.push_back(own);
+    if (std::find(ds.begin(), ds.end(), own) == ds.end()) ds = {own};
     std::vector<std::string> as = angles;
     if (as.empty()) as.push_back(opt.angle.empty() ? sc.angle_source : opt.angle);
     for (const std::string& d : ds)

@@ -91,7 +91,8 @@ struct ReportResult {
   std::vector<SweepRow> sweeps;
 };
 // `designs` (empty: the scenario's own or opt.design): each scenario runs once per design and angle
-// (run_scenario puts each design on the motor its gain table was made for: design_motor_file).
+// (run_scenario puts each design on the motor its gain table was made for: design_motor_file); a
+// scenario whose own design (or opt.design) is not in `designs` runs with that design alone.
 // initial_angles (rad, may be empty): each sensorless (angle `estimated`) row that ran without a
 // fault is run again from each initial rotor angle (metrics only) and report.md gets a section with
 // the per-angle largest speed error, its worst and median.
