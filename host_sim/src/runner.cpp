@@ -571,7 +571,7 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
         }
       }
       ReportResult::SweepRow out{r.sc.name, r.design, r.m.max_speed_err_rpm, {}};
-      for (std::size_t k = 0; k < sw.m.size(); ++k) out.max_speed_err_rpm.push_back(sw.stopped[k].empty() ? sw.m[k].max_speed_err_rpm : NAN);
+      for (std::size_t j = 0; j < sw.m.size(); ++j) out.max_speed_err_rpm.push_back(sw.stopped[j].empty() ? sw.m[j].max_speed_err_rpm : NAN);
       res.sweeps.push_back(std::move(out));
       sweeps.push_back(std::move(sw));
     }
