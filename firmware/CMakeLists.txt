@@ -40,27 +40,49 @@ endif()
 
 # --- board constants (config/boards) ---
 # The board file is the one source of truth for scaling (shunt, amplifier, ADC, bus divider,
-# dead time, limits). tools/board_header.py turns it into generated/board/board_config.h
-# (#include "board/board_config.h"); the emulator reads the same file and checks it against it.
+# dead time, limits). `hinf_config header board` (tools/config) turns it into
+# generated/board/board_config.h (#include "board/board_config.h"); the emulator reads the same
+# file with the same loader and checks it against it.
 set(HINF_BOARD "${PROJECT_SOURCE_DIR}/config/boards/nucleo_g431rb_ihm07m1.toml"
     CACHE FILEPATH "Board file (config/boards/*.toml) compiled into the firmware")
-if(NOT HINF_PYTHON)
-  message(FATAL_ERROR "Board constants need Python 3.11+ (tomllib): set HINF_PYTHON")
+# The generator `hinf_config`: a target of the host tree; in the cross build, tools/config built
+# for the host with ExternalProject_Add (a standalone CMake project too, small: the firmware
+# waits for it, not for the gain tool).
+if(NOT HINF_TARGET STREQUAL "host")
+  include(ExternalProject)
+  ExternalProject_Add(hinf_config_host
+    SOURCE_DIR ${PROJECT_SOURCE_DIR}/tools/config
+    BINARY_DIR ${CMAKE_BINARY_DIR}/hinf_config_host
+    CMAKE_ARGS -DCMAKE_BUILD_TYPE=Release
+    INSTALL_COMMAND ""
+    BUILD_ALWAYS ON
+    BUILD_BYPRODUCTS ${CMAKE_BINARY_DIR}/hinf_config_host/hinf_config)
 endif()
-# hinf_config_header(<kind> <toml file>): tools/<kind>_header.py turns the file into
-# generated/<kind>/<kind>_config.h; interface target hinf_<kind>_config carries the include dir
-# and the dependency on the custom target hinf_<kind>_header. Used for the board and the motor.
+# hinf_config_header(<kind> <toml file> [DIR <dir>] [SUFFIX <s>]): `hinf_config header <kind>`
+# turns the file into <dir>/<kind>/<kind>_config.h (default dir: generated/); interface target
+# hinf_<kind>_config<s> carries the include dir and the dependency on the custom target
+# hinf_<kind>_header<s>. Used for the board and the motor (and for each board of hal/stm32g4).
 function(hinf_config_header kind toml)
-  set(header ${CMAKE_BINARY_DIR}/generated/${kind}/${kind}_config.h)
+  cmake_parse_arguments(arg "" "DIR;SUFFIX" "" ${ARGN})
+  if(NOT arg_DIR)
+    set(arg_DIR ${CMAKE_BINARY_DIR}/generated)
+  endif()
+  if(HINF_TARGET STREQUAL "host")
+    set(tool $<TARGET_FILE:hinf_config>)
+    set(deps hinf_config)
+  else()
+    set(tool ${CMAKE_BINARY_DIR}/hinf_config_host/hinf_config)
+    set(deps hinf_config_host ${tool})
+  endif()
+  set(header ${arg_DIR}/${kind}/${kind}_config.h)
   add_custom_command(OUTPUT ${header}
-    COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/generated/${kind}
-    COMMAND ${HINF_PYTHON} ${PROJECT_SOURCE_DIR}/tools/${kind}_header.py ${toml} ${header}
-    DEPENDS ${toml} ${PROJECT_SOURCE_DIR}/tools/${kind}_header.py ${PROJECT_SOURCE_DIR}/tools/cfgheader.py
+    COMMAND ${tool} header ${kind} ${toml} ${header}
+    DEPENDS ${toml} ${deps}
     COMMENT "${kind} constants from ${toml}" VERBATIM)
-  add_custom_target(hinf_${kind}_header DEPENDS ${header})
-  add_library(hinf_${kind}_config INTERFACE)
-  target_include_directories(hinf_${kind}_config INTERFACE ${CMAKE_BINARY_DIR}/generated)
-  add_dependencies(hinf_${kind}_config hinf_${kind}_header)
+  add_custom_target(hinf_${kind}_header${arg_SUFFIX} DEPENDS ${header})
+  add_library(hinf_${kind}_config${arg_SUFFIX} INTERFACE)
+  target_include_directories(hinf_${kind}_config${arg_SUFFIX} BEFORE INTERFACE ${arg_DIR})
+  add_dependencies(hinf_${kind}_config${arg_SUFFIX} hinf_${kind}_header${arg_SUFFIX})
 endfunction()
 hinf_config_header(board ${HINF_BOARD})
 foreach(_lib hinf_fw hinf_fw_m0plus)
@@ -145,9 +167,9 @@ endif()
 
 # --- motor constants (config/motors) ---
 # The motor file is the one source of truth for the nominal motor (R, L, phi, p, F, J, KT):
-# tools/motor_header.py turns it into generated/motor/motor_config.h (#include
+# `hinf_config header motor` turns it into generated/motor/motor_config.h (#include
 # "motor/motor_config.h"), used by the feedforward and the control laws; the emulator and the
-# gain tool read the same file.
+# gain tool read the same file with the same loader.
 set(HINF_MOTOR "${PROJECT_SOURCE_DIR}/config/motors/table1_L3m59.toml"
     CACHE FILEPATH "Motor file (config/motors/*.toml) compiled into the firmware")
 hinf_config_header(motor ${HINF_MOTOR})

@@ -1,7 +1,8 @@
 # host_sim: the cycle-by-cycle emulator (timer, ADC, break, inverter, PMSM), scenarios and the
 # runner `hil`. Depends on hal/host (the emulated registers behind the HAL contract), the board
-# constants and toml++; the firmware application is linked into `hil` at link time.
-find_package(tomlplusplus REQUIRED)
+# constants and the config files' loaders (tools/config); the firmware application is linked into
+# `hil` at link time.
+find_package(tomlplusplus REQUIRED)  # runner.cpp (design_motor_file)
 
 add_library(hinf_sim STATIC
   src/emulator.cpp
@@ -28,7 +29,7 @@ if(NOT CMAKE_BUILD_TYPE STREQUAL "Debug")
 endif()
 target_include_directories(hinf_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hinf_sim
-  PUBLIC hinf_hal_host hinf_board_config
+  PUBLIC hinf_hal_host hinf_board_config hinf_config_lib
   PRIVATE tomlplusplus::tomlplusplus hinf_host_options)
 
 # Stand-in "firmware" application (host test scaffolding, double precision) written only against

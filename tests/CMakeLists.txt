@@ -3,11 +3,12 @@
 #   gains/  offline gain-table generator                                          (label gains)
 #   sim/    emulator validation and closed-loop scenarios                          (label sim)
 #   faults/ fault injection against the firmware protections                      (label faults)
+#   config/ the config files' schemas and readers: one message per mistake         (label config)
 # tests/target/ is built by the cm4 preset (QEMU), not here.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(suite unit gains sim golden proto faults)
+foreach(suite unit gains sim golden proto faults config)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
     add_subdirectory(${suite})
   endif()

@@ -49,16 +49,8 @@ function(hinf_stm32_image board)
     set(_gen ${CMAKE_BINARY_DIR}/generated)
   else()
     set(_gen ${CMAKE_BINARY_DIR}/generated/boards/${board})
-    add_custom_command(OUTPUT ${_gen}/board/board_config.h
-      COMMAND ${CMAKE_COMMAND} -E make_directory ${_gen}/board
-      COMMAND ${HINF_PYTHON} ${PROJECT_SOURCE_DIR}/tools/board_header.py ${_toml} ${_gen}/board/board_config.h
-      DEPENDS ${_toml} ${PROJECT_SOURCE_DIR}/tools/board_header.py ${PROJECT_SOURCE_DIR}/tools/cfgheader.py
-      COMMENT "Board constants from config/boards/${board}.toml" VERBATIM)
-    add_custom_target(hinf_board_header_${board} DEPENDS ${_gen}/board/board_config.h)
+    hinf_config_header(board ${_toml} DIR ${_gen} SUFFIX _${board})  # firmware/CMakeLists.txt
     set(_cfg hinf_board_config_${board})
-    add_library(${_cfg} INTERFACE)
-    target_include_directories(${_cfg} BEFORE INTERFACE ${_gen})
-    add_dependencies(${_cfg} hinf_board_header_${board})
     # the application, compiled against this board's constants
     set(_app hinf_fw_app_${board})
     get_target_property(_srcs hinf_fw_app SOURCES)

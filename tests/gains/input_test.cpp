@@ -108,7 +108,7 @@ TEST_F(BadInput, BaselineIsGood) {
 TEST_F(BadInput, MissingKeyNamesIt) {
   const std::string d = replace(kDesign, "epsilon = 1e4\n", "");
   const std::string m = input_error(d);
-  EXPECT_NE(m.find("missing key 'controller.epsilon'"), std::string::npos) << m;
+  EXPECT_NE(m.find("key 'controller.epsilon': missing (required: "), std::string::npos) << m;
   EXPECT_EQ(run_tool(d), 2);
   EXPECT_TRUE(out_empty());
 }
@@ -116,15 +116,19 @@ TEST_F(BadInput, MissingKeyNamesIt) {
 TEST_F(BadInput, UnknownKeyNamesItWithLine) {
   const std::string d = replace(kDesign, "gamma = 1e7", "gamma = 1e7\ngama = 1e7");
   const std::string m = input_error(d);
-  EXPECT_NE(m.find("unknown key 'controller.gama'"), std::string::npos) << m;
-  EXPECT_NE(m.find("design.toml:8:"), std::string::npos) << m;  // line of 'gama'
+  EXPECT_NE(m.find("design.toml:8: key 'controller.gama': unknown key (did you mean 'gamma'?)"), std::string::npos) << m;
   EXPECT_EQ(run_tool(d), 2);
   EXPECT_TRUE(out_empty());
+  // misspelt instead of given: the unknown key is reported next to the missing one
+  const std::string m2 = input_error(replace(kDesign, "gamma = 1e7", "gama = 1e7"));
+  EXPECT_NE(m2.find("design.toml:6: key 'controller.gamma': missing (required: "), std::string::npos) << m2;
+  EXPECT_NE(m2.find("\n"), std::string::npos) << m2;
+  EXPECT_NE(m2.find("design.toml:7: key 'controller.gama': unknown key (did you mean 'gamma'?)"), std::string::npos) << m2;
 }
 
 TEST_F(BadInput, UnknownTableIsAnError) {
   const std::string m = input_error(std::string(kDesign) + "\n[extra]\nx = 1\n");
-  EXPECT_NE(m.find("unknown key 'extra'"), std::string::npos) << m;
+  EXPECT_NE(m.find("unknown section [extra]"), std::string::npos) << m;
 }
 
 TEST_F(BadInput, SyntaxErrorGivesFileAndLine) {
@@ -148,6 +152,8 @@ TEST_F(BadInput, NonPhysicalMotorValues) {
            {"R_ohm = 4.3", "R_ohm = -1", "motor.R_ohm"},
            {"J_kgm2 = 1.1e-6", "J_kgm2 = 0.0", "motor.J_kgm2"},
            {"L_H = 3.59e-3", "L_H = -3.59e-3", "motor.L_H"},
+           {"L_H = 3.59e-3", "L_H = 1e30", "motor.L_H"},
+           {"F_Nms = 0.157e-3", "F_Nms = 0.0", "motor.F_Nms"},
            {"F_Nms = 0.157e-3", "F_Nms = -1.0", "motor.F_Nms"},
            {"pole_pairs = 1", "pole_pairs = 0", "motor.pole_pairs"}}) {
     write("motor.toml", replace(kMotor, from, to));
@@ -162,17 +168,20 @@ TEST_F(BadInput, NonPhysicalMotorValues) {
 TEST_F(BadInput, NonPhysicalControllerValues) {
   EXPECT_NE(input_error(replace(kDesign, "gamma = 1e7", "gamma = -1")).find("'controller.gamma': must be > 0"), std::string::npos);
   EXPECT_NE(input_error(replace(kDesign, "f_sample_Hz = 20000", "f_sample_Hz = 0")).find("'firmware.f_sample_Hz'"), std::string::npos);
+  // an upper bound too: 2 THz would be a sample period of 0 ns in the table header
+  EXPECT_NE(input_error(replace(kDesign, "f_sample_Hz = 20000", "f_sample_Hz = 2e12")).find("'firmware.f_sample_Hz': must be >= 1000 and <= 1e+06 Hz"),
+            std::string::npos);
 }
 
 TEST_F(BadInput, MissingMotorTable) {
   write("motor.toml", "# no table\nR_ohm = 4.3\n");
   const std::string m = input_error(kDesign);
-  EXPECT_NE(m.find("motor.toml: missing key 'motor'"), std::string::npos) << m;
+  EXPECT_NE(m.find("motor.toml: missing section [motor]"), std::string::npos) << m;
 }
 
 TEST_F(BadInput, MissingMotorFile) {
   const std::string m = input_error(replace(kDesign, "motor.toml", "nope.toml"));
-  EXPECT_NE(m.find("nope.toml: file not found"), std::string::npos) << m;
+  EXPECT_NE(m.find("design.toml:4: key 'design.motor': file not found: " + (dir_ / "nope.toml").string()), std::string::npos) << m;
 }
 
 TEST_F(BadInput, GridNotCoveringReference) {
@@ -276,7 +285,7 @@ TEST_F(BadInput, RefinementKeys) {
   EXPECT_EQ(coarse.grid.max_points, 320);
   EXPECT_EQ(coarse.grid.base.size(), 37U);
   EXPECT_NE(input_error(replace(base, "interp_budget = 1e-3", "interp_budget = 0.0")).find("'grid.interp_budget': must be > 0"), std::string::npos);
-  EXPECT_NE(input_error(replace(base, "interp_budget = 1e-3", "interp_budget = 1.5")).find("'grid.interp_budget': must be < 1"), std::string::npos);
+  EXPECT_NE(input_error(replace(base, "interp_budget = 1e-3", "interp_budget = 1.5")).find("'grid.interp_budget': must be > 0 and < 1 (got 1.5)"), std::string::npos);
   EXPECT_NE(input_error(replace(base, "max_points = 320", "max_points = 600")).find("'grid.max_points': must be 2..512"), std::string::npos);
   EXPECT_NE(input_error(replace(base, "max_points = 320", "max_points = 20")).find("base grid already has 37 points"), std::string::npos);
   EXPECT_NE(input_error(replace(base, "max_points = 320", "max_points = 3.5")).find("'grid.max_points': expected an integer"), std::string::npos);

@@ -1,4 +1,5 @@
-# tools/hinf_gains: offline gain-table generator (C++17, Eigen, toml++).
+# tools/hinf_gains: offline gain-table generator (C++17, Eigen; design and motor files through
+# tools/config).
 # Built as part of the host tree, or standalone with the host compiler (the cm4 cross build
 # builds it this way through ExternalProject_Add, see firmware/CMakeLists.txt):
 #   cmake -S tools/hinf_gains -B build/hinf_gains_host && cmake --build build/hinf_gains_host
@@ -16,7 +17,9 @@ if(CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
-find_package(tomlplusplus REQUIRED)
+if(NOT TARGET hinf_config_lib)  # standalone: the config library is built here too
+  add_subdirectory(${CMAKE_CURRENT_SOURCE_DIR}/../config ${CMAKE_CURRENT_BINARY_DIR}/config EXCLUDE_FROM_ALL)
+endif()
 
 set(_fw ${CMAKE_CURRENT_SOURCE_DIR}/../../firmware)
 add_library(hinf_gains_lib STATIC
@@ -33,7 +36,7 @@ add_library(hinf_gains_lib STATIC
   ${_fw}/util/crc32.cpp
 )
 target_include_directories(hinf_gains_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${_fw})
-target_link_libraries(hinf_gains_lib PUBLIC Eigen3::Eigen tomlplusplus::tomlplusplus hinf_host_options)
+target_link_libraries(hinf_gains_lib PUBLIC Eigen3::Eigen hinf_config_lib hinf_host_options)
 # Eigen's MatrixFunctions trigger a few deprecated-copy warnings in GCC 12.
 target_compile_options(hinf_gains_lib PUBLIC -Wno-deprecated-copy)
 

@@ -1,50 +1,30 @@
-// Configuration files of the emulator: board, motor, scenario (TOML, toml++).
-// Every key is checked: unknown keys, missing required keys, wrong types and non-physical
-// values raise ConfigError naming file, line and key.
+// Configuration files of the emulator: board, motor, scenario (TOML). Every file kind has one
+// schema and one loader (tools/config): unknown keys, missing required keys, wrong types and
+// values out of range raise ConfigError naming file, line and key, the same in every program.
 #pragma once
 
 #include <cstdint>
-#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "config/board.h"
+#include "config/motor.h"
+#include "config/reader.h"
+
 namespace hinf::sim {
 
-struct ConfigError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+using ConfigError = hinf::config::ConfigError;
 
-// config/boards/*.toml (same schema as tools/board_header.py)
-struct Board {
-  std::string file;
-  std::string name;
-  double f_timer_Hz = 0, f_pwm_Hz = 0, dead_time_ns = 0;
-  bool update_at_peak = true;  // timer.update_event: "peak" (RCR = 1) or "valley" (RCR = 0)
-  int adc_bits = 12;
-  double adc_vref_V = 0, adc_conversion_delay_ns = 0;
-  double shunt_ohm = 0, amp_gain = 0, amp_offset_V = 0;
-  double bus_divider = 0;
-  double v_bus_nominal_V = 0, v_bus_max_V = 0, v_bus_min_V = 0, i_trip_A = 0, i_max_A = 0;
-  // derived
-  std::uint16_t arr_ticks() const;
-  double dead_time_ticks() const;
-  double conversion_delay_ticks() const;
-  double adc_full_scale() const { return static_cast<double>((1 << adc_bits) - 1); }
-};
-Board load_board(const std::string& path);
+// config/boards/*.toml and config/motors/*.toml (tools/config: the loaders the firmware's
+// header generator and the gain tool use too).
+using Board = hinf::config::Board;
+using Motor = hinf::config::Motor;
+using hinf::config::load_board;
+using hinf::config::load_motor;
+
 // Throws ConfigError if `b` differs from the constants compiled into the firmware
 // (generated/board/board_config.h): firmware and emulator must agree on scaling.
 void check_board_matches_firmware(const Board& b);
-
-// config/motors/*.toml
-struct Motor {
-  std::string file;
-  std::string name;
-  double R_ohm = 0, L_H = 0, phi_Wb = 0, F_Nms = 0, J_kgm2 = 0, KT_NmPerA = 0;
-  int pole_pairs = 1;
-  bool KT_defaulted = false;  // KT = 1.5 * p * phi (the paper gives no value)
-};
-Motor load_motor(const std::string& path);
 
 // ---- scenario -------------------------------------------------------------------------
 enum class RefProfile { paper31, constant, zero };

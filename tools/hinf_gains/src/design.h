@@ -6,23 +6,20 @@
 #include <string>
 #include <vector>
 
+#include "config/motor.h"
+#include "config/reader.h"
+
 namespace hinf::gains {
 
-// Bad input: the message names the file, line/column when known, and the key or condition.
-struct InputError : std::runtime_error {
-  using std::runtime_error::runtime_error;
-};
+// Bad input: the message names the file, the line and the key or condition (the design schema
+// and the motor loader of tools/config, the same messages as every other reader).
+using InputError = hinf::config::ConfigError;
 // A design check failed (no stabilising solution, a Hurwitz/Schur test, grid coverage, ...).
 struct CheckError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-struct Motor {
-  std::string file, name;
-  double R_ohm = 0, L_H = 0, phi_Wb = 0, F_Nms = 0, J_kgm2 = 0, KT_NmPerA = 0;
-  int pole_pairs = 0;
-  bool KT_defaulted = false;
-};
+using Motor = hinf::config::Motor;  // config/motors/*.toml
 
 // Piecewise-linear reference profile omega*(t): breakpoints t_s and values in `unit`.
 struct Reference {
