@@ -1,4 +1,4 @@
-# Pick a Python 3 that can import matplotlib (for plots) and tomllib (config files).
+# Pick a Python 3 that can import matplotlib (for plots) and tomllib (tests/target/icount.py).
 # A pyenv Python may come first on PATH without Debian's matplotlib: do not assume `python3`.
 set(HINF_PYTHON "" CACHE FILEPATH "Python interpreter with matplotlib and tomllib")
 if(NOT HINF_PYTHON)

@@ -1,6 +1,6 @@
 // Types of the per-board pin maps (hal/stm32g4/boards/<board>/hal_board/pins.h).
-// The board file (config/boards/*.toml) carries the electrical constants; tools/board_header.py
-// accepts no pin table, so the pin maps live here, next to the back end that uses them.
+// The board file (config/boards/*.toml) carries the electrical constants; its schema
+// (tools/config) accepts no pin table, so the pin maps live here, next to the back end that uses them.
 #pragma once
 
 #include <cstdint>
