@@ -19,5 +19,5 @@ if(NOT HINF_PYTHON)
   message(WARNING "No Python 3 with matplotlib and tomllib found: plots are disabled "
                   "(tools/bootstrap.sh installs python3-matplotlib)")
 else()
-  message(STATUS "Python for plots and config: ${HINF_PYTHON}")
+  message(STATUS "Python for plots and scripts: ${HINF_PYTHON}")
 endif()
