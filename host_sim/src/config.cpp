@@ -9,6 +9,7 @@
 
 #include "board/board_config.h"
 #include "sim/config.h"
+#include "sim/fault_names.h"
 
 namespace hinf::sim {
 namespace {
@@ -78,6 +79,22 @@ class Section {
     return *n->value<std::string>();
   }
   std::string str(const std::string& k, const std::string& def) const { return has(k) ? str(k) : def; }
+  // A string or a non-empty array of strings.
+  std::vector<std::string> strings(const std::string& k) const {
+    if (!has(k)) fail(k, "missing (required)");
+    const toml::node* n = t_->get(k);
+    if (n->is_string()) return {*n->value<std::string>()};
+    const toml::array* a = n->as_array();
+    std::vector<std::string> out;
+    if (a) {
+      for (const toml::node& e : *a) {
+        if (!e.is_string()) fail(k, "expected a string or an array of strings", line_of(k));
+        out.push_back(*e.value<std::string>());
+      }
+    }
+    if (out.empty()) fail(k, "expected a string or a non-empty array of strings", line_of(k));
+    return out;
+  }
   bool boolean(const std::string& k, bool def) const {
     if (!has(k)) return def;
     const toml::node* n = t_->get(k);
@@ -378,7 +395,7 @@ Motor load_motor(const std::string& path) {
 
 Scenario load_scenario(const std::string& path) {
   const toml::table doc = parse(path, "scenario");
-  allow_sections(path, doc, {"scenario", "reference", "load", "measurement", "inverter", "bus", "initial", "variation", "fault", "output", "paper"});
+  allow_sections(path, doc, {"scenario", "reference", "load", "measurement", "inverter", "bus", "initial", "variation", "fault", "output", "paper", "expect"});
   Scenario sc;
   sc.file = path;
   const fs::path dir = fs::path(path).parent_path();
@@ -506,6 +523,13 @@ Scenario load_scenario(const std::string& path) {
   sc.decimation = static_cast<int>(dec);
   sc.settle_time_s = o.nonneg("settle_time_s", 0.5);
   if (sc.settle_time_s >= sc.duration_s) o.fail("settle_time_s", "must be shorter than scenario.duration_s", o.line_of("settle_time_s"));
+
+  Section ex = section(path, doc, "expect", false);
+  ex.allow({"fault"});
+  if (ex.has("fault")) sc.expect_faults = ex.strings("fault");
+  for (const std::string& f : sc.expect_faults) {
+    if (!is_fault_name(f)) ex.fail("fault", "unknown fault '" + f + "' (expected one of: " + fault_name_list() + ")", ex.line_of("fault"));
+  }
 
   Section pp = section(path, doc, "paper", false);
   pp.allow({"max_abs_id_A", "max_abs_iq_err_A", "max_speed_err_rpm", "text"});

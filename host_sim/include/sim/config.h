@@ -137,6 +137,9 @@ struct Scenario {
   std::vector<Variation> variations;
   // fault injection
   std::vector<FaultSpec> faults;
+  // [expect] fault: the fault(s) the run may end in (sim/fault_names.h; a list: any of them),
+  // {"none"} by default
+  std::vector<std::string> expect_faults = {"none"};
   // output
   int decimation = 20;
   double settle_time_s = 0.5;
