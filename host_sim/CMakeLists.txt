@@ -3,11 +3,25 @@
 # constants and toml++; the firmware application is linked into `hil` at link time.
 find_package(tomlplusplus REQUIRED)
 
+# src/: the emulator (emulator.cpp), the config readers (config.cpp), fault injection (faults.cpp)
+# and the scenario runner: runner.cpp runs one scenario through the parts beside it (run_plan,
+# scenario_inputs, firmware_console, period_signals.h, run_metrics, trace_writer, progress_bar,
+# plot, metrics_json); report.cpp is `hil report`; outcome.cpp the run against its [expect].
 add_library(hinf_sim STATIC
   src/emulator.cpp
   src/config.cpp
-  src/runner.cpp
   src/faults.cpp
+  src/runner.cpp
+  src/run_plan.cpp
+  src/scenario_inputs.cpp
+  src/firmware_console.cpp
+  src/run_metrics.cpp
+  src/trace_writer.cpp
+  src/progress_bar.cpp
+  src/plot.cpp
+  src/metrics_json.cpp
+  src/report.cpp
+  src/outcome.cpp
 )
 # The inner loop (one exponential step per switching edge) is the emulator's cost: optimise it
 # also in RelWithDebInfo/Debug-free builds. No -ffast-math: NaN detection must keep working.
@@ -23,7 +37,8 @@ if(NOT CMAKE_BUILD_TYPE STREQUAL "Debug")
     list(APPEND _hinf_emu_opts -mavx2 -mno-fma -ffp-contract=off)
   endif()
   set_source_files_properties(src/emulator.cpp PROPERTIES COMPILE_OPTIONS "${_hinf_emu_opts}")
-  set_source_files_properties(src/runner.cpp standin/standin_app.cpp
+  # the per-period parts of the runner
+  set_source_files_properties(src/runner.cpp src/scenario_inputs.cpp src/trace_writer.cpp standin/standin_app.cpp
                               PROPERTIES COMPILE_OPTIONS "-O3;-fno-math-errno")
 endif()
 target_include_directories(hinf_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -1,6 +1,7 @@
 // Scenario runner: scenario -> emulator + firmware application, trace CSV, metrics JSON, plots.
 #pragma once
 
+#include <csignal>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -41,11 +42,15 @@ struct RunOptions {
   std::string python;       // interpreter for the plot script
   std::string plot_script;  // host_sim/plot/plot_run.py
   StreamBridge* bridge = nullptr;  // hil --tcp/--pty (not owned)
+  // Set to non-zero (by a signal handler) to end the run after the period in progress: the trace
+  // and the metrics cover what ran (Metrics::interrupted), no plot is drawn.
+  const volatile std::sig_atomic_t* stop = nullptr;
 };
 
 struct Fault {
   double t_s;
-  std::string kind;
+  std::string kind;  // what was observed, in words (metrics.json)
+  std::string name;  // sim/fault_names.h: the firmware's code, or break_input (hardware trip) / watchdog (emulated IWDG)
 };
 
 struct Metrics {
@@ -56,25 +61,31 @@ struct Metrics {
   bool angle_published = false;
   double peak_phase_voltage_V = 0, peak_phase_current_A = 0;
   double rms_speed_err_rpm = 0;
-  double voltage_limited_fraction = 0;
-  bool gates_on_at_end = false;  // the bridge was enabled when the run ended (false after a fault trip)  // of the RUN periods after settle_time_s with the limit active (probe user1)
+  double voltage_limited_fraction = 0;  // of the RUN periods after settle_time_s with the limit active (probe user1)
+  bool gates_on_at_end = false;  // the bridge was enabled when the run ended (false after a fault trip)
   std::vector<Fault> faults;
   double real_time_factor = 0, wall_s = 0;  // emulated s per wall-clock s of the run loop
   double cpu_s = 0;                          // process CPU time of the run loop (load-independent)
   std::uint64_t periods = 0;
   double energy_in_J = 0, energy_balance_rel_err = 0;
   std::vector<FaultResult> injected;  // one per [[fault]] of the scenario (sim/faults.h)
+  bool interrupted = false;           // RunOptions::stop ended the run early: duration_s is what ran,
+  double requested_duration_s = 0;    //   of this (set only then)
+  bool plot_written = false;          // plot.png of this run exists
 };
 
-// Runs one scenario. The plant is opt.motor_file if set, else the motor of the design's gain table
-// (design_motor_file: `paper` runs on the printed L = 359 mH its tables were made for), else the
-// scenario's motor. Throws ConfigError (bad option), SimError (non-finite plant state, the
-// firmware refusing a command). Writes trace.csv, metrics.json and plot.png into out_dir.
+// Runs one scenario (src/runner.cpp; its parts in src/: run_plan, scenario_inputs,
+// firmware_console, period_signals, run_metrics, trace_writer, progress_bar, plot). The plant is
+// opt.motor_file if set, else the motor of the design's gain table (design_motor_file: `paper`
+// runs on the printed L = 359 mH its tables were made for), else the scenario's motor. Throws
+// ConfigError (bad option), SimError (non-finite plant state, the firmware refusing a command).
+// Writes trace.csv, metrics.json and plot.png into out_dir.
 Metrics run_scenario(const Scenario& sc, const RunOptions& opt, const AppHooks& app);
 
+// metrics.json (src/metrics_json.cpp).
 std::string metrics_json(const Metrics& m);
 
-// `hil report`: runs every scenario file (sorted by figure), once per angle source in `angles`
+// `hil report` (src/report.cpp): runs every scenario file (sorted by figure), once per angle source in `angles`
 // (empty: the scenario's own or opt.angle), into out_dir/<name>_angle_<source>/, and writes
 // out_dir/report.md. A run the firmware refuses (e.g. an angle source it lacks) becomes a row
 // saying so; a run that stops (non-finite state) becomes a row saying so and counts as failed.

@@ -1,0 +1,111 @@
+// The firmware console seen from the runner (see firmware_console.h).
+#include "firmware_console.h"
+
+#include <cstdlib>
+#include <iomanip>
+#include <sstream>
+
+#include "sim/fault_names.h"
+
+namespace hinf::sim {
+
+std::vector<std::string> setup_commands(const RunPlan& plan, const std::vector<std::string>& boot_commands) {
+  const Scenario& sc = plan.sc;
+  const Motor& mo = sc.motor;
+  std::vector<std::string> c;
+  std::ostringstream m;
+  m << std::setprecision(12) << "motor " << mo.R_ohm << " " << mo.L_H << " " << mo.phi_Wb << " " << mo.pole_pairs << " "
+    << mo.J_kgm2 << " " << mo.F_Nms << " " << mo.KT_NmPerA;
+  c.push_back(m.str());
+  c.push_back("design " + plan.design);
+  c.push_back("angle " + plan.angle_source);
+  // an inverter without dead time ([inverter] dead_time = false, validation): the firmware must
+  // not compensate one (0.48 V per phase at 500 ns, 48 V)
+  if (!sc.dead_time_enabled) c.push_back("deadtime_comp off");
+  // a known input dead zone ([inverter] dead_zone_V, kind dead_zone): the firmware inverts it
+  // (a backlash is a different nonlinearity: not compensated)
+  if (sc.dead_zone_V > 0 && sc.dead_zone_kind == DeadZoneKind::dead_zone) {
+    std::ostringstream z;
+    z << std::setprecision(6) << "deadzone_comp " << sc.dead_zone_V;
+    c.push_back(z.str());
+  }
+  c.push_back("id");  // after the configuration: the reply names the design and angle source in use
+  const std::string unit = sc.ref_unit == SpeedUnit::rpm ? "rpm" : "rad_s";
+  if (sc.ref_profile == RefProfile::paper31) {
+    std::ostringstream r;
+    r << std::setprecision(12) << "ref paper31 " << unit << " " << sc.ref_scale;
+    c.push_back(r.str());
+  } else if (sc.ref_profile == RefProfile::constant) {
+    std::ostringstream r;
+    r << std::setprecision(12) << "ref constant " << unit << " " << sc.ref_value * sc.ref_scale;
+    c.push_back(r.str());
+  } else {
+    c.push_back("ref zero");
+  }
+  c.insert(c.end(), boot_commands.begin(), boot_commands.end());
+  c.push_back("run");
+  return c;
+}
+
+void FirmwareConsole::send(const std::string& s) {
+  auto& rx = hal::host::regs().rx;
+  for (char ch : s) rx.push_back(static_cast<std::uint8_t>(ch));
+  rx.push_back('\n');
+}
+
+// Frames of the framed protocol (0x00 ... 0x00, firmware/proto/proto.h) are not console lines.
+void FirmwareConsole::drain() {
+  auto& tx = hal::host::regs().tx;
+  while (!tx.empty()) {
+    const char c = static_cast<char>(tx.front());
+    tx.pop_front();
+    if (mirror_) mirror_->push_back(static_cast<std::uint8_t>(c));
+    if (c == '\0' || in_frame_) {
+      if (c != '\0') {
+        frame_data_ = true;
+      } else if (!in_frame_) {
+        in_frame_ = true, frame_data_ = false, partial_.clear();
+      } else if (frame_data_) {
+        in_frame_ = false;
+      }
+      continue;
+    }
+    if (c == '\n') {
+      lines_.push_back(partial_);
+      partial_.clear();
+    } else {
+      partial_.push_back(c);
+    }
+  }
+}
+
+namespace {
+// The fault name of a firmware `fault ...; code=<n> ...` line.
+std::string fault_line_name(const std::string& l) {
+  const std::size_t c = l.find("; code=");
+  return c == std::string::npos ? std::string("(no code)") : fault_name(std::atoi(l.c_str() + c + 7));
+}
+}  // namespace
+
+void FirmwareConsole::read_replies(double t, Metrics& mt, FaultInjector& inj) {
+  drain();
+  for (const std::string& l : lines_) {
+    if (l.rfind("ok id ", 0) == 0) mt.controller = l.substr(6);
+    if (l.rfind("fault", 0) == 0) mt.faults.push_back({t, "firmware: " + l, fault_line_name(l)});
+    inj.on_line(l, t);
+    if (l.rfind("err", 0) == 0) {
+      // the motor line is informational: a firmware with the motor compiled in may refuse it
+      if (l.rfind("err motor", 0) == 0 || l.rfind("err unknown", 0) == 0) continue;
+      // the inverter-compensation commands are optional: a controller without them (the
+      // stand-in) answers "unknown command" and runs uncompensated
+      if ((l.rfind("err deadtime_comp", 0) == 0 || l.rfind("err deadzone_comp", 0) == 0) &&
+          l.find("unknown command") != std::string::npos)
+        continue;
+      if (bridged_ && setup_done_) continue;
+      throw SimError("the firmware application refused a command: " + l);
+    }
+  }
+  lines_.clear();
+}
+
+}  // namespace hinf::sim
