@@ -21,6 +21,11 @@
 // redone up to the ISR instant. Diode conduction during dead time (and with the switches off) is
 // chosen by the current's sign and kept until the current crosses zero; the crossing is located
 // inside the interval and the leg then floats (its current held at zero).
+//
+// The state is grouped by what it models (Plant, Timer, Inverter, Adc, Bus, Watchdog, FaultHooks,
+// Records: plain member objects, so an access costs what a flat field did); the functions that
+// step a period across them are Emulator's, in one translation unit (emulator.cpp) so that the
+// exact step stays inlined into the event loop.
 #pragma once
 
 #include <array>
@@ -99,15 +104,15 @@ class Emulator {
   void run_for(double seconds);
 
   // --- observation ---
-  const PlantState& state() const { return x_; }
+  const PlantState& state() const { return plant_.x; }
   double t_s() const;                 // time at the current position
-  std::uint64_t period_index() const { return period_; }
-  double Ts_s() const { return Ts_; }
-  std::uint16_t arr() const { return arr_; }
-  double theta_e_rad() const { return x_.theta_rad * p_.pole_pairs; }
+  std::uint64_t period_index() const { return timer_.period; }
+  double Ts_s() const { return timer_.Ts; }
+  std::uint16_t arr() const { return timer_.arr; }
+  double theta_e_rad() const { return plant_.x.theta_rad * plant_.p.pole_pairs; }
   // cos and sin of the electrical angle (kept by the integrator; cheaper than std::cos/sin)
-  double cos_theta_e() const { return ce_; }
-  double sin_theta_e() const { return se_; }
+  double cos_theta_e() const { return plant_.ce; }
+  double sin_theta_e() const { return plant_.se; }
   // electrical angle as a binary angle (one turn = 2^32), what an ideal encoder reads
   std::uint32_t theta_e_q32() const;
   std::array<double, 3> i_abc_A() const;
@@ -115,23 +120,23 @@ class Emulator {
   double magnetic_energy_J() const;
   double kinetic_energy_J() const;
   // period averages of the applied phase voltage (alpha-beta), last completed period
-  double v_alpha_avg_V() const { return v_avg_[0]; }
-  double v_beta_avg_V() const { return v_avg_[1]; }
+  double v_alpha_avg_V() const { return rec_.v_avg[0]; }
+  double v_beta_avg_V() const { return rec_.v_avg[1]; }
   // true currents at the last ADC trigger instant and its absolute time
-  std::array<double, 3> i_abc_at_sample_A() const { return i_sample_; }
-  double t_sample_s() const { return t_sample_; }
-  double t_isr_s() const { return t_isr_; }
+  std::array<double, 3> i_abc_at_sample_A() const { return adc_.i_sample; }
+  double t_sample_s() const { return adc_.t_sample; }
+  double t_isr_s() const { return adc_.t_isr; }
   // true electrical angle at the last ISR instant (binary angle), i.e. what the encoder gave
-  std::uint32_t theta_isr_q32() const { return theta_isr_q32_; }
+  std::uint32_t theta_isr_q32() const { return adc_.theta_isr_q32; }
   // active compare values of the current period
-  std::array<double, 3> active_compare() const { return ccr_active_; }
-  double peak_abs_phase_current_A() const { return peak_i_; }
-  bool break_event() const { return break_events_ > 0; }
-  double break_time_s() const { return t_break_; }
-  std::uint32_t break_events() const { return break_events_; }
+  std::array<double, 3> active_compare() const { return timer_.ccr_active; }
+  double peak_abs_phase_current_A() const { return rec_.peak_i; }
+  bool break_event() const { return inv_.break_events > 0; }
+  double break_time_s() const { return inv_.t_break; }
+  std::uint32_t break_events() const { return inv_.break_events; }
   // external break input (fault injection): all switches off at once, latched
   void trigger_break();
-  const PeriodInputs& current_inputs() const { return in_; }
+  const PeriodInputs& current_inputs() const { return rec_.in; }
 
   // ---- fault injection (host_sim/src/faults.cpp; README "Fault injection") ----
   // Phase terminal `leg` tied to +bus (rail_plus) or ground through r_ohm: while the leg's
@@ -143,7 +148,7 @@ class Emulator {
   void set_open_phase(int leg);
   // Source voltage (ideal bus: the bus voltage itself).
   void set_source_voltage(double v_V);
-  double source_voltage() const { return cfg_.v_source_V; }
+  double source_voltage() const { return bus_.v_source_V; }
   // Rotor held at its angle (omega = 0) or released.
   void set_locked(bool locked);
   // ADC channel 0..3 (i_a, i_b, i_c, v_bus): mode 0 normal, 1 stuck at `counts`, 2 + `counts`.
@@ -151,32 +156,131 @@ class Emulator {
   // Starts the after-injection records: peak currents, first gate-off, first crossing of the
   // watch level (|i_x| > level_A, 0 = none) by a phase current or a shoot-through.
   void mark(double watch_level_A);
-  double peak_since_mark_A() const { return peak_mark_; }
-  double peak_switch_since_mark_A() const { return peak_sw_mark_; }
-  double t_gates_off_since_mark_s() const { return t_off_mark_; }   // < 0: none
-  double t_cross_since_mark_s() const { return t_cross_mark_; }     // < 0: none
-  bool gates_on() const { return moe_; }
+  double peak_since_mark_A() const { return fh_.peak_mark; }
+  double peak_switch_since_mark_A() const { return fh_.peak_sw_mark; }
+  double t_gates_off_since_mark_s() const { return fh_.t_off_mark; }   // < 0: none
+  double t_cross_since_mark_s() const { return fh_.t_cross_mark; }     // < 0: none
+  bool gates_on() const { return inv_.moe; }
   // Emulated IWDG (hal/host registers): expired -> gates forced off at that period start.
-  bool watchdog_fired() const { return t_wdg_ >= 0; }
-  double watchdog_time_s() const { return t_wdg_; }
+  bool watchdog_fired() const { return wdg_.t_expired_s >= 0; }
+  double watchdog_time_s() const { return wdg_.t_expired_s; }
 
  private:
+  // ---- state, grouped by what it models (one object each; no indirection) ----
+  // Motor: parameters (nominal and scaled for the period), the integrator's coefficients, the
+  // state, the electrical angle's phasor, the mechanical mode.
+  struct Plant {
+    PlantParams p0, p;
+    struct Coeffs {
+      double R, a, inv_L, phi_over_L, inv_J, F, F_over_J, KT, pp, half_pp;
+    } k{};
+    double scales[3] = {NAN, NAN, NAN};  // R, L, F scales k and p were computed for (NaN: none yet)
+    PlantState x;
+    double ce = 1, se = 0;  // cos/sin of the electrical angle, rotated exactly per step
+    EmulatorConfig::Mech mech = EmulatorConfig::Mech::free;
+    double drive_omega_rad_s = 0;
+    // p and k for the period's parameter scales: recomputed only when a scale changed (five
+    // divisions; the same values otherwise, so caching changes no bit).
+    void apply_scales(const PeriodInputs& in, double t_s) {
+      if (!(in.R_scale == scales[0] && in.L_scale == scales[1] && in.F_scale == scales[2])) rescale(in, t_s);
+    }
+    void rescale(const PeriodInputs& in, double t_s);
+  };
+  // TIM1: the counter's period, the compare values of both halves, the reference level per leg,
+  // the dead-time-delayed turn-ons, the period's gate events, the ADC trigger and EOC instants.
   struct Ev {
     double t;  // ticks from the period start
     std::int8_t leg;  // 0..2: gate event of that leg
     Gate gate;
   };
-  void build_events();
+  struct Timer {
+    std::uint16_t arr = 0;
+    double tick_s = 0, Ts = 0, dt_ticks = 0, conv_ticks = 0;
+    bool update_at_peak = true;  // RCR = 1: the new compare acts from the peak
+    std::uint64_t period = 0;
+    double t_in_period = 0;  // ticks
+    double t_peak = 0, t_isr_ticks = 0;  // ADC trigger and end of conversion in the period (ticks)
+    std::array<double, 3> ccr_active{};  // compare of the down-count half (from the peak; valley mode: whole period)
+    std::array<double, 3> ccr_first{};   // compare of the up-count half (valley to peak)
+    std::array<bool, 3> ref{};           // reference level (true = high requested)
+    std::array<double, 3> pending_on{};  // ticks from the period start, < 0 none
+    Ev ev[25];  // at most 8 per leg, plus the end-of-period sentinel
+    int n_ev = 0;
+    // The period's gate events from the compare values, in time order.
+    void build_events();
+  };
+  // Inverter: gate commands from the timer, main output enable, diode conduction, floating legs,
+  // the input dead zone / backlash, the hardware overcurrent break.
+  struct Inverter {
+    std::array<Gate, 3> gate_cmd{};  // gate state from the timer
+    std::array<Diode, 3> diode{};
+    bool open[3] = {false, false, false};  // floating legs of the current interval
+    int n_open = 0;
+    bool moe = false;
+    double dead_zone_V = 0;
+    DeadZoneKind dead_zone_kind = DeadZoneKind::dead_zone;
+    std::array<double, 3> dz_state{};  // backlash memory
+    double i_trip_A = 0;  // break comparator level, <= 0: none
+    std::uint32_t break_events = 0;
+    double t_break = -1;
+  };
+  // Leg voltages and current derivative of the pending interval, for skipping gate events that
+  // change nothing (gate_event_changes_nothing); invalid once the interval is split.
+  struct Pred {
+    bool valid = false;
+    double da = 0, db = 0, curv = 0;
+    double v[3] = {0, 0, 0};
+  };
+  // ADC: shunt amplifier and bus divider to counts, the sensor errors and noise, the sample of
+  // the period, the end of conversion (the ISR instant and the encoder angle there).
+  struct Adc {
+    double fs = 4095, vref_V = 0, counts_per_V = 0, amp_V_per_A = 0, amp_offset_V = 0, bus_divider = 0;
+    double noise_A_rms = 0, offset_A = 0, gain_error = 0;
+    std::mt19937_64 rng;
+    std::normal_distribution<double> gauss{0.0, 1.0};
+    static constexpr int kGaussBatch = 64;
+    std::array<double, kGaussBatch> gauss_buf{};
+    int gauss_pos = kGaussBatch;
+    std::array<std::uint16_t, 4> jdr_pending{};
+    std::array<double, 3> i_sample{};
+    double t_sample = 0, t_isr = 0;
+    bool sampled = false, isr_done = false;
+    std::uint32_t theta_isr_q32 = 0;
+    double next_gauss();
+    std::uint16_t quantise(double v_adc) const;
+  };
+  // DC bus source (the bus voltage itself is plant state: PlantState::v_bus_V).
+  struct Bus {
+    BusModel model = BusModel::ideal;
+    double v_source_V = 48, r_source_ohm = 0, c_bus_F = 0;
+  };
+  // Emulated IWDG (the registers are hal/host's): when it expired.
+  struct Watchdog {
+    double t_expired_s = -1;
+  };
+  // Fault injection (faults.cpp drives these through the public setters) and its records since mark().
+  struct FaultHooks {
+    int short_leg = -1, open_leg = -1;
+    bool short_plus = true;
+    double r_short = 1.0;
+    int adc_mode[4] = {0, 0, 0, 0}, adc_counts[4] = {0, 0, 0, 0};
+    bool marked = false;
+    double watch_A = 0, peak_mark = 0, peak_sw_mark = 0, t_off_mark = -1, t_cross_mark = -1;
+    bool legs() const { return short_leg >= 0 || open_leg >= 0; }
+  };
+  // What the runner reads per period: the period's inputs, the period-average voltage, the peak current.
+  struct Records {
+    PeriodInputs in;
+    double v_int[2] = {0, 0};
+    double v_avg[2] = {0, 0};
+    double peak_i = 0;
+  };
+
   void advance(double dt_ticks);
   void step_exact(PlantState& x, double h_s, const double v[3], double tl);
   void leg_voltages(double v[3]);
   void on_gate(int leg, Gate g);
   bool gate_event_changes_nothing(const Ev& ev);
-  struct Pred {
-    bool valid = false;
-    double da = 0, db = 0, curv = 0;
-    double v[3] = {0, 0, 0};
-  } pred_;
   void set_moe(bool on);
   void enforce_open_legs();
   void update_event();
@@ -184,66 +288,18 @@ class Emulator {
   void call_isr(double theta_m);
   void apply_break();
   void check_finite() const;
-  std::uint16_t quantise(double v_adc) const;
-
-  EmulatorConfig cfg_;
-  PlantParams p0_, p_;
-  struct Coeffs {
-    double R, a, inv_L, phi_over_L, inv_J, F, F_over_J, KT, pp, half_pp;
-  } k_{};
-  double scales_[3] = {NAN, NAN, NAN};  // R, L, F scales k_ and p_ were computed for (NaN: none yet)
-  PlantState x_;
-  double ce_ = 1, se_ = 0;  // cos/sin of the electrical angle, rotated exactly per step
-  std::uint16_t arr_;
-  double tick_s_, Ts_, dt_ticks_, conv_ticks_;
-  std::uint64_t period_ = 0;
-  double t_in_period_ = 0;  // ticks
-  PeriodInputs in_;
-  // timer / legs
-  std::array<double, 3> ccr_active_{};  // compare of the down-count half (from the peak; valley mode: whole period)
-  std::array<double, 3> ccr_first_{};   // compare of the up-count half (valley to peak)
-  std::array<bool, 3> ref_{};          // reference level (true = high requested)
-  std::array<double, 3> pending_on_{};  // ticks from the period start, < 0 none
-  std::array<Gate, 3> gate_cmd_{};      // gate state from the timer
-  std::array<Diode, 3> diode_{};
-  bool open_[3] = {false, false, false};  // floating legs of the current interval
-  int n_open_ = 0;
-  bool moe_ = false;
-  std::array<double, 3> dz_state_{};    // backlash memory
-  Ev ev_[25];  // at most 8 per leg, plus the end-of-period sentinel
-  int n_ev_ = 0;
-  // adc
-  std::mt19937_64 rng_;
-  std::normal_distribution<double> gauss_{0.0, 1.0};
-  static constexpr int kGaussBatch = 64;
-  std::array<double, kGaussBatch> gauss_buf_{};
-  int gauss_pos_ = kGaussBatch;
-  double next_gauss();
-  double adc_fs_ = 4095, adc_counts_per_V_ = 0, amp_V_per_A_ = 0;  // per-run ADC constants
-  std::array<std::uint16_t, 4> jdr_pending_{};
-  std::array<double, 3> i_sample_{};
-  double t_sample_ = 0, t_isr_ = 0;
-  double t_peak_ = 0, t_isr_ticks_ = 0;  // observation points in the period (ticks)
-  bool sampled_ = false, isr_done_ = false;
-  std::uint32_t theta_isr_q32_ = 0;
-  // accounting
-  double v_int_[2] = {0, 0};
-  double v_avg_[2] = {0, 0};
-  double peak_i_ = 0;
-  std::uint32_t break_events_ = 0;
-  double t_break_ = -1;
-  double i_trip_A_;
-  // fault injection
-  int short_leg_ = -1, open_leg_ = -1;
-  bool short_plus_ = true;
-  double r_short_ = 1.0;
-  int adc_mode_[4] = {0, 0, 0, 0}, adc_counts_[4] = {0, 0, 0, 0};
-  bool marked_ = false;
-  double watch_A_ = 0, peak_mark_ = 0, peak_sw_mark_ = 0, t_off_mark_ = -1, t_cross_mark_ = -1;
-  double t_wdg_ = -1;
-  bool fault_legs() const { return short_leg_ >= 0 || open_leg_ >= 0; }
   void note_gates_off();
   bool shoot_through_check();
+
+  Plant plant_;
+  Timer timer_;
+  Inverter inv_;
+  Pred pred_;
+  Adc adc_;
+  Bus bus_;
+  Watchdog wdg_;
+  FaultHooks fh_;
+  Records rec_;
 };
 
 }  // namespace hinf::sim
