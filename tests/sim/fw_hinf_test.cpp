@@ -16,6 +16,7 @@
 #include "hal/hal.h"
 #include "sim/runner.h"
 #include "app_run_util.h"
+#include "trace_csv.h"
 
 namespace hinf::sim {
 namespace {
@@ -195,23 +196,15 @@ TEST(FwHinf, PaperEstimatedAngleLosesSynchronismAndStopsWithin50ms) {
   EXPECT_FALSE(m.gates_on_at_end);
   EXPECT_LT(m.peak_phase_current_A, 1.2 * 1.9);
   // the trace: first period with |angle error| > pi/4 while the gates are on
-  std::ifstream csv(o.out_dir + "/trace.csv");
-  std::string line;
-  std::getline(csv, line);  // header
+  const test::TraceCsv tr(o.out_dir + "/trace.csv");
+  const std::size_t c_t = tr.column("t_s"), c_aerr = tr.column("angle_err_rad"), c_wref = tr.column("omega_ref_rpm"),
+                    c_gates = tr.column("gates_on");
   double t_cross = -1;
-  while (std::getline(csv, line)) {
-    std::vector<std::string> f;
-    std::size_t a = 0, b;
-    while ((b = line.find(',', a)) != std::string::npos) {
-      f.push_back(line.substr(a, b - a));
-      a = b + 1;
-    }
-    f.push_back(line.substr(a));
-    ASSERT_GE(f.size(), 24U);
-    const double t = std::stod(f[0]), aerr = f[15] == "nan" ? 0.0 : std::stod(f[15]);
-    const double w_ref_radps = std::fabs(std::stod(f[2])) * 2 * M_PI / 60;  // pole_pairs = 1
-    if (std::stod(f[23]) > 0.5 && std::fabs(aerr) > M_PI / 4 && w_ref_radps >= 60.0) {
-      t_cross = t;
+  for (std::size_t r = 0; r < tr.rows(); ++r) {
+    const double aerr = tr.at(r, c_aerr);  // NaN before the firmware publishes its angle: no crossing
+    const double w_ref_radps = std::fabs(tr.at(r, c_wref)) * 2 * M_PI / 60;  // pole_pairs = 1
+    if (tr.at(r, c_gates) > 0.5 && std::fabs(aerr) > M_PI / 4 && w_ref_radps >= 60.0) {
+      t_cross = tr.at(r, c_t);
       break;
     }
   }
