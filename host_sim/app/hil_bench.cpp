@@ -1,12 +1,7 @@
 // hil_bench: emulator speed on the 10 s paper scenario (Fig. 4 set-up: reference (31), load (32),
 // perturbation (33), 20 kHz, switching-edge inverter with dead time, 12-bit ADC) with the linked
 // firmware application, no file output. Prints the real-time factor (emulated s per wall s).
-// Not a ctest test: performance figures come from running this target.
-//   hil_bench [scenario.toml] [repetitions] [design] [angle]
-//                                             the scenario with the linked firmware application
-//                                             (design and angle source: the scenario's by default)
-//   hil_bench --emulator-only [repetitions]   the emulator alone: 10 s, 20 kHz, dead time, ADC,
-//                                             a trivial ISR (rotating 4 V vector at 25 Hz)
+// Not a ctest test: performance figures come from running this target. Usage: kUsage below.
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -14,11 +9,41 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "hal/hal.h"
+#include "sim/exit_codes.h"
 #include "sim/runner.h"
 
 namespace {
+
+namespace exit_code = hinf::sim::exit_code;
+
+const char* kUsage =
+    "usage:\n"
+    "  hil_bench [scenario.toml] [repetitions] [design] [angle]\n"
+    "        the scenario (default config/scenarios/fig4_hinf_nominal.toml) with the linked firmware\n"
+    "        application, no file output, `repetitions` times (default 3); design and angle source\n"
+    "        override the scenario's (design name, true|estimated)\n"
+    "  hil_bench --emulator-only [repetitions]\n"
+    "        the emulator alone: 10 s, 20 kHz, dead time, ADC noise, a trivial ISR (rotating 4 V\n"
+    "        vector at 25 Hz)\n"
+    "  hil_bench --help\n"
+    "Prints the real-time factor (emulated s per wall-clock s and per CPU s) of each run and the best.\n"
+    "exit status: 0 ok; 1 internal error; 2 usage or input error; 3 the run failed (as hil).\n";
+
+[[noreturn]] void usage_error(const std::string& msg) {
+  std::fprintf(stderr, "hil_bench: %s\n%s", msg.c_str(), kUsage);
+  std::exit(exit_code::usage);
+}
+
+int parse_reps(const char* v) {
+  char* end = nullptr;
+  const long n = std::strtol(v, &end, 10);
+  if (!end || *end || n < 1 || n > 1000) usage_error(std::string("repetitions: expected an integer 1..1000, got '") + v + "'");
+  return static_cast<int>(n);
+}
+
 int emulator_only(int reps) {
   namespace fs = std::filesystem;
   using namespace hinf::sim;
@@ -55,24 +80,44 @@ int emulator_only(int reps) {
     if (10.0 / cpu > best) best = 10.0 / cpu;
   }
   std::printf("hil_bench --emulator-only: best real-time factor %.1f x per CPU second\n", best);
-  return 0;
+  return exit_code::ok;
 }
 }  // namespace
 
 int main(int argc, char** argv) {
   namespace fs = std::filesystem;
-  if (argc > 1 && std::string(argv[1]) == "--emulator-only") return emulator_only(argc > 2 ? std::atoi(argv[2]) : 3);
-  const std::string file = argc > 1 ? argv[1] : (fs::path(HINF_SOURCE_DIR) / "config" / "scenarios" / "fig4_hinf_nominal.toml").string();
-  const int reps = argc > 2 ? std::atoi(argv[2]) : 3;
+  const std::vector<std::string> args(argv + 1, argv + argc);
+  for (const std::string& a : args) {
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return exit_code::ok;
+    }
+  }
+  if (!args.empty() && args[0] == "--emulator-only") {
+    if (args.size() > 2) usage_error("--emulator-only: unexpected argument '" + args[2] + "'");
+    try {
+      return emulator_only(args.size() > 1 ? parse_reps(args[1].c_str()) : 3);
+    } catch (const hinf::sim::ConfigError& e) {
+      std::fprintf(stderr, "hil_bench: error: %s\n", e.what());
+      return exit_code::usage;
+    }
+  }
+  if (args.size() > 4) usage_error("unexpected argument '" + args[4] + "'");
+  for (const std::string& a : args) {
+    if (!a.empty() && a[0] == '-') usage_error("unknown option '" + a + "'");
+  }
+  const std::string file =
+      !args.empty() ? args[0] : (fs::path(HINF_SOURCE_DIR) / "config" / "scenarios" / "fig4_hinf_nominal.toml").string();
+  const int reps = args.size() > 1 ? parse_reps(args[1].c_str()) : 3;
   try {
     const hinf::sim::Scenario sc = hinf::sim::load_scenario(file);
     hinf::sim::RunOptions opt;
     opt.plot = false;
-    if (argc > 3) opt.design = argv[3];
-    if (argc > 4) opt.angle = argv[4];
+    if (args.size() > 2) opt.design = args[2];
+    if (args.size() > 3) opt.angle = args[3];
     const hinf::sim::AppHooks app{&hinf::app::init, &hinf::app::isr_adc_eoc, &hinf::app::background};
     double best = 0, best_cpu = 0;
-    for (int r = 0; r < (reps > 0 ? reps : 1); ++r) {
+    for (int r = 0; r < reps; ++r) {
       const hinf::sim::Metrics m = hinf::sim::run_scenario(sc, opt, app);
       const double rtf_cpu = m.cpu_s > 0 ? m.duration_s / m.cpu_s : 0;
       std::printf("run %d: %.3f s emulated in %.3f s wall (%.3f s CPU): real-time factor %.1f wall, %.1f CPU (controller %s)\n",
@@ -82,9 +127,15 @@ int main(int argc, char** argv) {
     }
     std::printf("hil_bench: %s: best real-time factor %.1f x wall, %.1f x per CPU second (budget >= 100 x on one core)\n",
                 sc.name.c_str(), best, best_cpu);
+  } catch (const hinf::sim::ConfigError& e) {
+    std::fprintf(stderr, "hil_bench: error: %s\n", e.what());
+    return exit_code::usage;
+  } catch (const hinf::sim::SimError& e) {
+    std::fprintf(stderr, "hil_bench: run stopped: %s\n", e.what());
+    return exit_code::run_failed;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "hil_bench: %s\n", e.what());
-    return 1;
+    std::fprintf(stderr, "hil_bench: internal error: %s\n", e.what());
+    return exit_code::internal;
   }
-  return 0;
+  return exit_code::ok;
 }

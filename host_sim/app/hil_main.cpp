@@ -4,6 +4,8 @@
 //   hil report [--scenarios DIR] --out <dir> [--designs A,B] [--angle true|estimated] [--duration S]
 //              [--initial-angles A,B,...]
 //   (and --motor FILE for both)
+// Exit status: sim/exit_codes.h (0 ok, 1 internal error, 2 usage or input, 3 run failed,
+// 4 outcome differs from the scenario's [expect]).
 #include <unistd.h>
 
 #include <cstdio>
@@ -14,12 +16,15 @@
 #include <vector>
 
 #include "hal/hal.h"
+#include "sim/exit_codes.h"
+#include "sim/outcome.h"
 #include "sim/runner.h"
 #include "stream_bridge.h"
 
 namespace {
 
 namespace fs = std::filesystem;
+namespace exit_code = hinf::sim::exit_code;
 
 const char* kUsage =
     "usage:\n"
@@ -44,6 +49,11 @@ const char* kUsage =
     "  --pty                  run: expose it on a pseudo-terminal (the path is printed on stderr)\n"
     "  --realtime <f>         with --tcp/--pty: emulated s per wall-clock s (default 1; 0 = unpaced)\n"
     "  --help                 this text\n"
+    "A scenario may declare the fault its run should end in ([expect] fault = \"overcurrent\", or a\n"
+    "list of names; default: no fault).\n"
+    "exit status: 0 ok (run: the outcome the scenario expects); 1 internal error; 2 usage or input\n"
+    "error (nothing ran); 3 a run failed (non-finite plant state, the firmware refused a command;\n"
+    "report: a row stopped or none ran); 4 run: the outcome differs from the scenario's [expect].\n"
     "environment: HINF_PYTHON overrides the Python interpreter used for plots.\n";
 
 std::string python_path() {
@@ -55,7 +65,7 @@ std::string python_path() {
 
 [[noreturn]] void usage_error(const std::string& msg) {
   std::fprintf(stderr, "hil: %s\n%s", msg.c_str(), kUsage);
-  std::exit(2);
+  std::exit(exit_code::usage);
 }
 
 double parse_double(const std::string& opt, const char* v) {
@@ -72,7 +82,7 @@ int main(int argc, char** argv) {
   if (args.empty()) usage_error("missing command");
   if (args[0] == "--help" || args[0] == "-h" || args[0] == "help") {
     std::fputs(kUsage, stdout);
-    return 0;
+    return exit_code::ok;
   }
   const std::string cmd = args[0];
   if (cmd != "run" && cmd != "report") usage_error("unknown command '" + cmd + "'");
@@ -93,7 +103,7 @@ int main(int argc, char** argv) {
     };
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
-      return 0;
+      return exit_code::ok;
     } else if (a == "--out") {
       opt.out_dir = value();
     } else if (a == "--design") {
@@ -185,7 +195,10 @@ int main(int argc, char** argv) {
       const hinf::sim::Metrics m = hinf::sim::run_scenario(sc, opt, app);
       br.reset();  // flushes and closes the clients
       std::fputs(hinf::sim::metrics_json(m).c_str(), stdout);
-      std::fprintf(stderr, "hil: wrote %s/{trace.csv,metrics.json%s}\n", opt.out_dir.c_str(), opt.plot ? ",plot.png" : "");
+      std::fprintf(stderr, "hil: wrote %s/{trace.csv,metrics.json%s}\n", opt.out_dir.c_str(), m.plot_written ? ",plot.png" : "");
+      const hinf::sim::Outcome o = hinf::sim::outcome(sc, m);
+      std::fprintf(stderr, "hil: outcome: %s\n", hinf::sim::describe(o).c_str());
+      if (!o.as_expected) return exit_code::check_failed;
     } else {
       std::vector<std::string> files;
       if (!fs::is_directory(scen_dir)) usage_error("--scenarios: not a directory: " + scen_dir);
@@ -201,21 +214,21 @@ int main(int argc, char** argv) {
       const hinf::sim::ReportResult rr = hinf::sim::run_report(files, opt, app, angles, designs, initial_angles);
       std::fprintf(stderr, "hil: wrote %s (%d runs ok, %d not supported by the controller, %d stopped)\n", rr.path.c_str(),
                    rr.runs_ok, rr.runs_refused, rr.runs_failed);
-      if (rr.runs_failed > 0) return 3;
+      if (rr.runs_failed > 0) return exit_code::run_failed;
       if (rr.runs_ok == 0) {
         std::fprintf(stderr, "hil: no scenario ran\n");
-        return 3;
+        return exit_code::run_failed;
       }
     }
   } catch (const hinf::sim::ConfigError& e) {
     std::fprintf(stderr, "hil: error: %s\n", e.what());
-    return 2;
+    return exit_code::usage;
   } catch (const hinf::sim::SimError& e) {
     std::fprintf(stderr, "hil: run stopped: %s\n", e.what());
-    return 3;
+    return exit_code::run_failed;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "hil: error: %s\n", e.what());
-    return 1;
+    std::fprintf(stderr, "hil: internal error: %s\n", e.what());
+    return exit_code::internal;
   }
-  return 0;
+  return exit_code::ok;
 }

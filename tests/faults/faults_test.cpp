@@ -12,6 +12,7 @@
 // bound and its reason are in the case.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
@@ -21,6 +22,7 @@
 #include "app/drive.h"
 #include "hal/hal.h"
 #include "hal_host/registers.h"
+#include "sim/outcome.h"
 #include "sim/runner.h"
 
 namespace hinf::sim {
@@ -55,6 +57,10 @@ FaultResult run(const std::string& name, Metrics* out = nullptr, const char* des
   const Metrics m = run_scenario(sc, o, kApp);
   if (out) *out = m;
   EXPECT_EQ(m.injected.size(), 1U);
+  // the scenario declares the fault it ends in, so that `hil run` on it exits 0
+  EXPECT_NE(sc.expect_faults, std::vector<std::string>{"none"}) << name << ": no [expect] fault";
+  const Outcome oc = outcome(sc, m);
+  EXPECT_TRUE(oc.as_expected) << name << ": " << describe(oc);
   const FaultResult r = m.injected.empty() ? FaultResult{} : m.injected[0];
   Row row{name, r.fault_code >= 0 ? std::to_string(r.fault_code) + " " + r.fault_text : (r.watchdog ? "watchdog (emulator)" : "none"),
           r.gates_were_off ? std::string("gates never on") : fmt(r.latency_periods, "%.4g") + " (from condition " + fmt(r.latency_from_condition_periods, "%.3g") + ")",
@@ -270,7 +276,10 @@ TEST(FaultConfig, BadFaultEntriesNameFileLineAndKey) {
     std::remove(p.c_str());
     return msg;
   };
-  EXPECT_NE(load("kind = \"open_phase\"\nt_s = 0.6\nphase = \"c\"\nphaze = 1\n").find(":30: key 'fault.phaze': unknown key"), std::string::npos);
+  // the fourth line after [[fault]] (head ends with a newline)
+  const std::string phaze_line = std::to_string(std::count(head.begin(), head.end(), '\n') + 5);
+  EXPECT_NE(load("kind = \"open_phase\"\nt_s = 0.6\nphase = \"c\"\nphaze = 1\n").find(":" + phaze_line + ": key 'fault.phaze': unknown key"),
+            std::string::npos);
   EXPECT_NE(load("kind = \"open_phase\"\nt_s = 0.6\n").find("key 'fault.phase': missing"), std::string::npos);
   EXPECT_NE(load("kind = \"melt\"\nt_s = 0.6\n").find("key 'fault.kind': unknown value 'melt'"), std::string::npos);
   EXPECT_NE(load("kind = \"bus_sag\"\nt_s = 0.6\nvalue_V = 50.0\n").find("key 'fault.value_V': a sag must go below"), std::string::npos);

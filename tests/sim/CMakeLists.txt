@@ -27,3 +27,10 @@ add_test(NAME sim.hil_cli_unknown_key
   COMMAND ${CMAKE_COMMAND} -DHIL=$<TARGET_FILE:hil> -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${CMAKE_CURRENT_BINARY_DIR}/cli
           -P ${CMAKE_CURRENT_SOURCE_DIR}/hil_cli_test.cmake)
 set_tests_properties(sim.hil_cli_unknown_key PROPERTIES LABELS sim)
+# Exit status per outcome (needs the real firmware: fault names and the refused angle source).
+if(HINF_SIM_APP STREQUAL "hinf_fw_app")
+  add_test(NAME sim.hil_exit_status
+    COMMAND ${CMAKE_COMMAND} -DHIL=$<TARGET_FILE:hil> -DHIL_BENCH=$<TARGET_FILE:hil_bench> -DSRC=${PROJECT_SOURCE_DIR}
+            -DOUT=${CMAKE_CURRENT_BINARY_DIR}/exit_status -P ${CMAKE_CURRENT_SOURCE_DIR}/hil_exit_status_test.cmake)
+  set_tests_properties(sim.hil_exit_status PROPERTIES LABELS sim TIMEOUT 60)
+endif()
