@@ -1,6 +1,19 @@
 #!/usr/bin/env bash
 # Installs the Debian packages the project needs, only when one is missing.
 # Called by tools/run_main.sh and tools/run_tests.sh; safe to run again.
+case "${1:-}" in
+  -h | --help)
+    cat <<'TXT'
+usage: tools/bootstrap.sh [--help]
+Checks that the Debian packages the project needs are installed (dpkg-query) and installs the
+missing ones with apt-get (as root). Does nothing when all are there.
+exit status: 0 all installed; 2 usage error, or packages missing and not root (the list is
+printed); 3 apt-get failed.
+TXT
+    exit 0 ;;
+  "") ;;
+  *) echo "bootstrap.sh: unknown argument '$1' (try --help)" >&2; exit 2 ;;
+esac
 set -euo pipefail
 
 pkgs=(
@@ -29,8 +42,8 @@ fi
 echo "bootstrap: installing ${missing[*]}"
 if [ "$(id -u)" -ne 0 ]; then
   echo "bootstrap: missing packages and not root: install them with apt-get as root" >&2
-  exit 1
+  exit 2
 fi
 export DEBIAN_FRONTEND=noninteractive
-apt-get update -qq
-apt-get install -y -qq --no-install-recommends "${missing[@]}"
+apt-get update -qq || exit 3
+apt-get install -y -qq --no-install-recommends "${missing[@]}" || exit 3

@@ -1,14 +1,30 @@
 #!/usr/bin/env bash
 # The main job: build the host tree, generate the gain tables, run the emulator on the paper's
 # scenarios and write the report and plots to out/ (override with OUT=dir).
+usage() {
+  cat <<'TXT'
+usage: [OUT=dir] tools/run_main.sh [--help]
+Builds the host preset (installing missing Debian packages first: tools/bootstrap.sh), then runs
+`hil report` on every config/scenarios/fig*.toml (designs robust and paper, both angle sources,
+the sensorless rows again from eight initial rotor angles) into OUT (default out/):
+report.md and one directory of trace.csv, metrics.json and plot.png per row.
+exit status: as hil (host_sim/README.md, "Exit status"): 0 ok; 2 usage error or missing
+packages (not root); 3 the build failed or a report row stopped; 128 + N interrupted by signal N.
+TXT
+}
+case "${1:-}" in
+  -h | --help) usage; exit 0 ;;
+  "") ;;
+  *) echo "run_main.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
+esac
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/bootstrap.sh
 
 out="${OUT:-out}"
 mkdir -p "${out}"
-cmake --preset host >/dev/null
-cmake --build --preset host -j "$(nproc)"
+cmake --preset host >/dev/null || exit 3
+cmake --build --preset host -j "$(nproc)" || exit 3
 
 bin=build/host
 if [ -x "${bin}/host_sim/hil" ]; then
@@ -17,5 +33,5 @@ if [ -x "${bin}/host_sim/hil" ]; then
   echo "== report: ${out}/report.md (plots beside it)"
 else
   echo "run_main: the emulator (host_sim/hil) is not built yet; running the unit suite instead" >&2
-  ctest --preset host -L unit
+  ctest --preset host -L unit || exit 4
 fi

@@ -2,7 +2,22 @@
 # The whole test suite: host (unit, gains, sim), fuzz (the libFuzzer targets of tests/fuzz, clang,
 # HINF_FUZZ_SECONDS each: default 20; it uses the host build's gain tool, so it runs after host),
 # host-asan (the same under ASan+UBSan), and the Cortex-M4 cross build with its QEMU tests and
-# budget checks. Fails on the first failure.
+# budget checks. Stops at the first failure.
+usage() {
+  cat <<'TXT'
+usage: tools/run_tests.sh [--help]
+Builds and tests every preset in turn (host, fuzz, host-asan, cm4, then the host-trap fixed-point
+core): about 12 minutes on 2 cores from a clean tree. Installs missing Debian packages first
+(tools/bootstrap.sh). Environment: HINF_FUZZ_SECONDS (per fuzz target, default 20).
+exit status: 0 all passed; 2 usage error or missing packages (not root); 3 a configure or build
+step failed (or the package installation); 4 a test failed; 128 + N interrupted by signal N.
+TXT
+}
+case "${1:-}" in
+  -h | --help) usage; exit 0 ;;
+  "") ;;
+  *) echo "run_tests.sh: unknown argument '$1'" >&2; usage >&2; exit 2 ;;
+esac
 set -euo pipefail
 cd "$(dirname "$0")/.."
 tools/bootstrap.sh
@@ -11,17 +26,17 @@ jobs=$(nproc)
 start=$(date +%s)
 for preset in host fuzz host-asan cm4; do
   echo "== preset ${preset}"
-  cmake --preset "${preset}" >/dev/null
-  cmake --build --preset "${preset}" -j "${jobs}"
-  ctest --preset "${preset}" -j "${jobs}"
+  cmake --preset "${preset}" >/dev/null || exit 3
+  cmake --build --preset "${preset}" -j "${jobs}" || exit 3
+  ctest --preset "${preset}" -j "${jobs}" || exit 4
 done
 # Trapping overflow debug mode (preset host-trap): the fixed-point core's unit tests and the
 # trap death tests only (about 20 s from scratch on 2 cores). The whole unit label under
 # host-trap also builds the gain tool (about 7 minutes): run it on request with
 #   cmake --preset host-trap && cmake --build --preset host-trap && ctest --preset host-trap -L unit
 echo "== preset host-trap (fixed-point core + trap death tests)"
-cmake --preset host-trap >/dev/null
-cmake --build --preset host-trap -j "${jobs}" --target unit_tests trap_tests
-build/host-trap/tests/unit/unit_tests
-build/host-trap/tests/unit/trap_tests
+cmake --preset host-trap >/dev/null || exit 3
+cmake --build --preset host-trap -j "${jobs}" --target unit_tests trap_tests || exit 3
+build/host-trap/tests/unit/unit_tests || exit 4
+build/host-trap/tests/unit/trap_tests || exit 4
 echo "== all presets passed in $(( $(date +%s) - start )) s"

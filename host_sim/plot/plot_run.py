@@ -1,10 +1,14 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Plot one `hil run` output directory like the paper's figures (Figs. 3-9).
 
 Usage: plot_run.py <run_dir> [title]
-Reads <run_dir>/trace.csv and metrics.json, writes <run_dir>/plot.png with five panels:
-speed and reference (rpm), speed error (rpm), i_d (A), iq - i* (A), angle error theta - theta_hat (rad).
-Run with Debian's Python (HINF_PYTHON, /usr/bin/python3): it needs matplotlib.
+       plot_run.py --help
+Reads <run_dir>/trace.csv (columns by name) and metrics.json, writes <run_dir>/plot.png with five
+panels: speed and reference (rpm), speed error (rpm), i_d (A), iq - i* (A), angle error
+theta - theta_hat (rad). Run with Debian's Python (HINF_PYTHON, /usr/bin/python3): it needs
+matplotlib. `hil run` calls it for every run unless --no-plot.
+Exit status: 0 written; 1 internal error; 2 usage error or unreadable input (no trace.csv, a
+missing column, matplotlib not importable).
 """
 import csv
 import json
@@ -12,15 +16,21 @@ import math
 import os
 import sys
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
 
 def main():
-    if len(sys.argv) < 2:
+    if len(sys.argv) >= 2 and sys.argv[1] in ("-h", "--help"):
+        print(__doc__)
+        sys.exit(0)
+    if len(sys.argv) < 2 or len(sys.argv) > 3 or sys.argv[1].startswith("-"):
         print(__doc__, file=sys.stderr)
+        sys.exit(2)
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        print(f"plot_run.py: {e} (run it with Debian's /usr/bin/python3, or set HINF_PYTHON)", file=sys.stderr)
         sys.exit(2)
     run = sys.argv[1]
     title = sys.argv[2] if len(sys.argv) > 2 else os.path.basename(os.path.normpath(run))
@@ -39,6 +49,11 @@ def main():
             metrics = json.load(f)
     except FileNotFoundError:
         pass
+    needed = ("t_s", "omega_ref_rpm", "omega_rpm", "speed_err_rpm", "i_d_A", "iq_err_A", "angle_err_rad")
+    missing = [c for c in needed if c not in cols]
+    if missing:
+        print(f"plot_run.py: {run}/trace.csv has no column {', '.join(missing)}", file=sys.stderr)
+        sys.exit(2)
     t = cols["t_s"]
     fig, ax = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
     ax[0].plot(t, cols["omega_ref_rpm"], "k--", lw=1.0, label="reference ω*")
