@@ -5,9 +5,10 @@
 //              [--initial-angles A,B,...]
 //   (and --motor FILE for both)
 // Exit status: sim/exit_codes.h (0 ok, 1 internal error, 2 usage or input, 3 run failed,
-// 4 outcome differs from the scenario's [expect]).
+// 4 outcome differs from the scenario's [expect], 128 + N interrupted by signal N).
 #include <unistd.h>
 
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -50,10 +51,12 @@ const char* kUsage =
     "  --realtime <f>         with --tcp/--pty: emulated s per wall-clock s (default 1; 0 = unpaced)\n"
     "  --help                 this text\n"
     "A scenario may declare the fault its run should end in ([expect] fault = \"overcurrent\", or a\n"
-    "list of names; default: no fault).\n"
+    "list of names; default: no fault). SIGINT/SIGTERM during `hil run` ends the run after the\n"
+    "period in progress: trace.csv and metrics.json cover what ran (\"interrupted\": true), no plot.\n"
     "exit status: 0 ok (run: the outcome the scenario expects); 1 internal error; 2 usage or input\n"
     "error (nothing ran); 3 a run failed (non-finite plant state, the firmware refused a command;\n"
-    "report: a row stopped or none ran); 4 run: the outcome differs from the scenario's [expect].\n"
+    "report: a row stopped or none ran); 4 run: the outcome differs from the scenario's [expect];\n"
+    "128 + N: interrupted by signal N (130 SIGINT, 143 SIGTERM).\n"
     "environment: HINF_PYTHON overrides the Python interpreter used for plots.\n";
 
 std::string python_path() {
@@ -66,6 +69,19 @@ std::string python_path() {
 [[noreturn]] void usage_error(const std::string& msg) {
   std::fprintf(stderr, "hil: %s\n%s", msg.c_str(), kUsage);
   std::exit(exit_code::usage);
+}
+
+// `hil run`: SIGINT/SIGTERM end the run after the period in progress (RunOptions::stop); the
+// handler is reset on entry, so a second signal stops the process at once.
+volatile std::sig_atomic_t g_stop_signal = 0;
+extern "C" void on_stop_signal(int sig) { g_stop_signal = sig; }
+void catch_stop_signals() {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop_signal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESETHAND | SA_RESTART;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
 }
 
 double parse_double(const std::string& opt, const char* v) {
@@ -192,10 +208,17 @@ int main(int argc, char** argv) {
         opt.bridge = br.get();
         opt.progress = false;  // the progress bar would mix with the stream messages on stderr
       }
+      catch_stop_signals();
+      opt.stop = &g_stop_signal;
       const hinf::sim::Metrics m = hinf::sim::run_scenario(sc, opt, app);
       br.reset();  // flushes and closes the clients
       std::fputs(hinf::sim::metrics_json(m).c_str(), stdout);
       std::fprintf(stderr, "hil: wrote %s/{trace.csv,metrics.json%s}\n", opt.out_dir.c_str(), m.plot_written ? ",plot.png" : "");
+      if (m.interrupted) {
+        std::fprintf(stderr, "hil: interrupted by signal %d at t = %.6g s of %.6g s: the files cover what ran\n",
+                     static_cast<int>(g_stop_signal), m.duration_s, m.requested_duration_s);
+        return exit_code::signal_base + static_cast<int>(g_stop_signal);
+      }
       const hinf::sim::Outcome o = hinf::sim::outcome(sc, m);
       std::fprintf(stderr, "hil: outcome: %s\n", hinf::sim::describe(o).c_str());
       if (!o.as_expected) return exit_code::check_failed;

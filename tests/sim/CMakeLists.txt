@@ -34,3 +34,8 @@ if(HINF_SIM_APP STREQUAL "hinf_fw_app")
             -DOUT=${CMAKE_CURRENT_BINARY_DIR}/exit_status -P ${CMAKE_CURRENT_SOURCE_DIR}/hil_exit_status_test.cmake)
   set_tests_properties(sim.hil_exit_status PROPERTIES LABELS sim TIMEOUT 60)
 endif()
+# SIGINT/SIGTERM on `hil run` (unpaced, and paced with --tcp): trace and metrics of what ran.
+add_test(NAME sim.hil_signal_keeps_results
+  COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/hil_signal_test.py --hil $<TARGET_FILE:hil> --src ${PROJECT_SOURCE_DIR}
+          --out ${CMAKE_CURRENT_BINARY_DIR}/signal)
+set_tests_properties(sim.hil_signal_keeps_results PROPERTIES LABELS sim TIMEOUT 60)
