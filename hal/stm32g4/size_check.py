@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Size report and budget check of an STM32G431 image (design.md "Budgets").
+"""Size report and budget check of an STM32G431 image (the image budgets of README.md, Performance).
 
 Usage: size_check.py --size arm-none-eabi-size --elf image.elf --report image.size.md
                      [--code-max 32768] [--image-max 98304] [--ram-max 8192]
@@ -70,7 +70,7 @@ def main():
     if ram > a.ram_max:
         over.append(f"static RAM {ram} B > {a.ram_max} B")
     if over:
-        print(f"size_check.py: {name}: BUDGET EXCEEDED (design.md Budgets): " + "; ".join(over), file=sys.stderr)
+        print(f"size_check.py: {name}: BUDGET EXCEEDED: " + "; ".join(over), file=sys.stderr)
         return 1
     return 0
 

@@ -311,18 +311,20 @@ struct DmaChannel {
 struct Dma {
   reg32 ISR;              // 0x00
   reg32 IFCR;             // 0x04
-  DmaChannel CH[8];       // channel x at 0x08 + 0x14 (x - 1)
+  DmaChannel CH[6];       // channel x at 0x08 + 0x14 (x - 1); the G431 has six per controller
 };
 static_assert(offsetof(Dma, CH) == 0x08 && sizeof(DmaChannel) == 0x14, "RM0440 12.6.7 (DMA_CCRx at 0x08 + 0x14 (x-1))");
+static_assert(sizeof(Dma) == 0x80, "six channels: the last (DMA_CCR6) at 0x6C, as stm32g431xx.h DMA1_Channel6_BASE");
 struct Dmamux {
-  reg32 CCR[16];          // DMAMUX_CxCR at 0x04 x; mux channel 0..7 serve DMA1 channels 1..8
+  // DMAMUX_CxCR: mux channels 0..5 at 0x04 x serve DMA1 channels 1..6; channels 6..11 (DMA2's) start
+  // at 0x20, so CCR[8 + n] is mux channel 6 + n (ST's stm32g431xx.h: DMAMUX1_Channel6_BASE = +0x20)
+  reg32 CCR[16];
 };
 namespace dma {
 // CCR: EN 0, TCIE 1, DIR 4 (1 = memory -> peripheral), CIRC 5, MINC 7, PL[13:12]
 inline constexpr std::uint32_t CCR_EN = 1U << 0, CCR_DIR_M2P = 1U << 4, CCR_CIRC = 1U << 5, CCR_MINC = 1U << 7;
-// DMAMUX request IDs (RM0440 Table 91, not seen in this session). Cross-checked against a
-// secondary source: NuttX's STM32G4 DMAMUX request list (LPUART1_RX 34, LPUART1_TX 35; USART3
-// 28/29 follow USART2, so USART2 = 26/27).
+// DMAMUX request IDs (RM0440 Table 91), as in ST's STM32G4 HAL header stm32g4xx_hal_dma.h
+// (DMA_REQUEST_USART2_RX/TX = 26/27, DMA_REQUEST_LPUART1_RX/TX = 34/35).
 inline constexpr std::uint32_t kReqUsart2Rx = 26U, kReqUsart2Tx = 27U, kReqLpuart1Rx = 34U, kReqLpuart1Tx = 35U;
 }  // namespace dma
 
