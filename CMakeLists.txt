@@ -24,17 +24,14 @@ include(HinfPython)
 
 enable_testing()
 
-# Every layer adds itself when present; a layer never reaches into another's folder.
+# Every layer is added explicitly (a missing one is a configure error, never skipped); a layer
+# never reaches into another's folder.
 add_subdirectory(firmware)
 add_subdirectory(hal)
 if(HINF_TARGET STREQUAL "host")
-  foreach(dir host_sim tools tests)
-    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/CMakeLists.txt)
-      add_subdirectory(${dir})
-    endif()
-  endforeach()
+  add_subdirectory(host_sim)
+  add_subdirectory(tools)
+  add_subdirectory(tests)
 else()
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/target/CMakeLists.txt)
-    add_subdirectory(tests/target)
-  endif()
+  add_subdirectory(tests/target)
 endif()

@@ -3,14 +3,14 @@
 #   gains/  offline gain-table generator                                          (label gains)
 #   sim/    emulator validation and closed-loop scenarios                          (label sim)
 #   faults/ fault injection against the firmware protections                      (label faults)
+#   golden/ golden vectors: generation and up-to-date check                       (label unit)
+#   proto/  framed protocol, host codec, end to end                               (labels unit, sim)
 # tests/target/ is built by the cm4 preset (QEMU), not here.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
 foreach(suite unit gains sim golden proto faults)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
-    add_subdirectory(${suite})
-  endif()
+  add_subdirectory(${suite})
 endforeach()
 # libFuzzer targets (label fuzz): only in the fuzz preset (clang), see tests/fuzz/CMakeLists.txt.
 option(HINF_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset sets it)" OFF)
@@ -18,6 +18,4 @@ if(HINF_FUZZ)
   add_subdirectory(fuzz)
 endif()
 # Host half of the Cortex-M4 ISR replay (recorder + up-to-date check of tests/target/replay/).
-if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/target/replay_host/CMakeLists.txt)
-  add_subdirectory(target/replay_host)
-endif()
+add_subdirectory(target/replay_host)

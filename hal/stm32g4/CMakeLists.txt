@@ -2,15 +2,14 @@
 #
 # One image per board in HINF_STM32_BOARDS (default: every board with a pin map here):
 #   hinf_<board>.elf/.bin/.hex, hinf_<board>.map, hinf_<board>.size.md (size report; the build
-#   FAILS when a budget of design.md is exceeded: code <= 32 KiB, image <= 96 KiB, RAM <= 8 KiB)
+#   FAILS when an image budget is exceeded: code <= 32 KiB, image <= 96 KiB, RAM <= 8 KiB)
 #   flash_<board>   openocd: program <elf> verify reset exit
 #   flash           the image of HINF_BOARD (the board the preset selects)
 # The firmware application is compiled with the board's constants: for HINF_BOARD the default
 # libraries (hinf_fw_app + generated/board/board_config.h); for every other board a copy of
 # hinf_fw_app's sources against generated/boards/<board>/board/board_config.h.
 if(NOT TARGET hinf_fw_app)
-  message(WARNING "hal/stm32g4: no firmware application (hinf_fw_app): no STM32 image")
-  return()
+  message(FATAL_ERROR "hal/stm32g4: the firmware application hinf_fw_app is not defined (firmware/CMakeLists.txt)")
 endif()
 
 set(HINF_STM32_BOARDS "nucleo_g431rb_ihm07m1;b_g431b_esc1" CACHE STRING
@@ -148,14 +147,13 @@ if(HINF_ARM_OBJDUMP)
               --nm ${HINF_ARM_NM} --elf $<TARGET_FILE:hinf_${_b}>)
     set_tests_properties(stm32.image.${_b} PROPERTIES LABELS target)
   endforeach()
-  if(EXISTS ${PROJECT_SOURCE_DIR}/tests/target/CMakeLists.txt)  # defines hinf_target_tests (added after hal/)
-    # the QEMU test image has its vectors at 0 and no CCM: the check must reject it
-    add_test(NAME stm32.image_selftest
-      COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/image_check.py --objdump ${HINF_ARM_OBJDUMP}
-              --nm ${HINF_ARM_NM} --elf $<TARGET_FILE:hinf_target_tests>)
-    set_tests_properties(stm32.image_selftest PROPERTIES LABELS target
-                         PASS_REGULAR_EXPRESSION "FAILED:.*isr_vector at 0x0, expected 0x08000000")
-  endif()
+  # the QEMU test image (hinf_target_tests, tests/target, added after hal/) has its vectors at 0
+  # and no CCM: the check must reject it
+  add_test(NAME stm32.image_selftest
+    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/image_check.py --objdump ${HINF_ARM_OBJDUMP}
+            --nm ${HINF_ARM_NM} --elf $<TARGET_FILE:hinf_target_tests>)
+  set_tests_properties(stm32.image_selftest PROPERTIES LABELS target
+                       PASS_REGULAR_EXPRESSION "FAILED:.*isr_vector at 0x0, expected 0x08000000")
 endif()
 
 # The images' own __udivmoddi4 (src/udivmoddi4.cpp) checked on an emulated Cortex-M4: the QEMU
@@ -165,7 +163,7 @@ endif()
 #   stm32.udivmoddi4_selftest   a wrong quotient is reported (exit 1)        (label target)
 find_program(HINF_QEMU_ARM qemu-system-arm)
 set(_tt ${PROJECT_SOURCE_DIR}/tests/target)
-if(HINF_QEMU_ARM AND EXISTS ${_tt}/mps2_an386.ld AND EXISTS ${_tt}/startup.cpp)
+if(HINF_QEMU_ARM)
   add_executable(hinf_udivmoddi4_check test/udivmoddi4_check.cpp src/udivmoddi4.cpp
                  ${_tt}/startup.cpp ${_tt}/semihosting.cpp ${_tt}/golden_check.cpp)
   set_target_properties(hinf_udivmoddi4_check PROPERTIES SUFFIX .elf LINK_DEPENDS ${_tt}/mps2_an386.ld)

@@ -32,14 +32,12 @@ if(TARGET hinf_sim)
 endif()
 
 # The robust control law (firmware/control/robust_law.*) against its double-precision golden model.
-if(EXISTS ${PROJECT_SOURCE_DIR}/firmware/control/robust_law.cpp)
-  add_executable(robust_law_tests robust_law_test.cpp golden_robust_law.cpp deadtime_test.cpp)
-  target_link_libraries(robust_law_tests PRIVATE hinf_fw_control hinf_host_options GTest::gtest_main)
-  gtest_discover_tests(robust_law_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
-endif()
+add_executable(robust_law_tests robust_law_test.cpp golden_robust_law.cpp deadtime_test.cpp)
+target_link_libraries(robust_law_tests PRIVATE hinf_fw_control hinf_host_options GTest::gtest_main)
+gtest_discover_tests(robust_law_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # The paper control law (firmware/control/paper_law.h) against its double-precision golden model.
-if(TARGET hinf_fw_tables AND EXISTS ${PROJECT_SOURCE_DIR}/firmware/control/paper_law.h)
+if(TARGET hinf_fw_tables)  # HINF_GAIN_TABLES (firmware/CMakeLists.txt)
   find_package(tomlplusplus REQUIRED)
   add_executable(paper_law_tests paper_law_test.cpp golden_paper_law.cpp)
   target_link_libraries(paper_law_tests PRIVATE hinf_fw_tables hinf_fw_control tomlplusplus::tomlplusplus hinf_host_options
