@@ -8,6 +8,7 @@
 #   target.selftest_*       the checker and the fault handler really fail           (label target)
 #   target.icount_caps      per-routine instruction counts within caps (icount_caps.toml)
 #   icount (target)         the instruction-count report: cmake --build build/cm4 --target icount
+# Both instruction counts (per routine here, per ISR call on the replay below) are icount.py's.
 set(HINF_IMAGE hinf_target_tests)
 set(HINF_LINKER_SCRIPT ${CMAKE_CURRENT_SOURCE_DIR}/mps2_an386.ld)
 
@@ -66,9 +67,9 @@ add_test(NAME target.selftest_fault
           -P ${CMAKE_CURRENT_SOURCE_DIR}/run_qemu.cmake)
 set_tests_properties(target.selftest_corrupt target.selftest_fault PROPERTIES LABELS target TIMEOUT 60)
 
-# Instruction counts (QEMU one-instruction-per-block execution trace; see icount.py).
+# Instruction counts (QEMU execution trace of the translation blocks; see icount.py).
 if(HINF_PYTHON)
-  set(HINF_ICOUNT_CMD ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/icount.py
+  set(HINF_ICOUNT_CMD ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/icount.py routines
       --qemu ${HINF_QEMU_ARM} --nm ${HINF_ARM_NM} --image $<TARGET_FILE:${HINF_IMAGE}>
       --workdir ${CMAKE_CURRENT_BINARY_DIR}/icount)
   add_custom_target(icount
@@ -90,16 +91,19 @@ endif()
 #                           tests/target/replay_host/; checked in)
 #   target.isr_replay           every ISR output and stream byte bit-identical to the host
 #   target.isr_replay_corrupt   one flipped expected bit -> exit 1 naming the period
-#   target.isr_icount           instructions per isr_adc_eoc call; fails above 1500 (design.md)
+#   target.isr_icount           instructions per isr_adc_eoc call (icount.py isr); fails above
+#                               HINF_ISR_ICOUNT_MAX to the compare write or HINF_ISR_TOTAL_MAX in all
 #   isr_icount (target)         the same measurement as a report: build/.../isr_icount/isr_icount.md
 # Built only when HINF_BOARD is the board the vectors were recorded with.
 set(HINF_ISR_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/replay/isr_vectors.h)
+# The project's budget for the latency from the ADC sample to the compare values (README.md,
+# Performance): 1500 instructions, about 9 us at 170 MHz with the ISR in CCM SRAM (backend.h).
 set(HINF_ISR_ICOUNT_MAX 1500 CACHE STRING
-    "CI gate: maximum Cortex-M4 instructions from ISR entry to the compare write (design.md Budgets: ADC -> compare values)")
+    "CI gate: maximum Cortex-M4 instructions from ISR entry to the return of the compare write (ADC -> compare values)")
 # The whole ISR also carries the laws' state update after the compare write: gated for CPU time,
 # 2000 instructions ~ 3000 cycles with flash/CCM wait states ~ 18 us of the 50 us period at 170 MHz.
 set(HINF_ISR_TOTAL_MAX 2000 CACHE STRING "CI gate: maximum Cortex-M4 instructions per whole ISR call")
-if(TARGET hinf_fw_app AND EXISTS ${HINF_ISR_VECTORS})
+block()
   file(STRINGS ${HINF_ISR_VECTORS} _rec_board REGEX "^inline constexpr char kBoardName\\[\\] = ")
   string(REGEX REPLACE ".*= \"([^\"]*)\".*" "\\1" _rec_board "${_rec_board}")
   file(STRINGS ${HINF_BOARD} _cur_board REGEX "^name *= *\"")
@@ -114,30 +118,28 @@ if(TARGET hinf_fw_app AND EXISTS ${HINF_ISR_VECTORS})
     target_link_options(hinf_isr_replay PRIVATE
       -T${HINF_LINKER_SCRIPT} -nostartfiles --specs=nano.specs
       -Wl,-Map=${CMAKE_CURRENT_BINARY_DIR}/hinf_isr_replay.map)
-    if(HINF_QEMU_ARM)
-      add_test(NAME target.isr_replay
-        COMMAND ${HINF_QEMU_ARM} ${HINF_QEMU_ARGS} -kernel $<TARGET_FILE:hinf_isr_replay>)
-      set_tests_properties(target.isr_replay PROPERTIES LABELS target TIMEOUT 120
-                           PASS_REGULAR_EXPRESSION "ISR REPLAY OK" FAIL_REGULAR_EXPRESSION "MISMATCH")
-      add_test(NAME target.isr_replay_corrupt
-        COMMAND ${CMAKE_COMMAND} -DQEMU=${HINF_QEMU_ARM} "-DARGS=${HINF_QEMU_ARGS}"
-                -DIMAGE=$<TARGET_FILE:hinf_isr_replay> -DMODE=corrupt -DEXPECT_RC=1
-                "-DEXPECT_OUTPUT=MISMATCH [a-z]+ period 5000"
-                -P ${CMAKE_CURRENT_SOURCE_DIR}/run_qemu.cmake)
-      set_tests_properties(target.isr_replay_corrupt PROPERTIES LABELS target TIMEOUT 120)
-      if(HINF_PYTHON)
-        set(_isr_icount ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/isr_icount.py --qemu ${HINF_QEMU_ARM}
-            --nm ${HINF_ARM_NM} --image $<TARGET_FILE:hinf_isr_replay> --workdir ${CMAKE_CURRENT_BINARY_DIR}/isr_icount
-            --max ${HINF_ISR_ICOUNT_MAX} --total-max ${HINF_ISR_TOTAL_MAX})
-        add_test(NAME target.isr_icount COMMAND ${_isr_icount})
-        set_tests_properties(target.isr_icount PROPERTIES LABELS target TIMEOUT 900)
-        add_custom_target(isr_icount
-          COMMAND ${_isr_icount} --no-fail --report ${CMAKE_CURRENT_BINARY_DIR}/isr_icount/isr_icount.md
-          DEPENDS hinf_isr_replay
-          COMMENT "Cortex-M4 instructions per ISR call on the recorded replay (QEMU trace)"
-          USES_TERMINAL VERBATIM)
-      endif()
+    add_test(NAME target.isr_replay
+      COMMAND ${HINF_QEMU_ARM} ${HINF_QEMU_ARGS} -kernel $<TARGET_FILE:hinf_isr_replay>)
+    set_tests_properties(target.isr_replay PROPERTIES LABELS target TIMEOUT 120
+                         PASS_REGULAR_EXPRESSION "ISR REPLAY OK" FAIL_REGULAR_EXPRESSION "MISMATCH")
+    add_test(NAME target.isr_replay_corrupt
+      COMMAND ${CMAKE_COMMAND} -DQEMU=${HINF_QEMU_ARM} "-DARGS=${HINF_QEMU_ARGS}"
+              -DIMAGE=$<TARGET_FILE:hinf_isr_replay> -DMODE=corrupt -DEXPECT_RC=1
+              "-DEXPECT_OUTPUT=MISMATCH [a-z]+ period 5000"
+              -P ${CMAKE_CURRENT_SOURCE_DIR}/run_qemu.cmake)
+    set_tests_properties(target.isr_replay_corrupt PROPERTIES LABELS target TIMEOUT 120)
+    if(HINF_PYTHON)
+      set(_isr_icount ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/icount.py isr --qemu ${HINF_QEMU_ARM}
+          --nm ${HINF_ARM_NM} --image $<TARGET_FILE:hinf_isr_replay> --workdir ${CMAKE_CURRENT_BINARY_DIR}/isr_icount
+          --max ${HINF_ISR_ICOUNT_MAX} --total-max ${HINF_ISR_TOTAL_MAX})
+      add_test(NAME target.isr_icount COMMAND ${_isr_icount})
+      set_tests_properties(target.isr_icount PROPERTIES LABELS target TIMEOUT 900)
+      add_custom_target(isr_icount
+        COMMAND ${_isr_icount} --no-fail --report ${CMAKE_CURRENT_BINARY_DIR}/isr_icount/isr_icount.md
+        DEPENDS hinf_isr_replay
+        COMMENT "Cortex-M4 instructions per ISR call on the recorded replay (QEMU trace)"
+        USES_TERMINAL VERBATIM)
     endif()
   endif()
-endif()
+endblock()
 # ==== end ISR replay ====

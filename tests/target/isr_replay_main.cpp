@@ -8,7 +8,7 @@
 //                   -kernel hinf_isr_replay.elf [-append <mode>]
 // Modes: (none) replay and compare, exit 0 only if everything matches, else 1;
 //        corrupt  flip one recorded output bit (period 5000, compare a) -> must exit 1 naming it;
-//        icount   the same replay inside the harness icount_h_isr_adc_eoc (isr_icount.py counts
+//        icount   the same replay inside the harness icount_h_isr_adc_eoc (`icount.py isr` counts
 //                 the instructions of every isr_adc_eoc call).
 #include <cstdint>
 
@@ -106,7 +106,7 @@ Result g_res[sizeof rp::kRecordings / sizeof rp::kRecordings[0]];
 
 }  // namespace
 
-// The whole replay of every recording. In `icount` mode isr_icount.py counts the instructions of
+// The whole replay of every recording. In `icount` mode `icount.py isr` counts the instructions of
 // each isr_adc_eoc call made from here (entry to return; this loop is not counted).
 extern "C" __attribute__((noinline)) void icount_h_isr_adc_eoc() {
   std::uint32_t r_i = 0;
