@@ -244,7 +244,7 @@ std::string robust_design_text() {
 }  // namespace
 
 TEST_F(BadInput, RefinementCapIsAClearErrorAndWritesNothing) {
-  // robust.toml needs 267 points for its budget; a cap of 100 cannot be met.
+  // robust.toml needs 253 points for its budget; a cap of 100 cannot be met.
   const std::string base = robust_design_text();
   const std::string d = replace(base, "max_points = 320", "max_points = 100");
   EXPECT_EQ(run_tool(d), 3) << stderr_;
@@ -294,6 +294,6 @@ TEST_F(BadInput, RefinementKeys) {
   Design refined = coarse;
   refine_design(refined);
   EXPECT_GT(refined.grid.values.size(), 37U);
-  EXPECT_LT(refined.grid.values.size(), 267U);
+  EXPECT_LT(refined.grid.values.size(), 253U);  // the 1e-3 budget's count
   EXPECT_TRUE(refined.grid.refined);
 }

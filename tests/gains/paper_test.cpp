@@ -45,9 +45,10 @@ TEST(PaperDesign, RiccatiResidualsAndSecondMethod) {
   EXPECT_LT(f.max_second_method_diff, 1e-8);
 }
 
-TEST(PaperDesign, ConditioningAsDesignNoteSays) {
+TEST(PaperDesign, ConditioningOfTheKnownOrder) {
   const RunFigures& f = paper_run().fig;
-  // design.md: cond(Z) ~ 1e10, Z33 ~ 2e9 (order of magnitude is the claim checked).
+  // The report gives cond(Z) 2.1e10 and Z33 2.9e9 (tools/hinf_gains/README.md, Measured): the
+  // order of magnitude is what is checked (it is why the tool solves in double, never the MCU).
   EXPECT_GT(f.condZ_max, 1e9);
   EXPECT_LT(f.condZ_max, 1e11);
   EXPECT_GT(f.Z33_max, 1e9);
@@ -67,7 +68,7 @@ TEST(PaperDesign, ConditionsHoldAtEveryPoint) {
 }
 
 TEST(PaperDesign, InterpolationAtMidpointsWithinBudget) {
-  // Budget (design.md): table interpolation error <= 1e-3 of range.
+  // The project's budget (README.md, Performance): table interpolation error <= 1e-3 of range.
   EXPECT_LT(paper_run().fig.max_interp_err_of_range, 1e-3);
 }
 
@@ -95,7 +96,8 @@ TEST(PaperDesign, PrintedGainsFailAt20kHzWithClearMessage) {
 
 TEST(PaperDesign, MinimumRatesMatchTheKnownThresholds) {
   const RunFigures& f = paper_run().fig;
-  // design.md item 4: >= ~36 kHz with the one-period delay, ~18 kHz without (kq = 36e3).
+  // The delayed current loop z^2 - z + kq Ts = 0 is stable for kq Ts < 1, f > kq = 36 kHz (without
+  // the delay kq Ts < 2: 18 kHz); the full sampled loop's threshold is within 1 kHz of that.
   EXPECT_GT(f.min_rate_delay_Hz, 35e3);
   EXPECT_LT(f.min_rate_delay_Hz, 37e3);
   EXPECT_GT(f.min_rate_nodelay_Hz, 17e3);

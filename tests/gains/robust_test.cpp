@@ -48,7 +48,7 @@ TEST(RobustDesign, GridAndTableShape) {
 TEST(RobustDesign, RefinementMeetsTheBudgetAtEveryMidpoint) {
   const RunOutputs& o = robust_run();
   // run_robust solves every midpoint of the final grid again, independently of the refinement's
-  // own bookkeeping: the budget (design.md: <= 1e-3 of each entry's range) holds at each one,
+  // own bookkeeping: the budget (<= 1e-3 of each entry's range, README.md) holds at each one,
   // for every entry class.
   EXPECT_LE(o.fig.max_interp_err_of_range, 1e-3);
   EXPECT_LE(o.fig.interp_err_outside_emf_onset, 1e-3);

@@ -1,4 +1,4 @@
-// The `robust` design family (design.md, "Sensorless in a real frame"): discrete augmented
+// The `robust` design family (tools/hinf_gains/README.md, "The robust design"): discrete augmented
 // model in the controller's frame, filter DARE + control DARE per grid point in omega*.
 #pragma once
 
