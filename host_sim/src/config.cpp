@@ -9,6 +9,7 @@
 #include "board/board_config.h"
 #include "config/schemas.h"
 #include "sim/config.h"
+#include "sim/fault_names.h"
 
 namespace hinf::sim {
 namespace {
@@ -226,6 +227,12 @@ Scenario load_scenario(const std::string& path) {
   sc.decimation = static_cast<int>(o.integer("decimation"));
   sc.settle_time_s = o.number("settle_time_s");
   if (sc.settle_time_s >= sc.duration_s) o.fail("settle_time_s", "must be shorter than scenario.duration_s (" + fmt(sc.duration_s) + " s)");
+
+  const Table ex = doc.table("expect");
+  sc.expect_faults = ex.texts("fault");
+  for (const std::string& f : sc.expect_faults) {
+    if (!is_fault_name(f)) ex.fail("fault", "unknown fault '" + f + "' (expected one of: " + fault_name_list() + ")");
+  }
 
   const Table pp = doc.table("paper");
   sc.paper_max_abs_id_A = pp.has("max_abs_id_A") ? pp.number("max_abs_id_A") : kNaN;

@@ -120,6 +120,16 @@ std::string value_error(const Key& k, const toml::node& n, const std::string& di
       }
       return "unknown value '" + v + "' (expected " + k.expectation() + ")";
     }
+    case Type::texts: {
+      if (n.is_string()) return "";
+      const toml::array* a = n.as_array();
+      if (!a || a->empty()) return "expected " + k.expectation() + " (got " + (a ? "an empty array" : got(n)) + ")";
+      for (std::size_t i = 0; i < a->size(); ++i) {
+        const toml::node& e = *a->get(i);
+        if (!e.is_string()) return "element " + std::to_string(i + 1) + " of " + std::to_string(a->size()) + ": expected a string (got " + got(e) + ")";
+      }
+      return "";
+    }
     case Type::numbers: {
       const toml::array* a = n.as_array();
       if (!a) return "expected " + k.expectation() + " (got " + got(n) + ")";
@@ -194,6 +204,7 @@ std::string Key::expectation() const {
     case Type::path: return "a file path (relative to this file)";
     case Type::choice: return choices.size() == 2 ? "'" + choices[0] + "' or '" + choices[1] + "'" : "one of " + join(choices, ", ", "'");
     case Type::numbers: return "an array of numbers" + (r.empty() ? in_unit : " " + r);
+    case Type::texts: return "a string or a non-empty array of strings";
   }
   return "";
 }
@@ -204,6 +215,7 @@ std::string Key::default_shown() const {
     case Type::boolean: return default_number != 0 ? "true" : "false";
     case Type::text:
     case Type::choice:
+    case Type::texts:
     case Type::path: return "\"" + default_text + "\"";
     case Type::integer: return int_text(default_number);
     default: return fmt(default_number);
@@ -228,6 +240,7 @@ Key boolean(const std::string& n, const std::string& d) { return make(n, Type::b
 Key text(const std::string& n, const std::string& d) { return make(n, Type::text, "", any(), d); }
 Key path(const std::string& n, const std::string& d) { return make(n, Type::path, "", any(), d); }
 Key numbers(const std::string& n, const std::string& u, Range r, const std::string& d) { return make(n, Type::numbers, u, r, d); }
+Key texts(const std::string& n, const std::string& d) { return make(n, Type::texts, "", any(), d); }
 Key choice(const std::string& n, std::vector<std::string> values, const std::string& d) {
   Key k = make(n, Type::choice, "", any(), d);
   k.choices = std::move(values);
@@ -436,6 +449,19 @@ std::vector<double> Table::numbers(const std::string& key) const {
   if (!n) no_value(key_name(key));
   std::vector<double> out;
   for (const toml::node& e : *n->as_array()) out.push_back(as_double(e));
+  return out;
+}
+
+std::vector<std::string> Table::texts(const std::string& key) const {
+  const Key& k = spec(key, Type::texts);
+  const auto* n = static_cast<const toml::node*>(node(key));
+  if (!n) {
+    if (!k.has_default) no_value(key_name(key));
+    return {k.default_text};
+  }
+  if (n->is_string()) return {n->value<std::string>().value()};
+  std::vector<std::string> out;
+  for (const toml::node& e : *n->as_array()) out.push_back(e.value<std::string>().value());
   return out;
 }
 

@@ -222,6 +222,10 @@ Schema make_scenario() {
           integer("decimation", "", within(1, 1e6), "a trace row every n PWM periods").or_default(20),
           number("settle_time_s", "s", within(0, 3600), "metrics maxima over t >= this (< duration_s)").or_default(0.5),
       }, "", {}},
+      {"expect", "the outcome the run should have (`hil run` exits 4 when it differs)", false, false, {
+          texts("fault", "the fault the run ends in, or a list of them (any of them): none, or a fault name of the "
+                         "firmware or the emulator (host_sim/include/sim/fault_names.h)").or_text("none"),
+      }, "", {}},
       {"paper", "the paper's reported values, for `hil report`", false, false, {
           number("max_abs_id_A", "A", ge(0), "max |i_d|").optional("not reported"),
           number("max_abs_iq_err_A", "A", ge(0), "max |i_q - i*|").optional("not reported"),
@@ -239,6 +243,7 @@ std::string type_name(const Key& k) {
     case Type::text: return "string";
     case Type::path: return "path";
     case Type::numbers: return "array of numbers";
+    case Type::texts: return "string or array of strings";
     case Type::choice: {
       std::string r;
       for (const auto& c : k.choices) r += (r.empty() ? "" : " \\| ") + ("`\"" + c + "\"`");

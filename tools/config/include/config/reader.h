@@ -34,7 +34,7 @@ inline Range ge(double v) { Range r; r.lo = v; return r; }
 inline Range any() { return Range{}; }
 inline Range within(double lo, double hi) { return ge(lo).le(hi); }  // [lo, hi]
 
-enum class Type { number, integer, boolean, text, choice, path, numbers };
+enum class Type { number, integer, boolean, text, choice, path, numbers, texts };  // texts: a string or an array of them
 enum class Need { required, optional, derived };  // derived: absent -> the loader computes it (`absent` says how)
 
 struct Key {
@@ -45,7 +45,7 @@ struct Key {
   Need need = Need::required;
   bool has_default = false;
   double default_number = 0;  // number, integer, boolean (0/1)
-  std::string default_text;   // text, choice
+  std::string default_text;   // text, choice, texts (one string)
   std::string absent;         // optional without default / derived: what absence means
   std::vector<std::string> choices;
   std::vector<std::pair<std::string, std::string>> old_spellings;  // value no longer accepted -> its spelling now
@@ -67,6 +67,7 @@ Key text(const std::string& name, const std::string& doc);
 Key choice(const std::string& name, std::vector<std::string> values, const std::string& doc);
 Key path(const std::string& name, const std::string& doc);
 Key numbers(const std::string& name, const std::string& unit, Range element, const std::string& doc);
+Key texts(const std::string& name, const std::string& doc);
 
 // A set of keys valid when a selector has one value ([[fault]] kind = "open_phase", the
 // controller of family = "robust").
@@ -129,6 +130,7 @@ class Table {
   bool boolean(const std::string& key) const;
   std::string text(const std::string& key) const;  // text and choice
   std::vector<double> numbers(const std::string& key) const;
+  std::vector<std::string> texts(const std::string& key) const;  // one string read as a list of one
   std::string path(const std::string& key) const;  // relative to the file's folder, normalised; the file must exist
   // FILE:LINE: key 'SECTION.KEY': MSG  (LINE: the key's, else the table's)
   [[noreturn]] void fail(const std::string& key, const std::string& msg) const;
