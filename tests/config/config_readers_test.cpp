@@ -253,7 +253,9 @@ TEST_F(Readers, Scenario) {
           "{FILE}:9: key 'reference.unit': 'rad_s' is no longer accepted: write 'rad/s' (one spelling of each unit in every file)"},
          {"phase = \"a\"\n", "", "{FILE}:11: key 'fault.phase': missing (required: the phase; one of 'a', 'b', 'c')"},
          {"phase = \"a\"", "phase = \"a\"\nbit = 3", "{FILE}:15: key 'fault.bit': unknown key for kind = 'open_phase' (allowed: kind, t_s, phase)"},
-         {"t_s = 0.5", "t_s = 2.0", "{FILE}:13: key 'fault.t_s': must be before the end of the run (scenario.duration_s = 1 s)"}},
+         {"t_s = 0.5", "t_s = 2.0", "{FILE}:13: key 'fault.t_s': must be before the end of the run (scenario.duration_s = 1 s)"},
+         {"phase = \"a\"", "phase = \"a\"\n[expect]\nfault = 3",
+          "{FILE}:16: key 'expect.fault': expected a string or a non-empty array of strings (got an integer)"}},
         scenario_readers());
 }
 
