@@ -2,7 +2,7 @@
 # runner `hil`. Depends on hal/host (the emulated registers behind the HAL contract), the board
 # constants and the config files' loaders (tools/config); the firmware application is linked into
 # `hil` at link time.
-find_package(tomlplusplus REQUIRED)  # runner.cpp (design_motor_file)
+find_package(tomlplusplus REQUIRED)  # run_plan.cpp (design_motor_file)
 
 # src/: the emulator (emulator.cpp), the config readers (config.cpp), fault injection (faults.cpp)
 # and the scenario runner: runner.cpp runs one scenario through the parts beside it (run_plan,
