@@ -5,11 +5,12 @@
 #   faults/ fault injection against the firmware protections                      (label faults)
 #   golden/ golden vectors: generation and up-to-date check                       (label unit)
 #   proto/  framed protocol, host codec, end to end                               (labels unit, sim)
+#   config/ the config files' schemas and readers: one message per mistake         (label config)
 # tests/target/ is built by the cm4 preset (QEMU), not here.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(suite unit gains sim golden proto faults)
+foreach(suite unit gains sim golden proto faults config)
   add_subdirectory(${suite})
 endforeach()
 # libFuzzer targets (label fuzz): only in the fuzz preset (clang), see tests/fuzz/CMakeLists.txt.
