@@ -2,8 +2,6 @@
 # runner `hil`. Depends on hal/host (the emulated registers behind the HAL contract), the board
 # constants and the config files' loaders (tools/config); the firmware application is linked into
 # `hil` at link time.
-find_package(tomlplusplus REQUIRED)  # run_plan.cpp (design_motor_file)
-
 # src/: the emulator (emulator.cpp), the config readers (config.cpp), fault injection (faults.cpp)
 # and the scenario runner: runner.cpp runs one scenario through the parts beside it (run_plan,
 # scenario_inputs, firmware_console, period_signals.h, run_metrics, trace_writer, progress_bar,
@@ -45,7 +43,7 @@ endif()
 target_include_directories(hinf_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(hinf_sim
   PUBLIC hinf_hal_host hinf_board_config hinf_config_lib
-  PRIVATE tomlplusplus::tomlplusplus hinf_host_options)
+  PRIVATE hinf_host_options)
 
 # Stand-in "firmware" application (host test scaffolding, double precision) written only against
 # the HAL contract: PI current loops + speed PI on the position-sensor angle. It validates the

@@ -1,10 +1,10 @@
 // Scenario + command line -> one run (see run_plan.h).
 #include "run_plan.h"
 
-#include <toml++/toml.h>
-
 #include <algorithm>
 #include <filesystem>
+
+#include "config/schemas.h"
 
 namespace hinf::sim {
 
@@ -17,15 +17,7 @@ std::string design_motor_file(const std::string& design, const Scenario& sc) {
   else return "";
   const fs::path f = fs::path(sc.file).parent_path() / ".." / "designs" / (table + ".toml");
   if (!fs::exists(f)) return "";
-  toml::table t;
-  try {
-    t = toml::parse_file(f.string());
-  } catch (const toml::parse_error& e) {
-    throw ConfigError(f.string() + ": TOML syntax error: " + std::string(e.description()));
-  }
-  const auto m = t["design"]["motor"].value<std::string>();
-  if (!m) throw ConfigError(f.string() + ": key 'design.motor' missing (needed to run design '" + design + "')");
-  return (f.parent_path() / *m).lexically_normal().string();
+  return hinf::config::Document(f.string(), hinf::config::design_schema()).table("design").path("motor");
 }
 
 RunPlan plan_run(const Scenario& sc_in, const RunOptions& opt) {
