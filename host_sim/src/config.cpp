@@ -239,7 +239,26 @@ Scenario load_scenario(const std::string& path) {
   sc.paper_max_abs_iq_err_A = pp.has("max_abs_iq_err_A") ? pp.number("max_abs_iq_err_A") : kNaN;
   sc.paper_max_speed_err_rpm = pp.has("max_speed_err_rpm") ? pp.number("max_speed_err_rpm") : kNaN;
   sc.paper_text = pp.text("text");
+
+  const Table tg = doc.table("target");
+  sc.target_max_speed_err_rpm = tg.has("max_speed_err_rpm") ? tg.number("max_speed_err_rpm") : kNaN;
+  sc.target_max_abs_angle_err_rad = tg.has("max_abs_angle_err_rad") ? tg.number("max_abs_angle_err_rad") : kNaN;
+  sc.target_max_voltage_limited_pct = tg.has("max_voltage_limited_pct") ? tg.number("max_voltage_limited_pct") : kNaN;
+  sc.target_design = tg.has("design") ? tg.text("design") : "";
+  sc.target_angle_source = tg.has("angle_source") ? tg.text("angle_source") : "";
+  sc.target_text = tg.text("text");
+  if (tg.present() && !sc.has_target()) tg.fail_table("no target value (max_speed_err_rpm, max_abs_angle_err_rad or max_voltage_limited_pct)");
   return sc;
+}
+
+bool Scenario::has_target() const {
+  return std::isfinite(target_max_speed_err_rpm) || std::isfinite(target_max_abs_angle_err_rad) ||
+         std::isfinite(target_max_voltage_limited_pct);
+}
+
+bool Scenario::target_applies(const std::string& design_name, const std::string& angle) const {
+  return has_target() && (target_design.empty() || target_design == design_name) &&
+         (target_angle_source.empty() || target_angle_source == angle);
 }
 
 RefSample paper31(double t) {

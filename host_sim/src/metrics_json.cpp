@@ -54,7 +54,8 @@ std::string metrics_json(const Metrics& m) {
   o << "  \"energy_balance_rel_err\": " << num(m.energy_balance_rel_err) << ",\n";
   o << "  \"faults\": [";
   for (std::size_t k = 0; k < m.faults.size(); ++k) {
-    o << (k ? ", " : "") << "{\"t_s\": " << num(m.faults[k].t_s) << ", \"kind\": " << json_str(m.faults[k].kind) << "}";
+    o << (k ? ", " : "") << "{\"t_s\": " << num(m.faults[k].t_s) << ", \"name\": " << json_str(m.faults[k].name)
+      << ", \"kind\": " << json_str(m.faults[k].kind) << "}";
   }
   o << "],\n";
   if (!m.injected.empty()) {  // [[fault]] results (sim/faults.h)

@@ -7,6 +7,7 @@
 #include <iomanip>
 #include <sstream>
 
+#include "sim/outcome.h"
 #include "sim/runner.h"
 
 namespace hinf::sim {
@@ -14,6 +15,37 @@ namespace hinf::sim {
 namespace fs = std::filesystem;
 
 namespace {
+
+// One bound of a verdict: the measured value must not exceed it (NaN bound: not checked).
+struct Bound {
+  const char* what;
+  double measured, bound;
+  const char* unit;
+};
+
+// "PASS", or "FAIL: speed error 897 > 75 rpm; fault loss_of_sync"; "—" without any bound. A run
+// whose outcome differs from its [expect] fails whatever its numbers.
+std::string verdict(const std::vector<Bound>& bounds, const Outcome& o) {
+  std::ostringstream why;
+  why << std::setprecision(3);
+  bool any = false, failed = false;
+  for (const Bound& b : bounds) {
+    if (!std::isfinite(b.bound)) continue;
+    any = true;
+    if (std::isfinite(b.measured) && b.measured <= b.bound) continue;
+    why << (failed ? "; " : "") << b.what << " ";
+    if (std::isfinite(b.measured)) {
+      why << b.measured << " > " << b.bound << " " << b.unit;
+    } else {
+      why << "not measured";
+    }
+    failed = true;
+  }
+  if (!any) return "—";
+  if (!o.as_expected) why << (failed ? "; " : "") << (o.observed == "none" ? std::string("no fault") : "fault " + o.observed), failed = true;
+  return failed ? "FAIL: " + why.str() : "PASS";
+}
+
 std::string row_dir(const std::string& scenario, const std::string& design, const std::string& angle) {
   return scenario + "_" + design + "_angle_" + (angle == "true" ? "true" : "estimated");
 }
@@ -47,7 +79,10 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
   ReportResult res;
   double sim_total = 0, wall_total = 0;
   std::string controller;
-  for (Row& r : rows) {
+  for (std::size_t k = 0; k < rows.size(); ++k) {
+    Row& r = rows[k];
+    std::fprintf(stderr, "hil report: run %zu of %zu: %s, design %s, angle %s\n", k + 1, rows.size(), r.sc.name.c_str(),
+                 r.design.c_str(), r.angle.c_str());
     RunOptions o = opt;
     o.angle = r.angle;
     o.design = r.design;
@@ -81,11 +116,16 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
   };
   std::vector<Sweep> sweeps;
   if (!initial_angles.empty()) {
+    auto swept = [](const Row& r) { return r.status.empty() && r.angle == "estimated" && r.m.faults.empty(); };
+    const std::size_t n_sweep = initial_angles.size() * static_cast<std::size_t>(std::count_if(rows.begin(), rows.end(), swept));
+    std::size_t j_sweep = 0;
     for (std::size_t k = 0; k < rows.size(); ++k) {
       const Row& r = rows[k];
-      if (!r.status.empty() || r.angle != "estimated" || !r.m.faults.empty()) continue;
+      if (!swept(r)) continue;
       Sweep sw{k, {}, {}};
       for (const double th : initial_angles) {
+        std::fprintf(stderr, "hil report: initial-angle run %zu of %zu: %s, design %s, angle estimated, initial angle %g rad\n",
+                     ++j_sweep, n_sweep, r.sc.name.c_str(), r.design.c_str(), th);
         Scenario sc = r.sc;
         sc.theta0_rad = th;
         RunOptions o = opt;
@@ -133,9 +173,15 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
           "not the paper's H∞ law: it ignores the design name and has no angle estimator, so these rows validate the "
           "emulator and the scenario inputs, not the paper's claims.\n\n";
   }
+  md << "The last two columns judge each row: **vs paper** against the paper's reported values of the figure (max abs(id), "
+        "max abs(iq − i*), max speed error, where the paper gives them), **vs target** against the project's own target "
+        "([target] of the scenario: max speed error, max abs(angle error), voltage-limited share, for the design and angle "
+        "source it names); a row whose outcome differs from the scenario's [expect] (no fault by default) fails both.\n\n";
   md << "| fig | scenario (design, angle) | paper: max abs(id) | measured max abs(id) A | paper: iq − i* | measured max abs(iq − i*) A | "
-        "paper: speed error | measured max speed error rpm (rms) | max abs(angle error) rad | peak phase V / A | faults | settle s |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "paper: speed error | measured max speed error rpm (rms) | max abs(angle error) rad | voltage-limited % | peak phase V / A | faults | "
+        "settle s | vs paper | vs target |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  int paper_rows = 0, paper_pass = 0, target_rows = 0, target_pass = 0;
   for (const Row& r : rows) {
     const Scenario& s = r.sc;
     const Metrics& m = r.m;
@@ -144,17 +190,42 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
     const std::string paper_speed = s.paper_text.empty() ? f(s.paper_max_speed_err_rpm) : s.paper_text;
     if (!r.status.empty()) {
       md << "| " << s.figure << " | " << s.name << " (`" << design << "`, `" << r.angle << "`) | " << f(s.paper_max_abs_id_A)
-         << " | — | " << f(s.paper_max_abs_iq_err_A) << " | — | " << paper_speed << " | " << r.status << " | — | — | — | — |\n";
+         << " | — | " << f(s.paper_max_abs_iq_err_A) << " | — | " << paper_speed << " | " << r.status << " | — | — | — | — | — | — | — |\n";
       continue;
     }
+    const Outcome oc = outcome(s, m);
+    const double angle_err = m.angle_published ? m.max_abs_angle_err_rad : NAN;
+    const std::string vs_paper = verdict({{"max abs(id)", m.max_abs_id_A, s.paper_max_abs_id_A, "A"},
+                                          {"max abs(iq − i*)", m.max_abs_iq_err_A, s.paper_max_abs_iq_err_A, "A"},
+                                          {"speed error", m.max_speed_err_rpm, s.paper_max_speed_err_rpm, "rpm"}},
+                                         oc);
+    const std::string vs_target =
+        s.target_applies(r.design, r.angle)
+            ? verdict({{"speed error", m.max_speed_err_rpm, s.target_max_speed_err_rpm, "rpm"},
+                       {"angle error", angle_err, s.target_max_abs_angle_err_rad, "rad"},
+                       {"voltage-limited", 100.0 * m.voltage_limited_fraction, s.target_max_voltage_limited_pct, "%"}},
+                      oc)
+            : "—";
+    if (vs_paper != "—") ++paper_rows, paper_pass += vs_paper == "PASS";
+    if (vs_target != "—") ++target_rows, target_pass += vs_target == "PASS";
     std::string faults = m.faults.empty() ? "none" : std::to_string(m.faults.size()) + ": " + m.faults.front().kind;
     md << "| " << s.figure << " | [" << s.name << "](" << dir << "/plot.png) (`" << m.design << "`, `" << m.angle_source
        << "`, " << m.motor << ") | " << f(s.paper_max_abs_id_A) << " | " << f(m.max_abs_id_A) << " | " << f(s.paper_max_abs_iq_err_A) << " | "
        << f(m.max_abs_iq_err_A) << " | " << paper_speed << " | " << f(m.max_speed_err_rpm, 4) << " ("
        << f(m.rms_speed_err_rpm, 3) << ") | " << (m.angle_published ? f(m.max_abs_angle_err_rad) : "—") << " | "
-       << f(m.peak_phase_voltage_V) << " / " << f(m.peak_phase_current_A) << " | " << faults << " | "
-       << f(m.settle_time_s) << " |\n";
+       << f(100.0 * m.voltage_limited_fraction, 3) << " | " << f(m.peak_phase_voltage_V) << " / " << f(m.peak_phase_current_A)
+       << " | " << faults << " | " << f(m.settle_time_s) << " | " << vs_paper << " | " << vs_target << " |\n";
   }
+  md << "\nThe paper's figure met in " << paper_pass << " of " << paper_rows << " rows that it reports; the project's target met in "
+     << target_pass << " of " << target_rows << " rows it applies to.";
+  std::string targets;
+  for (const Scenario& s : scs) {
+    if (!s.has_target()) continue;
+    targets += "\n- **" + s.name + "** (design " + (s.target_design.empty() ? "any" : s.target_design) + ", angle " +
+               (s.target_angle_source.empty() ? "any" : s.target_angle_source) + ")" + (s.target_text.empty() ? "" : ": " + s.target_text);
+  }
+  if (!targets.empty()) md << " Targets:\n" << targets;
+  md << "\n";
   if (!initial_angles.empty()) {
     md << "\n## Initial rotor angle\n\nThe rows above start from each scenario's initial rotor angle ([initial] theta_rad, "
           "default 0). Below, every sensorless row that ran without a fault is repeated from each angle of "

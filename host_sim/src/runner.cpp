@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
-#include <sstream>
 
 #include "firmware_console.h"
 #include "period_signals.h"
@@ -107,9 +106,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     js << metrics_json(mt);
     js.close();
     if (opt.plot && !mt.interrupted) {
-      std::ostringstream title;
-      title << sc.name << " (" << mt.controller << ", design " << mt.design << ", angle " << mt.angle_source << ")";
-      mt.plot_written = write_plot(opt.python, opt.plot_script, opt.out_dir, title.str());
+      mt.plot_written = write_plot(opt.python, opt.plot_script, opt.out_dir, plot_arguments(sc, mt.design, mt.angle_source));
     }
   }
   return mt;

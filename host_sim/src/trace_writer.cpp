@@ -30,11 +30,16 @@ void TraceWriter::row(const PeriodSignals& s, const Emulator& emu) {
   const PlantState& x = emu.state();
   const auto i = emu.i_abc_A();
   const PeriodInputs& pin = emu.current_inputs();
+  const hal::host::Registers& regs = hal::host::regs();
+  // a firmware probe in its unit times `scale`, NaN when the firmware does not publish it
+  auto probe = [&regs](hal::Probe p, double scale) { return probe_written(regs, p) ? probe_value(regs, p) * scale : NAN; };
   // in the order of kTraceColumns
   const double row[] = {s.t_s,
                         x.omega_rad_s * kRpmPerRadPerS,
                         s.ref.omega_rad_s * kRpmPerRadPerS,
+                        probe(hal::Probe::omega_ref_mrad_s, 1e-3 * kRpmPerRadPerS),
                         s.speed_err_rpm,
+                        probe(hal::Probe::omega_hat_mrad_s, 1e-3 * kRpmPerRadPerS),
                         i[0],
                         i[1],
                         i[2],
@@ -49,12 +54,15 @@ void TraceWriter::row(const PeriodSignals& s, const Emulator& emu) {
                         s.angle_err_rad,
                         emu.v_alpha_avg_V(),
                         emu.v_beta_avg_V(),
+                        probe(hal::Probe::v_d_mV, 1e-3),
+                        probe(hal::Probe::v_q_mV, 1e-3),
                         x.v_bus_V,
                         pin.load_Nm,
                         R0_ohm_ * pin.R_scale,
                         L0_H_ * pin.L_scale,
                         F0_Nms_ * pin.F_scale,
-                        hal::host::regs().moe ? 1.0 : 0.0};
+                        regs.moe ? 1.0 : 0.0,
+                        probe(hal::Probe::user1, 1.0)};
   static_assert(sizeof row / sizeof row[0] == kTraceColumnCount, "one value per trace column");
   // std::to_chars: shortest round-trip text, much faster than iostream formatting
   char buf[64 * kTraceColumnCount];

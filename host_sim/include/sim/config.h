@@ -126,6 +126,11 @@ struct Scenario {
   // the paper's reported values for the report (NaN = not reported)
   double paper_max_abs_id_A, paper_max_abs_iq_err_A, paper_max_speed_err_rpm;
   std::string paper_text;
+  // [target]: the project's own target (NaN = none); for one design / angle source ("" = every)
+  double target_max_speed_err_rpm, target_max_abs_angle_err_rad, target_max_voltage_limited_pct;
+  std::string target_design, target_angle_source, target_text;
+  bool has_target() const;
+  bool target_applies(const std::string& design, const std::string& angle_source) const;
 };
 Scenario load_scenario(const std::string& path);
 

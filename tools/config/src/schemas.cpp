@@ -226,6 +226,14 @@ Schema make_scenario() {
           texts("fault", "the fault the run ends in, or a list of them (any of them): none, or a fault name of the "
                          "firmware or the emulator (host_sim/include/sim/fault_names.h)").or_text("none"),
       }, "", {}},
+      {"target", "the project's own target (`hil report`'s pass/fail column, bands of the plot)", false, false, {
+          number("max_speed_err_rpm", "rpm", ge(0), "max speed error after the settle time").optional("no target"),
+          number("max_abs_angle_err_rad", "rad", ge(0), "max |theta - theta_hat| after the settle time").optional("no target"),
+          number("max_voltage_limited_pct", "%", within(0, 100), "periods at the voltage limit after the settle time").optional("no target"),
+          text("design", "the design the target is for").optional("every design"),
+          choice("angle_source", {"estimated", "true"}, "the angle source the target is for").optional("both"),
+          text("text", "where the target comes from").or_text(""),
+      }, "", {}},
       {"paper", "the paper's reported values, for `hil report`", false, false, {
           number("max_abs_id_A", "A", ge(0), "max |i_d|").optional("not reported"),
           number("max_abs_iq_err_A", "A", ge(0), "max |i_q - i*|").optional("not reported"),
