@@ -183,8 +183,9 @@ def main(argv=None):
         if settle > 0 and after:
             b = bands.get(name, 0.0)
             lo, hi = min(after + [-b]), max(after + [b])
-            pad = 0.1 * (hi - lo) if hi > lo else 0.1 * max(abs(hi), 1e-9)
-            panel[name].set_ylim(lo - pad, hi + pad)
+            if hi > lo:  # (a constant, e.g. the encoder's zero angle error: matplotlib's own limits)
+                pad = 0.1 * (hi - lo)
+                panel[name].set_ylim(lo - pad, hi + pad)
     gates_off = intervals(t, [g == 0 for g in col("gates_on")])
     faults = metrics.get("faults", [])
     for k, q in enumerate(ax):

@@ -1,5 +1,6 @@
 // Scenario files (TOML) against the scenario schema of tools/config; the cross-checks between
 // keys (and against the motor and the board) are here.
+#include <algorithm>
 #include <cmath>
 #include <initializer_list>
 #include <limits>
@@ -152,22 +153,55 @@ Scenario load_scenario(const std::string& path) {
   sc.seed = static_cast<std::uint64_t>(s.integer("seed"));
 
   const Table r = doc.table("reference");
-  sc.ref_profile = pick<RefProfile>(r, "profile", {{"paper31", RefProfile::paper31}, {"constant", RefProfile::constant}, {"zero", RefProfile::zero}});
+  sc.ref_profile = pick<RefProfile>(r, "profile", {{"paper31", RefProfile::paper31}, {"constant", RefProfile::constant},
+                                                   {"zero", RefProfile::zero}, {"segments", RefProfile::segments}});
   sc.ref_unit = pick<SpeedUnit>(r, "unit", {{"rpm", SpeedUnit::rpm}, {"rad/s", SpeedUnit::rad_s}});
   if (sc.ref_profile == RefProfile::constant && !r.has("value")) r.fail("value", "missing (required for profile = 'constant')");
   sc.ref_value = r.has("value") ? r.number("value") : 0.0;
   sc.ref_scale = r.number("scale");
-
-  const Table l = doc.table("load");
-  sc.load = pick<LoadKind>(l, "kind", {{"none", LoadKind::none}, {"constant", LoadKind::constant}, {"sine", LoadKind::sine}, {"step", LoadKind::step}});
-  if (sc.load == LoadKind::sine && !(l.has("amplitude_Nm") && l.has("freq_Hz"))) l.fail("amplitude_Nm", "kind = 'sine' needs amplitude_Nm and freq_Hz");
-  if ((sc.load == LoadKind::constant || sc.load == LoadKind::step) && !l.has("value_Nm")) {
-    l.fail("value_Nm", "missing (required for kind = '" + l.text("kind") + "')");
+  const std::vector<Table> segs = doc.tables("segment");
+  if (sc.ref_profile == RefProfile::segments) {
+    for (const char* k : {"accel_max", "jerk_max"}) {
+      if (!r.has(k)) r.fail(k, "missing (required for profile = 'segments')");
+    }
+    for (const char* k : {"value", "scale"}) {
+      if (r.has(k)) r.fail(k, "not with profile = 'segments' (the [[segment]] entries give the speeds)");
+    }
+    if (segs.empty()) r.fail("profile", "'segments' needs at least one [[segment]] entry");
+    sc.accel_max = r.number("accel_max");
+    sc.jerk_max = r.number("jerk_max");
+    for (const Table& g : segs) {
+      RefSegmentSpec x;
+      x.ramp = g.text("kind") == "ramp";
+      x.line = g.line("kind");
+      if (x.ramp) {
+        x.to = g.number("to");
+      } else {
+        x.duration_s = g.number("duration_s");
+      }
+      sc.segments.push_back(x);
+    }
+    sc.moves = plan_segments(sc, sc.board.f_pwm_Hz);
+  } else {
+    for (const char* k : {"accel_max", "jerk_max"}) {
+      if (r.has(k)) r.fail(k, "only for profile = 'segments'");
+    }
+    if (!segs.empty()) segs.front().fail_table("only with [reference] profile = 'segments'");
   }
-  sc.load_amplitude_Nm = l.has("amplitude_Nm") ? l.number("amplitude_Nm") : 0.0;
-  sc.load_freq_Hz = l.has("freq_Hz") ? l.number("freq_Hz") : 0.0;
-  sc.load_value_Nm = l.has("value_Nm") ? l.number("value_Nm") : 0.0;
-  sc.load_step_t_s = l.number("t_s");
+
+  for (const Table& l : doc.tables("load")) {
+    LoadTerm x;
+    x.kind = pick<LoadKind>(l, "kind", {{"constant", LoadKind::constant}, {"step", LoadKind::step}, {"ramp", LoadKind::ramp},
+                                        {"sine", LoadKind::sine}, {"speed_proportional", LoadKind::speed_proportional}});
+    switch (x.kind) {
+      case LoadKind::constant: x.value_Nm = l.number("value_Nm"); break;
+      case LoadKind::step: x.value_Nm = l.number("value_Nm"), x.t_s = l.number("t_s"); break;
+      case LoadKind::ramp: x.value_Nm = l.number("value_Nm"), x.t_s = l.number("t_s"), x.duration_s = l.number("duration_s"); break;
+      case LoadKind::sine: x.amplitude_Nm = l.number("amplitude_Nm"), x.freq_Hz = l.number("freq_Hz"); break;
+      case LoadKind::speed_proportional: x.k_Nms = l.number("k_Nms"); break;
+    }
+    sc.loads.push_back(x);
+  }
 
   const Table m = doc.table("measurement");
   sc.perturbation = pick<Perturbation>(m, "perturbation", {{"none", Perturbation::none}, {"eq33", Perturbation::eq33}, {"eq34", Perturbation::eq34}});
@@ -276,7 +310,69 @@ RefSample paper31(double t) {
   return {0, 0};
 }
 
+std::vector<RefMove> plan_segments(const Scenario& s, double f) {
+  const double u = s.ref_unit == SpeedUnit::rpm ? 2.0 * M_PI / 60.0 : 1.0;
+  const double a = s.accel_max * u, j = s.jerk_max * u;
+  // the firmware's `limits` command takes a_max <= 524287 rad/s^2 and j_max <= 8388607 rad/s^3 (its Q formats)
+  if (a > 524287.0) throw ConfigError(s.file + ": key 'reference.accel_max': " + fmt(s.accel_max) + " is above the firmware's 524287 rad/s^2");
+  if (j > 8388607.0) throw ConfigError(s.file + ": key 'reference.jerk_max': " + fmt(s.jerk_max) + " is above the firmware's 8388607 rad/s^3");
+  // the planner's slope per period (a Ts in 2^-32 rad/s) is an int32: a Ts < 0.5 rad/s
+  if (a / f >= 0.5) {
+    throw ConfigError(s.file + ": key 'reference.accel_max': " + fmt(s.accel_max) + " is more than the firmware's planner takes at " +
+                      fmt(f) + " Hz PWM (below " + fmt(0.5 * f) + " rad/s^2)");
+  }
+  std::vector<RefMove> moves;
+  double t = 0, w = 0;
+  for (const RefSegmentSpec& g : s.segments) {
+    if (!g.ramp) {
+      t += g.duration_s;
+      continue;
+    }
+    const double w1 = g.to * u, d = std::fabs(w1 - w);
+    if (d == 0) continue;  // already there: the firmware plans only a hold
+    // the planner's shape (firmware/control/reference.h, plan_speed_command): the peak
+    // acceleration a_max if the move is long enough, the blends' peak jerk 1.5 a / T_b <= j_max,
+    // every part in whole periods rounded up and the acceleration recomputed so the move ends at w1
+    const double ap = d * j >= 1.5 * a * a ? a : std::sqrt(d * j / 1.5);
+    const double nb = std::max(2.0, std::ceil(1.5 * ap * f / j));
+    const double nlin = std::max(0.0, std::ceil(d * f / ap) - std::floor(1.5 * ap * f / j));
+    if (nb > 65535) {
+      throw ConfigError(s.file + ":" + std::to_string(g.line) + ": [[segment]] ramp to " + fmt(g.to) +
+                        ": its jerk-limited blend lasts more than 65535 PWM periods (the planner's limit): raise reference.jerk_max");
+    }
+    t = std::round(t * f) / f;  // the firmware starts a move at a period
+    moves.push_back({t, w, w1, nb / f, nlin / f, d * f / (nb + nlin), g.line});
+    t = moves.back().t_end_s();
+    w = w1;
+  }
+  return moves;
+}
+
+namespace {
+// A ramp of the segment list at t (see RefMove): smoothstep blend up, constant acceleration,
+// smoothstep blend down.
+RefSample move_sample(const RefMove& m, double t) {
+  const double sg = m.w1_rad_s >= m.w0_rad_s ? 1.0 : -1.0, a = sg * m.a_peak_rad_s2, tb = m.T_b_s;
+  const double tau = t - m.t0_s;
+  if (tau < tb) {
+    const double x = tau / tb;
+    return {m.w0_rad_s + a * tb * (x * x * x - 0.5 * x * x * x * x), a * (3 * x * x - 2 * x * x * x)};
+  }
+  if (tau < tb + m.T_lin_s) return {m.w0_rad_s + a * (0.5 * tb + (tau - tb)), a};
+  if (tau < 2 * tb + m.T_lin_s) {
+    const double x = (tau - tb - m.T_lin_s) / tb;
+    return {m.w0_rad_s + a * (0.5 * tb + m.T_lin_s + tb * (x - x * x * x + 0.5 * x * x * x * x)), a * (1 - 3 * x * x + 2 * x * x * x)};
+  }
+  return {m.w1_rad_s, 0};
+}
+}  // namespace
+
 RefSample reference(const Scenario& s, double t) {
+  if (s.ref_profile == RefProfile::segments) {
+    // the last ramp that has started (moves are in time order; few of them)
+    const auto it = std::upper_bound(s.moves.begin(), s.moves.end(), t, [](double x, const RefMove& m) { return x < m.t0_s; });
+    return it == s.moves.begin() ? RefSample{0, 0} : move_sample(*(it - 1), t);
+  }
   RefSample r{0, 0};
   if (s.ref_profile == RefProfile::paper31) {
     r = paper31(t);
@@ -288,13 +384,23 @@ RefSample reference(const Scenario& s, double t) {
 }
 
 double load_torque_Nm(const Scenario& s, double t) {
-  switch (s.load) {
-    case LoadKind::none: return 0;
-    case LoadKind::constant: return s.load_value_Nm;
-    case LoadKind::sine: return s.load_amplitude_Nm * std::sin(2 * M_PI * s.load_freq_Hz * t);
-    case LoadKind::step: return t >= s.load_step_t_s ? s.load_value_Nm : 0.0;
+  double T = 0;
+  for (const LoadTerm& l : s.loads) {
+    switch (l.kind) {
+      case LoadKind::constant: T += l.value_Nm; break;
+      case LoadKind::step: T += t >= l.t_s ? l.value_Nm : 0.0; break;
+      case LoadKind::ramp: T += l.value_Nm * std::clamp((t - l.t_s) / l.duration_s, 0.0, 1.0); break;
+      case LoadKind::sine: T += l.amplitude_Nm * std::sin(2 * M_PI * l.freq_Hz * t); break;
+      case LoadKind::speed_proportional: break;  // load_speed_coefficient_Nms
+    }
   }
-  return 0;
+  return T;
+}
+
+double load_speed_coefficient_Nms(const Scenario& s) {
+  double k = 0;
+  for (const LoadTerm& l : s.loads) k += l.kind == LoadKind::speed_proportional ? l.k_Nms : 0.0;
+  return k;
 }
 
 double variation_factor(const Scenario& s, VarParam p, double t) {

@@ -1,10 +1,13 @@
 // The firmware console seen from the runner (see firmware_console.h).
 #include "firmware_console.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <iomanip>
 #include <sstream>
 
+#include "period_signals.h"
 #include "sim/fault_names.h"
 
 namespace hinf::sim {
@@ -39,12 +42,46 @@ std::vector<std::string> setup_commands(const RunPlan& plan, const std::vector<s
     std::ostringstream r;
     r << std::setprecision(12) << "ref constant " << unit << " " << sc.ref_value * sc.ref_scale;
     c.push_back(r.str());
+  } else if (sc.ref_profile == RefProfile::segments) {
+    // one pair of limits for every ramp: the firmware takes `limits` only while idle
+    const double u = sc.ref_unit == SpeedUnit::rpm ? 2.0 * M_PI / 60.0 : 1.0;
+    std::ostringstream l;
+    l << std::setprecision(12) << "limits " << sc.accel_max * u << " " << sc.jerk_max * u;
+    c.push_back(l.str());
+    c.push_back("ref zero");  // the list starts at rest; each ramp is a `speed` command (SpeedCommands)
   } else {
     c.push_back("ref zero");
   }
   c.insert(c.end(), boot_commands.begin(), boot_commands.end());
   c.push_back("run");
   return c;
+}
+
+SpeedCommands::SpeedCommands(const Scenario& sc, double Ts_s) : file_(sc.file) {
+  const std::string unit = sc.ref_unit == SpeedUnit::rpm ? "rpm" : "rad_s";
+  const double u = sc.ref_unit == SpeedUnit::rpm ? 2.0 * M_PI / 60.0 : 1.0;
+  for (const RefMove& m : sc.moves) {
+    const auto start = static_cast<std::int64_t>(std::llround(m.t0_s / Ts_s));
+    std::ostringstream c;
+    c << std::setprecision(12) << "speed " << unit << " " << m.w1_rad_s / u;
+    const std::int64_t p = std::max<std::int64_t>(0, start - static_cast<std::int64_t>(kSpeedCommandDelayPeriods));
+    cmds_.push_back({static_cast<std::uint64_t>(p), c.str(), m.line, m.t0_s});
+  }
+}
+
+void SpeedCommands::send(double t_s, FirmwareConsole& console) {
+  const Cmd& c = cmds_[next_++];
+  const hal::host::Registers& r = hal::host::regs();
+  // drive_state 3: the firmware application's RUN (app/drive.h), the only state that starts a move
+  if (!(probe_written(r, hal::Probe::drive_state) && probe_value(r, hal::Probe::drive_state) == 3)) {
+    std::ostringstream m;
+    m << file_ << ":" << c.segment_line << ": [[segment]] ramp at t = " << c.t0_s << " s: the drive is not running at t = " << t_s
+      << " s (drive_state " << (probe_written(r, hal::Probe::drive_state) ? probe_value(r, hal::Probe::drive_state) : -1)
+      << "); the firmware starts a move only in RUN, after its offset calibration and alignment (0.3 s with hinf-fw): "
+         "begin the list with a hold";
+    throw SimError(m.str());
+  }
+  console.send(c.line);
 }
 
 void FirmwareConsole::send(const std::string& s) {

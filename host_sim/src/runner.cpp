@@ -38,7 +38,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
 
   Emulator emu(emulator_config(sc));  // resets the HAL registers
   ScenarioInputs inputs(sc, emu.Ts_s());
-  emu.inputs = [&inputs](double t) { return inputs(t); };
+  emu.inputs = [&inputs, &emu](double t) { return inputs(t, emu.state().omega_rad_s); };
   // ISR wrapper: the true angle at the ISR instant, next to the firmware's estimate
   std::uint32_t theta_isr_q32 = 0;
   std::uint64_t isr_calls = 0;
@@ -57,6 +57,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
   app.background();
   console.read_replies(0, mt, inj);
   console.end_setup();
+  SpeedCommands speed_cmds(sc, emu.Ts_s());  // a segments reference's ramps (none otherwise)
 
   std::optional<TraceWriter> trace;
   if (!opt.out_dir.empty()) trace.emplace(opt.out_dir, plan.decimation, sc.motor);
@@ -76,6 +77,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     const double t = emu.t_s();
     if (!faults || inj.background_allowed(t)) app.background();
     if (faults) inj.after_period(t, [&console](const std::string& c) { console.send(c); });
+    speed_cmds.after_period(k, t, console);
     if (console.has_output()) console.read_replies(t, mt, inj);
     if (opt.bridge) {
       opt.bridge->period(t, isr_calls, theta_isr_q32, bridge_tx);

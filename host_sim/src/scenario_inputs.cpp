@@ -11,8 +11,10 @@ namespace hinf::sim {
 // evaluated exactly every period. Smooth inputs are evaluated exactly every 8 periods (400 us
 // at 20 kHz) and interpolated linearly in between: relative error <= (2 pi f 8 Ts)^2 / 8
 // = 2e-5 for the 5 Hz load (32); it saves the library calls of every period.
-ScenarioInputs::ScenarioInputs(const Scenario& sc, double Ts_s) : sc_(sc), knot_dt_s_(8 * Ts_s) {
-  bool has_step = sc.load == LoadKind::step;
+ScenarioInputs::ScenarioInputs(const Scenario& sc, double Ts_s)
+    : sc_(sc), knot_dt_s_(8 * Ts_s), k_speed_Nms_(load_speed_coefficient_Nms(sc)) {
+  bool has_step = false;
+  for (const LoadTerm& l : sc.loads) has_step = has_step || l.kind == LoadKind::step || l.kind == LoadKind::ramp;
   for (const Variation& v : sc.variations) has_step = has_step || v.shape == VarShape::step;
   has_step_ = has_step;
 }
@@ -42,7 +44,13 @@ PeriodInputs ScenarioInputs::gate_perturbation(PeriodInputs in) {
   return in;
 }
 
-PeriodInputs ScenarioInputs::operator()(double t) {
+PeriodInputs ScenarioInputs::operator()(double t, double omega_rad_s) {
+  PeriodInputs in = timed(t);
+  if (k_speed_Nms_ != 0) in.load_Nm += k_speed_Nms_ * omega_rad_s;
+  return in;
+}
+
+PeriodInputs ScenarioInputs::timed(double t) {
   if (has_step_) return gate_perturbation(exact(t));
   if (!(t >= t0_ && t < t1_ - 1e-12)) {
     const bool next = std::fabs(t - t1_) < 1e-9;  // the usual case: continue from the last knot

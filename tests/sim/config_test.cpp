@@ -1,6 +1,8 @@
 // Bad input in board, motor and scenario files: clear errors naming file, line and key.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -65,7 +67,7 @@ TEST(SimConfig, MissingMotorFileNamesTheKey) {
 }
 
 TEST(SimConfig, NonPhysicalValuesAreRejected) {
-  EXPECT_NE(error_of(write_tmp("neg.toml", scenario_text("", "[load]\nkind = \"sine\"\namplitude_Nm = 1e3\nfreq_Hz = 5\n")))
+  EXPECT_NE(error_of(write_tmp("neg.toml", scenario_text("", "[[load]]\nkind = \"sine\"\namplitude_Nm = 1e3\nfreq_Hz = 5\n")))
                 .find("load.amplitude_Nm"),
             std::string::npos);
   std::string t = scenario_text("");
@@ -97,12 +99,12 @@ TEST(SimConfig, SyntaxErrorNamesTheLine) {
 
 TEST(SimConfig, ShippedScenariosLoad) {
   int n = 0;
-  for (const auto& f : fs::directory_iterator(test::source_path("config/scenarios"))) {
+  for (const auto& f : fs::recursive_directory_iterator(test::source_path("config/scenarios"))) {  // faults/, examples/ too
     if (f.path().extension() != ".toml") continue;
     EXPECT_NO_THROW(load_scenario(f.path().string())) << f.path();
     ++n;
   }
-  EXPECT_GE(n, 7);
+  EXPECT_GE(n, 7 + 15 + 2);
 }
 
 TEST(SimConfig, ShippedBoardsLoad) {
@@ -125,6 +127,74 @@ TEST(SimConfig, BoardMustMatchTheFirmwareConstants) {
   } catch (const ConfigError& e) {
     EXPECT_NE(std::string(e.what()).find("current_sense.amp_gain"), std::string::npos) << e.what();
   }
+}
+
+// A segments reference as text (profile, limits and the [[segment]] entries in rpm) and its loads.
+std::string segments_text(const std::string& reference_keys, const std::string& rest) {
+  std::string t = scenario_text("");
+  t.replace(t.find("profile = \"paper31\""), 19, "profile = \"segments\"");
+  return t + reference_keys + rest;
+}
+
+TEST(SimConfig, SegmentsFollowTheLimitsAndLoadTermsAddUp) {
+  const Scenario s = load_scenario(write_tmp(
+      "seg.toml", segments_text("accel_max = 3000\njerk_max = 60000\n",
+                                "[[segment]]\nkind = \"hold\"\nduration_s = 0.5\n[[segment]]\nkind = \"ramp\"\nto = 600\n"
+                                "[[segment]]\nkind = \"ramp\"\nto = 500\n"
+                                "[[load]]\nkind = \"constant\"\nvalue_Nm = 1e-3\n[[load]]\nkind = \"step\"\nvalue_Nm = 2e-3\nt_s = 0.2\n"
+                                "[[load]]\nkind = \"ramp\"\nvalue_Nm = 4e-3\nt_s = 0.5\nduration_s = 0.5\n"
+                                "[[load]]\nkind = \"sine\"\namplitude_Nm = 1e-3\nfreq_Hz = 2\n"
+                                "[[load]]\nkind = \"speed_proportional\"\nk_Nms = 1e-5\n")));
+  const double rpm = 2 * M_PI / 60, a_max = 3000 * rpm, j_max = 60000 * rpm;
+  ASSERT_EQ(s.moves.size(), 2U);
+  EXPECT_DOUBLE_EQ(s.moves[0].t0_s, 0.5);
+  EXPECT_DOUBLE_EQ(s.moves[1].t0_s, s.moves[0].t_end_s());  // back to back
+  EXPECT_EQ(reference(s, 0.499).omega_rad_s, 0.0);
+  // the long move reaches a_max (600 rpm at 3000 rpm/s: 0.2 s, longer than the 1.5 a/j = 75 ms blends)
+  EXPECT_NEAR(s.moves[0].a_peak_rad_s2, a_max, 0.02 * a_max);
+  EXPECT_NEAR(reference(s, s.moves[0].t_end_s()).omega_rad_s, 600 * rpm, 1e-9);
+  EXPECT_NEAR(reference(s, 5.0).omega_rad_s, 500 * rpm, 1e-9);
+  // continuous, |a| <= a_max, |jerk| <= j_max over both moves (1 us steps; the bounds hold
+  // exactly up to the difference quotient's error, relative 1e-6)
+  const double dt = 1e-6;
+  RefSample prev = reference(s, 0.5);
+  double max_a = 0, max_j = 0, max_dw = 0;
+  for (double t = 0.5 + dt; t < s.moves[1].t_end_s() + 0.01; t += dt) {
+    const RefSample r = reference(s, t);
+    max_dw = std::max(max_dw, std::fabs(r.omega_rad_s - prev.omega_rad_s) / dt);
+    max_a = std::max(max_a, std::fabs(r.domega_rad_s2));
+    max_j = std::max(max_j, std::fabs(r.domega_rad_s2 - prev.domega_rad_s2) / dt);
+    prev = r;
+  }
+  EXPECT_LE(max_a, a_max * (1 + 1e-9));
+  EXPECT_LE(max_dw, a_max * (1 + 1e-6));  // the speed has no jump
+  EXPECT_LE(max_j, j_max * (1 + 1e-6));
+  EXPECT_GT(max_j, 0.9 * j_max);  // the blends use the jerk they may (rounded up to whole periods)
+  // loads: constant + step (from 0.2 s) + ramp (0.5 .. 1.0 s) + sine; the speed term separately
+  EXPECT_NEAR(load_torque_Nm(s, 0.1), 1e-3 + 1e-3 * std::sin(2 * M_PI * 2 * 0.1), 1e-15);
+  EXPECT_NEAR(load_torque_Nm(s, 0.75), 1e-3 + 2e-3 + 2e-3 + 1e-3 * std::sin(2 * M_PI * 2 * 0.75), 1e-15);
+  EXPECT_NEAR(load_torque_Nm(s, 2.0), 1e-3 + 2e-3 + 4e-3 + 1e-3 * std::sin(2 * M_PI * 2 * 2.0), 1e-15);
+  EXPECT_EQ(load_speed_coefficient_Nms(s), 1e-5);
+}
+
+TEST(SimConfig, SegmentAndLoadMistakesNameTheKey) {
+  const std::string hold = "[[segment]]\nkind = \"hold\"\nduration_s = 0.5\n";
+  std::string e = error_of(write_tmp("seg1.toml", segments_text("jerk_max = 6e4\n", hold)));
+  EXPECT_NE(e.find("key 'reference.accel_max': missing (required for profile = 'segments')"), std::string::npos) << e;
+  e = error_of(write_tmp("seg2.toml", segments_text("accel_max = 3000\njerk_max = 6e4\n", "[[segment]]\nkind = \"ramp\"\n")));
+  EXPECT_NE(e.find("key 'segment.to': missing"), std::string::npos) << e;
+  e = error_of(write_tmp("seg3.toml", scenario_text("", hold)));
+  EXPECT_NE(e.find("[[segment]]: only with [reference] profile = 'segments'"), std::string::npos) << e;
+  // 2e5 rpm/s = 20944 rad/s^2: more than the planner's a Ts < 0.5 rad/s at 20 kHz
+  e = error_of(write_tmp("seg4.toml", segments_text("accel_max = 2e5\njerk_max = 6e6\n", hold)));
+  EXPECT_NE(e.find("key 'reference.accel_max'"), std::string::npos) << e;
+  EXPECT_NE(e.find("planner"), std::string::npos) << e;
+  e = error_of(write_tmp("seg5.toml", segments_text("accel_max = 3000\njerk_max = 6e4\n", "")));
+  EXPECT_NE(e.find("at least one [[segment]]"), std::string::npos) << e;
+  e = error_of(write_tmp("load1.toml", scenario_text("", "[load]\nkind = \"sine\"\n")));
+  EXPECT_NE(e.find("'load' must be an array of tables ([[load]])"), std::string::npos) << e;
+  e = error_of(write_tmp("load2.toml", scenario_text("", "[[load]]\nkind = \"sine\"\namplitude_Nm = 1e-3\nfreq_Hz = 5\nvalue_Nm = 1\n")));
+  EXPECT_NE(e.find("key 'load.value_Nm': unknown key for kind = 'sine'"), std::string::npos) << e;
 }
 
 TEST(SimConfig, Paper31JoinsItsPieces) {

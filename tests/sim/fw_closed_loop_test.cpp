@@ -3,13 +3,16 @@
 // Shorter runs under sanitizers (HINF_SIM_SHORT), same assertions.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <cstdlib>
 #include <string>
 
 #include "hal/hal.h"
 #include "sim/runner.h"
 #include "app_run_util.h"
+#include "trace_csv.h"
 
 namespace hinf::sim {
 namespace {
@@ -27,7 +30,7 @@ TEST(FwClosedLoop, SpeedStepIsTrackedWithTheFirmwarePiLaw) {
   sc.ref_unit = SpeedUnit::rpm;
   sc.ref_value = 1000.0;
   sc.ref_scale = 1.0;
-  sc.load = LoadKind::none;
+  sc.loads.clear();
   sc.perturbation = Perturbation::none;
   RunOptions o;
   o.design = "pi";
@@ -77,6 +80,73 @@ TEST(FwClosedLoop, FirmwareRefusesWhatADesignCannotDo) {
   EXPECT_THROW(run_scenario(sc, o, kApp), SimError);
   o.design = "hinf9000";
   EXPECT_THROW(run_scenario(sc, o, kApp), SimError);
+}
+
+// A user's duty cycle (config/scenarios/examples/segments_duty_cycle.toml: hold, ramps to 1000
+// and -500 rpm and back to 0, constant + speed-proportional load, load step) with the firmware
+// PI law on the encoder: the firmware's reference (its `speed` commands, sent by the runner)
+// agrees with the runner's model of its planner, the plant follows, and the load the emulator
+// applied is the sum of the scenario's terms.
+TEST(FwClosedLoop, SegmentsReferenceAndLoadTermsReachThePlant) {
+  const Scenario sc = load_scenario(scenario("examples/segments_duty_cycle.toml"));
+  RunOptions o;
+  o.design = "pi";
+  o.angle = "true";
+  o.plot = false;
+  o.decimation = 1;
+  o.out_dir = (std::filesystem::temp_directory_path() / "hinf_fw_segments").string();
+  const Metrics m = run_scenario(sc, o, kApp);
+  EXPECT_TRUE(m.faults.empty()) << (m.faults.empty() ? std::string() : m.faults[0].kind);
+  // measured 31.6 rpm after the 0.6 s settle time, at the 5 mN m load step (1.5 s: 4500 rad/s^2
+  // on the 1.1e-6 kg m^2 rotor until the speed PI answers); a wrong target would be hundreds
+  EXPECT_LT(m.max_speed_err_rpm, 40.0);
+  const test::TraceCsv tr(o.out_dir + "/trace.csv");
+  const std::size_t err = tr.column("speed_err_rpm");
+  double max_err_ramps = 0;  // after the settle time, outside the 50 ms after the step
+  for (std::size_t k = 0; k < tr.rows(); ++k) {
+    const double tk = tr.at(k, tr.column("t_s"));
+    if (tk >= 0.6 && !(tk >= 1.5 && tk < 1.55)) max_err_ramps = std::max(max_err_ramps, std::fabs(tr.at(k, err)));
+  }
+  // measured 1.68 rpm through the ramps (the loop's lag at 4000 rpm/s); a ramp to a wrong speed
+  // or with wrong limits would leave tens of rpm
+  EXPECT_LT(max_err_ramps, 2.5);
+  const std::size_t t = tr.column("t_s"), ref = tr.column("omega_ref_rpm"), fw = tr.column("omega_ref_fw_rpm"),
+                    w = tr.column("omega_rpm"), load = tr.column("load_Nm");
+  double max_ref_diff = 0;
+  int published = 0;
+  for (std::size_t k = 1; k < tr.rows(); ++k) {
+    if (std::isnan(tr.at(k, fw))) continue;
+    ++published;
+    max_ref_diff = std::max(max_ref_diff, std::fabs(tr.at(k, ref) - tr.at(k, fw)));
+    // load of period k: 1 mN m + 2e-5 N m s * omega at the period's start (row k - 1's end) +
+    // the 5 mN m step from 1.5 s; the trace keeps 7 significant digits (float)
+    const double tk = tr.at(k, t) - 5e-5;  // the period's start
+    const double expect = 1e-3 + 2e-5 * tr.at(k - 1, w) * (2 * M_PI / 60) + (tk >= 1.5 ? 5e-3 : 0.0);
+    ASSERT_NEAR(tr.at(k, load), expect, 1e-6 * std::fabs(expect) + 1e-10) << "t = " << tr.at(k, t);
+  }
+  EXPECT_GT(published, 60000);
+  // the firmware samples half a period before the runner's model: 4000 rpm/s * 25 us = 0.1 rpm
+  // at full acceleration (measured 0.10); a period's offset would show 0.3
+  EXPECT_LT(max_ref_diff, 0.15);
+}
+
+// The firmware starts moves only in RUN (from 0.3 s): a ramp at t = 0 stops the run with a
+// message naming the segment.
+TEST(FwClosedLoop, ARampBeforeTheDriveRunsNamesItsSegment) {
+  Scenario sc = load_scenario(scenario("examples/segments_duty_cycle.toml"));
+  sc.segments.erase(sc.segments.begin());  // the leading hold
+  sc.moves = plan_segments(sc, sc.board.f_pwm_Hz);
+  RunOptions o;
+  o.plot = false;
+  try {
+    run_scenario(sc, o, kApp);
+    FAIL() << "the run did not stop";
+  } catch (const SimError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("segments_duty_cycle.toml:" + std::to_string(sc.segments[0].line) + ": [[segment]] ramp at t = 0 s"),
+              std::string::npos) << msg;
+    EXPECT_NE(msg.find("begin the list with a hold"), std::string::npos) << msg;
+  }
 }
 
 }  // namespace

@@ -27,9 +27,9 @@ using hinf::config::load_motor;
 void check_board_matches_firmware(const Board& b);
 
 // ---- scenario -------------------------------------------------------------------------
-enum class RefProfile { paper31, constant, zero };
+enum class RefProfile { paper31, constant, zero, segments };
 enum class SpeedUnit { rpm, rad_s };
-enum class LoadKind { none, constant, sine, step };
+enum class LoadKind { constant, step, ramp, sine, speed_proportional };
 enum class Perturbation { none, eq33, eq34 };
 enum class DeadZoneKind { dead_zone, backlash };
 enum class BusModel { ideal, rc };
@@ -43,6 +43,36 @@ struct Variation {
   double tau_s = 1.0;    // exp_rise: p(t) = p0 (1 + a (1 - exp(-(t - t0)/tau))) for t >= t0
   double freq_Hz = 1.0;  // sine: p(t) = p0 (1 + a sin(2 pi f (t - t0))) for t >= t0
   double t0_s = 0.0;     // step: p(t) = p0 (1 + a) for t >= t0
+};
+
+// [[load]] entries: the scenario's load torque is their sum (opposing when positive).
+struct LoadTerm {
+  LoadKind kind = LoadKind::constant;
+  double value_Nm = 0;      // constant, step, ramp (the value reached)
+  double t_s = 0;           // step time, ramp start
+  double duration_s = 0;    // ramp rise time
+  double amplitude_Nm = 0;  // sine: amplitude_Nm sin(2 pi freq_Hz t)
+  double freq_Hz = 0;
+  double k_Nms = 0;         // speed_proportional: k_Nms omega (mechanical rad/s)
+};
+
+// [[segment]] entries of a profile = "segments" reference, in file order (speeds in ref_unit).
+struct RefSegmentSpec {
+  bool ramp = false;      // ramp to `to`, else hold for duration_s
+  double duration_s = 0;  // hold
+  double to = 0;          // ramp target, in ref_unit
+  int line = 0;           // of the entry in the scenario file
+};
+// One ramp of a segment list as the firmware's speed-command planner executes it (rad/s): two
+// smoothstep acceleration blends of T_b around a constant-acceleration part of T_lin (both whole
+// PWM periods, rounded up as the planner does), peak acceleration a_peak so that the move ends
+// exactly at w1. The firmware's `speed` command starts it (firmware_console.cpp, SpeedCommands).
+struct RefMove {
+  double t0_s;            // start
+  double w0_rad_s, w1_rad_s;
+  double T_b_s, T_lin_s, a_peak_rad_s2;
+  int line;               // the [[segment]] it comes from
+  double t_end_s() const { return t0_s + 2 * T_b_s + T_lin_s; }
 };
 
 // [[fault]] entries: fault injection (host_sim/README.md, "Fault injection").
@@ -95,9 +125,13 @@ struct Scenario {
   SpeedUnit ref_unit = SpeedUnit::rpm;
   double ref_value = 0;  // constant profile, in ref_unit
   double ref_scale = 1;  // multiplies the profile (paper31 values)
-  // load torque
-  LoadKind load = LoadKind::none;
-  double load_amplitude_Nm = 0, load_freq_Hz = 0, load_value_Nm = 0, load_step_t_s = 0;
+  // segments profile: the limits of every ramp (ref_unit/s, ref_unit/s^2), the segments, and
+  // their ramps as the firmware plans them (built by load_scenario with the board's PWM rate)
+  double accel_max = 0, jerk_max = 0;
+  std::vector<RefSegmentSpec> segments;
+  std::vector<RefMove> moves;
+  // load torque: the sum of the terms
+  std::vector<LoadTerm> loads;
   // measurement
   Perturbation perturbation = Perturbation::none;
   double snr_dB = 0, signal_rms_A = 0;  // noise std = signal_rms_A / 10^(snr_dB/20) when snr_dB set
@@ -143,7 +177,14 @@ RefSample reference(const Scenario& s, double t_s);
 // The paper's piecewise-linear profile (31), in the profile's own unit (rpm or rad/s).
 RefSample paper31(double t_s);
 
+// The ramps of a segment list (RefMove) for a PWM rate; throws ConfigError naming the segment
+// whose ramp the firmware's formats cannot plan.
+std::vector<RefMove> plan_segments(const Scenario& s, double f_pwm_Hz);
+
+// The time-dependent load terms at t (constant, step, ramp, sine), N m.
 double load_torque_Nm(const Scenario& s, double t_s);
+// The sum of the speed_proportional terms' k_Nms (the load adds k omega), N m s.
+double load_speed_coefficient_Nms(const Scenario& s);
 // Relative factor (1 + ...) of a parameter at time t (product of all variations of it).
 double variation_factor(const Scenario& s, VarParam p, double t_s);
 

@@ -173,18 +173,33 @@ Schema make_scenario() {
           integer("seed", "", ge(0), "ADC noise seed").or_default(1),
       }, "", {}},
       {"reference", "the speed reference", true, false, {
-          choice("profile", {"paper31", "constant", "zero"}, "paper31: the piecewise-linear (31)").or_text("paper31"),
+          choice("profile", {"paper31", "constant", "zero", "segments"},
+                 "paper31: the piecewise-linear (31); segments: the [[segment]] list").or_text("paper31"),
           speed_unit("unit of the profile's numbers (the paper does not state it)"),
           number("value", "", within(-1e5, 1e5), "constant speed, in unit").optional("required for profile = 'constant'"),
-          number("scale", "", within(-1e3, 1e3), "multiplies the profile").or_default(1),
+          number("scale", "", within(-1e3, 1e3), "multiplies the profile (paper31, constant)").or_default(1),
+          number("accel_max", "unit/s", gt(0).le(1e6), "acceleration limit of every ramp").optional("required for profile = 'segments'"),
+          number("jerk_max", "unit/s^2", gt(0).le(1e8), "jerk limit of every ramp").optional("required for profile = 'segments'"),
       }, "", {}},
-      {"load", "load torque (opposing when positive)", false, false, {
-          choice("kind", {"none", "constant", "sine", "step"}, "load profile").or_text("none"),
-          number("amplitude_Nm", "N m", within(-10, 10), "sine amplitude").optional("required for kind = 'sine'"),
-          number("freq_Hz", "Hz", within(0, 1e4), "sine frequency").optional("required for kind = 'sine'"),
-          number("value_Nm", "N m", within(-10, 10), "constant or step torque").optional("required for kind = 'constant' or 'step'"),
-          number("t_s", "s", within(0, 3600), "step time").or_default(0),
-      }, "", {}},
+      {"segment", "one piece of a profile = 'segments' reference, in file order from t = 0 at rest (keys by kind)", false, true,
+       {choice("kind", {"hold", "ramp"}, "hold the speed for a while, or ramp to a new one")}, "kind", {
+          {"hold", "keep the present speed", {number("duration_s", "s", gt(0).le(3600), "how long")}},
+          {"ramp", "a jerk-limited move (reference.accel_max, reference.jerk_max) to a speed; lasts as long as the limits make it",
+           {number("to", "", within(-1e5, 1e5), "the speed to reach, in reference.unit")}},
+      }},
+      {"load", "a load torque term (opposing when positive); several [[load]] entries add up (keys by kind)", false, true,
+       {choice("kind", {"constant", "step", "ramp", "sine", "speed_proportional"}, "the term")}, "kind", {
+          {"constant", "T = value_Nm", {number("value_Nm", "N m", within(-10, 10), "torque")}},
+          {"step", "T = value_Nm from t_s on", {number("value_Nm", "N m", within(-10, 10), "torque"),
+                                                   number("t_s", "s", within(0, 3600), "step time").or_default(0)}},
+          {"ramp", "T rises linearly from 0 at t_s to value_Nm at t_s + duration_s, then stays",
+           {number("value_Nm", "N m", within(-10, 10), "torque reached"), number("t_s", "s", within(0, 3600), "start time").or_default(0),
+            number("duration_s", "s", gt(0).le(3600), "rise time")}},
+          {"sine", "T = amplitude_Nm sin(2 pi freq_Hz t)", {number("amplitude_Nm", "N m", within(-10, 10), "amplitude"),
+                                                             number("freq_Hz", "Hz", within(0, 1e4), "frequency")}},
+          {"speed_proportional", "T = k_Nms omega (mechanical rad/s; a fan or a pump near its operating point), from the speed at each period's start",
+           {number("k_Nms", "N m s", within(-1, 1), "torque per rad/s")}},
+      }},
       {"measurement", "what the current sensors add", false, false, {
           choice("perturbation", {"none", "eq33", "eq34"}, "w_d = w_q of (33) (vanishing) or (34)").or_text("none"),
           number("snr_dB", "dB", within(-100, 200), "noise std = signal_rms_A / 10^(snr_dB/20)").optional("none (noise_A_rms)"),
@@ -261,10 +276,17 @@ std::string type_name(const Key& k) {
   return "";
 }
 
+// A cell of a markdown table: a '|' of the text (|i_d|) would end the cell.
+std::string cell(const std::string& text) {
+  std::string r;
+  for (char c : text) r += c == '|' ? std::string("\\|") : std::string(1, c);
+  return r;
+}
+
 void key_rows(std::string& o, const std::vector<Key>& keys) {
   for (const Key& k : keys) {
     const std::string r = k.range.text(k.unit, k.type == Type::integer);
-    o += "| `" + k.name + "` | " + type_name(k) + " | " + (r.empty() ? k.unit : r) + " | " + k.default_shown() + " | " + k.doc + " |\n";
+    o += "| `" + k.name + "` | " + type_name(k) + " | " + (r.empty() ? k.unit : r) + " | " + cell(k.default_shown()) + " | " + cell(k.doc) + " |\n";
   }
 }
 
@@ -298,11 +320,11 @@ std::string keys_markdown(const Schema& s) {
   std::string o = "| key | type | range | default | meaning |\n|---|---|---|---|---|\n";
   for (const Section& sec : s.sections) {
     const std::string name = sec.array ? "`[[" + sec.name + "]]`" : "`[" + sec.name + "]`";
-    o += "| " + name + " | | | " + (sec.required ? "required" : "optional") + " | " + sec.doc + " |\n";
+    o += "| " + name + " | | | " + (sec.required ? "required" : "optional") + " | " + cell(sec.doc) + " |\n";
     key_rows(o, sec.keys);
     for (const Variant& v : sec.variants) {
       const std::string sel = sec.selector_inside() ? sec.selector : sec.selector.substr(sec.selector.find('.') + 1);
-      o += "| " + name + " " + sel + " = `\"" + v.value + "\"` | | | | " + v.doc + " |\n";
+      o += "| " + name + " " + sel + " = `\"" + v.value + "\"` | | | | " + cell(v.doc) + " |\n";
       key_rows(o, v.keys);
     }
   }
