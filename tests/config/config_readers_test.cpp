@@ -265,7 +265,8 @@ TEST(ShippedFiles, Load) {
   int n = 0;
   for (const auto& e : fs::recursive_directory_iterator(cfg)) {
     if (e.path().extension() != ".toml") continue;
-    const std::string kind = e.path().parent_path().filename() == "faults" ? "scenarios" : e.path().parent_path().filename().string();
+    // the folder under config/ names the kind (scenarios/faults, scenarios/examples are scenarios)
+    const std::string kind = e.path().lexically_relative(cfg).begin()->string();
     const std::string p = e.path().string();
     try {
       if (kind == "motors") hinf::config::load_motor(p);
