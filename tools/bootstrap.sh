@@ -25,7 +25,7 @@ pkgs=(
   libstdc++-arm-none-eabi-newlib
   qemu-system-arm                                  # runs the Cortex-M4 build
   openocd                                          # flashing a board
-  python3 python3-matplotlib                       # plots (Debian's Python, not pyenv's)
+  python3 python3-matplotlib python3-serial        # plots, hinfctl (Debian's Python, not pyenv's)
 )
 
 missing=()

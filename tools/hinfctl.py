@@ -1,15 +1,19 @@
 #!/usr/bin/python3
 """hinfctl: host CLI for the hinf-drive framed protocol (firmware/proto/README.md).
 
-Talks to the emulator (`hil run ... --tcp PORT` or `--pty`) or to a board's serial port.
-Standard library only (serial ports through termios/os; no pyserial).
+Talks to the emulator (`hil run ... --tcp PORT` or `--pty`) or to a board's serial port (pyserial,
+Debian python3-serial; the firmware's UART runs 115200 baud 8N1).
 
-  hinfctl.py --port tcp:127.0.0.1:5555 status
-  hinfctl.py --port /dev/ttyACM0 --baud 460800 speed 1500
-  hinfctl.py --port tcp:127.0.0.1:5555 telemetry --rate 200 --duration 5 --csv run.csv
+  hinfctl ports
+  hinfctl --port tcp:127.0.0.1:5555 status
+  hinfctl --port /dev/ttyACM0 speed 1500
+  hinfctl --port tcp:127.0.0.1:5555 telemetry --rate 200 --duration 5 --csv run.csv
+  hinfctl --port tcp:127.0.0.1:5555 plot --rate 100 --window 5
 
-Exit status: 0 done; 1 the drive refused (error reply) or did not answer in time; 2 bad usage
-or connection failure.
+Exit status: 0 done; 1 internal error; 2 bad usage, no connection (no such port, not a serial
+port); 3 the drive refused (error reply, its code printed) or did not answer within --timeout;
+4 a check failed (`wait`: the state was not reached in time); 128 + N interrupted by signal N
+(130: Ctrl-C; `telemetry` and `plot` still write their files).
 """
 import argparse
 import csv
@@ -19,38 +23,57 @@ import random
 import select
 import socket
 import sys
-import termios
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import hinfproto as hp  # noqa: E402
 
 RPM_TO_MRAD_S = 2 * math.pi / 60 * 1000.0
+BAUD = 115200  # the firmware's UART (hal/stm32g4: kBaud)
+EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_RUN_FAILED, EXIT_CHECK_FAILED = 0, 1, 2, 3, 4
 
 
 class CliError(Exception):
-    pass
+    """Bad usage or no connection (exit 2)."""
 
 
 class Refused(Exception):
-    pass
+    """An error reply (exit 3)."""
 
 
 class Timeout(Exception):
-    pass
+    """No reply, no telemetry (exit 3)."""
+
+
+class CheckFailed(Exception):
+    """The drive answered, but not what was asked for (exit 4)."""
+
+
+def import_serial():
+    try:
+        import serial  # noqa: F401
+        import serial.tools.list_ports  # noqa: F401
+    except ImportError as e:
+        raise CliError("pyserial is not importable (%s): install Debian's python3-serial and run hinfctl with "
+                       "/usr/bin/python3" % e)
+    return serial
 
 
 class Link:
-    """A byte stream to the drive: tcp:HOST:PORT or a serial device path."""
+    """A byte stream to the drive: tcp:HOST:PORT, or a serial device (pyserial)."""
 
     def __init__(self, port, baud, timeout):
         self.timeout = timeout
+        self.port = port
+        self.baud = baud
         self.sock = None
-        self.fd = None
+        self.ser = None
         self.decoder = hp.Decoder()
         self.pending = []  # frames received but not consumed yet
         self.text = bytearray()
         self.seq = random.randrange(256)
+        self.lost = 0
+        self.long_frames = 0  # telemetry with more fields than hinfproto knows
         if port.startswith("tcp:"):
             try:
                 _, host, p = port.split(":")
@@ -61,55 +84,58 @@ class Link:
                 raise CliError("--port %s: cannot connect: %s" % (port, e))
             self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
             self.sock.setblocking(False)
-        else:
-            speed = getattr(termios, "B%d" % baud, None)
-            if speed is None:
-                raise CliError("--baud %d: not a baud rate termios knows" % baud)
-            try:
-                self.fd = os.open(port, os.O_RDWR | os.O_NOCTTY | os.O_NONBLOCK)
-            except OSError as e:
-                raise CliError("--port %s: cannot open: %s" % (port, e))
-            attr = termios.tcgetattr(self.fd)
-            # raw 8N1, no flow control (cfmakeraw by hand)
-            attr[0] &= ~(termios.IGNBRK | termios.BRKINT | termios.PARMRK | termios.ISTRIP | termios.INLCR |
-                         termios.IGNCR | termios.ICRNL | termios.IXON | termios.IXOFF)
-            attr[1] &= ~termios.OPOST
-            attr[2] &= ~(termios.CSIZE | termios.PARENB | termios.CSTOPB | getattr(termios, "CRTSCTS", 0))
-            attr[2] |= termios.CS8 | termios.CREAD | termios.CLOCAL
-            attr[3] &= ~(termios.ECHO | termios.ECHONL | termios.ICANON | termios.ISIG | termios.IEXTEN)
-            attr[4] = attr[5] = speed
-            attr[6][termios.VMIN] = 0
-            attr[6][termios.VTIME] = 0
-            termios.tcsetattr(self.fd, termios.TCSANOW, attr)
+            return
+        serial = import_serial()
+        if not os.path.exists(port):
+            raise CliError("--port %s: no such device (serial ports here: %s)" % (port, ", ".join(
+                p.device for p in serial.tools.list_ports.comports()) or "none; try `hinfctl ports`"))
+        try:
+            # raw 8N1, no flow control, non-blocking reads (select on its descriptor)
+            self.ser = serial.Serial(port, baudrate=baud, bytesize=8, parity="N", stopbits=1, timeout=0,
+                                     write_timeout=timeout, xonxoff=False, rtscts=False)
+        except ValueError as e:
+            raise CliError("--baud %d: %s" % (baud, e))
+        except serial.SerialException as e:
+            raise CliError("--port %s: not a serial port, or it cannot be opened (%s)" % (port, e))
+
+    def is_pseudo_terminal(self):
+        return self.ser is not None and os.path.realpath(self.port).startswith("/dev/pts/")
 
     def close(self):
         if self.sock:
             self.sock.close()
-        if self.fd is not None:
-            os.close(self.fd)
+        if self.ser:
+            self.ser.close()
+
+    def fileno(self):
+        return self.sock.fileno() if self.sock else self.ser.fileno()
 
     def write(self, data):
         end = time.monotonic() + self.timeout
         while data:
             if time.monotonic() > end:
-                raise CliError("write timed out")
+                raise Timeout("write timed out after %.1f s" % self.timeout)
             try:
-                n = self.sock.send(data) if self.sock else os.write(self.fd, data)
+                n = self.sock.send(data) if self.sock else self.ser.write(data)
             except (BlockingIOError, InterruptedError):
                 n = 0
-            data = data[n:]
+            except OSError as e:
+                raise CliError("--port %s: write failed: %s" % (self.port, e))
+            data = data[n or 0:]
             if data:
-                select.select([], [self.sock or self.fd], [], 0.05)
+                select.select([], [self.fileno()], [], 0.05)
 
     def poll(self, wait_s):
         """Reads what arrives within wait_s; queues frames, keeps console text."""
-        r, _, _ = select.select([self.sock or self.fd], [], [], max(wait_s, 0))
+        r, _, _ = select.select([self.fileno()], [], [], max(wait_s, 0))
         if not r:
             return
         try:
-            data = self.sock.recv(65536) if self.sock else os.read(self.fd, 65536)
+            data = self.sock.recv(65536) if self.sock else self.ser.read(65536)
         except (BlockingIOError, InterruptedError):
             return
+        except OSError as e:
+            raise CliError("--port %s: read failed: %s" % (self.port, e))
         if self.sock and not data:
             raise CliError("the connection was closed by the other side")
         for ev in self.decoder.feed(data):
@@ -148,9 +174,13 @@ class Link:
                 raise Refused("refused: %s%s" % (e["text"], detail))
 
 
+def state_text(code):
+    return hp.STATE_TEXT[code] if code < len(hp.STATE_TEXT) else str(code)
+
+
 def status_text(s):
     return ("state %s fault %s ref %.1f rpm speed %.1f rpm n %d telemetry %s"
-            % (hp.STATE_TEXT[s["state"]] if s["state"] < len(hp.STATE_TEXT) else s["state"],
+            % (state_text(s["state"]),
                hp.FAULT_TEXT[s["fault"]] if s["fault"] < len(hp.FAULT_TEXT) else s["fault"],
                s["omega_ref_mrad_s"] / RPM_TO_MRAD_S, s["omega_hat_mrad_s"] / RPM_TO_MRAD_S, s["n_periods"],
                "off" if s["telemetry_decimation"] == 0 else "every %d periods" % s["telemetry_decimation"]))
@@ -164,51 +194,215 @@ def speed_mrad(args):
     return int(round(v))
 
 
-def decimation_for(link, rate_hz, decimation):
-    if decimation is not None:
-        return decimation
-    info = hp.unpack_info(link.request(hp.GET_INFO))
-    d = int(round(info["f_pwm_Hz"] / rate_hz)) if rate_hz > 0 else 0
-    if rate_hz > 0:
-        d = max(d, info["min_telemetry_decimation"])
-    return d
+def set_telemetry(link, info, rate_hz, decimation):
+    """Sets the telemetry rate (frames per emulated/real second, or every N periods) and returns
+    the decimation; warns when a serial link cannot carry that many frames."""
+    if decimation is None:
+        decimation = int(round(info["f_pwm_Hz"] / rate_hz)) if rate_hz > 0 else 0
+        if rate_hz > 0:
+            decimation = max(decimation, info["min_telemetry_decimation"])
+    if decimation > 0 and link.ser is not None and not link.is_pseudo_terminal():
+        frames_s = info["f_pwm_Hz"] / decimation
+        nbytes = hp.wire_bytes(hp.TELEMETRY_BYTES)
+        capacity = link.baud / 10.0 / nbytes  # 8N1: 10 bits per byte
+        if frames_s > capacity:
+            print("hinfctl: warning: %.0f telemetry frames/s of %d bytes need %.0f baud; the link at %d baud carries "
+                  "about %.0f frames/s: frames will be lost (counted by the sequence gaps); ask for --rate %d or less"
+                  % (frames_s, nbytes, frames_s * nbytes * 10, link.baud, capacity, int(capacity)), file=sys.stderr)
+    link.request(hp.SET_TELEMETRY, hp.pack_set_telemetry(decimation))
+    return decimation
 
 
-CSV_COLUMNS = ["t_s", "seq", "state", "fault", "i_d_A", "i_q_A", "v_d_V", "v_q_V", "omega_ref_rpm", "omega_hat_rpm",
-               "theta_hat_rad", "v_bus_V", "angle_err_rad"]
+# telemetry CSV: time, sequence number, state, fault, then every other frame field by name
+CSV_COLUMNS = ["t_s", "seq", "state", "fault"] + [c for c in hp.telemetry_columns() if c not in ("t_s", "state", "fault")]
 
 
-def telemetry_rows(link, f_pwm, duration_s):
-    """Yields CSV rows for duration_s seconds; counts lost frames by seq gaps."""
-    end = time.monotonic() + duration_s
+def telemetry_rows(link, f_pwm, until, idle_s=None):
+    """Yields {column: value} per telemetry frame until `until` (monotonic time); with idle_s,
+    yields None whenever idle_s passes without a frame (a caller that redraws). Counts lost
+    frames by sequence gaps."""
     last_seq = None
-    link.lost = 0
     while True:
-        f = link.next_frame(end)
-        if f is None:
+        now = time.monotonic()
+        if now >= until:
             return
-        if f.type != hp.TELEMETRY or len(f.payload) != 42:
+        f = link.next_frame(min(until, now + idle_s) if idle_s else until)
+        if f is None:
+            if idle_s and time.monotonic() < until:
+                yield None
+                continue
+            return
+        if f.type != hp.TELEMETRY:
             continue
+        if len(f.payload) < hp.TELEMETRY_BYTES:
+            continue  # not a frame of this protocol version's layout
+        link.long_frames += len(f.payload) > hp.TELEMETRY_BYTES
         if last_seq is not None:
             link.lost += (f.seq - last_seq - 1) & 0xFF
         last_seq = f.seq
-        t = hp.unpack_telemetry(f.payload)
-        ae = "" if t["angle_err_urad"] == hp.ANGLE_ERR_UNKNOWN else "%.6g" % (t["angle_err_urad"] * 1e-6)
-        yield [
-            "%.6f" % (t["period"] / f_pwm), f.seq, hp.STATE_TEXT[t["state"]] if t["state"] < 6 else t["state"], t["fault"],
-            "%.6g" % (t["i_d_uA"] * 1e-6), "%.6g" % (t["i_q_uA"] * 1e-6), "%.6g" % (t["v_d_mV"] * 1e-3),
-            "%.6g" % (t["v_q_mV"] * 1e-3), "%.6g" % (t["omega_ref_mrad_s"] / RPM_TO_MRAD_S),
-            "%.6g" % (t["omega_hat_mrad_s"] / RPM_TO_MRAD_S), "%.6g" % (t["theta_hat_q32"] * 2 * math.pi / 2**32),
-            "%.6g" % (t["v_bus_mV"] * 1e-3), ae]
+        row = hp.telemetry_row(hp.unpack_telemetry(f.payload), f_pwm)
+        row["seq"] = f.seq
+        row["state"] = state_text(row["state"])
+        yield row
 
 
-def main(argv=None):
-    ap = argparse.ArgumentParser(prog="hinfctl", description=__doc__.split("\n\n")[0],
-                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--port", required=True, help="tcp:HOST:PORT (the emulator) or a serial device (/dev/ttyACM0)")
-    ap.add_argument("--baud", type=int, default=115200, help="serial baud rate (default 115200)")
+def csv_cell(v):
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return "%.6g" % v
+    return v
+
+
+def default_name(ext):
+    return time.strftime("hinfctl-plot-%Y%m%d-%H%M%S") + ext
+
+
+# ---- live plot --------------------------------------------------------------------------------
+
+def column_panel(col):
+    """The panel a telemetry column is drawn on (by its name's unit), or None."""
+    if col.endswith("_rpm"):
+        return "speed"
+    if col.endswith("_A"):
+        return "current"
+    if col.endswith("_V") and col != "v_bus_V":
+        return "voltage"
+    if col.endswith("_err_rad"):
+        return "angle"
+    return None
+
+
+LABELS = {"omega_ref_rpm": "ω* (reference)", "omega_hat_rpm": r"$\hat\omega$ (estimate)", "omega_rpm": "ω (encoder)",
+          "i_d_A": "i_d", "i_q_A": "i_q", "i_ref_A": "i*", "v_d_V": "v_d", "v_q_V": "v_q",
+          "angle_err_rad": r"$\theta - \hat\theta$ (emulator)"}
+
+
+class LivePlot:
+    """Four panels over a rolling window: speeds (rpm), currents (A), voltages (V, with the
+    inverter's linear limit v_bus/sqrt(3)), angle error (rad, where the emulator knows it). Every
+    telemetry column goes to the panel its unit names (column_panel), so a field the firmware
+    adds to the frame appears without a change here."""
+
+    def __init__(self, plt, window_s, title):
+        self.plt = plt
+        self.window = window_s
+        self.fig, axes = plt.subplots(4, 1, figsize=(11, 9), sharex=True)
+        self.ax = dict(zip(("speed", "current", "voltage", "angle"), axes))
+        for name, unit in (("speed", "speed (rpm)"), ("current", "current (A)"), ("voltage", "voltage (V)"),
+                           ("angle", "angle error (rad)")):
+            self.ax[name].set_ylabel(unit)
+            self.ax[name].grid(True, lw=0.3)
+        self.ax["angle"].set_xlabel("t (s, drive time)")
+        self.fig.suptitle(title, fontsize=10)
+        self.fig.tight_layout(rect=(0, 0, 1, 0.97))
+        self.lines = {}
+        self.rows = []
+
+    def add(self, row):
+        self.rows.append(row)
+        t0 = row["t_s"] - self.window
+        k = 0
+        while k < len(self.rows) and self.rows[k]["t_s"] < t0:
+            k += 1
+        if k:
+            del self.rows[:k]
+
+    def _line(self, key, panel, **style):
+        if key not in self.lines:
+            (self.lines[key],) = self.ax[panel].plot([], [], lw=0.9, label=LABELS.get(key, key), **style)
+            self.ax[panel].legend(loc="upper left", fontsize=7)
+        return self.lines[key]
+
+    def draw(self):
+        if not self.rows:
+            return
+        t = [r["t_s"] for r in self.rows]
+        nan = float("nan")
+        for col in self.rows[-1]:
+            panel = column_panel(col)
+            if panel is None or all(r.get(col) is None for r in self.rows):
+                continue
+            style = {"ls": "--", "color": "k"} if col == "omega_ref_rpm" else {}
+            self._line(col, panel, **style).set_data(t, [nan if r.get(col) is None else r[col] for r in self.rows])
+        if "v_bus_V" in self.rows[-1]:
+            self._line("limit v_bus/√3", "voltage", ls="--", color="tab:red").set_data(
+                t, [r["v_bus_V"] / math.sqrt(3) for r in self.rows])
+        for a in self.ax.values():
+            a.relim()
+            a.autoscale_view()
+        self.ax["speed"].set_xlim(max(t[0], t[-1] - self.window), max(t[-1], t[0] + 1e-3))
+
+
+def run_plot(link, args, info):
+    headless = args.headless or not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    try:
+        import matplotlib
+
+        if headless:
+            matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        raise CliError("plot: matplotlib is not importable (%s): install Debian's python3-matplotlib and run hinfctl "
+                       "with /usr/bin/python3" % e)
+    csv_path = args.csv or default_name(".csv")
+    png_path = args.png or (os.path.splitext(csv_path)[0] + ".png" if headless else None)
+    f_pwm = float(info["f_pwm_Hz"])
+    lp = LivePlot(plt, args.window, "hinfctl plot: %s (%s, f_pwm %d Hz)" % (args.port, info["name"], info["f_pwm_Hz"]))
+    if not headless:
+        plt.ion()
+        plt.show(block=False)
+    dec = set_telemetry(link, info, args.rate, None)
+    n = 0
+    interrupted = False
+    until = time.monotonic() + (args.duration if args.duration > 0 else 1e9)
+    with open(csv_path, "w", newline="") as out:
+        w = csv.writer(out)
+        w.writerow(CSV_COLUMNS)
+        last_draw = 0.0
+        try:
+            for row in telemetry_rows(link, f_pwm, until, idle_s=0.05):
+                if row is not None:
+                    w.writerow([csv_cell(row.get(c)) for c in CSV_COLUMNS])
+                    out.flush()  # the file follows the plot (a reader may tail it)
+                    lp.add(row)
+                    n += 1
+                now = time.monotonic()
+                if not headless and now - last_draw > 0.1:
+                    last_draw = now
+                    if not plt.fignum_exists(lp.fig.number):
+                        break  # the window was closed
+                    lp.draw()
+                    lp.fig.canvas.draw_idle()
+                    lp.fig.canvas.flush_events()
+        except KeyboardInterrupt:
+            interrupted = True
+    try:
+        link.request(hp.SET_TELEMETRY, hp.pack_set_telemetry(0))
+    except (Refused, Timeout, CliError):
+        pass  # the files matter more than switching the stream off
+    lp.draw()
+    if png_path:
+        lp.fig.savefig(png_path, dpi=100)
+    print("plot: %d frames (every %d periods), %d lost; %s%s" % (n, dec, link.lost, csv_path,
+                                                               ", " + png_path if png_path else ""), file=sys.stderr)
+    if interrupted:
+        return 128 + 2
+    if n == 0:
+        raise Timeout("no telemetry frame arrived (is the drive's stream reaching %s?)" % args.port)
+    return EXIT_OK
+
+
+# ---- command line -----------------------------------------------------------------------------
+
+def build_parser():
+    ap = argparse.ArgumentParser(prog="hinfctl", description=__doc__.split("\n\n")[0] + "\n\n" + __doc__.split("\n\n")[1],
+                                 epilog=__doc__.split("\n\n")[-1], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--port", help="tcp:HOST:PORT (the emulator), or a serial device (/dev/ttyACM0; `hinfctl ports`)")
+    ap.add_argument("--baud", type=int, default=BAUD, help="serial baud rate (default %d, the firmware's)" % BAUD)
     ap.add_argument("--timeout", type=float, default=2.0, help="reply timeout in seconds (default 2)")
-    sub = ap.add_subparsers(dest="cmd", required=True)
+    sub = ap.add_subparsers(dest="cmd", required=True, metavar="COMMAND")
+    sub.add_parser("ports", help="list the serial ports (no --port needed)")
     sub.add_parser("info", help="protocol version, PWM rate, firmware name")
     sub.add_parser("start", help="start the drive (as the console's `run`)")
     sub.add_parser("stop", help="stop the drive")
@@ -229,35 +423,82 @@ def main(argv=None):
     tp.add_argument("--duration", type=float, default=0.0, help="record for S seconds (0: only set the rate)")
     tp.add_argument("--csv", default=None, help="CSV file to write (default: stdout)")
     tp.add_argument("--keep", action="store_true", help="leave telemetry on at the end (default: off)")
+    pp = sub.add_parser("plot", help="live plot of the telemetry (rolling window) and a CSV of what it showed",
+                        description="Draws speed (ω*, ω̂, ω with an encoder field), currents (i_d, i_q, i* when the "
+                                    "frame has them), voltages (v_d, v_q, v_bus/√3) and the angle error (where the "
+                                    "emulator fills it in) as the telemetry streams; every frame goes to the CSV. "
+                                    "Without a display (or with --headless) it draws once at the end into the PNG. "
+                                    "Ends after --duration, when the window is closed, or on Ctrl-C (files written).")
+    pp.add_argument("--rate", type=float, default=100.0, help="telemetry frames per second (default 100)")
+    pp.add_argument("--window", type=float, default=5.0, help="seconds shown (default 5)")
+    pp.add_argument("--duration", type=float, default=0.0, help="seconds (0: until the window closes or Ctrl-C)")
+    pp.add_argument("--csv", default=None, help="CSV of every frame shown (default hinfctl-plot-<time>.csv)")
+    pp.add_argument("--png", default=None, help="save the figure at the end (headless: default the CSV's name .png)")
+    pp.add_argument("--headless", action="store_true", help="no window (matplotlib Agg): only the files")
     lp = sub.add_parser("live", help="live status line from the telemetry")
     lp.add_argument("--rate", type=float, default=50.0, help="telemetry frames per second (default 50)")
     lp.add_argument("--duration", type=float, default=0.0, help="seconds (0: until Ctrl-C)")
-    wp = sub.add_parser("wait", help="wait until the drive reaches a state")
+    wp = sub.add_parser("wait", help="wait until the drive reaches a state (exit 4 if it does not in time)")
     wp.add_argument("state", choices=hp.STATE_TEXT)
     wp.add_argument("--within", type=float, default=5.0, help="seconds (default 5)")
-    args = ap.parse_args(argv)
-    if args.cmd == "telemetry" and args.rate is None and args.decimation is None:
-        ap.error("telemetry: give --rate HZ or --decimation N")
+    return ap
 
+
+def main(argv=None):
+    ap = build_parser()
     try:
+        args = ap.parse_args(argv)
+    except SystemExit as e:  # argparse: 0 for --help, 2 for a usage error (message printed)
+        return e.code if isinstance(e.code, int) else EXIT_USAGE
+    if args.cmd == "telemetry" and args.rate is None and args.decimation is None:
+        print("hinfctl telemetry: give --rate HZ or --decimation N", file=sys.stderr)
+        return EXIT_USAGE
+    for name in ("rate", "window", "duration", "within", "timeout"):
+        v = getattr(args, name, None)
+        positive = name in ("window", "timeout")
+        if v is not None and not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
+            print("hinfctl %s: --%s: expected a %s number, got %g" % (args.cmd, name, "positive" if positive else
+                                                                       "non-negative", v), file=sys.stderr)
+            return EXIT_USAGE
+    try:
+        if args.cmd == "ports":
+            return list_ports()
+        if not args.port:
+            raise CliError("--port is required for `%s` (tcp:HOST:PORT or a serial device; `hinfctl ports`)" % args.cmd)
         link = Link(args.port, args.baud, args.timeout)
     except CliError as e:
         print("hinfctl: %s" % e, file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     try:
         return run(link, args)
     except (Refused, Timeout) as e:
         print("hinfctl %s: %s" % (args.cmd, e), file=sys.stderr)
-        return 1
+        return EXIT_RUN_FAILED
+    except CheckFailed as e:
+        print("hinfctl %s: %s" % (args.cmd, e), file=sys.stderr)
+        return EXIT_CHECK_FAILED
     except CliError as e:
         print("hinfctl %s: %s" % (args.cmd, e), file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except KeyboardInterrupt:
-        return 130
+        return 128 + 2
     except BrokenPipeError:  # the output went to a pager / head that closed
-        return 0
+        return EXIT_OK
+    except Exception as e:  # a bug: say so, with what happened
+        print("hinfctl %s: internal error: %s: %s" % (args.cmd, type(e).__name__, e), file=sys.stderr)
+        return EXIT_INTERNAL
     finally:
         link.close()
+
+
+def list_ports():
+    serial = import_serial()
+    ports = sorted(serial.tools.list_ports.comports(), key=lambda p: p.device)
+    if not ports:
+        print("no serial ports found (a board's ST-LINK appears as /dev/ttyACM<n>; the emulator: hil run --tcp/--pty)")
+    for p in ports:
+        print("%-16s %s%s" % (p.device, p.description, "  [%s]" % p.hwid if p.hwid and p.hwid != "n/a" else ""))
+    return EXIT_OK
 
 
 def run(link, args):
@@ -299,25 +540,28 @@ def run(link, args):
         end = time.monotonic() + args.within
         while True:
             s = hp.unpack_status(link.request(hp.GET_STATUS))
-            if hp.STATE_TEXT[s["state"]] == args.state:
+            if state_text(s["state"]) == args.state:
                 print(status_text(s))
-                return 0
+                return EXIT_OK
             if time.monotonic() > end:
-                raise Timeout("still %s after %.1f s (wanted %s)" % (hp.STATE_TEXT[s["state"]], args.within, args.state))
+                raise CheckFailed("still %s after %.1f s (wanted %s)" % (state_text(s["state"]), args.within, args.state))
             time.sleep(0.02)
     elif c == "telemetry":
         info = hp.unpack_info(link.request(hp.GET_INFO))
-        dec = decimation_for(link, args.rate or 0.0, args.decimation)
-        link.request(hp.SET_TELEMETRY, hp.pack_set_telemetry(dec))
+        dec = set_telemetry(link, info, args.rate or 0.0, args.decimation)
         if args.duration > 0 and dec > 0:
             out = open(args.csv, "w", newline="") if args.csv else sys.stdout
+            n = 0
+            interrupted = False
             try:
                 w = csv.writer(out)
                 w.writerow(CSV_COLUMNS)
-                n = 0
-                for row in telemetry_rows(link, float(info["f_pwm_Hz"]), args.duration):
-                    w.writerow(row)
-                    n += 1
+                try:
+                    for row in telemetry_rows(link, float(info["f_pwm_Hz"]), time.monotonic() + args.duration):
+                        w.writerow([csv_cell(row.get(k)) for k in CSV_COLUMNS])
+                        n += 1
+                except KeyboardInterrupt:
+                    interrupted = True
             finally:
                 if args.csv:
                     out.close()
@@ -326,31 +570,37 @@ def run(link, args):
             print("telemetry: %d frames (every %d periods), %d lost%s" % (n, dec, link.lost,
                                                                           ", " + args.csv if args.csv else ""),
                   file=sys.stderr)
+            if interrupted:
+                return 128 + 2
+            if n == 0:
+                raise Timeout("no telemetry frame arrived within %.1f s" % args.duration)
         else:
             print("ok telemetry every %d periods" % dec if dec else "ok telemetry off")
+    elif c == "plot":
+        return run_plot(link, args, hp.unpack_info(link.request(hp.GET_INFO)))
     elif c == "live":
         info = hp.unpack_info(link.request(hp.GET_INFO))
-        dec = decimation_for(link, args.rate, None)
-        link.request(hp.SET_TELEMETRY, hp.pack_set_telemetry(dec))
+        set_telemetry(link, info, args.rate, None)
         tty = sys.stdout.isatty()
         last = 0.0
         try:
-            for row in telemetry_rows(link, float(info["f_pwm_Hz"]), args.duration if args.duration > 0 else 1e9):
+            for row in telemetry_rows(link, float(info["f_pwm_Hz"]),
+                                      time.monotonic() + (args.duration if args.duration > 0 else 1e9)):
                 now = time.monotonic()
                 if now - last < 0.1:
                     continue
                 last = now
                 line = ("t %9.3f s  %-10s fault %s  ref %8.1f rpm  speed %8.1f rpm  id %7.3f A  iq %7.3f A  bus %5.1f V"
-                        % (float(row[0]), row[2], row[3], float(row[8]), float(row[9]), float(row[4]), float(row[5]),
-                           float(row[11])))
-                if row[12]:
-                    line += "  angle err %+.4f rad" % float(row[12])
+                        % (row["t_s"], row["state"], row["fault"], row["omega_ref_rpm"], row["omega_hat_rpm"],
+                           row["i_d_A"], row["i_q_A"], row["v_bus_V"]))
+                if row.get("angle_err_rad") is not None:
+                    line += "  angle err %+.4f rad" % row["angle_err_rad"]
                 print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
         finally:
             if tty:
                 print()
             link.request(hp.SET_TELEMETRY, hp.pack_set_telemetry(0))
-    return 0
+    return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -57,14 +57,31 @@ ANGLE_ERR_UNKNOWN = -2**31
 COUNTER_NAMES = ["frames_ok", "rej_cobs", "rej_truncated", "rej_oversized", "rej_crc", "rej_version",
                  "unknown_type", "bad_length", "out_of_range", "bad_state", "plan_failed",
                  "binary_lines", "tx_short", "telemetry_overruns"]
-TELEMETRY_FIELDS = ["period", "i_d_uA", "i_q_uA", "v_d_mV", "v_q_mV", "omega_hat_mrad_s",
-                    "omega_ref_mrad_s", "theta_hat_q32", "v_bus_mV", "state", "fault",
-                    "angle_err_urad"]
-_TELEMETRY = struct.Struct("<IiiiiiiIiBBi")
+# The telemetry payload, field by field in wire order (name, struct code; little-endian), as in
+# firmware/proto/README.md. Programs read telemetry by these names (telemetry_row below), so a
+# field the firmware adds is one more line here and shows up under its name everywhere: the
+# name's unit suffix says how it converts (TELEMETRY_UNITS).
+TELEMETRY_LAYOUT = [
+    ("period", "I"), ("i_d_uA", "i"), ("i_q_uA", "i"), ("v_d_mV", "i"), ("v_q_mV", "i"),
+    ("omega_hat_mrad_s", "i"), ("omega_ref_mrad_s", "i"), ("theta_hat_q32", "I"), ("v_bus_mV", "i"),
+    ("state", "B"), ("fault", "B"), ("angle_err_urad", "i"),
+]
+TELEMETRY_FIELDS = [name for name, _ in TELEMETRY_LAYOUT]
+_TELEMETRY = struct.Struct("<" + "".join(code for _, code in TELEMETRY_LAYOUT))
 _STATUS = struct.Struct("<BBBBIiiHBBIi")
 _PARAMS = struct.Struct("<IBBBBiiiiiIIIHH")
 _INFO = struct.Struct("<BBHI16s")
+TELEMETRY_BYTES = _TELEMETRY.size
 assert _TELEMETRY.size == 42 and _STATUS.size == 28 and _PARAMS.size == 44 and _INFO.size == 24
+
+# Unit suffix of a telemetry field -> (suffix of its column, factor): i_d_uA -> i_d_A in A.
+_RPM_PER_MRAD_S = 60.0 / (2 * 3.141592653589793) / 1000.0
+TELEMETRY_UNITS = [
+    ("_uA", "_A", 1e-6), ("_mV", "_V", 1e-3), ("_mrad_s", "_rpm", _RPM_PER_MRAD_S), ("_urad", "_rad", 1e-6),
+    ("_q32", "_rad", 2 * 3.141592653589793 / 2**32),
+]
+# An i32 field at this value is unknown (angle_err_urad: only the emulator knows the angle).
+I32_UNKNOWN = -2**31
 
 
 def _crc_table():
@@ -226,7 +243,49 @@ def pack_set_telemetry(decimation):
 
 
 def unpack_telemetry(p):
-    return dict(zip(TELEMETRY_FIELDS, _TELEMETRY.unpack(p)))
+    """The fields of a telemetry payload by name. A longer payload (a firmware with more fields
+    than this module knows) gives the known ones; a shorter one raises ValueError."""
+    if len(p) < TELEMETRY_BYTES:
+        raise ValueError("telemetry payload of %d bytes, expected %d" % (len(p), TELEMETRY_BYTES))
+    return dict(zip(TELEMETRY_FIELDS, _TELEMETRY.unpack_from(p)))
+
+
+def telemetry_columns():
+    """Column names of telemetry_row, in wire order: period -> t_s, the unit-suffixed fields
+    converted (TELEMETRY_UNITS), state and fault as they are."""
+    cols = []
+    for name in TELEMETRY_FIELDS:
+        if name == "period":
+            cols.append("t_s")
+            continue
+        for suffix, unit, _ in TELEMETRY_UNITS:
+            if name.endswith(suffix):
+                name = name[:-len(suffix)] + unit
+                break
+        cols.append(name)
+    return cols
+
+
+def telemetry_row(fields, f_pwm_Hz):
+    """{column: value} of one frame's fields (unpack_telemetry): SI units, rpm for speeds, the
+    period count as seconds; None for an unknown value (I32_UNKNOWN)."""
+    row = {}
+    for name, col in zip(TELEMETRY_FIELDS, telemetry_columns()):
+        raw = fields[name]
+        if name == "period":
+            row[col] = raw / f_pwm_Hz
+        elif raw == I32_UNKNOWN:
+            row[col] = None
+        else:
+            factor = next((k for suffix, _, k in TELEMETRY_UNITS if name.endswith(suffix)), None)
+            row[col] = raw * factor if factor is not None else raw
+    return row
+
+
+def wire_bytes(payload_len):
+    """Bytes of a frame with this payload on the wire: delimiters, COBS overhead, header, CRC."""
+    raw = HEADER_BYTES + payload_len + CRC_BYTES
+    return 2 + raw + raw // 254 + 1
 
 
 def pack_telemetry(d):

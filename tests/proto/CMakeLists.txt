@@ -1,6 +1,7 @@
 # The framed protocol (label unit): firmware/proto codec and decoder, the app's framed front end
 # on the fake HAL of tests/unit, the Python codec (tools/hinfproto.py) against the C++ one, and
-# (label sim) the end-to-end test: tools/hinfctl.py driving `hil run --tcp`.
+# (label sim) the end-to-end tests: tools/hinfctl.py driving `hil run --tcp` (commands, telemetry,
+# the headless live plot) and `--pty` (the serial-port path).
 add_executable(proto_tests proto_test.cpp)
 target_link_libraries(proto_tests PRIVATE hinf_fw_proto hinf_host_options GTest::gtest_main)
 gtest_discover_tests(proto_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
@@ -28,4 +29,8 @@ if(TARGET hil AND HINF_SIM_APP STREQUAL "hinf_fw_app")  # the framed protocol is
     COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --pty --hil $<TARGET_FILE:hil>
             --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
   set_tests_properties(sim.hinfctl_pty PROPERTIES LABELS sim TIMEOUT 120)
+  add_test(NAME sim.hinfctl_plot
+    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --plot --hil $<TARGET_FILE:hil>
+            --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
+  set_tests_properties(sim.hinfctl_plot PROPERTIES LABELS sim TIMEOUT 120)
 endif()

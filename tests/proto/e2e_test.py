@@ -1,6 +1,11 @@
 """End to end: tools/hinfctl.py drives the emulator (`hil run --tcp 0`) through the framed protocol.
 
-usage: e2e_test.py --hil <hil> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir> [--pty]
+usage: e2e_test.py --hil <hil> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir> [--pty | --plot]
+
+--plot: `hinfctl plot --headless` for 1 s while a second hinfctl changes the speed from the
+scenario's (31) to 300 rpm:
+the CSV has the telemetry columns, the reference changes and the speed follows, the emulator's
+angle error is filled in, the PNG is rendered.
 
 --pty: the short variant over a pseudo-terminal (hinfctl's serial-port path: termios, os.read):
 info, status and 0.5 s of telemetry; asserts the replies and at least 20 telemetry rows.
@@ -13,7 +18,7 @@ stop, wait for idle, speed 300 rpm (the next start's target), start, wait for ru
 telemetry to CSV for 1.6 s while a second hinfctl process changes the speed to 600 rpm.
 Asserts: the CSV shows the reference at 300 rpm, then the change to 600 rpm with the measured
 speed following; the drive reports no fault; the emulator filled in the angle error; a second
-`start` while starting is refused with the bad_state code (exit 1).
+`start` while starting is refused with the bad_state code (exit 3).
 Every wait is bounded.
 """
 import argparse
@@ -38,9 +43,12 @@ def main():
     ap.add_argument("--src", required=True)
     ap.add_argument("--out", required=True)
     ap.add_argument("--pty", action="store_true")
+    ap.add_argument("--plot", action="store_true")
     a = ap.parse_args()
     if a.pty:
         return pty_test(a)
+    if a.plot:
+        return plot_test(a)
     os.makedirs(a.out, exist_ok=True)
     scen = os.path.join(a.src, "config", "scenarios", "fig4_hinf_nominal.toml")
     # bad stream options: exit status 2 and a message naming the option
@@ -86,7 +94,7 @@ def main():
         run("wait", "idle", "--within", "5")
         run("speed", "300")
         run("start")
-        out = run("start", expect=1)  # already starting: refused with a code, nothing done
+        out = run("start", expect=3)  # already starting: refused with a code, nothing done
         if "bad_state" not in out:
             fail("second start: expected a bad_state error reply, got: " + out)
         run("wait", "run", "--within", "5")
@@ -149,6 +157,97 @@ def main():
           % (len(rows), k_change / 200.0, tail[-1], status.strip()))
 
 
+def start_hil(a, name, *extra):
+    """hil on the Fig. 4 scenario (PI law, encoder angle) paced at real time, its stream on a free
+    loopback port; returns (process, tcp:127.0.0.1:PORT)."""
+    scen = os.path.join(a.src, "config", "scenarios", "fig4_hinf_nominal.toml")
+    hil = subprocess.Popen([a.hil, "run", scen, "--design", "pi", "--angle", "true", "--duration", "30", "--tcp", "0",
+                            "--no-plot", "--out", os.path.join(a.out, name)] + list(extra),
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    line = hil.stderr.readline()
+    m = re.search(r"stream on (tcp:127\.0\.0\.1:\d+)", line)
+    if not m:
+        hil.kill()
+        fail("hil did not open its port: " + line)
+    return hil, m.group(1)
+
+
+def stop_hil(hil):
+    hil.terminate()
+    try:
+        hil.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        hil.kill()
+
+
+def plot_test(a):
+    """`hinfctl plot --headless` against the emulator: a PNG and a CSV of what it showed, with a
+    speed command (to 300 rpm) sent by a second hinfctl while it plots."""
+    os.makedirs(a.out, exist_ok=True)
+    csv_path, png_path = os.path.join(a.out, "plot.csv"), os.path.join(a.out, "plot.png")
+    for f in (csv_path, png_path):
+        if os.path.exists(f):
+            os.remove(f)
+    hil, port = start_hil(a, "run_plot")
+    try:
+        ctl = [sys.executable, a.hinfctl, "--port", port, "--timeout", "3"]
+        r = subprocess.run(ctl + ["wait", "run", "--within", "10"], capture_output=True, text=True, timeout=20)
+        if r.returncode != 0:
+            fail("wait run: %s %s" % (r.stdout, r.stderr))
+        plot = subprocess.Popen(ctl + ["plot", "--rate", "100", "--duration", "1.0", "--window", "2", "--headless",
+                                       "--csv", csv_path, "--png", png_path],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        t0 = time.monotonic()
+        while True:  # the command once the plot has recorded 0.3 s (matplotlib loads first)
+            if plot.poll() is not None or time.monotonic() - t0 > 15:
+                fail("hinfctl plot did not start recording: %s" % (plot.stderr.read() if plot.poll() is not None else ""))
+            if os.path.exists(csv_path):
+                with open(csv_path) as f:
+                    if sum(1 for _ in f) > 30:
+                        break
+            time.sleep(0.02)
+        r = subprocess.run(ctl + ["speed", "300"], capture_output=True, text=True, timeout=20)
+        if r.returncode != 0:
+            fail("speed 300: %s %s" % (r.stdout, r.stderr))
+        o, e = plot.communicate(timeout=20)
+        if plot.returncode != 0:
+            fail("hinfctl plot: exit %d: %s %s" % (plot.returncode, o, e))
+    finally:
+        stop_hil(hil)
+    with open(csv_path) as f:
+        reader = csv.DictReader(f)
+        rows = list(reader)
+        cols = reader.fieldnames
+    need = ["t_s", "seq", "state", "fault", "i_d_A", "i_q_A", "v_d_V", "v_q_V", "omega_hat_rpm", "omega_ref_rpm",
+            "v_bus_V", "angle_err_rad"]
+    if any(c not in cols for c in need):
+        fail("plot CSV columns %s lack some of %s" % (cols, need))
+    # 1.0 s at 100 frames/s = 100 rows; >= 80 leaves room for the start of the stream
+    if len(rows) < 80:
+        fail("plot CSV: %d rows" % len(rows))
+    ref = [float(r["omega_ref_rpm"]) for r in rows]
+    spd = [float(r["omega_hat_rpm"]) for r in rows]
+    if any(r["state"] != "run" or r["fault"] != "0" for r in rows):
+        fail("drive not running without fault throughout the plot")
+    # before the command: the scenario's (31), rising at 750 rpm/s to 750 rpm (the recording starts
+    # after matplotlib has loaded, t > 0.8 s, and the command comes 0.3 s later: above 350 rpm)
+    if not max(ref) > 350:
+        fail("the reference never rose above 350 rpm before the command: %s" % ref[:3])
+    if abs(ref[-1] - 300) > 0.01:
+        fail("last reference %.3f rpm, expected 300 (the command)" % ref[-1])
+    # the speed follows (the PI law against the load (32): ~25 rpm tracking error)
+    if not all(abs(v - 300) < 60 for v in spd[-20:]):
+        fail("speed does not follow 300 rpm at the end: %s" % spd[-5:])
+    if any(r["angle_err_rad"] == "" for r in rows):
+        fail("the emulator's angle error is missing")
+    with open(png_path, "rb") as f:
+        png = f.read()
+    if not png.startswith(b"\x89PNG\r\n\x1a\n") or len(png) < 20000:
+        fail("%s: not a rendered PNG (%d bytes)" % (png_path, len(png)))
+    print("ok (plot): %d rows, reference up to %.0f, then %.0f rpm, speed at the end %.1f rpm, PNG %d bytes"
+          % (len(rows), max(ref), ref[-1], spd[-1], len(png)))
+
+
 def pty_test(a):
     os.makedirs(a.out, exist_ok=True)
     scen = os.path.join(a.src, "config", "scenarios", "fig4_hinf_nominal.toml")
@@ -160,7 +259,7 @@ def pty_test(a):
         m = re.search(r"stream on pty:(\S+)", line)
         if not m:
             fail("hil --pty did not print its pty: " + line)
-        ctl = [sys.executable, a.hinfctl, "--port", m.group(1), "--baud", "460800", "--timeout", "3"]
+        ctl = [sys.executable, a.hinfctl, "--port", m.group(1), "--baud", "115200", "--timeout", "3"]
         info = subprocess.run(ctl + ["info"], capture_output=True, text=True, timeout=20)
         if info.returncode != 0 or "protocol 1" not in info.stdout or "f_pwm 20000 Hz" not in info.stdout:
             fail("info over the pty: %s %s" % (info.stdout, info.stderr))
@@ -183,7 +282,16 @@ def pty_test(a):
     # 0.5 s at 100 frames/s = 50 rows; >= 20 leaves room for a slow start of the reader
     if len(rows) < 20 or any(r["state"] != "run" for r in rows):
         fail("pty telemetry: %d rows" % len(rows))
-    print("ok (pty): info, wait run, %d telemetry rows" % len(rows))
+    # something that is not a serial port: exit 2, a message naming it, no traceback
+    r = subprocess.run([sys.executable, a.hinfctl, "--port", os.devnull, "status"], capture_output=True, text=True,
+                       timeout=20)
+    if r.returncode != 2 or "not a serial port" not in r.stderr or "Traceback" in r.stderr:
+        fail("hinfctl --port %s: exit %d: %s" % (os.devnull, r.returncode, r.stderr))
+    r = subprocess.run([sys.executable, a.hinfctl, "ports"], capture_output=True, text=True, timeout=20)
+    if r.returncode != 0:
+        fail("hinfctl ports: exit %d: %s" % (r.returncode, r.stderr))
+    print("ok (pty): info, wait run, %d telemetry rows; %s refused as not a serial port; ports listed"
+          % (len(rows), os.devnull))
 
 
 if __name__ == "__main__":
