@@ -17,6 +17,9 @@ target_link_libraries(proto_vectors PRIVATE hinf_fw_proto hinf_host_options)
 add_test(NAME proto.python_codec_matches_cpp
   COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfproto.py $<TARGET_FILE:proto_vectors>)
 set_tests_properties(proto.python_codec_matches_cpp PROPERTIES LABELS unit TIMEOUT 60)
+# hinfctl without a drive: telemetry by field name, the link's capacity warning, usage errors.
+add_test(NAME proto.hinfctl_offline COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfctl.py)
+set_tests_properties(proto.hinfctl_offline PROPERTIES LABELS unit TIMEOUT 60)
 
 # End to end: hil (the emulator with the real firmware app) exposes the stream on a loopback
 # TCP port; hinfctl stops, sets a speed, starts, records telemetry and changes the speed.
