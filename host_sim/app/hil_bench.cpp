@@ -12,12 +12,12 @@
 #include <vector>
 
 #include "hal/hal.h"
-#include "sim/exit_codes.h"
+#include "config/exit_codes.h"
 #include "sim/runner.h"
 
 namespace {
 
-namespace exit_code = hinf::sim::exit_code;
+namespace exit_code = hinf::exit_code;
 
 const char* kUsage =
     "usage:\n"

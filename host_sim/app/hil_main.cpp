@@ -4,7 +4,7 @@
 //   hil report [--scenarios DIR] --out <dir> [--designs A,B] [--angle true|estimated] [--duration S]
 //              [--initial-angles A,B,...]
 //   (and --motor FILE for both)
-// Exit status: sim/exit_codes.h (0 ok, 1 internal error, 2 usage or input, 3 run failed,
+// Exit status: config/exit_codes.h (0 ok, 1 internal error, 2 usage or input, 3 run failed,
 // 4 outcome differs from the scenario's [expect], 128 + N interrupted by signal N).
 #include <unistd.h>
 
@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "hal/hal.h"
-#include "sim/exit_codes.h"
+#include "config/exit_codes.h"
 #include "sim/outcome.h"
 #include "sim/runner.h"
 #include "stream_bridge.h"
@@ -25,7 +25,7 @@
 namespace {
 
 namespace fs = std::filesystem;
-namespace exit_code = hinf::sim::exit_code;
+namespace exit_code = hinf::exit_code;
 
 const char* kUsage =
     "usage:\n"

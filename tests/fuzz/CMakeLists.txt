@@ -13,7 +13,7 @@ set(HINF_FUZZ_SECONDS 20 CACHE STRING "Seconds each fuzzer runs in ctest (-max_t
 
 add_custom_target(hinf_fuzzers)
 function(hinf_fuzzer name max_len)
-  add_executable(fuzz_${name} ${ARGN})
+  add_executable(fuzz_${name} ${ARGN} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_help.cpp)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
   target_link_libraries(fuzz_${name} PRIVATE hinf_host_options)
   add_dependencies(hinf_fuzzers fuzz_${name})

@@ -1,3 +1,4 @@
+#!/usr/bin/python3
 """Writes the checked-in seed corpus of the libFuzzer targets (tests/fuzz/corpus/<target>/).
 
 Run from anywhere with /usr/bin/python3; rewrites the files (deterministic). Seeds are small:
@@ -11,6 +12,11 @@ import zlib
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, os.path.join(HERE, "..", "..", "tools"))
 import hinfproto as hp  # noqa: E402
+
+if len(sys.argv) > 1:  # no options: --help says what it does, anything else is a usage error
+    print(__doc__ + "\nusage: make_corpus.py [--help]\nexit status: 0 written; 2 usage error.",
+          file=sys.stdout if sys.argv[1] in ("-h", "--help") else sys.stderr)
+    sys.exit(0 if sys.argv[1] in ("-h", "--help") and len(sys.argv) == 2 else 2)
 
 
 def write(target, name, data):

@@ -204,13 +204,13 @@ TEST_F(BadInput, GammaTooSmallNoStabilisingSolution) {
     EXPECT_NE(m.find("grid point i*"), std::string::npos) << m;
     EXPECT_NE(m.find("gamma = 10000"), std::string::npos) << m;
   }
-  EXPECT_EQ(run_tool(d), 3);
+  EXPECT_EQ(run_tool(d), 4);  // check failed
   EXPECT_TRUE(out_empty());
 }
 
 TEST_F(BadInput, UnstableDiscreteLoopIsAnErrorByDefault) {
   const std::string d = replace(replace(kDesign, "kd_radps = 8e3", "kd_radps = 25e3"), "kq_radps = 8e3", "kq_radps = 36e3");
-  EXPECT_EQ(run_tool(d), 3);
+  EXPECT_EQ(run_tool(d), 4);  // check failed
   EXPECT_NE(stderr_.find("UNSTABLE at f_sample = 20000 Hz"), std::string::npos) << stderr_;
   EXPECT_TRUE(out_empty());
   EXPECT_EQ(run_tool(d, "--discrete-check report"), 0);
@@ -218,11 +218,13 @@ TEST_F(BadInput, UnstableDiscreteLoopIsAnErrorByDefault) {
 }
 
 TEST_F(BadInput, CommandLine) {
-  EXPECT_EQ(run_tool(kDesign, "--bogus"), 1);
+  EXPECT_EQ(run_tool(kDesign, "--bogus"), 2);  // usage
   const int st = std::system((std::string(HINF_GAINS_TOOL) + " --help >/dev/null").c_str());
   EXPECT_EQ(WEXITSTATUS(st), 0);
   const int st2 = std::system((std::string(HINF_GAINS_TOOL) + " 2>/dev/null").c_str());
-  EXPECT_EQ(WEXITSTATUS(st2), 1);
+  EXPECT_EQ(WEXITSTATUS(st2), 2);  // no design file: usage
+  EXPECT_EQ(run_tool(kDesign, "--header /dev/null/t_gains.h"), 2);  // an output that cannot be written
+  EXPECT_NE(stderr_.find("cannot write '/dev/null/t_gains.h'"), std::string::npos) << stderr_;
 }
 
 TEST_F(BadInput, RhoWeightsPerState) {
@@ -256,7 +258,7 @@ TEST_F(BadInput, RefinementCapIsAClearErrorAndWritesNothing) {
   // robust.toml needs 253 points for its budget; a cap of 100 cannot be met.
   const std::string base = robust_design_text();
   const std::string d = replace(base, "max_points = 320", "max_points = 100");
-  EXPECT_EQ(run_tool(d), 3) << stderr_;
+  EXPECT_EQ(run_tool(d), 4) << stderr_;  // check failed
   EXPECT_TRUE(out_empty());
   // The message names the file, the key, the interval, the entry and the error.
   for (const char* s : {"design.toml: [grid] interpolation budget 0.001 of range not met", "[grid] max_points = 100",

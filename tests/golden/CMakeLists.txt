@@ -9,7 +9,7 @@ set(HINF_TARGET_TEST_DIR ${PROJECT_SOURCE_DIR}/tests/target)
 set(HINF_GOLDEN_HEADER ${HINF_TARGET_TEST_DIR}/golden/golden_vectors.h)
 
 add_executable(golden_gen golden_gen.cpp)
-target_include_directories(golden_gen PRIVATE ${HINF_TARGET_TEST_DIR})
+target_include_directories(golden_gen PRIVATE ${HINF_TARGET_TEST_DIR} ${PROJECT_SOURCE_DIR}/tools/config/include)  # config/exit_codes.h
 target_link_libraries(golden_gen PRIVATE hinf_fw hinf_host_options)
 
 add_test(NAME golden.up_to_date

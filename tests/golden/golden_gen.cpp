@@ -7,6 +7,7 @@
 // The checked-in copy is tests/target/golden/golden_vectors.h; the host test
 // golden.up_to_date regenerates into the build tree and fails if the two differ.
 // Regenerate on purpose: cmake --build build/host --target golden_regen
+#include "config/exit_codes.h"
 #include <array>
 #include <cinttypes>
 #include <cstdint>
@@ -369,9 +370,18 @@ std::vector<LimitCase> gen_limit(Rng& rng) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::cerr << "usage: golden_gen <output-header>\n";
-    return 2;
+  constexpr const char* kUsage =
+      "usage: golden_gen <output-header>\n"
+      "Runs the host build of the firmware's fixed-point routines on fixed random inputs and writes\n"
+      "the golden vectors of the Cortex-M4 target test (tests/target/golden/golden_vectors.h).\n"
+      "exit status (host_sim/README.md): 0 written; 2 usage error or the header not writable.\n";
+  if (argc == 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
+    std::cout << kUsage;
+    return hinf::exit_code::ok;
+  }
+  if (argc != 2 || argv[1][0] == '-') {
+    std::cerr << kUsage;
+    return hinf::exit_code::usage;
   }
   Rng rng{0x68696E662D647276ULL};  // fixed seed ("hinf-drv"); changing it changes every file
   Writer w;
@@ -398,14 +408,14 @@ int main(int argc, char** argv) {
   std::ofstream f(argv[1], std::ios::binary);
   if (!f) {
     std::cerr << "golden_gen: cannot open '" << argv[1] << "' for writing\n";
-    return 1;
+    return hinf::exit_code::usage;
   }
   f << w.out.str();
   f.close();
   if (!f) {
     std::cerr << "golden_gen: write to '" << argv[1] << "' failed\n";
-    return 1;
+    return hinf::exit_code::usage;
   }
   std::cout << "golden_gen: " << w.total << " cases -> " << argv[1] << "\n";
-  return 0;
+  return hinf::exit_code::ok;
 }

@@ -14,6 +14,7 @@ gtest_discover_tests(frames_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 # C++ <-> Python codec agreement (both directions).
 add_executable(proto_vectors proto_vectors.cpp)
 target_link_libraries(proto_vectors PRIVATE hinf_fw_proto hinf_host_options)
+target_include_directories(proto_vectors PRIVATE ${PROJECT_SOURCE_DIR}/tools/config/include)  # config/exit_codes.h
 add_test(NAME proto.python_codec_matches_cpp
   COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfproto.py $<TARGET_FILE:proto_vectors>)
 set_tests_properties(proto.python_codec_matches_cpp PROPERTIES LABELS unit TIMEOUT 60)

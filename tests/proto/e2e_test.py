@@ -1,3 +1,4 @@
+#!/usr/bin/python3
 """End to end: tools/hinfctl.py drives the emulator (`hil run --tcp 0`) through the framed protocol.
 
 usage: e2e_test.py --hil <hil> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir> [--pty | --plot]
@@ -37,7 +38,7 @@ def fail(msg):
 
 
 def main():
-    ap = argparse.ArgumentParser()
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], epilog="usage and details: the module's docstring")
     ap.add_argument("--hil", required=True)
     ap.add_argument("--hinfctl", required=True)
     ap.add_argument("--src", required=True)

@@ -5,6 +5,7 @@
 //                          feeds them all, in order, to ONE firmware FrameDecoder and prints one
 //                          line per event: "frame <type> <seq> <payload hex or ->",
 //                          "reject <reason index>", "text <byte hex>", "start".
+#include "config/exit_codes.h"
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -84,8 +85,13 @@ int main(int argc, char** argv) {
   } else if (mode == "decode") {
     decode();
   } else {
-    std::fprintf(stderr, "usage: proto_vectors emit|decode\n");
-    return 2;
+    const bool help = mode == "--help" || mode == "-h";
+    std::fprintf(help ? stdout : stderr,
+                 "usage: proto_vectors emit|decode\n"
+                 "  emit    print the C++ codec's frames and CRCs for tests/proto/test_hinfproto.py\n"
+                 "  decode  decode hex lines from stdin with the firmware's decoder, one event per line\n"
+                 "exit status (host_sim/README.md): 0 ok; 2 usage error.\n");
+    return help ? hinf::exit_code::ok : hinf::exit_code::usage;
   }
-  return 0;
+  return hinf::exit_code::ok;
 }

@@ -50,6 +50,10 @@ def warning_of(link, rate):
 
 
 def main():
+    if len(sys.argv) > 1:  # no arguments: --help says what it checks
+        help_ = sys.argv[1:] in (["--help"], ["-h"])
+        print(__doc__, file=sys.stdout if help_ else sys.stderr)
+        sys.exit(0 if help_ else 2)
     # 1. by name
     expect = ["t_s", "i_d_A", "i_q_A", "v_d_V", "v_q_V", "omega_hat_rpm", "omega_ref_rpm", "theta_hat_rad", "v_bus_V",
               "state", "fault", "angle_err_rad"]

@@ -1,3 +1,4 @@
+#!/usr/bin/python3
 """tools/hinfproto.py against the firmware codec (tests/proto/proto_vectors.cpp), both directions.
 
 usage: test_hinfproto.py <path to proto_vectors>
@@ -22,6 +23,10 @@ def fail(msg):
 
 
 def main():
+    if len(sys.argv) != 2 or sys.argv[1].startswith("-"):
+        help_ = len(sys.argv) == 2 and sys.argv[1] in ("-h", "--help")
+        print(__doc__, file=sys.stdout if help_ else sys.stderr)
+        sys.exit(0 if help_ else 2)
     exe = sys.argv[1]
     if hp.crc16_ccitt_false(b"123456789") != 0x29B1:
         fail("Python CRC check value")

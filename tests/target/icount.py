@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Cortex-M4 instruction counts from a QEMU execution trace: per firmware routine, or per ISR call.
 
 Method (honest by construction, no timing), the same in both modes:

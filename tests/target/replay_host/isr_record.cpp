@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "board/board_config.h"
+#include "config/exit_codes.h"
 #include "hal/hal.h"
 #include "hal_host/registers.h"
 #include "isr_replay_types.h"
@@ -114,10 +115,17 @@ void write_bytes(std::ostream& o, const char* name, const std::vector<std::uint8
   o << "\n};\n";
 }
 
+constexpr const char* kUsage =
+    "usage: isr_record --scenario <toml> --duration <s> --angle <src> --design <d>[:<angle>] [--design ...] --out <header>\n"
+    "Runs the scenario with the firmware application for each design and records every HAL-contract\n"
+    "input and output per ISR and main-loop call into <header> (the Cortex-M4 ISR replay's vectors,\n"
+    "tests/target/replay/isr_vectors.h; written only when its text changes).\n"
+    "exit status (host_sim/README.md): 0 ok; 1 internal error; 2 usage or input error, or the header not\n"
+    "writable; 3 a run failed (stopped, faulted, or the runner's call order broken).\n";
+
 int usage(const char* msg) {
-  std::fprintf(stderr, "isr_record: error: %s\nusage: isr_record --scenario <toml> --duration <s> --angle <src> "
-                       "--design <d> [--design <d2> ...] --out <header>\n", msg);
-  return 2;
+  std::fprintf(stderr, "isr_record: error: %s\n%s", msg, kUsage);
+  return hinf::exit_code::usage;
 }
 
 }  // namespace
@@ -128,6 +136,10 @@ int main(int argc, char** argv) {
   double duration = 0;
   for (int k = 1; k < argc; ++k) {
     const std::string a = argv[k];
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return hinf::exit_code::ok;
+    }
     if (k + 1 >= argc) return usage(("option " + a + " needs a value").c_str());
     const std::string v = argv[++k];
     if (a == "--scenario") scenario = v;
@@ -168,16 +180,22 @@ int main(int argc, char** argv) {
       const hinf::sim::AppHooks hooks{&rec_init, &rec_isr, &rec_background};
       const hinf::sim::Metrics m = hinf::sim::run_scenario(sc, o, hooks);
       g_rec = nullptr;
-      if (!rc.error.empty()) throw std::runtime_error("design " + d + ": " + rc.error);
-      if (rc.bad_order) throw std::runtime_error("design " + d + ": the runner did not alternate ISR and background calls");
-      if (!m.faults.empty()) throw std::runtime_error("design " + d + ": the run faulted: " + m.faults[0].kind);
+      if (!rc.error.empty()) throw hinf::sim::SimError("design " + d + ": " + rc.error);
+      if (rc.bad_order) throw hinf::sim::SimError("design " + d + ": the runner did not alternate ISR and background calls");
+      if (!m.faults.empty()) throw hinf::sim::SimError("design " + d + ": the run faulted: " + m.faults[0].kind);
       std::fprintf(stderr, "isr_record: design %s: %zu ISR calls, %zu main-loop calls with traffic, controller '%s'\n",
                    d.c_str(), rc.in.size(), rc.calls.size(), m.controller.c_str());
       recs.push_back(std::move(rc));
     }
-  } catch (const std::exception& e) {
+  } catch (const hinf::sim::ConfigError& e) {
     std::fprintf(stderr, "isr_record: error: %s\n", e.what());
-    return 2;
+    return hinf::exit_code::usage;
+  } catch (const hinf::sim::SimError& e) {
+    std::fprintf(stderr, "isr_record: run failed: %s\n", e.what());
+    return hinf::exit_code::run_failed;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "isr_record: internal error: %s\n", e.what());
+    return hinf::exit_code::internal;
   }
 
   std::ostringstream o;
@@ -223,12 +241,12 @@ int main(int argc, char** argv) {
   if (old) {
     std::stringstream b;
     b << old.rdbuf();
-    if (b.str() == text) return 0;
+    if (b.str() == text) return hinf::exit_code::ok;
   }
   std::ofstream f(out_path, std::ios::binary);
   if (!f || !(f << text)) {
     std::fprintf(stderr, "isr_record: error: cannot write %s\n", out_path.c_str());
-    return 2;
+    return hinf::exit_code::usage;
   }
-  return 0;
+  return hinf::exit_code::ok;
 }

@@ -1,5 +1,6 @@
 // hinf_config: the firmware's constants from a motor or board file, and the key reference of
 // every config file kind (see tools/config/README.md).
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -8,11 +9,14 @@
 #include <vector>
 
 #include "config/board.h"
+#include "config/exit_codes.h"
 #include "config/header.h"
 #include "config/motor.h"
 #include "config/schemas.h"
 
 namespace {
+
+namespace exit_code = hinf::exit_code;
 
 constexpr const char* kUsage =
     "usage: hinf_config header motor|board FILE.toml OUT.h\n"
@@ -24,12 +28,12 @@ constexpr const char* kUsage =
     "           check that every key table between '<!-- keys:KIND -->' and '<!-- /keys -->' is\n"
     "           current (--update: rewrite them)\n"
     "\n"
-    "exit status: 0 ok; 1 usage error; 2 bad input (a config file); 3 a key table is out of date;\n"
-    "4 cannot write the output.\n";
+    "exit status (the table of host_sim/README.md): 0 ok; 1 internal error; 2 usage error, bad\n"
+    "input (a config file) or an output that cannot be written; 4 a key table is out of date.\n";
 
 int usage(const std::string& why) {
   std::fprintf(stderr, "hinf_config: %s\n%s", why.c_str(), kUsage);
-  return 1;
+  return exit_code::usage;
 }
 
 bool read_file(const std::string& path, std::string& text) {
@@ -90,9 +94,9 @@ int main(int argc, char** argv) {
   using namespace hinf::config;
   const std::vector<std::string> a(argv + 1, argv + argc);
   if (a.empty()) return usage("no command given");
-  if (a[0] == "-h" || a[0] == "--help") {
+  if (std::find(a.begin(), a.end(), "--help") != a.end() || std::find(a.begin(), a.end(), "-h") != a.end()) {
     std::fputs(kUsage, stdout);
-    return 0;
+    return exit_code::ok;
   }
   try {
     if (a[0] == "header") {
@@ -103,16 +107,16 @@ int main(int argc, char** argv) {
       else return usage("header: KIND must be 'motor' or 'board', got '" + a[1] + "'");
       if (!write_if_changed(a[3], text)) {
         std::fprintf(stderr, "hinf_config: error: cannot write '%s'\n", a[3].c_str());
-        return 4;
+        return exit_code::usage;
       }
-      return 0;
+      return exit_code::ok;
     }
     if (a[0] == "keys") {
       if (a.size() != 2) return usage("keys needs KIND");
       const Schema* s = schema_of(a[1]);
       if (!s) return usage("keys: no file kind '" + a[1] + "' (motor, board, design, scenario)");
       std::fputs(keys_markdown(*s).c_str(), stdout);
-      return 0;
+      return exit_code::ok;
     }
     if (a[0] == "readme") {
       const bool update = a.size() == 3 && a[2] == "--update";
@@ -120,26 +124,29 @@ int main(int argc, char** argv) {
       std::string text, error;
       if (!read_file(a[1], text)) {
         std::fprintf(stderr, "hinf_config: error: %s: cannot read\n", a[1].c_str());
-        return 2;
+        return exit_code::usage;
       }
       const std::string now = with_current_tables(text, error);
       if (!error.empty()) {
         std::fprintf(stderr, "hinf_config: error: %s: %s\n", a[1].c_str(), error.c_str());
-        return 2;
+        return exit_code::usage;
       }
-      if (now == text) return 0;
+      if (now == text) return exit_code::ok;
       if (update) {
-        if (write_if_changed(a[1], now)) return 0;
+        if (write_if_changed(a[1], now)) return exit_code::ok;
         std::fprintf(stderr, "hinf_config: error: cannot write '%s'\n", a[1].c_str());
-        return 4;
+        return exit_code::usage;
       }
       std::fprintf(stderr, "hinf_config: %s: a key table differs from the schema (tools/config/src/schemas.cpp); "
                    "run: hinf_config readme %s --update\n", a[1].c_str(), a[1].c_str());
-      return 3;
+      return exit_code::check_failed;
     }
     return usage("unknown command '" + a[0] + "'");
   } catch (const ConfigError& e) {
     std::fprintf(stderr, "hinf_config: error: %s\n", e.what());
-    return 2;
+    return exit_code::usage;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hinf_config: internal error: %s\n", e.what());
+    return exit_code::internal;
   }
 }

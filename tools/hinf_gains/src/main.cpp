@@ -6,9 +6,12 @@
 #include <iostream>
 #include <string>
 
+#include "config/exit_codes.h"
 #include "run.h"
 
 namespace {
+
+namespace exit_code = hinf::exit_code;
 
 constexpr const char* kUsage =
     "usage: hinf_gains DESIGN.toml [options]\n"
@@ -33,8 +36,9 @@ constexpr const char* kUsage =
     "  -q, --quiet              print errors and warnings only\n"
     "  -h, --help               this text\n"
     "\n"
-    "exit status: 0 ok; 1 usage error; 2 bad input (design or motor file); 3 a design check\n"
-    "failed (no stabilising solution, a condition, the discrete loop); 4 cannot write output.\n";
+    "exit status (the table of host_sim/README.md): 0 ok; 1 internal error; 2 usage error, bad\n"
+    "input (design or motor file) or an output that cannot be written; 4 a design check failed (no\n"
+    "stabilising solution, a condition, the discrete loop, the interpolation budget).\n";
 
 bool write_file(const std::string& path, const std::string& text) {
   std::error_code ec;
@@ -64,11 +68,11 @@ int main(int argc, char** argv) {
     auto value = [&](const char* what) -> std::string {
       if (i + 1 >= argc) {
         std::fprintf(stderr, "hinf_gains: option %s needs %s\n%s", a.c_str(), what, kUsage);
-        std::exit(1);
+        std::exit(exit_code::usage);
       }
       return argv[++i];
     };
-    if (a == "-h" || a == "--help") { std::fputs(kUsage, stdout); return 0; }
+    if (a == "-h" || a == "--help") { std::fputs(kUsage, stdout); return exit_code::ok; }
     else if (a == "-o" || a == "--out-dir") out_dir = value("a directory");
     else if (a == "--header") header = value("a path");
     else if (a == "--csv") csv = value("a path");
@@ -78,16 +82,16 @@ int main(int argc, char** argv) {
       opt.discrete_check = value("require or report");
       if (opt.discrete_check != "require" && opt.discrete_check != "report") {
         std::fprintf(stderr, "hinf_gains: --discrete-check must be 'require' or 'report', got '%s'\n", opt.discrete_check.c_str());
-        return 1;
+        return exit_code::usage;
       }
     }
     else if (a == "--no-dre") opt.dre = false;
     else if (a == "-q" || a == "--quiet") quiet = true;
-    else if (!a.empty() && a[0] == '-') { std::fprintf(stderr, "hinf_gains: unknown option '%s'\n%s", a.c_str(), kUsage); return 1; }
+    else if (!a.empty() && a[0] == '-') { std::fprintf(stderr, "hinf_gains: unknown option '%s'\n%s", a.c_str(), kUsage); return exit_code::usage; }
     else if (design.empty()) design = a;
-    else { std::fprintf(stderr, "hinf_gains: more than one design file ('%s', '%s')\n", design.c_str(), a.c_str()); return 1; }
+    else { std::fprintf(stderr, "hinf_gains: more than one design file ('%s', '%s')\n", design.c_str(), a.c_str()); return exit_code::usage; }
   }
-  if (design.empty()) { std::fprintf(stderr, "hinf_gains: no design file given\n%s", kUsage); return 1; }
+  if (design.empty()) { std::fprintf(stderr, "hinf_gains: no design file given\n%s", kUsage); return exit_code::usage; }
 
   RunOutputs out;
   try {
@@ -97,13 +101,13 @@ int main(int argc, char** argv) {
     out = run_design(d, opt);
   } catch (const InputError& e) {
     std::fprintf(stderr, "hinf_gains: error: %s\n", e.what());
-    return 2;
+    return exit_code::usage;
   } catch (const CheckError& e) {
     std::fprintf(stderr, "hinf_gains: check failed: %s\n", e.what());
-    return 3;
+    return exit_code::check_failed;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "hinf_gains: internal error: %s\n", e.what());
-    return 3;
+    return exit_code::internal;
   }
   for (const auto& w : out.warnings) std::fprintf(stderr, "hinf_gains: WARNING: %s\n", w.c_str());
   const std::filesystem::path dir(out_dir);
@@ -113,7 +117,7 @@ int main(int argc, char** argv) {
   for (const auto& [path, text] : {std::pair{header, &out.header}, {csv, &out.csv}, {report, &out.report}}) {
     if (!write_file(path, *text)) {
       std::fprintf(stderr, "hinf_gains: error: cannot write '%s'\n", path.c_str());
-      return 4;
+      return exit_code::usage;
     }
   }
   if (!quiet) {
@@ -125,5 +129,5 @@ int main(int argc, char** argv) {
                 f.discrete_ok ? "stable" : "UNSTABLE");
     if (f.dre_steps) std::printf("  DRE vs frozen table: P %.2e, used Z %.2e (%ld steps)\n", f.dre_P_max_rel, f.dre_Z_used_max_rel, f.dre_steps);
   }
-  return 0;
+  return exit_code::ok;
 }

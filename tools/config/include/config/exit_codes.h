@@ -1,0 +1,16 @@
+// Exit status of the host programs (hil, hil_bench, hinf_gains, hinf_config, the test tools)
+// and the scripts in tools/: the same code means the same thing everywhere (host_sim/README.md,
+// "Exit status"). Here because every host program links the config library.
+#pragma once
+
+namespace hinf::exit_code {
+
+constexpr int ok = 0;
+constexpr int internal = 1;      // an unexpected exception: a bug, please report it
+constexpr int usage = 2;         // bad command line or input file, or the output not writable: nothing ran
+constexpr int run_failed = 3;    // started but could not finish (non-finite plant state, the firmware refused a command)
+constexpr int check_failed = 4;  // ran to the end, but the result differs from what is required (hil run: [expect];
+                                 // hinf_gains: a design check; hinf_config readme: a table out of date)
+constexpr int signal_base = 128;  // + the signal number: interrupted (SIGINT 130, SIGTERM 143), what ran was written
+
+}  // namespace hinf::exit_code
