@@ -65,6 +65,13 @@ target_compile_definitions(hil PRIVATE
   HINF_PYTHON_PATH="${HINF_PYTHON}"
   HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
+# cmake --install: hil, its plot script and the shipped config files (the default scenarios of
+# `hil report`, the motors, boards and designs they name) under <prefix>/share/hinf-drive.
+include(GNUInstallDirs)
+install(TARGETS hil RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(PROGRAMS plot/plot_run.py DESTINATION ${CMAKE_INSTALL_DATADIR}/hinf-drive)
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/config/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hinf-drive/config)
+
 # Benchmark (not a test): the 10 s paper scenario, prints the real-time factor.
 add_executable(hil_bench app/hil_bench.cpp)
 target_link_libraries(hil_bench PRIVATE hinf_sim ${HINF_SIM_APP} hinf_host_options)

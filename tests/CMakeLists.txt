@@ -29,3 +29,7 @@ foreach(_t hil hil_bench isr_record)
 endforeach()
 add_test(NAME tools.help_everywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/help_test.py --src ${PROJECT_SOURCE_DIR} -- ${_help_programs})
 set_tests_properties(tools.help_everywhere PROPERTIES LABELS unit TIMEOUT 120)
+# cmake --install into a prefix in the build tree: the programs answer from there (label unit).
+add_test(NAME tools.install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.py --cmake ${CMAKE_COMMAND}
+         --build ${CMAKE_BINARY_DIR} --prefix ${CMAKE_CURRENT_BINARY_DIR}/install_prefix)
+set_tests_properties(tools.install PROPERTIES LABELS unit TIMEOUT 120)

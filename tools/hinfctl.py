@@ -25,7 +25,9 @@ import socket
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+# the codec: next to this file (the source tree), or installed in <prefix>/lib/hinf-drive
+_here = os.path.dirname(os.path.realpath(__file__))
+sys.path[:0] = [_here, os.path.join(_here, "..", "lib", "hinf-drive")]
 import hinfproto as hp  # noqa: E402
 
 RPM_TO_MRAD_S = 2 * math.pi / 60 * 1000.0
@@ -295,7 +297,6 @@ class LivePlot:
             self.ax[name].grid(True, lw=0.3)
         self.ax["angle"].set_xlabel("t (s, drive time)")
         self.fig.suptitle(title, fontsize=10)
-        self.fig.tight_layout(rect=(0, 0, 1, 0.97))
         self.lines = {}
         self.rows = []
 
@@ -332,6 +333,7 @@ class LivePlot:
             a.relim()
             a.autoscale_view()
         self.ax["speed"].set_xlim(max(t[0], t[-1] - self.window), max(t[-1], t[0] + 1e-3))
+        self.fig.tight_layout(rect=(0, 0, 1, 0.97))  # the tick labels change with the data
 
 
 def run_plot(link, args, info):

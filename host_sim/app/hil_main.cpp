@@ -57,7 +57,22 @@ const char* kUsage =
     "error (nothing ran); 3 a run failed (non-finite plant state, the firmware refused a command;\n"
     "report: a row stopped or none ran); 4 run: the outcome differs from the scenario's [expect];\n"
     "128 + N: interrupted by signal N (130 SIGINT, 143 SIGTERM).\n"
-    "environment: HINF_PYTHON overrides the Python interpreter used for plots.\n";
+    "environment: HINF_PYTHON overrides the Python interpreter used for plots.\n"
+    "files: the plot script and the default --scenarios folder are <prefix>/share/hinf-drive/ when\n"
+    "installed (cmake --install), else the source tree's.\n";
+
+// A file hil needs at run time (the plot script, the shipped config folder): installed under
+// <prefix>/share/hinf-drive (cmake --install), found next to the executable's prefix; in the
+// build tree, the source tree's.
+fs::path data_path(const std::string& installed, const std::string& in_source) {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path p = exe.parent_path().parent_path() / "share" / "hinf-drive" / installed;
+    if (fs::exists(p, ec)) return p;
+  }
+  return fs::path(HINF_SOURCE_DIR) / in_source;
+}
 
 std::string python_path() {
   if (const char* e = std::getenv("HINF_PYTHON"); e && *e) return e;
@@ -105,12 +120,12 @@ int main(int argc, char** argv) {
   hinf::sim::RunOptions opt;
   opt.progress = true;
   opt.python = python_path();
-  opt.plot_script = (fs::path(HINF_SOURCE_DIR) / "host_sim" / "plot" / "plot_run.py").string();
+  opt.plot_script = data_path("plot_run.py", "host_sim/plot/plot_run.py").string();
   std::vector<std::string> designs = {"robust", "paper"};
   std::vector<double> initial_angles;
   hinf::sim::BridgeOptions bridge;
   bool realtime_given = false;
-  std::string scenario, scen_dir = (fs::path(HINF_SOURCE_DIR) / "config" / "scenarios").string();
+  std::string scenario, scen_dir = data_path("config/scenarios", "config/scenarios").string();
   for (std::size_t k = 1; k < args.size(); ++k) {
     const std::string& a = args[k];
     auto value = [&]() -> const char* {

@@ -39,3 +39,6 @@ target_link_libraries(hinf_config PRIVATE hinf_config_lib hinf_host_options)
 # of the library and the tool from 18.6 s (-O3) to 11.1 s of CPU.
 target_compile_options(hinf_config_lib PRIVATE -O1)
 target_compile_options(hinf_config PRIVATE -O1)
+
+include(GNUInstallDirs)
+install(TARGETS hinf_config RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -42,6 +42,8 @@ target_compile_options(hinf_gains_lib PUBLIC -Wno-deprecated-copy)
 
 add_executable(hinf_gains src/main.cpp)
 target_link_libraries(hinf_gains PRIVATE hinf_gains_lib)
+include(GNUInstallDirs)
+install(TARGETS hinf_gains RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 find_package(benchmark QUIET)
 if(benchmark_FOUND AND NOT CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
