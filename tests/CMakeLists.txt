@@ -20,16 +20,19 @@ if(HINF_FUZZ)
 endif()
 # Host half of the Cortex-M4 ISR replay (recorder + up-to-date check of tests/target/replay/).
 add_subdirectory(target/replay_host)
-# Every host program and script answers --help without doing its job (label unit).
-set(_help_programs $<TARGET_FILE:hinf_gains> $<TARGET_FILE:hinf_config> $<TARGET_FILE:golden_gen> $<TARGET_FILE:proto_vectors>)
-foreach(_t hil hil_bench isr_record)
-  if(TARGET ${_t})
-    list(APPEND _help_programs $<TARGET_FILE:${_t}>)
-  endif()
-endforeach()
-add_test(NAME tools.help_everywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/help_test.py --src ${PROJECT_SOURCE_DIR} -- ${_help_programs})
-set_tests_properties(tools.help_everywhere PROPERTIES LABELS unit TIMEOUT 120)
-# cmake --install into a prefix in the build tree: the programs answer from there (label unit).
-add_test(NAME tools.install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.py --cmake ${CMAKE_COMMAND}
-         --build ${CMAKE_BINARY_DIR} --prefix ${CMAKE_CURRENT_BINARY_DIR}/install_prefix)
-set_tests_properties(tools.install PROPERTIES LABELS unit TIMEOUT 120)
+# Every host program and script answers --help without doing its job; cmake --install into a
+# prefix in the build tree and the programs answer from there (label unit). Python and install
+# rules only: not repeated under the sanitizers (the same code paths, and seconds of the suite).
+if(NOT HINF_SANITIZE)
+  set(_help_programs $<TARGET_FILE:hinf_gains> $<TARGET_FILE:hinf_config> $<TARGET_FILE:golden_gen> $<TARGET_FILE:proto_vectors>)
+  foreach(_t hil hil_bench isr_record)
+    if(TARGET ${_t})
+      list(APPEND _help_programs $<TARGET_FILE:${_t}>)
+    endif()
+  endforeach()
+  add_test(NAME tools.help_everywhere COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/help_test.py --src ${PROJECT_SOURCE_DIR} -- ${_help_programs})
+  set_tests_properties(tools.help_everywhere PROPERTIES LABELS unit TIMEOUT 120)
+  add_test(NAME tools.install COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/install_test.py --cmake ${CMAKE_COMMAND}
+           --build ${CMAKE_BINARY_DIR} --prefix ${CMAKE_CURRENT_BINARY_DIR}/install_prefix)
+  set_tests_properties(tools.install PROPERTIES LABELS unit TIMEOUT 120)
+endif()

@@ -18,9 +18,12 @@ target_include_directories(proto_vectors PRIVATE ${PROJECT_SOURCE_DIR}/tools/con
 add_test(NAME proto.python_codec_matches_cpp
   COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfproto.py $<TARGET_FILE:proto_vectors>)
 set_tests_properties(proto.python_codec_matches_cpp PROPERTIES LABELS unit TIMEOUT 60)
-# hinfctl without a drive: telemetry by field name, the link's capacity warning, usage errors.
-add_test(NAME proto.hinfctl_offline COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfctl.py)
-set_tests_properties(proto.hinfctl_offline PROPERTIES LABELS unit TIMEOUT 60)
+# hinfctl without a drive: telemetry by field name, the link's capacity warning, usage errors
+# (Python only: not repeated under the sanitizers).
+if(NOT HINF_SANITIZE)
+  add_test(NAME proto.hinfctl_offline COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfctl.py)
+  set_tests_properties(proto.hinfctl_offline PROPERTIES LABELS unit TIMEOUT 60)
+endif()
 
 # End to end: hil (the emulator with the real firmware app) exposes the stream on a loopback
 # TCP port; hinfctl stops, sets a speed, starts, records telemetry and changes the speed.
@@ -33,8 +36,10 @@ if(TARGET hil AND HINF_SIM_APP STREQUAL "hinf_fw_app")  # the framed protocol is
     COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --pty --hil $<TARGET_FILE:hil>
             --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
   set_tests_properties(sim.hinfctl_pty PROPERTIES LABELS sim TIMEOUT 120)
-  add_test(NAME sim.hinfctl_plot
-    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --plot --hil $<TARGET_FILE:hil>
-            --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
-  set_tests_properties(sim.hinfctl_plot PROPERTIES LABELS sim TIMEOUT 120)
+  if(NOT HINF_SANITIZE)  # the plot is Python and matplotlib; hil's bridge is checked by the two above
+    add_test(NAME sim.hinfctl_plot
+      COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --plot --hil $<TARGET_FILE:hil>
+              --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
+    set_tests_properties(sim.hinfctl_plot PROPERTIES LABELS sim TIMEOUT 120)
+  endif()
 endif()
