@@ -1,4 +1,4 @@
-# hil exit status per outcome (sim/exit_codes.h; host_sim/README.md, "Exit status"), with the real
+# hil exit status per outcome (config/exit_codes.h; host_sim/README.md, "Exit status"), with the real
 # firmware application: a fault the scenario expects -> 0; the same fault undeclared -> 4; an
 # expected fault that does not happen -> 4; a refused command -> 3; an unknown fault name in
 # [expect] -> 2; a plot that was not written is not announced; hil_bench --help and a bad
