@@ -170,6 +170,14 @@ Scenario load_scenario(const std::string& path) {
     if (segs.empty()) r.fail("profile", "'segments' needs at least one [[segment]] entry");
     sc.accel_max = r.number("accel_max");
     sc.jerk_max = r.number("jerk_max");
+    // what the firmware's `limits` takes (its Q formats: a_max <= 524287 rad/s^2, j_max <=
+    // 8388607 rad/s^3) and its planner's slope per period (a Ts in 2^-32 rad/s, an int32: < 0.5 rad/s)
+    const double u = rad_s_per_unit(sc.ref_unit), a = sc.accel_max * u, f = sc.board.f_pwm_Hz;
+    if (a > 524287.0 || a / f >= 0.5) {
+      r.fail("accel_max", fmt(a) + " rad/s^2 is more than the firmware's speed planner takes at " + fmt(f) + " Hz PWM (below " +
+                              fmt(std::min(524287.0, 0.5 * f)) + " rad/s^2)");
+    }
+    if (sc.jerk_max * u > 8388607.0) r.fail("jerk_max", fmt(sc.jerk_max * u) + " rad/s^3 is more than the firmware's 8388607 rad/s^3");
     for (const Table& g : segs) {
       RefSegmentSpec x;
       x.ramp = g.text("kind") == "ramp";
@@ -311,16 +319,8 @@ RefSample paper31(double t) {
 }
 
 std::vector<RefMove> plan_segments(const Scenario& s, double f) {
-  const double u = s.ref_unit == SpeedUnit::rpm ? 2.0 * M_PI / 60.0 : 1.0;
+  const double u = rad_s_per_unit(s.ref_unit);
   const double a = s.accel_max * u, j = s.jerk_max * u;
-  // the firmware's `limits` command takes a_max <= 524287 rad/s^2 and j_max <= 8388607 rad/s^3 (its Q formats)
-  if (a > 524287.0) throw ConfigError(s.file + ": key 'reference.accel_max': " + fmt(s.accel_max) + " is above the firmware's 524287 rad/s^2");
-  if (j > 8388607.0) throw ConfigError(s.file + ": key 'reference.jerk_max': " + fmt(s.jerk_max) + " is above the firmware's 8388607 rad/s^3");
-  // the planner's slope per period (a Ts in 2^-32 rad/s) is an int32: a Ts < 0.5 rad/s
-  if (a / f >= 0.5) {
-    throw ConfigError(s.file + ": key 'reference.accel_max': " + fmt(s.accel_max) + " is more than the firmware's planner takes at " +
-                      fmt(f) + " Hz PWM (below " + fmt(0.5 * f) + " rad/s^2)");
-  }
   std::vector<RefMove> moves;
   double t = 0, w = 0;
   for (const RefSegmentSpec& g : s.segments) {
@@ -379,7 +379,7 @@ RefSample reference(const Scenario& s, double t) {
   } else if (s.ref_profile == RefProfile::constant) {
     r = {s.ref_value, 0};
   }
-  const double k = s.ref_scale * (s.ref_unit == SpeedUnit::rpm ? 2.0 * M_PI / 60.0 : 1.0);
+  const double k = s.ref_scale * rad_s_per_unit(s.ref_unit);
   return {r.omega_rad_s * k, r.domega_rad_s2 * k};
 }
 

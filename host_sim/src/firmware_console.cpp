@@ -44,7 +44,7 @@ std::vector<std::string> setup_commands(const RunPlan& plan, const std::vector<s
     c.push_back(r.str());
   } else if (sc.ref_profile == RefProfile::segments) {
     // one pair of limits for every ramp: the firmware takes `limits` only while idle
-    const double u = sc.ref_unit == SpeedUnit::rpm ? 2.0 * M_PI / 60.0 : 1.0;
+    const double u = rad_s_per_unit(sc.ref_unit);
     std::ostringstream l;
     l << std::setprecision(12) << "limits " << sc.accel_max * u << " " << sc.jerk_max * u;
     c.push_back(l.str());
@@ -59,7 +59,7 @@ std::vector<std::string> setup_commands(const RunPlan& plan, const std::vector<s
 
 SpeedCommands::SpeedCommands(const Scenario& sc, double Ts_s) : file_(sc.file) {
   const std::string unit = sc.ref_unit == SpeedUnit::rpm ? "rpm" : "rad_s";
-  const double u = sc.ref_unit == SpeedUnit::rpm ? 2.0 * M_PI / 60.0 : 1.0;
+  const double u = rad_s_per_unit(sc.ref_unit);
   for (const RefMove& m : sc.moves) {
     const auto start = static_cast<std::int64_t>(std::llround(m.t0_s / Ts_s));
     std::ostringstream c;

@@ -189,6 +189,10 @@ TEST(SimConfig, SegmentAndLoadMistakesNameTheKey) {
   e = error_of(write_tmp("seg4.toml", segments_text("accel_max = 2e5\njerk_max = 6e6\n", hold)));
   EXPECT_NE(e.find("key 'reference.accel_max'"), std::string::npos) << e;
   EXPECT_NE(e.find("planner"), std::string::npos) << e;
+  // 1e8 rpm/s^3 = 1.05e7 rad/s^3: more than the firmware's j_max Q format holds
+  e = error_of(write_tmp("seg4j.toml", segments_text("accel_max = 3000\njerk_max = 1e8\n", hold)));
+  EXPECT_NE(e.find("key 'reference.jerk_max'"), std::string::npos) << e;
+  EXPECT_NE(e.find("8388607 rad/s^3"), std::string::npos) << e;
   e = error_of(write_tmp("seg5.toml", segments_text("accel_max = 3000\njerk_max = 6e4\n", "")));
   EXPECT_NE(e.find("at least one [[segment]]"), std::string::npos) << e;
   e = error_of(write_tmp("load1.toml", scenario_text("", "[load]\nkind = \"sine\"\n")));

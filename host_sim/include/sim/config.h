@@ -3,6 +3,7 @@
 // values out of range raise ConfigError naming file, line and key, the same in every program.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -167,6 +168,9 @@ struct Scenario {
   bool target_applies(const std::string& design, const std::string& angle_source) const;
 };
 Scenario load_scenario(const std::string& path);
+
+// rad/s per unit of a profile's numbers.
+inline double rad_s_per_unit(SpeedUnit u) { return u == SpeedUnit::rpm ? 2.0 * M_PI / 60.0 : 1.0; }
 
 // Speed reference of the scenario in rad/s (mechanical) and its time derivative.
 struct RefSample {
