@@ -94,75 +94,68 @@ endforeach()
 # --- end board constants ---
 
 # --- gain tables (tools/hinf_gains) ---
-# The firmware's gain tables are GENERATED from config/designs/{paper,robust}.toml by
-# tools/hinf_gains into ${CMAKE_BINARY_DIR}/generated/tables/ whenever the design file, the
-# motor file it names, or the tool changes; no hand-edited table can drift from its design.
-# Host build: the tool is a target of this tree. Cross build: the tool is built for the host
-# with ExternalProject_Add (tools/hinf_gains is a standalone CMake project too).
-option(HINF_GAIN_TABLES "Generate the gain tables with tools/hinf_gains and build hinf_fw_tables" ON)
-if(HINF_GAIN_TABLES)
-  set(HINF_TABLES_DIR ${CMAKE_BINARY_DIR}/generated/tables)
-  # HINF_GAIN_TOOL: an already built hinf_gains (the fuzz preset uses the host build's, so the
-  # clang/sanitizer tree does not compile the Eigen tool again). Empty: build the tool here.
-  set(HINF_GAIN_TOOL "" CACHE FILEPATH "Prebuilt hinf_gains executable for the gain tables (empty: build it)")
-  if(HINF_GAIN_TOOL)
-    if(NOT EXISTS ${HINF_GAIN_TOOL})
-      message(FATAL_ERROR "HINF_GAIN_TOOL=${HINF_GAIN_TOOL} does not exist (the fuzz preset needs the host build's "
-                          "tool first: cmake --preset host && cmake --build --preset host --target hinf_gains)")
-    endif()
-    set(_hg_tool ${HINF_GAIN_TOOL})
-    set(_hg_deps ${HINF_GAIN_TOOL})
-  elseif(HINF_TARGET STREQUAL "host")
-    set(_hg_tool $<TARGET_FILE:hinf_gains>)
-    set(_hg_deps hinf_gains)
-  else()
-    include(ExternalProject)
-    set(_hg_bin ${CMAKE_BINARY_DIR}/hinf_gains_host)
-    ExternalProject_Add(hinf_gains_host
-      SOURCE_DIR ${PROJECT_SOURCE_DIR}/tools/hinf_gains
-      BINARY_DIR ${_hg_bin}
-      CMAKE_ARGS -DCMAKE_BUILD_TYPE=Release
-      INSTALL_COMMAND ""
-      BUILD_ALWAYS ON
-      BUILD_BYPRODUCTS ${_hg_bin}/hinf_gains)
-    set(_hg_tool ${_hg_bin}/hinf_gains)
-    set(_hg_deps hinf_gains_host ${_hg_bin}/hinf_gains)
+# The firmware's gain tables are GENERATED from config/designs/<design>.toml by tools/hinf_gains
+# into ${CMAKE_BINARY_DIR}/generated/tables/ whenever the design file, the motor file it names,
+# or the tool changes; no hand-edited table can drift from its design. The control laws need
+# them (control/robust_law.cpp, control/tables_check.cpp, drive/laws.h): a missing design file
+# stops the configuration. Host build: the tool is a target of this tree. Cross build: the tool
+# is built for the host with ExternalProject_Add (tools/hinf_gains is a standalone CMake project).
+set(HINF_TABLES_DIR ${CMAKE_BINARY_DIR}/generated/tables)
+# HINF_GAIN_TOOL: an already built hinf_gains (the fuzz preset uses the host build's, so the
+# clang/sanitizer tree does not compile the Eigen tool again). Empty: build the tool here.
+set(HINF_GAIN_TOOL "" CACHE FILEPATH "Prebuilt hinf_gains executable for the gain tables (empty: build it)")
+if(HINF_GAIN_TOOL)
+  if(NOT EXISTS ${HINF_GAIN_TOOL})
+    message(FATAL_ERROR "HINF_GAIN_TOOL=${HINF_GAIN_TOOL} does not exist (the fuzz preset needs the host build's "
+                        "tool first: cmake --preset host && cmake --build --preset host --target hinf_gains)")
   endif()
-  set(_hg_outputs "")
-  foreach(_design paper paper_20k paper_fast robust)
-    set(_toml ${PROJECT_SOURCE_DIR}/config/designs/${_design}.toml)
-    if(NOT EXISTS ${_toml})
-      message(WARNING "gain tables: ${_toml} missing; table '${_design}' not generated")
-      continue()
-    endif()
-    file(STRINGS ${_toml} _mline REGEX "^motor *= *\"")
-    string(REGEX REPLACE "^motor *= *\"([^\"]+)\".*" "\\1" _motor "${_mline}")
-    get_filename_component(_motor ${_motor} ABSOLUTE BASE_DIR ${PROJECT_SOURCE_DIR}/config/designs)
-    add_custom_command(
-      OUTPUT ${HINF_TABLES_DIR}/${_design}_gains.h ${HINF_TABLES_DIR}/${_design}_gains.csv
-             ${HINF_TABLES_DIR}/${_design}_report.md
-      COMMAND ${_hg_tool} ${_toml} --out-dir ${HINF_TABLES_DIR} --quiet
-      DEPENDS ${_toml} ${_motor} ${_hg_deps}
-      COMMENT "hinf_gains: config/designs/${_design}.toml -> generated/tables/${_design}_gains.h"
-      VERBATIM)
-    list(APPEND _hg_outputs ${HINF_TABLES_DIR}/${_design}_gains.h)
-  endforeach()
-  add_custom_target(hinf_gain_tables DEPENDS ${_hg_outputs})
-
-  # (gain_table.cpp and util/crc32.cpp, the table check, are in hinf_fw_control: the app verifies
-  # its tables at start)
-  set(_hg_sources)
-  if("${HINF_TABLES_DIR}/paper_gains.h" IN_LIST _hg_outputs AND "${HINF_TABLES_DIR}/robust_gains.h" IN_LIST _hg_outputs)
-    list(APPEND _hg_sources ${CMAKE_CURRENT_SOURCE_DIR}/control/tables_check.cpp)  # includes both headers
-  endif()
-  add_library(hinf_fw_tables STATIC ${_hg_sources} ${_hg_outputs})
-  add_dependencies(hinf_fw_tables hinf_gain_tables hinf_board_header)
-  target_include_directories(hinf_fw_tables PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
-  target_link_libraries(hinf_fw_tables PUBLIC hinf_fw_control PRIVATE hinf_firmware_options)
-  if(HINF_TARGET STREQUAL "cm4")
-    target_link_libraries(hinf_fw_tables PUBLIC hinf_cpu_cm4)
-  endif()
+  set(_hg_tool ${HINF_GAIN_TOOL})
+  set(_hg_deps ${HINF_GAIN_TOOL})
+elseif(HINF_TARGET STREQUAL "host")
+  set(_hg_tool $<TARGET_FILE:hinf_gains>)
+  set(_hg_deps hinf_gains)
+else()
+  include(ExternalProject)
+  set(_hg_bin ${CMAKE_BINARY_DIR}/hinf_gains_host)
+  ExternalProject_Add(hinf_gains_host
+    SOURCE_DIR ${PROJECT_SOURCE_DIR}/tools/hinf_gains
+    BINARY_DIR ${_hg_bin}
+    CMAKE_ARGS -DCMAKE_BUILD_TYPE=Release
+    INSTALL_COMMAND ""
+    BUILD_ALWAYS ON
+    BUILD_BYPRODUCTS ${_hg_bin}/hinf_gains)
+  set(_hg_tool ${_hg_bin}/hinf_gains)
+  set(_hg_deps hinf_gains_host ${_hg_bin}/hinf_gains)
 endif()
+set(_hg_outputs "")
+foreach(_design paper paper_20k paper_fast robust)
+  set(_toml ${PROJECT_SOURCE_DIR}/config/designs/${_design}.toml)
+  if(NOT EXISTS ${_toml})
+    message(FATAL_ERROR "gain tables: design file ${_toml} is missing (table '${_design}' is required by the firmware or its tests)")
+  endif()
+  file(STRINGS ${_toml} _mline REGEX "^motor *= *\"")
+  if(NOT _mline)
+    message(FATAL_ERROR "gain tables: ${_toml} names no motor file (expected a line: motor = \"<file>\")")
+  endif()
+  string(REGEX REPLACE "^motor *= *\"([^\"]+)\".*" "\\1" _motor "${_mline}")
+  get_filename_component(_motor ${_motor} ABSOLUTE BASE_DIR ${PROJECT_SOURCE_DIR}/config/designs)
+  add_custom_command(
+    OUTPUT ${HINF_TABLES_DIR}/${_design}_gains.h ${HINF_TABLES_DIR}/${_design}_gains.csv
+           ${HINF_TABLES_DIR}/${_design}_report.md
+    COMMAND ${_hg_tool} ${_toml} --out-dir ${HINF_TABLES_DIR} --quiet
+    DEPENDS ${_toml} ${_motor} ${_hg_deps}
+    COMMENT "hinf_gains: config/designs/${_design}.toml -> generated/tables/${_design}_gains.h"
+    VERBATIM)
+  list(APPEND _hg_outputs ${HINF_TABLES_DIR}/${_design}_gains.h)
+endforeach()
+add_custom_target(hinf_gain_tables DEPENDS ${_hg_outputs})
+
+# hinf_fw_tables: the generated headers (tables/<design>_gains.h) for the tests that read a
+# table directly; the firmware's own table check is control/tables_check.cpp (hinf_fw_control).
+add_library(hinf_fw_tables INTERFACE)
+add_dependencies(hinf_fw_tables hinf_gain_tables)
+target_include_directories(hinf_fw_tables INTERFACE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_BINARY_DIR}/generated)
+target_link_libraries(hinf_fw_tables INTERFACE hinf_fw_control)
 # --- end gain tables ---
 
 # --- motor constants (config/motors) ---
@@ -175,11 +168,13 @@ set(HINF_MOTOR "${PROJECT_SOURCE_DIR}/config/motors/table1_L3m59.toml"
 hinf_config_header(motor ${HINF_MOTOR})
 # --- end motor constants ---
 
-# --- control law and application (firmware/control, firmware/app) ---
-# hinf_fw_control: reference generator, gain interpolation (feedforward is header-only), no HAL,
-# no state of its own. hinf_fw_app: the application behind the HAL contract (ISR body, drive state machine,
-# command protocol); it provides hinf::app::{init,isr_adc_eoc,background}. In the cm4 build both
-# are also compiled for the Cortex-M0+ (soft float) and checked for floating-point helpers.
+# --- control laws, drive and application (firmware/control, firmware/drive, firmware/app) ---
+# hinf_fw_control: reference generator, gain tables (format, interpolation, the shipped tables'
+# check), the control laws; no HAL, no state of its own. hinf_fw_app: the drive's per-period
+# pipeline (firmware/drive, hardware-free) and the application behind the HAL contract (ISR glue,
+# main loop, command front ends); it provides hinf::app::{init,isr_adc_eoc,background}. In the
+# cm4 build both are also compiled for the Cortex-M0+ (soft float) and checked for floating-point
+# helpers. Every source is listed: a missing one fails the configuration.
 # --- framed protocol (firmware/proto: COBS, CRC-16/CCITT-FALSE, frame decoder; README there) ---
 # hinf_fw_proto: no HAL, no state outside its objects; also built for the Cortex-M0+ and checked
 # for floating-point helpers in the cm4 build.
@@ -199,56 +194,55 @@ else()
 endif()
 # --- end framed protocol ---
 set(HINF_FW_CONTROL_SOURCES
-  ${CMAKE_CURRENT_SOURCE_DIR}/control/reference.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/control/reference_plan.cpp
+  control/gain_interp.cpp
+  control/gain_table.cpp
+  control/paper_law.cpp
+  control/reference.cpp
+  control/reference_plan.cpp
+  control/robust_law.cpp
+  control/tables_check.cpp
+  util/crc32.cpp
 )
-set(HINF_FW_APP_SOURCES)
-foreach(_src app/app.cpp app/drive.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/pi_law.cpp app/protect.cpp
-        control/gain_interp.cpp control/robust_law.cpp control/paper_law.cpp control/gain_table.cpp util/crc32.cpp)
-  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
-    if(_src MATCHES "^(control|util)/")
-      list(APPEND HINF_FW_CONTROL_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
-    else()
-      list(APPEND HINF_FW_APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${_src})
-    endif()
-  endif()
-endforeach()
+set(HINF_FW_APP_SOURCES
+  drive/laws.cpp
+  drive/setpoint.cpp
+  drive/state.cpp
+  app/app.cpp
+  app/main_loop.cpp
+  app/commands.cpp
+  app/executor.cpp
+  app/frames.cpp
+  app/protect.cpp
+  app/sync.cpp
+)
+list(TRANSFORM HINF_FW_CONTROL_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
+list(TRANSFORM HINF_FW_APP_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 function(hinf_add_control_libraries suffix core cpu)
   add_library(hinf_fw_control${suffix} STATIC ${HINF_FW_CONTROL_SOURCES})
   target_include_directories(hinf_fw_control${suffix} PUBLIC ${CMAKE_CURRENT_FUNCTION_LIST_DIR})
   target_link_libraries(hinf_fw_control${suffix} PUBLIC ${core} hinf_motor_config PRIVATE hinf_firmware_options)
-  if(TARGET hinf_gain_tables)  # robust_law.cpp, paper_law.cpp include generated/tables/*_gains.h
-    add_dependencies(hinf_fw_control${suffix} hinf_gain_tables)
-  endif()
-  if(HINF_FW_APP_SOURCES)
-    add_library(hinf_fw_app${suffix} STATIC ${HINF_FW_APP_SOURCES})
-    target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_control${suffix} hinf_hal_contract hinf_board_config
-                          PRIVATE hinf_firmware_options)
-    if(TARGET hinf_fw_proto${suffix})  # framed protocol (app/frames.cpp)
-      target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_proto${suffix})
-    endif()
-    if(TARGET hinf_gain_tables)  # app.cpp and protect.cpp include generated/tables/*_gains.h
-      add_dependencies(hinf_fw_app${suffix} hinf_gain_tables)
-    endif()
-  endif()
+  add_dependencies(hinf_fw_control${suffix} hinf_gain_tables)  # control/*.cpp include generated/tables/*_gains.h
+  add_library(hinf_fw_app${suffix} STATIC ${HINF_FW_APP_SOURCES})
+  target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_control${suffix} hinf_hal_contract hinf_board_config
+                        hinf_fw_proto${suffix} PRIVATE hinf_firmware_options)
+  add_dependencies(hinf_fw_app${suffix} hinf_gain_tables)  # drive/laws.h includes generated/tables/*_gains.h
   if(cpu)
     target_link_libraries(hinf_fw_control${suffix} PUBLIC ${cpu})
   endif()
 endfunction()
 # Main-loop-only sources are optimised for size on the MCU (the image's code budget is 32 KiB;
-# protect.cpp: its ISR part is the fault-path snapshot latch only, the per-period hooks are inline;
 # proto/proto.cpp: the ISR's telemetry latch is inline in app/frames.h and calls none of it);
 # the ISR path keeps the build type's -O3 (its instruction count is gated, not its size).
 if(NOT HINF_TARGET STREQUAL "host")
   # (the board images compile the app again in hal/stm32g4: the property is set there too)
-  set(_main_loop_sources ${CMAKE_CURRENT_SOURCE_DIR}/app/commands.cpp ${CMAKE_CURRENT_SOURCE_DIR}/app/executor.cpp
-                         ${CMAKE_CURRENT_SOURCE_DIR}/app/frames.cpp ${CMAKE_CURRENT_SOURCE_DIR}/app/protect.cpp
-                         ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_table.cpp ${CMAKE_CURRENT_SOURCE_DIR}/control/reference_plan.cpp
-                         ${CMAKE_CURRENT_SOURCE_DIR}/control/gain_interp.cpp ${CMAKE_CURRENT_SOURCE_DIR}/util/crc32.cpp
-                         ${CMAKE_CURRENT_SOURCE_DIR}/proto/proto.cpp)
+  set(_main_loop_sources app/main_loop.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/protect.cpp app/sync.cpp
+                         control/gain_table.cpp control/reference_plan.cpp control/gain_interp.cpp control/tables_check.cpp
+                         drive/laws.cpp drive/state.cpp util/crc32.cpp proto/proto.cpp)
+  list(TRANSFORM _main_loop_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
   set_source_files_properties(${_main_loop_sources} PROPERTIES COMPILE_OPTIONS "-Os")
-  # the app (ISR body and the laws' RUN step): -O2 (-O3's inlining and unrolling cost 1.5 KiB of
-  # code; the ISR count moves by < 25 instructions, measured with isr_icount)
+  # the ISR glue (app.cpp: the drive's period inlined, and the laws' out-of-line RUN step): -O2
+  # (-O3's inlining and unrolling cost 1.5 KiB of code; the ISR count moves by < 25 instructions,
+  # measured with isr_icount)
   set(HINF_FW_O2_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/app/app.cpp CACHE INTERNAL "")
   set_source_files_properties(${HINF_FW_O2_SOURCES} PROPERTIES COMPILE_OPTIONS "-O2")
   set(HINF_FW_MAIN_LOOP_SOURCES ${_main_loop_sources} CACHE INTERNAL "main-loop-only firmware sources (-Os on the MCU)")
@@ -259,17 +253,28 @@ else()
   hinf_add_control_libraries("" hinf_fw hinf_cpu_cm4)
   hinf_add_control_libraries("_m0plus" hinf_fw_m0plus hinf_cpu_cm0plus)
   foreach(_lib hinf_fw_control_m0plus hinf_fw_app_m0plus hinf_fw_proto_m0plus)
-    if(TARGET ${_lib})
-      add_custom_command(TARGET ${_lib} POST_BUILD
-        COMMAND ${CMAKE_COMMAND} -DNM=${HINF_ARM_NM} -DLIB=$<TARGET_FILE:${_lib}>
-                -P ${PROJECT_SOURCE_DIR}/cmake/CheckNoFloat.cmake
-        COMMENT "Checking ${_lib} references no floating-point helper (Cortex-M0+, soft float)"
-        VERBATIM)
-      add_test(NAME firmware.no_float_helpers.${_lib}
-        COMMAND ${CMAKE_COMMAND} -DNM=${HINF_ARM_NM} -DLIB=$<TARGET_FILE:${_lib}>
-                -P ${PROJECT_SOURCE_DIR}/cmake/CheckNoFloat.cmake)
-      set_tests_properties(firmware.no_float_helpers.${_lib} PROPERTIES LABELS target)
-    endif()
+    add_custom_command(TARGET ${_lib} POST_BUILD
+      COMMAND ${CMAKE_COMMAND} -DNM=${HINF_ARM_NM} -DLIB=$<TARGET_FILE:${_lib}>
+              -P ${PROJECT_SOURCE_DIR}/cmake/CheckNoFloat.cmake
+      COMMENT "Checking ${_lib} references no floating-point helper (Cortex-M0+, soft float)"
+      VERBATIM)
+    add_test(NAME firmware.no_float_helpers.${_lib}
+      COMMAND ${CMAKE_COMMAND} -DNM=${HINF_ARM_NM} -DLIB=$<TARGET_FILE:${_lib}>
+              -P ${PROJECT_SOURCE_DIR}/cmake/CheckNoFloat.cmake)
+    set_tests_properties(firmware.no_float_helpers.${_lib} PROPERTIES LABELS target)
   endforeach()
 endif()
-# --- end control law and application ---
+# --- end control laws, drive and application ---
+
+# --- layer order (firmware/README.md "Layers"; tools/check_layers.py) ---
+# Every include of a firmware source names a folder its layer may depend on: no upward include
+# (control/foc/fixed/util/proto/units -> drive or app, drive -> app), nothing from the emulator
+# or a HAL back end. The selftest shows the check fails: eight includes against the order are
+# planted in tests/unit/layers_fixture (and one file of allowed includes is not reported).
+add_test(NAME firmware.layers COMMAND ${HINF_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_layers.py ${CMAKE_CURRENT_SOURCE_DIR})
+set_tests_properties(firmware.layers PROPERTIES LABELS unit)
+add_test(NAME firmware.layers_selftest
+  COMMAND ${HINF_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_layers.py ${PROJECT_SOURCE_DIR}/tests/unit/layers_fixture)
+set_tests_properties(firmware.layers_selftest PROPERTIES LABELS unit
+                     PASS_REGULAR_EXPRESSION "check_layers.py: 8 includes against the layer order")
+# --- end layer order ---

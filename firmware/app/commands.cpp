@@ -10,7 +10,7 @@
 //   motor R_ohm L_H phi_Wb p J_kgm2 F_Nms KT_NmPerA
 //                                        checks the values against the compiled-in motor file
 //                                        (12 significant digits); "err motor: ..." if different
-//   design pi|paper|paper_without_hinf|robust   control law of RUN (drive.h: Design); a gain table
+//   design pi|paper|paper_without_hinf|robust   control law of RUN (drive/state.h: Design); a gain table
 //                                        failing its boot check faults the drive (table_check).
 //                                        pi sets the angle source `true`, robust `estimated`
 //   angle true|estimated                 encoder angle, or the law's estimate (pi: true only,
@@ -30,13 +30,12 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "app/drive.h"
-#include "app/text_line.h"
+#include "app/app_state.h"
 #include "app/executor.h"  // shared with the framed protocol (frames.cpp)
 #include "app/frames.h"
 #include "app/protect.h"
+#include "app/text_line.h"
 #include "control/feedforward.h"
-#include "app/scaling.h"
 #include "hal/hal.h"
 #include "motor/motor_config.h"
 
@@ -143,10 +142,10 @@ constexpr Dec kMotor12[7] = {sig12_of(motor::R_ohm),  sig12_of(motor::L_H),    s
                              sig12_of(motor::KT_NmPerA)};
 constexpr const char* kMotorKeys[7] = {"R_ohm", "L_H", "phi_Wb", "pole_pairs", "J_kgm2", "F_Nms", "KT_NmPerA"};
 
-// rpm -> rad/s in Q2.30.
 // volts (any Q16 value) -> bus-ADC counts (same Q16): 1 / bus_V_per_count.
 constexpr ctl::Coef kVoltsToBusCounts = ctl::make_coef(1.0 / board::bus_V_per_count).c;
 static_assert(ctl::make_coef(1.0 / board::bus_V_per_count).ok, "bus scale fits");
+// rpm -> rad/s in Q2.30.
 constexpr std::int64_t kRpmToRadpsQ30 = static_cast<std::int64_t>(6.283185307179586476925286766559 / 60.0 * 1073741824.0 + 0.5);
 
 // Speed value token in a unit -> Q16 rad/s.
@@ -164,12 +163,13 @@ bool parse_speed(const char* unit, const char* tok, std::int32_t& w_Q16) {
   return true;
 }
 
-void err_busy(const char* cmd, const Drive& d) {
-  Out().s("err ").s(cmd).s(": drive is ").s(state_text(static_cast<DriveState>(d.state_published.load()))).s("; send 'stop' first").send();
+void err_busy(const char* cmd, const App& a) {
+  Out().s("err ").s(cmd).s(": drive is ").s(drive::state_text(published_state(a))).s("; send 'stop' first").send();
 }
 
 void command(char* line) {
-  Drive& d = drive();
+  App& a = app();
+  drive::Config& cfg = a.drive.cfg;
   // split into at most 9 tokens
   char* tok[9] = {};
   int nt = 0;
@@ -183,16 +183,16 @@ void command(char* line) {
   protect_note_command();  // keep-alive timer (protect.cpp)
   const char* c = tok[0];
   if (eq(c, "id")) {
-    Out().s("ok id hinf-fw ").s(design_text(d.design)).s(" angle ").s(d.angle == AngleSource::sensor ? "true" : "estimated")
+    Out().s("ok id hinf-fw ").s(drive::design_text(cfg.design)).s(" angle ").s(cfg.angle == AngleSource::sensor ? "true" : "estimated")
         .s(" (fixed point; compiled-in motor ").s(motor::kName).s("; paper tables: L = 359 mH)").send();
   } else if (eq(c, "motor")) {
     if (nt != 8) return Out::say("err motor: expected 7 values (R_ohm L_H phi_Wb pole_pairs J_kgm2 F_Nms KT_NmPerA)");
     for (int k = 0; k < 7; ++k) {
       Dec v;
       if (!parse_dec(tok[k + 1], v)) return Out().s("err motor: ").s(kMotorKeys[k]).s(": not a number").send();
-      const Dec a = sig12(v), b = kMotor12[k];
-      const std::int64_t diff = a.mant - b.mant;
-      if (v.neg || a.exp != b.exp || diff > 2 || diff < -2) {
+      const Dec got = sig12(v), want = kMotor12[k];
+      const std::int64_t diff = got.mant - want.mant;
+      if (v.neg || got.exp != want.exp || diff > 2 || diff < -2) {
         return Out().s("err motor: ").s(kMotorKeys[k]).s(" differs from the compiled-in motor '").s(motor::kName)
             .s("' (rebuild with -DHINF_MOTOR=<file>)").send();
       }
@@ -200,7 +200,7 @@ void command(char* line) {
     Out().s("ok motor (matches the compiled-in motor '").s(motor::kName).s("')").send();
   } else if (eq(c, "design")) {
     if (nt != 2) return Out::say("err design: expected pi|paper|robust");
-    if (!configurable(d)) return err_busy(c, d);
+    if (!configurable(a)) return err_busy(c, a);
     Design des = Design::pi;
     if (eq(tok[1], "pi")) {
       des = Design::pi;
@@ -212,44 +212,44 @@ void command(char* line) {
       return Out().s("err design ").s(tok[1]).s(": unknown design (available: pi, paper, paper_without_hinf, robust)").send();
     }
     // the angle source stays valid: pi needs the encoder, robust is sensorless
-    if (des == Design::pi) d.angle = AngleSource::sensor;
-    if (des == Design::robust) d.angle = AngleSource::estimated;
-    d.design = des;
-    Out().s("ok design ").s(design_text(des)).s(" angle ").s(d.angle == AngleSource::sensor ? "true" : "estimated").send();
+    if (des == Design::pi) cfg.angle = AngleSource::sensor;
+    if (des == Design::robust) cfg.angle = AngleSource::estimated;
+    cfg.design = des;
+    Out().s("ok design ").s(drive::design_text(des)).s(" angle ").s(cfg.angle == AngleSource::sensor ? "true" : "estimated").send();
   } else if (eq(c, "deadtime_comp")) {
     if (nt != 2 || (!eq(tok[1], "on") && !eq(tok[1], "off"))) return Out::say("err deadtime_comp: expected on|off");
-    if (!configurable(d)) return err_busy(c, d);
-    d.deadtime_comp = eq(tok[1], "on");
-    Out().s("ok deadtime_comp ").s(d.deadtime_comp ? "on" : "off").send();
+    if (!configurable(a)) return err_busy(c, a);
+    cfg.deadtime_comp = eq(tok[1], "on");
+    Out().s("ok deadtime_comp ").s(cfg.deadtime_comp ? "on" : "off").send();
   } else if (eq(c, "deadzone_comp")) {
     // dz in V (0 .. 2) -> bus-ADC counts, Q16: round(dz 2^16) * (1 / bus_V_per_count)
     Dec v;
     std::int64_t dz_Q16 = 0;
     if (nt != 2 || !parse_dec(tok[1], v) || v.neg || !to_fixed(v, 16U, std::int64_t{2} << 16U, dz_Q16))
       return Out::say("err deadzone_comp: expected a voltage in V, 0 (off) .. 2");
-    if (!configurable(d)) return err_busy(c, d);
-    d.deadzone_Q16_counts = ctl::apply(static_cast<std::int32_t>(dz_Q16), kVoltsToBusCounts);
+    if (!configurable(a)) return err_busy(c, a);
+    cfg.deadzone_Q16_counts = ctl::apply(static_cast<std::int32_t>(dz_Q16), kVoltsToBusCounts);
     Out().s("ok deadzone_comp ").i((dz_Q16 * 1000 + (1 << 15)) >> 16U).s(" mV").send();
   } else if (eq(c, "angle")) {
     if (nt != 2) return Out::say("err angle: expected true|estimated");
-    if (!configurable(d)) return err_busy(c, d);
+    if (!configurable(a)) return err_busy(c, a);
     if (eq(tok[1], "true")) {
-      if (d.design == Design::robust)
+      if (cfg.design == Design::robust)
         return Out::say("err angle true: design robust is sensorless (its frame is its own estimate; use paper or pi with the encoder)");
-      d.angle = AngleSource::sensor;
+      cfg.angle = AngleSource::sensor;
       Out::say("ok angle true");
     } else if (eq(tok[1], "estimated")) {
-      if (d.design == Design::pi)
+      if (cfg.design == Design::pi)
         return Out::say("err angle estimated: design pi has no angle estimator (use paper or robust)");
-      d.angle = AngleSource::estimated;
+      cfg.angle = AngleSource::estimated;
       Out::say("ok angle estimated");
     } else {
       Out().s("err angle ").s(tok[1]).s(": expected true|estimated").send();
     }
   } else if (eq(c, "ref")) {
-    if (!configurable(d)) return err_busy(c, d);
+    if (!configurable(a)) return err_busy(c, a);
     if (nt >= 2 && eq(tok[1], "zero") && nt == 2) {
-      exec_ref_zero(d);
+      exec_ref_zero(a);
       return Out::say("ok ref zero");
     }
     if (nt < 3 || (!eq(tok[2], "rpm") && !eq(tok[2], "rad_s")))
@@ -259,50 +259,50 @@ void command(char* line) {
       Dec v;
       if (nt >= 4 && (!parse_dec(tok[3], v) || !to_fixed(v, 24U, std::int64_t{127} << 24, scale)))
         return Out().s("err ref: scale '").s(tok[3]).s("' is not a number in [-127, 127]").send();
-      exec_ref_paper31(d, eq(tok[2], "rpm"), static_cast<std::int32_t>(scale));
+      exec_ref_paper31(a, eq(tok[2], "rpm"), static_cast<std::int32_t>(scale));
       Out().s("ok ref paper31 ").s(tok[2]).send();
     } else if (eq(tok[1], "constant")) {
       std::int32_t w = 0;
       if (nt != 4 || !parse_speed(tok[2], tok[3], w)) return Out::say("err ref constant: expected a speed value (|v| <= 1e5)");
-      exec_ref_constant(d, w);
+      exec_ref_constant(a, w);
       Out().s("ok ref constant ").i(ctl::apply(w, ctl::make_coef(1000.0 / 65536.0).c)).s(" mrad/s").send();
     } else {
       Out().s("err ref ").s(tok[1]).s(": unknown profile (paper31, constant, zero)").send();
     }
   } else if (eq(c, "limits")) {
-    if (!configurable(d)) return err_busy(c, d);
-    Dec a, j;
+    if (!configurable(a)) return err_busy(c, a);
+    Dec acc, j;
     std::int64_t aq = 0, jq = 0;
-    if (nt != 3 || !parse_dec(tok[1], a) || !parse_dec(tok[2], j) || a.neg || j.neg || !to_fixed(a, 12U, 2147483647, aq) ||
+    if (nt != 3 || !parse_dec(tok[1], acc) || !parse_dec(tok[2], j) || acc.neg || j.neg || !to_fixed(acc, 12U, 2147483647, aq) ||
         !to_fixed(j, 8U, 2147483647, jq) || aq <= 0 || jq <= 0)
       return Out::say("err limits: expected a_max (0, 524287] rad/s^2 and j_max (0, 8388607] rad/s^3");
-    exec_limits(d, ctl::RefLimits{static_cast<std::int32_t>(aq), static_cast<std::int32_t>(jq)});
+    exec_limits(a, ctl::RefLimits{static_cast<std::int32_t>(aq), static_cast<std::int32_t>(jq)});
     Out::say("ok limits");
   } else if (eq(c, "speed")) {
     std::int32_t w = 0;
     if (nt != 3 || !parse_speed(tok[1], tok[2], w)) return Out::say("err speed: expected 'speed rpm|rad_s <value>'");
-    const ExecStatus st = exec_speed(d, w);
-    if (st == ExecStatus::bad_state) return err_busy(c, d);
+    const ExecStatus st = exec_speed(a, w);
+    if (st == ExecStatus::bad_state) return err_busy(c, a);
     if (st == ExecStatus::plan_failed) Out::say("err speed: cannot plan the move (limits or range)");
     Out::say("ok speed");
   } else if (eq(c, "run")) {
-    const ExecStatus st = exec_start(d);
+    const ExecStatus st = exec_start(a);
     if (st == ExecStatus::bad_state) {
-      const DriveState s = published_state(d);
-      return Out().s("err run: drive is ").s(state_text(s)).s(s == DriveState::fault ? " (send 'clear')" : "").send();
+      const DriveState s = published_state(a);
+      return Out().s("err run: drive is ").s(drive::state_text(s)).s(s == DriveState::fault ? " (send 'clear')" : "").send();
     }
     if (st == ExecStatus::plan_failed) return Out::say("err run: cannot plan the reference (limits or range)");
     Out::say("ok run");
   } else if (eq(c, "stop")) {
-    exec_stop(d);
+    exec_stop(a);
     Out::say("ok stop");
   } else if (eq(c, "clear")) {
     // only when the cause is gone (bus back inside its window with hysteresis, ...: protect.cpp)
-    if (const char* why = exec_clear(d)) return Out().s("err clear: ").s(why).send();
+    if (const char* why = exec_clear(a)) return Out().s("err clear: ").s(why).send();
     Out::say("ok clear");
   } else if (eq(c, "status")) {
-    const auto s = static_cast<DriveState>(d.state_published.load(std::memory_order_acquire));
-    Out().s("ok status ").s(state_text(s)).s(" fault ").s(fault_text(static_cast<FaultCode>(d.fault.load()))).send();
+    const DriveState s = published_state(a);
+    Out().s("ok status ").s(drive::state_text(s)).s(" fault ").s(drive::fault_text(static_cast<FaultCode>(a.drive.shared.fault.load()))).send();
   } else if (protect_command(tok, nt)) {
     // keepalive, ping, inject (protect.cpp)
   } else {
@@ -316,47 +316,6 @@ bool g_overflow = false;
 bool g_binary = false;  // the line holds a byte that is not console text: dropped, never executed
 
 }  // namespace
-
-const char* fault_text(FaultCode f) {
-  switch (f) {
-    case FaultCode::none: return "none";
-    case FaultCode::overcurrent: return "overcurrent (software)";
-    case FaultCode::bus_overvoltage: return "bus overvoltage";
-    case FaultCode::bus_undervoltage: return "bus undervoltage";
-    case FaultCode::offset_out_of_range: return "current offset out of range";
-    case FaultCode::break_input: return "break input (hardware trip)";
-    case FaultCode::gates_refused: return "gates refused";
-    case FaultCode::stall: return "stall";
-    case FaultCode::open_phase: return "open phase (or current sensor stuck at zero)";
-    case FaultCode::table_check: return "gain table check failed";
-    case FaultCode::watchdog: return "watchdog";
-    case FaultCode::command_timeout: return "command timeout";
-    case FaultCode::loss_of_sync: return "loss of synchronism (angle estimate inconsistent with the back-EMF)";
-  }
-  return "unknown";
-}
-
-const char* design_text(Design d) {
-  switch (d) {
-    case Design::pi: return "pi";
-    case Design::paper: return "paper";
-    case Design::robust: return "robust";
-    case Design::paper_without_hinf: return "paper_without_hinf";
-  }
-  return "unknown";
-}
-
-const char* state_text(DriveState s) {
-  switch (s) {
-    case DriveState::idle: return "idle";
-    case DriveState::offset_cal: return "offset_cal";
-    case DriveState::align: return "align";
-    case DriveState::run: return "run";
-    case DriveState::stop: return "stop";
-    case DriveState::fault: return "fault";
-  }
-  return "unknown";
-}
 
 // MAIN LOOP.
 void poll_commands() {
@@ -399,15 +358,15 @@ void poll_commands() {
 // MAIN LOOP: fault reports (the ISR stored the code after the gates were off) and the
 // speed-command handover.
 void report_events() {
-  Drive& d = drive();
-  const auto f = static_cast<FaultCode>(d.fault.load(std::memory_order_acquire));
-  if (f != FaultCode::none && !d.fault_reported) {
-    d.fault_reported = true;
-    protect_report_fault(f);  // "fault <text>; code=.. snapshot ..." (protect.cpp)
+  App& a = app();
+  const auto f = static_cast<FaultCode>(a.drive.shared.fault.load(std::memory_order_acquire));
+  if (f != FaultCode::none && !a.fault_reported) {
+    a.fault_reported = true;
+    protect_report_fault(a.drive, f);  // "fault <text>; code=.. snapshot ..." (protect.cpp)
   } else if (f == FaultCode::none) {
-    d.fault_reported = false;
+    a.fault_reported = false;
   }
-  if (service_speed_command(d) != ctl::PlanStatus::kOk) Out::say("err speed: cannot plan the move (limits or range)");
+  if (service_speed_command(a) != ctl::PlanStatus::kOk) Out::say("err speed: cannot plan the move (limits or range)");
   frames_background();  // framed protocol: telemetry frames, status replies
 }
 

@@ -5,13 +5,14 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "app/drive.h"
+#include "app/app_state.h"
 #include "app/executor.h"
-#include "app/scaling.h"
 #include "control/feedforward.h"
+#include "drive/setpoint.h"
 #include "hal/hal.h"
 #include "motor/motor_config.h"
 #include "proto/messages.h"
+#include "units/per_unit.h"
 
 namespace hinf::app {
 namespace {
@@ -22,8 +23,8 @@ using proto::Msg;
 
 // Unit conversions of the telemetry (main loop): x * c rounded to nearest, saturated to int32
 // (ctl::apply). pu -> uA, pu -> mV, Q16 rad/s -> mrad/s.
-constexpr ctl::CoefBuild kPuToMicroamp = ctl::make_coef(kIBase_A * 1e6 / 2147483648.0);
-constexpr ctl::CoefBuild kPuToMillivolt = ctl::make_coef(kVBase_V * 1e3 / 2147483648.0);
+constexpr ctl::CoefBuild kPuToMicroamp = ctl::make_coef(pu::kIBase_A * 1e6 / 2147483648.0);
+constexpr ctl::CoefBuild kPuToMillivolt = ctl::make_coef(pu::kVBase_V * 1e3 / 2147483648.0);
 constexpr ctl::CoefBuild kQ16ToMilli = ctl::make_coef(1000.0 / 65536.0);
 static_assert(kPuToMicroamp.ok && kPuToMillivolt.ok && kQ16ToMilli.ok, "telemetry unit coefficients fit");
 
@@ -40,7 +41,7 @@ std::int32_t Q16_to_mrad(std::int32_t w) { return ctl::apply(w, kQ16ToMilli.c); 
 constexpr std::uint32_t micro(double v) { return static_cast<std::uint32_t>(v * 1e6 + 0.5); }
 constexpr std::uint32_t nano(double v) { return static_cast<std::uint32_t>(v * 1e9 + 0.5); }
 
-FramesState& fs() { return drive().frames; }
+FramesState& fs() { return app().frames; }
 
 void send(Msg type, std::uint8_t seq, const std::uint8_t* payload, std::size_t len) {
   std::uint8_t wire[proto::kMaxWireBytes];
@@ -65,7 +66,7 @@ void reply_exec(const proto::Frame& f, ExecStatus st) {
     case ExecStatus::ok: return reply_empty(f.type, f.seq);
     case ExecStatus::bad_state:
       proto::count_sat(c.bad_state);
-      return reply_error(f.type, f.seq, ErrorCode::bad_state, static_cast<std::uint8_t>(published_state(drive())));
+      return reply_error(f.type, f.seq, ErrorCode::bad_state, static_cast<std::uint8_t>(published_state(app())));
     case ExecStatus::plan_failed:
       proto::count_sat(c.plan_failed);
       return reply_error(f.type, f.seq, ErrorCode::plan_failed);
@@ -84,35 +85,38 @@ void send_info(std::uint8_t seq) {
   p[0] = proto::kVersion;
   p[1] = static_cast<std::uint8_t>(motor::pole_pairs);
   proto::put_u16(p + 2, proto::kMinTelemetryDecimation);
-  proto::put_u32(p + 4, kPwmPeriodsPerSecond);
+  proto::put_u32(p + 4, pu::kPwmPeriodsPerSecond);
   const char name[] = "hinf-fw";
   for (std::size_t k = 0U; k + 1U < sizeof name; ++k) p[8U + k] = static_cast<std::uint8_t>(name[k]);
   send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::get_info) | proto::kResponseBit), seq, p, sizeof p);
 }
 
-std::int32_t current_ref_mrad_s(const Drive& d) {
-  if (published_state(d) != DriveState::run) return 0;
+std::int32_t current_ref_mrad_s(const App& a) {
+  if (published_state(a) != DriveState::run) return 0;
   ctl::RefCursor c;
-  return Q16_to_mrad(slot_sample(d.ref_active.load(std::memory_order_acquire), d.n_published.load(std::memory_order_acquire), c)
+  const drive::Shared& sh = a.drive.shared;
+  return Q16_to_mrad(drive::slot_sample(a.drive.cfg, sh.ref_active.load(std::memory_order_acquire),
+                                        sh.n_published.load(std::memory_order_acquire), c)
                          .omega_Q16_radps);
 }
 
 void send_status(std::uint8_t seq) {
-  const Drive& d = drive();
+  const App& a = app();
+  const drive::Shared& sh = a.drive.shared;
   const FramesState& s = fs();
   std::uint8_t p[proto::kStatusLen] = {};
-  p[0] = static_cast<std::uint8_t>(published_state(d));
-  p[1] = d.fault.load(std::memory_order_acquire);
-  p[2] = static_cast<std::uint8_t>(d.design);
-  p[3] = d.ref_active.load(std::memory_order_acquire);
-  proto::put_u32(p + 4, d.n_published.load(std::memory_order_acquire));
-  proto::put_i32(p + 8, current_ref_mrad_s(d));
+  p[0] = static_cast<std::uint8_t>(published_state(a));
+  p[1] = sh.fault.load(std::memory_order_acquire);
+  p[2] = static_cast<std::uint8_t>(a.drive.cfg.design);
+  p[3] = sh.ref_active.load(std::memory_order_acquire);
+  proto::put_u32(p + 4, sh.n_published.load(std::memory_order_acquire));
+  proto::put_i32(p + 8, current_ref_mrad_s(a));
   proto::put_i32(p + 12, Q16_to_mrad(s.latest.w_hat_Q16));
   proto::put_u16(p + 16, s.decimation.load(std::memory_order_relaxed));
-  p[18] = d.speed_cmd_pending ? 1U : 0U;
-  p[19] = d.constant_ref ? 1U : 0U;
+  p[18] = a.speed_cmd_pending ? 1U : 0U;
+  p[19] = a.constant_ref ? 1U : 0U;
   proto::put_u32(p + 20, s.telemetry_sent);
-  proto::put_i32(p + 24, Q16_to_mrad(d.constant_target_Q16));
+  proto::put_i32(p + 24, Q16_to_mrad(a.constant_target_Q16));
   send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::get_status) | proto::kResponseBit), seq, p, sizeof p);
 }
 
@@ -127,18 +131,19 @@ void queue_status(std::uint8_t seq) {
 }
 
 void send_params(std::uint8_t seq) {
-  const Drive& d = drive();
+  const App& a = app();
+  const drive::Config& cfg = a.drive.cfg;
   std::uint8_t p[proto::kParamsLen] = {};
-  proto::put_u32(p + 0, kPwmPeriodsPerSecond);
+  proto::put_u32(p + 0, pu::kPwmPeriodsPerSecond);
   p[4] = static_cast<std::uint8_t>(motor::pole_pairs);
-  p[5] = static_cast<std::uint8_t>(d.design);
-  p[6] = d.ref_start_slot;
-  p[7] = d.constant_ref ? 1U : 0U;
-  proto::put_i32(p + 8, Q16_to_mrad(d.constant_target_Q16));
-  proto::put_i32(p + 12, d.scale_Q24[kSlotPaperRpm]);
-  proto::put_i32(p + 16, d.scale_Q24[kSlotPaperRad]);
-  proto::put_i32(p + 20, d.limits.a_max_Q12_radps2);
-  proto::put_i32(p + 24, d.limits.j_max_Q8_radps3);
+  p[5] = static_cast<std::uint8_t>(cfg.design);
+  p[6] = a.ref_start_slot;
+  p[7] = a.constant_ref ? 1U : 0U;
+  proto::put_i32(p + 8, Q16_to_mrad(a.constant_target_Q16));
+  proto::put_i32(p + 12, cfg.scale_Q24[drive::kSlotPaperRpm]);
+  proto::put_i32(p + 16, cfg.scale_Q24[drive::kSlotPaperRad]);
+  proto::put_i32(p + 20, a.limits.a_max_Q12_radps2);
+  proto::put_i32(p + 24, a.limits.j_max_Q8_radps3);
   proto::put_u32(p + 28, micro(motor::R_ohm));
   proto::put_u32(p + 32, nano(motor::L_H));
   proto::put_u32(p + 36, micro(motor::phi_Wb));
@@ -168,7 +173,7 @@ void send_counters(std::uint8_t seq) {
 
 // A frame that passed the framing checks: type, length, range, state; then the executor.
 void handle(const proto::Frame& f) {
-  Drive& d = drive();
+  App& a = app();
   FrameCounters& c = fs().counters;
   const int want = proto::request_length(f.type);
   if (want < 0) {
@@ -181,18 +186,18 @@ void handle(const proto::Frame& f) {
   }
   switch (static_cast<Msg>(f.type)) {
     case Msg::get_info: return send_info(f.seq);
-    case Msg::start: return reply_exec(f, exec_start(d));
-    case Msg::stop: exec_stop(d); return reply_empty(f.type, f.seq);
+    case Msg::start: return reply_exec(f, exec_start(a));
+    case Msg::stop: exec_stop(a); return reply_empty(f.type, f.seq);
     case Msg::clear_faults:
-      if (exec_clear(d) != nullptr) {  // the cause is still present (protect.cpp)
+      if (exec_clear(a) != nullptr) {  // the cause is still present (protect.cpp)
         proto::count_sat(c.bad_state);
-        return reply_error(f.type, f.seq, ErrorCode::bad_state, static_cast<std::uint8_t>(published_state(d)));
+        return reply_error(f.type, f.seq, ErrorCode::bad_state, static_cast<std::uint8_t>(published_state(a)));
       }
       return reply_empty(f.type, f.seq);
     case Msg::set_speed: {
       const std::int32_t v = proto::get_i32(f.payload);
       if (!speed_in_range(v)) return out_of_range(f);
-      return reply_exec(f, exec_speed(d, mrad_to_Q16(v)));
+      return reply_exec(f, exec_speed(a, mrad_to_Q16(v)));
     }
     case Msg::select_ref: {
       const std::uint8_t profile = f.payload[0];
@@ -200,14 +205,14 @@ void handle(const proto::Frame& f) {
       switch (static_cast<proto::RefProfile>(profile)) {
         case proto::RefProfile::zero:
           if (arg != 0) return out_of_range(f);
-          return reply_exec(f, exec_ref_zero(d));
+          return reply_exec(f, exec_ref_zero(a));
         case proto::RefProfile::paper31_rpm:
         case proto::RefProfile::paper31_rad_s:
           if (arg > (127 << 24) || arg < -(127 << 24)) return out_of_range(f);  // as the console: |scale| <= 127
-          return reply_exec(f, exec_ref_paper31(d, profile == static_cast<std::uint8_t>(proto::RefProfile::paper31_rpm), arg));
+          return reply_exec(f, exec_ref_paper31(a, profile == static_cast<std::uint8_t>(proto::RefProfile::paper31_rpm), arg));
         case proto::RefProfile::constant:
           if (!speed_in_range(arg)) return out_of_range(f);
-          return reply_exec(f, exec_ref_constant(d, mrad_to_Q16(arg)));
+          return reply_exec(f, exec_ref_constant(a, mrad_to_Q16(arg)));
       }
       return out_of_range(f);  // unknown profile
     }
@@ -218,8 +223,8 @@ void handle(const proto::Frame& f) {
       if (dec != 0U && dec < proto::kMinTelemetryDecimation) return out_of_range(f);
       FramesState& s = fs();
       s.decimation.store(dec, std::memory_order_relaxed);
-      const auto a = static_cast<std::uint8_t>((s.armed.load(std::memory_order_relaxed) & 2U) | (dec != 0U ? 1U : 0U));
-      s.armed.store(a, std::memory_order_release);
+      const auto armed = static_cast<std::uint8_t>((s.armed.load(std::memory_order_relaxed) & 2U) | (dec != 0U ? 1U : 0U));
+      s.armed.store(armed, std::memory_order_release);
       return reply_empty(f.type, f.seq);
     }
     case Msg::get_counters: return send_counters(f.seq);
@@ -273,7 +278,7 @@ void frames_background() {
   proto::put_i32(p + 24, Q16_to_mrad(t.w_ref_Q16));
   proto::put_u32(p + 28, t.theta_q32);
   // counts -> pu is the shift of the ISR (exact, < 2^31), then pu -> mV
-  proto::put_i32(p + 32, ctl::apply(static_cast<std::int32_t>(std::uint32_t{t.v_bus_counts} << kAdcToQ31Shift), kPuToMillivolt.c));
+  proto::put_i32(p + 32, ctl::apply(static_cast<std::int32_t>(std::uint32_t{t.v_bus_counts} << pu::kAdcToQ31Shift), kPuToMillivolt.c));
   p[36] = t.state;
   p[37] = t.fault;
   proto::put_i32(p + 38, proto::kAngleErrUnknown);

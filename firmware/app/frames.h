@@ -19,13 +19,12 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "drive/record.h"
 #include "fixed/angle.h"
 #include "fixed/q.h"
 #include "proto/proto.h"
 
 namespace hinf::app {
-
-struct Drive;
 
 // Raw ISR values (formats of the ISR: currents and voltages Q1.31 pu, speeds Q15.16 rad/s).
 struct TelemetrySnapshot {
@@ -47,7 +46,7 @@ struct FrameCounters {
 
 inline constexpr std::size_t kMaxPendingStatus = 4U;
 
-// State of the framed front end; a member of Drive, so init() resets it with the drive.
+// State of the framed front end; a member of App, so init() resets it with the drive.
 struct FramesState {
   proto::FrameDecoder decoder;
   FrameCounters counters;
@@ -85,14 +84,14 @@ void frames_count_binary_line();
 // MAIN LOOP: sends the telemetry frame when a snapshot is ready and telemetry is on.
 void frames_background();
 
-// CALLED IN INTERRUPT CONTEXT, once per PWM period after the law (inline at its one call site in
+// CALLED IN INTERRUPT CONTEXT, once per PWM period at its end (inline at its one call site in
 // app.cpp): counts the period and, when the telemetry countdown (decimation N: every N-th period)
-// or a status request makes it due, writes the snapshot (stores only). Formats: currents and
-// voltages Q1.31 pu, speeds Q15.16 rad/s, angle binary (angle_q32), bus ADC counts. The period
-// counter wraps modulo 2^32. Cost on the Cortex-M4 replay: see firmware/proto/README.md.
-inline void telemetry_isr(FramesState& s, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q31 v_d_pu, fx::q31 v_q_pu,
-                          std::int32_t w_ref_Q16, std::int32_t w_hat_Q16, fx::angle_q32 theta_q32,
-                          std::uint16_t v_bus_counts, std::uint8_t state, const std::atomic<std::uint8_t>& fault) {
+// or a status request makes it due, copies the period's record into the snapshot (stores only).
+// Formats: currents and voltages Q1.31 pu, speeds Q15.16 rad/s, angle binary (angle_q32), bus ADC
+// counts. The period counter wraps modulo 2^32. Cost on the Cortex-M4 replay: see
+// firmware/proto/README.md.
+inline void telemetry_isr(FramesState& s, const drive::PeriodRecord& r, std::int32_t w_drive_Q16, std::uint8_t state,
+                          const std::atomic<std::uint8_t>& fault) {
   ++s.isr_periods;
   if (s.armed.load(std::memory_order_relaxed) == 0U) return;  // telemetry off, no status request
   const std::uint16_t dec = s.decimation.load(std::memory_order_relaxed);
@@ -116,14 +115,14 @@ inline void telemetry_isr(FramesState& s, fx::q31 i_d_pu, fx::q31 i_q_pu, fx::q3
   }
   TelemetrySnapshot& t = s.snap;
   t.period = s.isr_periods;
-  t.i_d_pu = i_d_pu;
-  t.i_q_pu = i_q_pu;
-  t.v_d_pu = v_d_pu;
-  t.v_q_pu = v_q_pu;
-  t.w_ref_Q16 = w_ref_Q16;
-  t.w_hat_Q16 = w_hat_Q16;
-  t.theta_q32 = theta_q32;
-  t.v_bus_counts = v_bus_counts;
+  t.i_d_pu = r.control.i_dq_pu.d;
+  t.i_q_pu = r.control.i_dq_pu.q;
+  t.v_d_pu = r.control.v_dq_pu.d;
+  t.v_q_pu = r.control.v_dq_pu.q;
+  t.w_ref_Q16 = r.control.w_ref_Q16;
+  t.w_hat_Q16 = w_drive_Q16;
+  t.theta_q32 = r.control.theta_q32;
+  t.v_bus_counts = r.measured.v_bus_counts;
   t.state = state;
   t.fault = fault.load(std::memory_order_relaxed);
   t.for_telemetry = due;

@@ -1,21 +1,15 @@
-// Protections: snapshot latch (ISR), main-loop detectors, boot table check, clear conditions,
-// fault report (see protect.h). Main loop unless marked CALLED IN INTERRUPT CONTEXT.
+// Protections, main-loop side: detectors, boot table check, clear conditions, fault report (see
+// protect.h). MAIN LOOP only.
 #include "app/protect.h"
 
-#include "app/text_line.h"
-
 #include <cstddef>
-#include <new>
 
+#include "app/text_line.h"
 #include "control/gain_table.h"
+#include "control/tables_check.h"
 #include "hal/hal.h"
-#include "tables/paper_20k_gains.h"
-#include "tables/robust_gains.h"
 
 namespace hinf::app {
-
-Protect g_protect;
-
 namespace {
 
 namespace hal = hinf::hal;
@@ -23,7 +17,7 @@ namespace hal = hinf::hal;
 // Main-loop state of the detectors (never touched by the ISR).
 struct Detect {
   std::uint32_t seq_seen = 0U;
-  ProtectSample last{};
+  RecordCopy last{};
   bool have_sample = false;
   // stall
   std::uint32_t stall_periods = 0U;
@@ -38,44 +32,18 @@ struct Detect {
   std::uint32_t keep_ms = 0U;
   std::uint32_t keep_periods = 0U;      // 0 = off
   std::uint32_t last_cmd_seq = 0U;
-  // boot check and its fault injection
+  // boot check and its fault injection (inject table_bitflip)
   bool boot_done = false;
-  bool inject_table = false;
-  std::uint8_t inject_word = 0U, inject_bit = 0U;
+  ctl::HeaderBitflip inject{};
 };
 Detect g_det;
 
-// The tables the boot check verifies: every table the firmware carries. paper_20k is the `paper`
-// design's table (retuned for 20 kHz, discrete loop verified by the tool: the flag is required);
-// robust is the sensorless design's (int16 mantissas). The injection acts on paper_20k's copy.
-ctl::GainTable boot_table() { return tables::paper_20k::kTable; }
-constexpr std::uint32_t kBootTableFlags = ctl::kGainTableFlagDiscreteLoopStable;
-
-// Header word w of a table descriptor (the RAM copy the boot check verifies), for the injection.
-std::uint32_t* header_word(ctl::GainTable& t, std::uint8_t w) {
-  switch (w) {
-    case 0U: return &t.header.format_version;
-    case 1U: return &t.header.sample_period_ns;
-    case 2U: return &t.header.flags;
-    default: return &t.header.crc32;
-  }
-}
-
-ctl::GainTableStatus check_table() {
-  ctl::GainTable t = boot_table();  // descriptor copy in RAM; the payload stays in flash
-  if (g_det.inject_table) {
-    std::uint32_t* w = header_word(t, g_det.inject_word);
-    *w ^= (1U << g_det.inject_bit);
-  }
-  const ctl::GainTableStatus st = ctl::verify_gain_table(t, kBootTableFlags);
-  return st != ctl::GainTableStatus::kOk ? st : ctl::verify_gain_table(tables::robust::kTable, 0U);
-}
-
-void post(const Drive& d, FaultCode f, std::int32_t detail) {
-  if (d.fault.load(std::memory_order_acquire) != 0U) return;
-  if (g_protect.req_fault.load(std::memory_order_relaxed) != 0U) return;
-  g_protect.req_detail = detail;
-  g_protect.req_fault.store(static_cast<std::uint8_t>(f), std::memory_order_release);
+void post(drive::Drive& d, FaultCode f, std::int32_t detail) {
+  drive::Shared& sh = d.shared;
+  if (sh.fault.load(std::memory_order_acquire) != 0U) return;
+  if (sh.req_fault.load(std::memory_order_relaxed) != 0U) return;
+  sh.req_detail = detail;
+  sh.req_fault.store(static_cast<std::uint8_t>(f), std::memory_order_release);
 }
 
 std::uint32_t abs_u32(std::int32_t v) { return v < 0 ? 0U - static_cast<std::uint32_t>(v) : static_cast<std::uint32_t>(v); }
@@ -87,15 +55,16 @@ void reset_window(std::uint8_t st) {
   g_det.win_state = st;
 }
 
-// One new sample (dn >= 1 periods since the previous one seen).
-void detect(const Drive& d, const ProtectSample& s, const ProtectSample& prev, bool have_prev, std::uint32_t dn) {
-  const auto st = static_cast<DriveState>(s.state);
+// One new record (dn >= 1 periods since the previous one seen).
+void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool have_prev, std::uint32_t dn) {
+  const DriveState st = s.state;
+  const drive::PeriodRecord::Control& c = s.rec.control;
   // ---- stall ----
   if (st == DriveState::run) {
-    const std::int32_t w_ref = s.w_ref_Q16;
+    const std::int32_t w_ref = c.w_ref_Q16;
     const std::int64_t w_abs = w_ref < 0 ? -std::int64_t{w_ref} : std::int64_t{w_ref};
-    const std::int64_t w_along = w_ref < 0 ? -std::int64_t{s.omega_Q16} : std::int64_t{s.omega_Q16};
-    const std::int64_t iq = s.iq_cmd_pu;
+    const std::int64_t w_along = w_ref < 0 ? -std::int64_t{s.omega_enc_Q16} : std::int64_t{s.omega_enc_Q16};
+    const std::int64_t iq = c.i_cmd_pu;
     const bool sat = iq >= kStallIqSat_pu || iq <= -std::int64_t{kStallIqSat_pu};
     if (w_abs >= kStallRefMin_Q16 && sat && 4 * w_along < w_abs) {
       g_det.stall_periods += dn;
@@ -107,15 +76,16 @@ void detect(const Drive& d, const ProtectSample& s, const ProtectSample& prev, b
     g_det.stall_periods = 0U;
   }
   // ---- open phase ----
+  const auto st_code = static_cast<std::uint8_t>(st);
   if (st != DriveState::align && st != DriveState::run) {
-    reset_window(s.state);
+    reset_window(st_code);
     return;
   }
-  if (g_det.win_state != s.state) reset_window(s.state);
-  for (int k = 0; k < 3; ++k) g_det.sum[k] += abs_u32(s.i_pu[k]) >> 8U;
+  if (g_det.win_state != st_code) reset_window(st_code);
+  for (int k = 0; k < 3; ++k) g_det.sum[k] += abs_u32(s.rec.measured.i_pu[k]) >> 8U;
   ++g_det.count;
   if (st == DriveState::run && have_prev && prev.state == s.state) {
-    g_det.turn += fx::angle_diff(s.theta_q32, prev.theta_q32);
+    g_det.turn += fx::angle_diff(c.theta_q32, prev.rec.control.theta_q32);
   }
   const bool decide = (st == DriveState::align && g_det.count >= kOpenPhaseAlignPeriods) ||
                       (st == DriveState::run && (g_det.turn >= kOpenPhaseTurn || -g_det.turn >= kOpenPhaseTurn));
@@ -127,9 +97,9 @@ void detect(const Drive& d, const ProtectSample& s, const ProtectSample& prev, b
     }
     const std::uint64_t need = std::uint64_t{g_det.count} * (static_cast<std::uint32_t>(kOpenPhaseMinMean_pu) >> 8U);
     if (g_det.sum[kmax] >= need && g_det.sum[kmin] * kOpenPhaseRatio < g_det.sum[kmax]) post(d, FaultCode::open_phase, kmin);
-    reset_window(s.state);
+    reset_window(st_code);
   } else if (g_det.count >= kOpenPhaseMaxPeriods) {
-    reset_window(s.state);
+    reset_window(st_code);
   }
 }
 
@@ -155,54 +125,32 @@ bool eq(const char* a, const char* b) {
 }
 
 // Unit conversions for the report (main loop, integer): pu -> mA, counts -> mV, Q16 -> mrad/s.
-constexpr std::int64_t kIBase_uA = static_cast<std::int64_t>(kIBase_A * 1e6 + 0.5);
+constexpr std::int64_t kIBase_uA = static_cast<std::int64_t>(pu::kIBase_A * 1e6 + 0.5);
 constexpr std::int64_t kBus_uV_per_count = static_cast<std::int64_t>(board::bus_V_per_count * 1e6 + 0.5);
 std::int64_t pu_to_mA(fx::q31 i) { return (std::int64_t{i} * kIBase_uA / 1000) >> 31; }
 
 }  // namespace
 
-// CALLED IN INTERRUPT CONTEXT (and from init): after the gates are off, before the code is published.
-void protect_isr_latch(const Drive& d, FaultCode f) {
-  Protect& p = g_protect;
-  FaultSnapshot& s = p.snap;
-  s.i_pu[0] = p.sample.i_pu[0];
-  s.i_pu[1] = p.sample.i_pu[1];
-  s.i_pu[2] = p.sample.i_pu[2];
-  s.v_bus_counts = p.sample.v_bus_counts;
-  s.state = static_cast<std::uint8_t>(d.state);
-  s.omega_Q16 = d.omega_drive_Q16_radps;  // the previous period's: sensorless, the frame speed
-  s.n = d.n;
-  const bool posted = p.req_fault.load(std::memory_order_relaxed) == static_cast<std::uint8_t>(f);
-  std::atomic_signal_fence(std::memory_order_acquire);
-  s.detail = posted ? p.req_detail : p.isr_detail;
-  p.req_fault.store(0U, std::memory_order_relaxed);
-  p.isr_detail = 0;
-}
+void protect_reset() { g_det = Detect{}; }
 
-void protect_reset() {
-  g_protect.~Protect();
-  new (&g_protect) Protect{};
-  g_det = Detect{};
-}
-
-[[gnu::cold]] FaultCode protect_boot_check() {
+[[gnu::cold]] FaultCode protect_boot_check(std::int32_t& detail) {
   g_det.boot_done = true;
-  const ctl::GainTableStatus st = check_table();
+  const ctl::GainTableStatus st = ctl::verify_shipped_tables(g_det.inject);
   if (st == ctl::GainTableStatus::kOk) return FaultCode::none;
-  g_protect.isr_detail = static_cast<std::int32_t>(st);
+  detail = static_cast<std::int32_t>(st);
   return FaultCode::table_check;
 }
 
-// A consistent copy of the ISR's latest sample (sequence number Drive::n_published unchanged
-// across the copy); state and speed estimate from Drive in the same copy.
-bool protect_read_sample(const Drive& d, ProtectSample& out, std::uint32_t& seq) {
+// A consistent copy of the ISR's latest record (sequence number Shared::n_published unchanged
+// across the copy); state and encoder speed estimate in the same copy.
+bool protect_read_sample(const drive::Drive& d, RecordCopy& out, std::uint32_t& seq) {
   for (int tries = 0; tries < 4; ++tries) {
-    const std::uint32_t s1 = d.n_published.load(std::memory_order_acquire);
-    out = g_protect.sample;
-    out.state = d.state_published.load(std::memory_order_relaxed);
-    out.omega_Q16 = d.omega_hat_Q16_radps;
+    const std::uint32_t s1 = d.shared.n_published.load(std::memory_order_acquire);
+    out.rec = d.record;
+    out.state = static_cast<DriveState>(d.shared.state_published.load(std::memory_order_relaxed));
+    out.omega_enc_Q16 = d.isr.omega_hat_Q16_radps;
     std::atomic_signal_fence(std::memory_order_acq_rel);
-    const std::uint32_t s2 = d.n_published.load(std::memory_order_relaxed);
+    const std::uint32_t s2 = d.shared.n_published.load(std::memory_order_relaxed);
     if (s1 == s2) {
       seq = s1;
       return true;
@@ -211,13 +159,13 @@ bool protect_read_sample(const Drive& d, ProtectSample& out, std::uint32_t& seq)
   return false;
 }
 
-void protect_post(const Drive& d, FaultCode f, std::int32_t detail) { post(d, f, detail); }
+void protect_post(drive::Drive& d, FaultCode f, std::int32_t detail) { post(d, f, detail); }
 
-void protect_note_command() { g_det.last_cmd_seq = drive().n_published.load(std::memory_order_acquire); }
+void protect_note_command() { g_det.last_cmd_seq = app().drive.shared.n_published.load(std::memory_order_acquire); }
 
-void protect_background(Drive& d) {
+void protect_background(drive::Drive& d) {
   hal::watchdog_kick();
-  ProtectSample s;
+  RecordCopy s;
   std::uint32_t seq = 0U;
   if (protect_read_sample(d, s, seq) && seq != g_det.seq_seen) {
     if (seq < g_det.seq_seen) {  // a new `run` restarted the period counter: detectors from scratch
@@ -234,9 +182,8 @@ void protect_background(Drive& d) {
     g_det.seq_seen = seq;
   }
   if (g_det.keep_periods != 0U) {
-    const auto st = static_cast<DriveState>(d.state_published.load(std::memory_order_acquire));
-    const bool active = st == DriveState::offset_cal || st == DriveState::align || st == DriveState::run;
-    if (!active) {
+    const auto st = static_cast<DriveState>(d.shared.state_published.load(std::memory_order_acquire));
+    if (!drive::active(st)) {
       g_det.last_cmd_seq = g_det.seq_seen;  // the timer runs only while the drive is active
     } else if (g_det.seq_seen - g_det.last_cmd_seq > g_det.keep_periods) {
       post(d, FaultCode::command_timeout, static_cast<std::int32_t>(g_det.keep_ms));
@@ -257,7 +204,7 @@ void protect_background(Drive& d) {
       return true;
     }
     g_det.keep_ms = ms;
-    g_det.keep_periods = ms * (kPwmPeriodsPerSecond / 1000U);  // 20 periods per ms at 20 kHz
+    g_det.keep_periods = ms * (pu::kPwmPeriodsPerSecond / 1000U);  // 20 periods per ms at 20 kHz
     g_det.last_cmd_seq = g_det.seq_seen;
     Line().s("ok keepalive ").i(ms).s(ms ? " ms" : " (off)").send();
     return true;
@@ -274,19 +221,17 @@ void protect_background(Drive& d) {
       Line::say("err inject: the boot check already ran (send it before the first interrupt)");
       return true;
     }
-    g_det.inject_table = true;
-    g_det.inject_word = static_cast<std::uint8_t>(w);
-    g_det.inject_bit = static_cast<std::uint8_t>(b);
+    g_det.inject = ctl::HeaderBitflip{true, static_cast<std::uint8_t>(w), static_cast<std::uint8_t>(b)};
     Line().s("ok inject table_bitflip ").i(w).s(" ").i(b).send();
     return true;
   }
   return false;
 }
 
-[[gnu::cold]] const char* protect_clear_refusal(FaultCode f) {
+[[gnu::cold]] const char* protect_clear_refusal(const drive::Drive& d, FaultCode f) {
   // The ISR's latest measurement (stored every period, also in fault, when the period counter
   // stands still); word-sized fields: a read across one ISR mixes two periods, harmless here.
-  const ProtectSample s = g_protect.sample;
+  const drive::PeriodRecord::Measured s = d.record.measured;
   switch (f) {
     case FaultCode::bus_overvoltage:
       return s.v_bus_counts > kBusOverClear_counts ? "bus voltage still above v_bus_max - 2 V" : nullptr;
@@ -295,22 +240,22 @@ void protect_background(Drive& d) {
     case FaultCode::overcurrent:
     case FaultCode::break_input:
       for (int k = 0; k < 3; ++k) {
-        if (abs_u32(s.i_pu[k]) > static_cast<std::uint32_t>(kSwOvercurrent_pu / 2)) return "phase current still flowing";
+        if (abs_u32(s.i_pu[k]) > static_cast<std::uint32_t>(drive::kSwOvercurrent_pu / 2)) return "phase current still flowing";
       }
       return nullptr;
     case FaultCode::table_check:
-      return check_table() == ctl::GainTableStatus::kOk ? nullptr : "gain table still fails its check";
+      return ctl::verify_shipped_tables(g_det.inject) == ctl::GainTableStatus::kOk ? nullptr : "gain table still fails its check";
     default:
       return nullptr;
   }
 }
 
-[[gnu::cold]] void protect_report_fault(FaultCode f) {
-  const FaultSnapshot& s = g_protect.snap;
+[[gnu::cold]] void protect_report_fault(const drive::Drive& d, FaultCode f) {
+  const drive::FaultSnapshot& s = d.snap;
   Line l;
-  l.s("fault ").s(fault_text(f)).s("; code=").i(static_cast<int>(f)).s(" detail=").i(s.detail);
+  l.s("fault ").s(drive::fault_text(f)).s("; code=").i(static_cast<int>(f)).s(" detail=").i(s.detail);
   if (f == FaultCode::table_check) l.s(" (").s(ctl::gain_table_status_text(static_cast<ctl::GainTableStatus>(s.detail))).s(")");
-  l.s(" snapshot state=").s(state_text(static_cast<DriveState>(s.state))).s(" n=").i(s.n);
+  l.s(" snapshot state=").s(drive::state_text(static_cast<DriveState>(s.state))).s(" n=").i(s.n);
   l.s(" i_a_mA=").i(pu_to_mA(s.i_pu[0])).s(" i_b_mA=").i(pu_to_mA(s.i_pu[1])).s(" i_c_mA=").i(pu_to_mA(s.i_pu[2]));
   l.s(" v_bus_mV=").i(std::int64_t{s.v_bus_counts} * kBus_uV_per_count / 1000);
   l.s(" omega_mrad_s=").i((std::int64_t{s.omega_Q16} * 1000) >> 16).send();

@@ -13,12 +13,12 @@
 //     |e_d| > sign(w_e) e_q               (|delta| > 45 deg).
 // kSyncTripPeriods consecutive inconsistent periods (20 ms) trip the drive (FaultCode::
 // loss_of_sync; gates off first). Worst-case detection: filter rise (~3 tau) + 20 ms < 50 ms.
-// It runs in the MAIN LOOP on the ISR's latest sample (app.cpp: sync_background, a sequence-
-// checked copy): one filter step per sample seen, the trip counter advanced by the periods the
-// sample stands for (a slower main loop judges fewer samples, over the same time).
+// It runs in the MAIN LOOP on the ISR's latest record (sync.cpp: sync_background, a sequence-
+// checked copy): one filter step per record seen, the trip counter advanced by the periods the
+// record stands for (a slower main loop judges fewer records, over the same time).
 // The test is design-independent; the coefficients are the active design's motor (SyncCoefs).
 //
-// Formats: voltages and currents Q1.31 per unit (app/scaling.h); w_e Q15.16 rad/s (electrical);
+// Formats: voltages and currents Q1.31 per unit (units/per_unit.h); w_e Q15.16 rad/s (electrical);
 // reactance X = w_e L I_base / V_base in Q8.23 (|X| < 256: 359 mH at 1000 rad/s is 22.6);
 // EMF Q1.31 V pu. Products in int64, rounding to nearest once per term, saturating when stored.
 #pragma once
@@ -26,6 +26,7 @@
 #include <cstdint>
 
 #include "control/feedforward.h"
+#include "drive/drive.h"
 #include "fixed/q.h"
 #include "foc/transforms.h"
 
@@ -58,7 +59,7 @@ class SyncMonitor {
   // One period: v_applied the voltage applied during the sampled interval (Q1.31 pu, the previous
   // period's limited request), i the measured currents in the same frame, w_e the frame speed.
   // periods: PWM periods since the previous sample (>= 1). Returns true when the drive must trip.
-  // MAIN LOOP (app.cpp sync_background).
+  // MAIN LOOP (sync.cpp sync_background).
   bool step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c, std::uint32_t periods = 1U) {
     const std::int32_t x_Q23 = ctl::apply(w_e_Q16, c.x_per_w);  // saturates beyond |X| = 256
     const std::int64_t ed = std::int64_t{v_applied.d} - ctl::apply(i.d, c.r_pu) +
@@ -89,5 +90,11 @@ class SyncMonitor {
   std::int32_t ed_ = 0, eq_ = 0;
   std::uint16_t bad_ = 0U;
 };
+
+// MAIN LOOP: one monitor step on the ISR's latest RUN record (sensorless runs); a trip is posted
+// to the ISR, which turns the gates off at its next period (protect_post).
+void sync_background(drive::Drive& d);
+// Back to the power-on state (init).
+void sync_reset();
 
 }  // namespace hinf::app

@@ -1,8 +1,8 @@
 // The control-law interface of the RUN state (one PWM period).
 //
-// Every law (the simple PI law now; the paper's and the robust H-infinity laws later) is a class
-// with these four members, called by the application's ISR in this order; the app selects the
-// law with a switch on a design enum (static dispatch: no virtual call in the ISR):
+// Every law (PiLaw, pi_law.h; PaperLaw, paper_law.h; RobustLaw, robust_law.h) is a class with
+// these four members, called by the drive's RUN state in this order (drive/law_step.h); the
+// drive selects the law with a switch on its design (static dispatch: no virtual call in the ISR):
 //
 //   fx::angle_q32 park_angle(fx::angle_q32 sensor_q32) const;
 //       angle of the law's dq frame at this period's sampling instant (for Park of the measured
@@ -10,14 +10,14 @@
 //   LawOutput step(const LawInput& in);
 //       the control step: requested dq voltage, the frame angle and speed for the inverse Park.
 //   void commit(foc::DQ v_applied_pu, bool limited);
-//       the voltage actually applied after the app's limit (anti-windup; an observer is fed the
-//       APPLIED voltage).
+//       the voltage actually applied after the drive's limit (anti-windup; an observer is fed the
+//       APPLIED voltage); called after the compare values are written (off the ADC -> compare path).
 //   void reset();
 //       back to the initial state (entering RUN).
 //
 // All members are CALLED IN INTERRUPT CONTEXT except reset (ISR or main loop while idle).
-// Formats: currents and voltages Q1.31 per unit of the app's bases (app/scaling.h), speeds
-// Q15.16 rad/s, angles angle_q32.
+// Formats: currents and voltages Q1.31 per unit of the firmware's bases (units/per_unit.h),
+// speeds Q15.16 rad/s, angles angle_q32.
 #pragma once
 
 #include <cstdint>
@@ -35,7 +35,7 @@ struct LawInput {
   CurrentRef i_ref;                    // i* (21) and di*/dt
   const std::int32_t* gains;           // latest complete scheduled-gain buffer, or nullptr
   fx::q31 v_max_pu;                    // voltage-vector limit of this period
-  std::int32_t omega_meas_Q16_radps;   // measured mechanical speed (angle source `true`), else 0
+  std::int32_t omega_meas_Q16_radps;   // encoder speed estimate (mechanical; read with angle `true`); robust: 0
 };
 
 struct LawOutput {

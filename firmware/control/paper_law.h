@@ -47,6 +47,7 @@
 #include <cstdint>
 
 #include "control/feedforward.h"
+#include "control/gain_table.h"
 #include "control/law.h"
 #include "fixed/angle.h"
 #include "fixed/q.h"
@@ -79,6 +80,7 @@ inline constexpr unsigned kPaperXi3Frac = 20U;      // xi3: Q11.20 rad/s
 inline constexpr unsigned kPaperSpeedFrac = 16U;    // n (A rad/s), u (A/s), omega*: Q15.16
 
 inline constexpr unsigned kPaperPreparedEntries = 27U;  // 3 rows x 7 (xi) + 2 rows x 3 (u)
+inline constexpr std::uint16_t kPaperMaxEntries = 64U;  // largest table a configuration accepts (paper_schedule's buffer)
 
 struct PaperConfig {
   std::uint16_t src[kPaperPreparedEntries];    // table entry of each prepared entry
@@ -102,7 +104,7 @@ constexpr PaperConfig make_paper_config(const PaperDesign& d, const PaperLayout&
   // (No null test of t.entry_shift: it always names a generated array, and GCC under ASan does not
   // treat the address of a global compared with nullptr as a constant expression.)
   bool ok = t.ad11 + 9U <= t.entry_count && t.bdy11 + 6U <= t.entry_count &&
-            t.bdn11 + 9U <= t.entry_count && t.ku11 + 6U <= t.entry_count;
+            t.bdn11 + 9U <= t.entry_count && t.ku11 + 6U <= t.entry_count && t.entry_count <= kPaperMaxEntries;
   if (!ok) return c;
   // exact exponent of each term: m * x_raw * 2^-(shift + fi - fo) in output LSBs
   int ex[kPaperPreparedEntries] = {};
@@ -166,6 +168,14 @@ constexpr PaperConfig make_paper_config(const PaperDesign& d, const PaperLayout&
 // entries -> the law's prepared buffer out[kPaperPreparedEntries] (see top). Rounds to nearest
 // (ties up); cannot overflow (|result| <= 2^28 by the alignment).
 void paper_prepare_gains(const PaperConfig& c, const std::int32_t* interpolated, std::int32_t* out);
+
+// MAIN LOOP: the prepared buffer out[kPaperPreparedEntries] at the scheduling point x_grid (i* in
+// the table's grid units: ctl::apply(i*, paper_grid_per_pu(...)), paper_designs.h): `table`, the
+// verified table the configuration was made for (its layout), interpolated (gain_interp)
+// and prepared (paper_prepare_gains). compensator = false is the paper's Fig. 3 (design
+// paper_without_hinf): the Ku rows are zeroed, so u = -Ku xi = 0 while xi and (30) still run.
+// Rounds as gain_interp and paper_prepare_gains; cannot overflow.
+void paper_schedule(const PaperConfig& c, const GainTable& table, std::int32_t x_grid, bool compensator, std::int32_t* out);
 
 namespace paper_detail {
 // int64 row sum with exponent s -> int32: round to nearest (ties up), saturates.

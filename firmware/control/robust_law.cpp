@@ -1,12 +1,12 @@
 // The `robust` control law (see robust_law.h).
 #include "control/robust_law.h"
 
-#include "app/motor_ff.h"
-#include "app/scaling.h"
 #include "control/feedforward.h"
 #include "control/gain_interp.h"
+#include "control/motor_ff.h"
 #include "motor/motor_config.h"
 #include "tables/robust_gains.h"
+#include "units/per_unit.h"
 
 namespace hinf::ctl {
 namespace {
@@ -32,7 +32,7 @@ constexpr std::uint16_t work_pos(std::uint16_t e) {
 constexpr std::uint16_t kI0 = 74U;
 
 constexpr double kTwoPi = 6.283185307179586476925286766559;
-constexpr double kTs_s = 1.0 / static_cast<double>(app::kPwmPeriodsPerSecond);
+constexpr double kTs_s = 1.0 / static_cast<double>(pu::kPwmPeriodsPerSecond);
 static_assert(T::kSamplePeriod_ns == static_cast<std::uint32_t>(1e9 * kTs_s + 0.5),
               "robust table discretised for this PWM period");
 
@@ -45,11 +45,11 @@ constexpr double p2(int e) {
 constexpr double dabs(double x) { return x < 0.0 ? -x : x; }
 
 // Scales: raw per SI unit.
-constexpr double kSA = 2147483648.0 / app::kIBase_A;               // a, b, y: Q1.31 pu of I_base
+constexpr double kSA = 2147483648.0 / pu::kIBase_A;               // a, b, y: Q1.31 pu of I_base
 constexpr double kSX3 = p2(static_cast<int>(kRobustX3Frac));       // rad/s
 constexpr double kSDelta = p2(static_cast<int>(kRobustDeltaFrac)); // rad
 constexpr double kSD = p2(static_cast<int>(kRobustDFrac));         // rad/s^2
-constexpr double kSNu = motor::L_H * 2147483648.0 / app::kVBase_V; // A/s (stored as L nu, V pu)
+constexpr double kSNu = motor::L_H * 2147483648.0 / pu::kVBase_V; // A/s (stored as L nu, V pu)
 constexpr double kSX5 = p2(static_cast<int>(kRobustX5Frac));       // rad
 constexpr double kSU3 = p2(static_cast<int>(kRobustU3Frac));       // rad/s
 constexpr double kZScale[5] = {kSA, kSA, kSX3, kSDelta, kSD};
@@ -222,7 +222,7 @@ inline std::int32_t predict(const std::int32_t* g, const std::int32_t* zf, std::
 // bounds below, exact integer arithmetic), so the saturations of the terms are left out and the
 // result is the same value (the final saturations of v_d and of the int64 sum v_q are kept).
 // Outside that range, robust_voltage_ff itself.
-constexpr FeedforwardCoeffs kFf = app::kFeedforward;
+constexpr FeedforwardCoeffs kFf = kMotorFeedforward;
 // largest |x| with |x m| + 2^(s-1) <= (2^31 - 2) 2^s: |round(x m / 2^s)| <= 2^31 - 2
 constexpr std::int64_t no_sat_bound(Coef c) {
   const std::int64_t m = c.m < 0 ? -std::int64_t{c.m} : std::int64_t{c.m};

@@ -81,9 +81,11 @@ inline constexpr std::int32_t kHalfSqrt3Q31 = 1859775393;
 // unnecessary. CALLED IN INTERRUPT CONTEXT.
 inline Compare3 deadtime_compensate(Compare3 c, DQ i_dq, fx::SinCos sc, const DeadtimeComp& k, std::uint16_t period_ticks) {
   // (the int64 products fit; >> 32 of a signed value: arithmetic on every target (GCC, Clang))
+  // (fx::pin32: each operand multiplied as an int32, SMULL/SMLAL, wherever the caller computed it)
   const auto hi = [](std::int64_t v) { return static_cast<std::int32_t>(v >> 32U); };
-  const std::int32_t alpha = hi(std::int64_t{i_dq.d} * sc.cos - std::int64_t{i_dq.q} * sc.sin);  // Q2.30
-  const std::int32_t beta = hi(std::int64_t{i_dq.d} * sc.sin + std::int64_t{i_dq.q} * sc.cos);
+  const std::int32_t id = fx::pin32(i_dq.d), iq = fx::pin32(i_dq.q), sn = fx::pin32(sc.sin), cs = fx::pin32(sc.cos);
+  const std::int32_t alpha = hi(std::int64_t{id} * cs - std::int64_t{iq} * sn);  // Q2.30
+  const std::int32_t beta = hi(std::int64_t{id} * sn + std::int64_t{iq} * cs);
   const std::int32_t hb = hi(std::int64_t{beta} * detail::kHalfSqrt3Q31 * 2);                    // (sqrt3/2) beta, Q2.30
   const std::int32_t half_alpha = alpha / 2;
   return Compare3{detail::add_clamp(c.a, deadtime_ticks(alpha, k, 1U), period_ticks),

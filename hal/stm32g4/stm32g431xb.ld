@@ -6,8 +6,8 @@
  *                               0x10000000, where the core fetches it on the I/D buses (no wait
  *                               state: the ISR does not depend on the flash accelerator)
  * 128 KiB + (16 + 6 + 10) KiB = the device's 32 KiB of SRAM.
- * The ISR path's code (.ccmram_text: the HAL's ISR functions, the firmware's isr_adc_eoc and its
- * helpers, the fixed-point/FOC library, the reference and current-reference functions) lives in
+ * The ISR path's code (.ccmram_text: the HAL's ISR functions, the firmware's isr_adc_eoc with the
+ * drive's period inlined, the fixed-point/FOC library, the reference and current-reference functions) lives in
  * CCM, copied by Reset_Handler: instruction fetch without flash wait states. The ISR's data (the
  * drive state, the law objects, the gain double buffers: .data/.bss of app.cpp) is in SRAM1,
  * which the core also reads with zero wait states at 170 MHz: CCM's 10 KiB are kept for code
@@ -41,12 +41,14 @@ SECTIONS
     *libhinf_fw.a:*(.text .text.*)
     /* control functions on the ISR path: reference sample, scaling, current reference (21) */
     *(.text._ZN4hinf3ctl8ref_eval* .text._ZN4hinf3ctl9ref_scale* .text._ZN4hinf3ctl17current_reference*)
-    /* the application's ISR and its helpers (anonymous namespace of app.cpp), the reference slots */
+    /* the ISR (app.cpp: the drive's period, drive/step.h, inlined into it) and its helpers (the
+     * anonymous namespace of app.cpp), the fault entry, the reference slots */
     *libhinf_fw_app*.a:app.cpp.obj(.text._ZN4hinf3app11isr_adc_eocEv .text._ZN4hinf3app12_GLOBAL__N_1*)
-    *libhinf_fw_app*.a:app.cpp.obj(.text._ZN4hinf3app11slot_sample* .text._ZN4hinf3app12slot_profile*)
-    /* The control law's own code (pi_law.cpp now, the H-infinity laws later) runs from flash
-     * (ART accelerator, 4 wait states): CCM is 10 KiB and must keep room for the ISR data. To
-     * move a law into CCM add its object here, e.g. *libhinf_fw_app*.a:pi_law.cpp.obj(.text*). */
+    *libhinf_fw_app*.a:app.cpp.obj(.text._ZN4hinf5drive11enter_fault*)
+    *libhinf_fw_app*.a:setpoint.cpp.obj(.text._ZN4hinf5drive12slot_profile*)
+    /* The control laws' own code (their RUN step, drive::law_step, and the robust law's step and
+     * commit) runs from flash (ART accelerator, 4 wait states): CCM is 10 KiB. To move a law into
+     * CCM add its section here, e.g. *libhinf_fw_control*.a:robust_law.cpp.obj(.text*). */
     . = ALIGN(4);
   } > CCM AT > FLASH
 

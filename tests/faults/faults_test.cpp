@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-#include "app/drive.h"
+#include "app/app_state.h"
 #include "hal/hal.h"
 #include "hal_host/registers.h"
 #include "sim/outcome.h"

@@ -8,7 +8,7 @@
 #include <cstring>
 #include <vector>
 
-#include "app/drive.h"
+#include "app/app_state.h"
 #include "fuzz_hal.h"
 #include "hal/hal.h"
 
@@ -33,7 +33,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     start = k + 1;
     app::isr_adc_eoc();
     app::background();
-    const auto st = static_cast<app::DriveState>(app::drive().state_published.load());
+    const auto st = static_cast<app::DriveState>(app::app().drive.shared.state_published.load());
     if ((st == app::DriveState::idle || st == app::DriveState::fault) && fuzz_hal::s().gates) __builtin_trap();
   }
   const auto& tx = fuzz_hal::s().tx;

@@ -9,7 +9,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "app/drive.h"
+#include "app/app_state.h"
 #include "fuzz_hal.h"
 #include "hal/hal.h"
 #include "proto/messages.h"
@@ -20,7 +20,7 @@ namespace app = hinf::app;
 namespace proto = hinf::proto;
 
 void check_gates() {
-  const auto st = static_cast<app::DriveState>(app::drive().state_published.load());
+  const auto st = static_cast<app::DriveState>(app::app().drive.shared.state_published.load());
   if ((st == app::DriveState::idle || st == app::DriveState::fault || st == app::DriveState::offset_cal) && fuzz_hal::s().gates)
     __builtin_trap();
 }

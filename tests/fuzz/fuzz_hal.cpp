@@ -4,7 +4,7 @@
 #include <algorithm>
 #include <cstring>
 
-#include "app/drive.h"
+#include "app/app_state.h"
 #include "hal/hal.h"
 
 namespace fuzz_hal {
@@ -23,7 +23,7 @@ void feed(const std::uint8_t* p, std::size_t n) {
 void go_run() {
   const char* cmds = "ref zero\nrun\n";
   feed(reinterpret_cast<const std::uint8_t*>(cmds), std::strlen(cmds));
-  for (int k = 0; k < 7000 && hinf::app::drive().state_published.load() != static_cast<std::uint8_t>(hinf::app::DriveState::run); ++k) {
+  for (int k = 0; k < 7000 && hinf::app::app().drive.shared.state_published.load() != static_cast<std::uint8_t>(hinf::app::DriveState::run); ++k) {
     hinf::app::isr_adc_eoc();
   }
 }

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "app/drive.h"
+#include "app/app_state.h"
 #include "app/frames.h"
 #include "fake_hal.h"
 #include "hal/hal.h"
@@ -24,7 +24,7 @@ using app::DriveState;
 using proto::Msg;
 using Bytes = std::vector<std::uint8_t>;
 
-DriveState state() { return static_cast<DriveState>(app::drive().state_published.load()); }
+DriveState state() { return static_cast<DriveState>(app::app().drive.shared.state_published.load()); }
 void isr(int n = 1) {
   for (int k = 0; k < n; ++k) app::isr_adc_eoc();
 }
@@ -128,7 +128,7 @@ class Frames : public ::testing::Test {
   void to_run() {
     expect_ok(request(Msg::select_ref, 1, ref(proto::RefProfile::zero, 0)), Msg::select_ref, 1);
     expect_ok(request(Msg::start, 2), Msg::start, 2);
-    isr(1 + (1 << app::kOffsetLog2Periods) + static_cast<int>(app::kRunStartPeriod));
+    isr(1 + (1 << hinf::drive::kOffsetLog2Periods) + static_cast<int>(hinf::drive::kRunStartPeriod));
     ASSERT_EQ(state(), DriveState::run);
   }
 };
@@ -141,11 +141,11 @@ TEST_F(Frames, StartStopClearActOnTheDriveLikeTheConsole) {
   expect_error(e, Msg::start, 3, proto::ErrorCode::bad_state);
   EXPECT_EQ(e.payload[2], static_cast<std::uint8_t>(DriveState::run));
   expect_ok(request(Msg::stop, 4), Msg::stop, 4);
-  EXPECT_TRUE(app::drive().req_stop.load()) << "the same request flag as ASCII `stop`";
+  EXPECT_TRUE(app::app().drive.shared.req_stop.load()) << "the same request flag as ASCII `stop`";
   isr();
   EXPECT_EQ(state(), DriveState::stop);
   EXPECT_FALSE(fake_hal::s().gates);
-  isr(static_cast<int>(app::kStopPeriods));
+  isr(static_cast<int>(hinf::drive::kStopPeriods));
   EXPECT_EQ(state(), DriveState::idle);
   // fault, clear through a frame
   fake_hal::s().break_latched = true;
@@ -218,7 +218,7 @@ TEST_F(Frames, ErrorRepliesCarryTheirCodeAndNothingIsActedOn) {
   expect_error(request(Msg::select_ref, 18, ref(proto::RefProfile::zero, 1)), Msg::select_ref, 18, proto::ErrorCode::out_of_range);
   expect_error(request(Msg::select_ref, 19, ref(proto::RefProfile::paper31_rpm, 128 << 24)), Msg::select_ref, 19,
                proto::ErrorCode::out_of_range);
-  EXPECT_FALSE(app::drive().constant_ref) << "no refused select_ref changed the configuration";
+  EXPECT_FALSE(app::app().constant_ref) << "no refused select_ref changed the configuration";
   // wrong version: CRC-valid, answered with bad_version (detail: our version)
   Bytes raw{2, static_cast<std::uint8_t>(Msg::start), 20, 0};
   const std::uint16_t c = proto::crc16_ccitt_false(raw.data(), raw.size());
@@ -235,7 +235,7 @@ TEST_F(Frames, ErrorRepliesCarryTheirCodeAndNothingIsActedOn) {
   ASSERT_EQ(r.frames.size(), 1U);
   expect_error(r.frames[0], Msg::start, 20, proto::ErrorCode::bad_version);
   EXPECT_EQ(r.frames[0].payload[2], proto::kVersion);
-  EXPECT_FALSE(app::drive().req_start.load()) << "a wrong-version start is not acted on";
+  EXPECT_FALSE(app::app().drive.shared.req_start.load()) << "a wrong-version start is not acted on";
   // wrong CRC: dropped silently, counted
   Bytes bad = frame(Msg::start, 21);
   bad[bad.size() - 2] ^= 0x01;  // last COBS data byte (part of the CRC)
@@ -244,7 +244,7 @@ TEST_F(Frames, ErrorRepliesCarryTheirCodeAndNothingIsActedOn) {
   r = take();
   EXPECT_TRUE(r.frames.empty());
   EXPECT_TRUE(r.lines.empty());
-  EXPECT_FALSE(app::drive().req_start.load());
+  EXPECT_FALSE(app::app().drive.shared.req_start.load());
   isr(3);
   EXPECT_EQ(state(), DriveState::idle);
   // truncated start: the frame minus its closing delimiter, then the closing delimiter of a
@@ -255,7 +255,7 @@ TEST_F(Frames, ErrorRepliesCarryTheirCodeAndNothingIsActedOn) {
   push(cut);
   app::background();
   EXPECT_TRUE(take().frames.empty());
-  EXPECT_FALSE(app::drive().req_start.load());
+  EXPECT_FALSE(app::app().drive.shared.req_start.load());
   EXPECT_EQ(counter(kVer), 1U);
   EXPECT_EQ(counter(kCrc) + counter(kTrunc) + counter(kCobs), 2U);
   EXPECT_EQ(counter(kUnknown), 2U);

@@ -6,8 +6,7 @@ add_executable(unit_tests
 target_link_libraries(unit_tests PRIVATE hinf_fw hinf_host_options GTest::gtest_main)
 gtest_discover_tests(unit_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
-# Control law groundwork (firmware/control, firmware/app): reference, feedforward, gain
-# interpolation, drive state machine on a fake HAL.
+# Control law groundwork (firmware/control): reference, feedforward, gain interpolation.
 add_executable(control_tests reference_test.cpp feedforward_test.cpp gain_interp_test.cpp)
 target_link_libraries(control_tests PRIVATE hinf_fw_control hinf_host_options GTest::gtest_main)
 gtest_discover_tests(control_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
@@ -16,6 +15,11 @@ gtest_discover_tests(control_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 add_executable(app_tests app_test.cpp sync_test.cpp fake_hal.cpp)
 target_link_libraries(app_tests PRIVATE hinf_fw_app hinf_host_options GTest::gtest_main)
 gtest_discover_tests(app_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
+# The drive's period (firmware/drive/step.h) as a pure function, with no HAL linked.
+add_executable(drive_tests drive_step_test.cpp)
+target_link_libraries(drive_tests PRIVATE hinf_fw_app hinf_host_options GTest::gtest_main)
+gtest_discover_tests(drive_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # Closed loop in the emulator with the real firmware app (source in tests/sim/, label sim;
 # registered here so tests/sim/CMakeLists.txt, owned by the emulator, stays untouched).
@@ -37,14 +41,12 @@ target_link_libraries(robust_law_tests PRIVATE hinf_fw_control hinf_host_options
 gtest_discover_tests(robust_law_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # The paper control law (firmware/control/paper_law.h) against its double-precision golden model.
-if(TARGET hinf_fw_tables)  # HINF_GAIN_TABLES (firmware/CMakeLists.txt)
-  find_package(tomlplusplus REQUIRED)
-  add_executable(paper_law_tests paper_law_test.cpp golden_paper_law.cpp)
-  target_link_libraries(paper_law_tests PRIVATE hinf_fw_tables hinf_fw_control tomlplusplus::tomlplusplus hinf_host_options
-                        GTest::gtest_main)
-  target_compile_definitions(paper_law_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(paper_law_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
-endif()
+find_package(tomlplusplus REQUIRED)
+add_executable(paper_law_tests paper_law_test.cpp golden_paper_law.cpp)
+target_link_libraries(paper_law_tests PRIVATE hinf_fw_tables hinf_fw_control tomlplusplus::tomlplusplus hinf_host_options
+                      GTest::gtest_main)
+target_compile_definitions(paper_law_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(paper_law_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # Trapping overflow debug mode (preset host-trap): saturating paths never wrap; a wrapping
 # operation traps (death tests). Only in that mode (HINF_TRAP_OVERFLOW).

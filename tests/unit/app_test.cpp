@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "app/drive.h"
-#include "app/scaling.h"
+#include "app/app_state.h"
+#include "units/per_unit.h"
 #include "fake_hal.h"
 #include "hal/hal.h"
 
@@ -19,7 +19,7 @@ using hinf::app::FaultCode;
 using fake_hal::Ev;
 namespace app = hinf::app;
 
-DriveState state() { return static_cast<DriveState>(app::drive().state_published.load()); }
+DriveState state() { return static_cast<DriveState>(app::app().drive.shared.state_published.load()); }
 
 void isr(int n = 1) {
   for (int k = 0; k < n; ++k) hinf::app::isr_adc_eoc();
@@ -45,10 +45,10 @@ class App : public ::testing::Test {
     isr();
     ASSERT_EQ(state(), DriveState::offset_cal);
     if (target == DriveState::offset_cal) return;
-    isr(1 << app::kOffsetLog2Periods);
+    isr(1 << hinf::drive::kOffsetLog2Periods);
     ASSERT_EQ(state(), DriveState::align);
     if (target == DriveState::align) return;
-    isr(static_cast<int>(app::kRunStartPeriod));
+    isr(static_cast<int>(hinf::drive::kRunStartPeriod));
     ASSERT_EQ(state(), DriveState::run);
     if (target == DriveState::run) return;
     ASSERT_EQ(cmd("stop").at(0), "ok stop");
@@ -63,26 +63,26 @@ TEST_F(App, StartSequenceIdleOffsetAlignRun) {
   EXPECT_FALSE(fake_hal::s().gates);
   go_to(DriveState::offset_cal);
   const long cal_start = static_cast<long>(fake_hal::s().events.size());
-  isr((1 << app::kOffsetLog2Periods) - 2);
+  isr((1 << hinf::drive::kOffsetLog2Periods) - 2);
   EXPECT_EQ(state(), DriveState::offset_cal);
   EXPECT_EQ(fake_hal::find(Ev::gates_enable, cal_start), -1) << "gates stay off during the offset calibration";
   isr();
   EXPECT_EQ(state(), DriveState::align);
   EXPECT_TRUE(fake_hal::s().gates);
   // align lasts until 0.3 s after `run`: the law's first period is n = 6000 (period 6001)
-  isr(static_cast<int>(app::kRunStartPeriod) - (1 << app::kOffsetLog2Periods) - 1);
+  isr(static_cast<int>(hinf::drive::kRunStartPeriod) - (1 << hinf::drive::kOffsetLog2Periods) - 1);
   EXPECT_EQ(state(), DriveState::align);
   isr();
   EXPECT_EQ(state(), DriveState::run);
-  EXPECT_EQ(app::drive().n, app::kRunStartPeriod);
+  EXPECT_EQ(app::app().drive.isr.n, hinf::drive::kRunStartPeriod);
   EXPECT_EQ(fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::drive_state)], static_cast<int>(DriveState::run));
 }
 
 TEST_F(App, AlignRampsTheDCurrentCommandTo1AIn50ms) {
   go_to(DriveState::align);
-  isr(static_cast<int>(app::kAlignRampPeriods) / 2);
+  isr(static_cast<int>(hinf::drive::kAlignRampPeriods) / 2);
   const double half = fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::user0)] * 1e-6;
-  isr(static_cast<int>(app::kAlignRampPeriods));
+  isr(static_cast<int>(hinf::drive::kAlignRampPeriods));
   const double full = fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::user0)] * 1e-6;
   EXPECT_NEAR(half, 0.5, 0.01);  // linear ramp (one period = 1 mA)
   EXPECT_NEAR(full, 1.0, 1e-4);  // held at 1 A (rounding of the per-period step)
@@ -91,14 +91,14 @@ TEST_F(App, AlignRampsTheDCurrentCommandTo1AIn50ms) {
 TEST_F(App, OffsetCalibrationMeasuresAndRejects) {
   fake_hal::s().adc.i_b_counts = 2048 + 57;  // 57 counts off: accepted and calibrated out
   go_to(DriveState::align);
-  EXPECT_EQ(app::drive().offset_pu[1], static_cast<hinf::fx::q31>((2048 + 57) << app::kAdcToQ31Shift));
+  EXPECT_EQ(app::app().drive.isr.offset_pu[1], static_cast<hinf::fx::q31>((2048 + 57) << hinf::pu::kAdcToQ31Shift));
   // out of range: 250 counts (> 200) -> fault, gates never enabled
   SetUp();
   fake_hal::s().adc.i_c_counts = 2048 - 250;
   go_to(DriveState::offset_cal);
-  isr(1 << app::kOffsetLog2Periods);
+  isr(1 << hinf::drive::kOffsetLog2Periods);
   EXPECT_EQ(state(), DriveState::fault);
-  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::offset_out_of_range);
+  EXPECT_EQ(static_cast<FaultCode>(app::app().drive.shared.fault.load()), FaultCode::offset_out_of_range);
   EXPECT_EQ(fake_hal::find(Ev::gates_enable), -1);
   hinf::app::background();
   const auto lines = fake_hal::take_lines();
@@ -131,9 +131,9 @@ TEST_F(App, FaultFromEveryStateGatesOffFirst) {
       inj.apply();
       isr();
       hinf::app::background();
-      SCOPED_TRACE(std::string(inj.name) + " in state " + app::state_text(st));
+      SCOPED_TRACE(std::string(inj.name) + " in state " + hinf::drive::state_text(st));
       EXPECT_EQ(state(), DriveState::fault);
-      EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), inj.expect);
+      EXPECT_EQ(static_cast<FaultCode>(app::app().drive.shared.fault.load()), inj.expect);
       EXPECT_FALSE(fake_hal::s().gates);
       const long off = fake_hal::find(Ev::gates_disable, before);
       const long shown = fake_hal::find(Ev::probe_state, before, static_cast<int>(DriveState::fault));
@@ -143,7 +143,7 @@ TEST_F(App, FaultFromEveryStateGatesOffFirst) {
       ASSERT_GE(said, 0);
       EXPECT_LT(off, shown);
       EXPECT_LT(off, said);
-      EXPECT_EQ(fake_hal::s().events[said].text.rfind(std::string("fault ") + app::fault_text(inj.expect) + "; code=", 0), 0U)
+      EXPECT_EQ(fake_hal::s().events[said].text.rfind(std::string("fault ") + hinf::drive::fault_text(inj.expect) + "; code=", 0), 0U)
           << fake_hal::s().events[said].text;
       fake_hal::take_lines();
       // no gate is enabled again while in fault, whatever happens
@@ -161,14 +161,14 @@ TEST_F(App, UndervoltageOnlyWhileActive) {
   EXPECT_EQ(cmd("run").at(0), "ok run");
   isr();
   EXPECT_EQ(state(), DriveState::fault) << "starting without a bus is";
-  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::bus_undervoltage);
+  EXPECT_EQ(static_cast<FaultCode>(app::app().drive.shared.fault.load()), FaultCode::bus_undervoltage);
   for (DriveState st : {DriveState::offset_cal, DriveState::align, DriveState::run}) {
     SetUp();
     go_to(st);
     const long before = static_cast<long>(fake_hal::s().events.size());
     fake_hal::s().adc.v_bus_counts = 600;  // 9.3 V < 10 V
     isr();
-    EXPECT_EQ(state(), DriveState::fault) << app::state_text(st);
+    EXPECT_EQ(state(), DriveState::fault) << hinf::drive::state_text(st);
     EXPECT_LT(fake_hal::find(Ev::gates_disable, before), fake_hal::find(Ev::probe_state, before, 5));
   }
 }
@@ -180,7 +180,7 @@ TEST_F(App, StopThenIdleAndClearAfterFault) {
   isr();
   EXPECT_FALSE(fake_hal::s().gates);
   EXPECT_EQ(state(), DriveState::stop);
-  isr(static_cast<int>(app::kStopPeriods));
+  isr(static_cast<int>(hinf::drive::kStopPeriods));
   EXPECT_EQ(state(), DriveState::idle);
   // fault, clear, run again
   fake_hal::s().break_latched = true;
@@ -252,7 +252,7 @@ TEST_F(App, OpenPhaseNeedsNetFrameRotationNotDither) {
     isr();
     hinf::app::background();
   }
-  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::none);
+  EXPECT_EQ(static_cast<FaultCode>(app::app().drive.shared.fault.load()), FaultCode::none);
   EXPECT_EQ(state(), DriveState::run);
   for (int k = 0; k < 200 && state() == DriveState::run; ++k) {  // 1/3 turn takes 11 periods
     hold();
@@ -260,7 +260,7 @@ TEST_F(App, OpenPhaseNeedsNetFrameRotationNotDither) {
     isr();
     hinf::app::background();
   }
-  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::open_phase);
+  EXPECT_EQ(static_cast<FaultCode>(app::app().drive.shared.fault.load()), FaultCode::open_phase);
 }
 
 TEST_F(App, SpeedCommandWhileRunningIsFollowedWithinLimits) {
@@ -302,30 +302,30 @@ TEST_F(App, SpeedCommandWhileRunningIsFollowedWithinLimits) {
 // hysteresis, not merely above the trip level.
 TEST_F(App, ClearOnlyWhenTheBusIsBackInsideItsWindowWithHysteresis) {
   go_to(DriveState::run);
-  fake_hal::s().adc.v_bus_counts = app::bus_counts(9.0);
+  fake_hal::s().adc.v_bus_counts = hinf::pu::bus_counts(9.0);
   isr();
   hinf::app::background();
   ASSERT_EQ(state(), DriveState::fault);
   fake_hal::take_lines();
-  fake_hal::s().adc.v_bus_counts = app::bus_counts(11.0);  // above v_bus_min = 10 V, below 10 + 2 V
+  fake_hal::s().adc.v_bus_counts = hinf::pu::bus_counts(11.0);  // above v_bus_min = 10 V, below 10 + 2 V
   isr();
   EXPECT_EQ(cmd("clear").at(0), "err clear: bus voltage still below v_bus_min + 2 V");
   isr();
   EXPECT_EQ(state(), DriveState::fault);
-  fake_hal::s().adc.v_bus_counts = app::bus_counts(12.5);
+  fake_hal::s().adc.v_bus_counts = hinf::pu::bus_counts(12.5);
   isr();
   EXPECT_EQ(cmd("clear").at(0), "ok clear");
   isr();
   EXPECT_EQ(state(), DriveState::idle);
   // overvoltage likewise: 51 V is below the 52 V trip but inside the hysteresis
   go_to(DriveState::run);
-  fake_hal::s().adc.v_bus_counts = app::bus_counts(53.0);
+  fake_hal::s().adc.v_bus_counts = hinf::pu::bus_counts(53.0);
   isr();
   ASSERT_EQ(state(), DriveState::fault);
-  fake_hal::s().adc.v_bus_counts = app::bus_counts(51.0);
+  fake_hal::s().adc.v_bus_counts = hinf::pu::bus_counts(51.0);
   isr();
   EXPECT_EQ(cmd("clear").at(0), "err clear: bus voltage still above v_bus_max - 2 V");
-  fake_hal::s().adc.v_bus_counts = app::bus_counts(49.0);
+  fake_hal::s().adc.v_bus_counts = hinf::pu::bus_counts(49.0);
   isr();
   EXPECT_EQ(cmd("clear").at(0), "ok clear");
 }
@@ -337,7 +337,7 @@ TEST_F(App, SnapshotHoldsTheValuesAtDetection) {
   isr();
   ASSERT_EQ(state(), DriveState::fault);
   fake_hal::s().adc.i_a_counts = 2048;  // the current is gone afterwards
-  fake_hal::s().adc.v_bus_counts = app::bus_counts(30.0);
+  fake_hal::s().adc.v_bus_counts = hinf::pu::bus_counts(30.0);
   isr(10);
   hinf::app::background();
   const auto lines = fake_hal::take_lines();
@@ -356,7 +356,7 @@ TEST(AppBoot, CorruptedTableRefusesToRun) {
   fake_hal::send("inject table_bitflip 3 7");
   hinf::app::init();
   EXPECT_EQ(state(), DriveState::fault);
-  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::table_check);
+  EXPECT_EQ(static_cast<FaultCode>(app::app().drive.shared.fault.load()), FaultCode::table_check);
   hinf::app::background();
   auto lines = fake_hal::take_lines();
   ASSERT_GE(lines.size(), 2U);
@@ -391,7 +391,7 @@ TEST_F(App, KeepaliveTimeoutOnlyWithoutCommands) {
     hinf::app::background();
     ++periods;
   }
-  EXPECT_EQ(static_cast<FaultCode>(app::drive().fault.load()), FaultCode::command_timeout);
+  EXPECT_EQ(static_cast<FaultCode>(app::app().drive.shared.fault.load()), FaultCode::command_timeout);
   // 5 ms = 100 periods after the last ping (sent 49 periods before the silence began) + 2
   EXPECT_GE(periods, 100 - 50);
   EXPECT_LE(periods, 100 + 2);

@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-#include "app/scaling.h"
+#include "units/per_unit.h"
 #include "control/feedforward.h"
 #include "control/gain_interp.h"
 #include "control/gain_table.h"
@@ -39,8 +39,8 @@
 
 namespace hinf::ctl {
 // Configurations with the firmware's per-unit bases (namespace scope: template arguments).
-inline constexpr PaperConfig kCfg20k = make_paper_config(kPaper20kDesign, kPaper20kLayout, app::kIBase_A, app::kVBase_V, 20000.0);
-inline constexpr PaperConfig kCfgFast = make_paper_config(kPaperFastDesign, kPaperFastLayout, app::kIBase_A, app::kVBase_V, 40000.0);
+inline constexpr PaperConfig kCfg20k = make_paper_config(kPaper20kDesign, kPaper20kLayout, hinf::pu::kIBase_A, hinf::pu::kVBase_V, 20000.0);
+inline constexpr PaperConfig kCfgFast = make_paper_config(kPaperFastDesign, kPaperFastLayout, hinf::pu::kIBase_A, hinf::pu::kVBase_V, 40000.0);
 static_assert(kCfg20k.ok && kCfgFast.ok, "configurations fit");
 }  // namespace hinf::ctl
 
@@ -53,7 +53,7 @@ using ctl::kCfgFast;
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 constexpr double kQ28 = 268435456.0, kQ16 = 65536.0, kQ20 = 1048576.0;
 
-fx::q31 pu(double a) { return static_cast<fx::q31>(std::lround(a / app::kIBase_A * 2147483648.0)); }
+fx::q31 pu(double a) { return static_cast<fx::q31>(std::lround(a / hinf::pu::kIBase_A * 2147483648.0)); }
 
 // Interpolated gain buffer at i* (A), as the main loop would make it.
 std::vector<std::int32_t> gains_at(const ctl::GainTable& t, double istar_A) {
@@ -70,9 +70,9 @@ std::vector<std::int32_t> prepared(const ctl::PaperConfig& c, const std::vector<
   return out;
 }
 
-golden::PaperParams params(const ctl::PaperDesign& d, double f) { return golden::PaperParams{d, f, app::kIBase_A, app::kVBase_V}; }
+golden::PaperParams params(const ctl::PaperDesign& d, double f) { return golden::PaperParams{d, f, hinf::pu::kIBase_A, hinf::pu::kVBase_V}; }
 
-double v_of(fx::q31 v_pu) { return std::ldexp(v_pu, -31) * app::kVBase_V; }
+double v_of(fx::q31 v_pu) { return std::ldexp(v_pu, -31) * hinf::pu::kVBase_V; }
 
 struct Err {
   double xi12_lsb = 0, xi3_lsb = 0, v_ticks = 0, v_raw_ticks = 0, theta_rad = 0;
@@ -94,12 +94,12 @@ Err compare_out(const ctl::LawOutput& fo, const golden::PaperOut& go, double v_b
   Err e;
   const double vmax = 0.57 * v_bus_V;
   auto tk = [&](double dv) { return 2.0 * std::fabs(dv) / v_bus_V * board::pwm_arr_ticks; };
-  const fx::q31 vmax_pu = static_cast<fx::q31>(std::lround(vmax / app::kVBase_V * 2147483648.0));
+  const fx::q31 vmax_pu = static_cast<fx::q31>(std::lround(vmax / hinf::pu::kVBase_V * 2147483648.0));
   const foc::VoltageLimitOut lf = foc::limit_voltage(fo.v_pu, vmax_pu);
   const double gd = std::clamp(go.vd_V, -vmax, vmax), gl = std::sqrt(std::max(0.0, vmax * vmax - gd * gd));
   const double gq = std::clamp(go.vq_V, -gl, gl);
   e.v_ticks = std::max(tk(v_of(lf.v.d) - gd), tk(v_of(lf.v.q) - gq));
-  if (std::fabs(go.vd_V) < 0.999 * app::kVBase_V && std::fabs(go.vq_V) < 0.999 * app::kVBase_V) {
+  if (std::fabs(go.vd_V) < 0.999 * hinf::pu::kVBase_V && std::fabs(go.vq_V) < 0.999 * hinf::pu::kVBase_V) {
     e.v_raw_ticks = std::max(tk(v_of(fo.v_pu.d) - go.vd_V), tk(v_of(fo.v_pu.q) - go.vq_V));
     e.n_raw = 1;
   }
@@ -227,7 +227,7 @@ std::vector<Record> run_paper_scenario(const ctl::GainTable& table, const ctl::P
   ctl::RefCursor cur;
   const double ts = 1.0 / FPwm, R = d.R_ohm, L = d.L_H, phi = d.phi_Wb, J = d.J_kgm2, F = d.F_Nms, KT = d.KT_NmPerA;
   const int p = d.pole_pairs;
-  const fx::q31 v_max = static_cast<fx::q31>(std::lround(48.0 * 0.57 / app::kVBase_V * 2147483648.0));
+  const fx::q31 v_max = static_cast<fx::q31>(std::lround(48.0 * 0.57 / hinf::pu::kVBase_V * 2147483648.0));
   double x[3] = {0.0, 0.0, 0.0};  // id, iq, omega
   double v_prev[2] = {0.0, 0.0};
   ctl::PaperLaw<C> law;
@@ -242,7 +242,7 @@ std::vector<Record> run_paper_scenario(const ctl::GainTable& table, const ctl::P
     const ctl::CurrentRef iref = ctl::current_reference(ref, C.ff);
     const double wd = 1e-2 * std::cos(0.1 * M_PI * t) * std::exp(-2.0 * t);  // (33)
     Record r{};
-    r.interp = gains_at(table, std::ldexp(iref.i_ref_pu, -31) * app::kIBase_A);
+    r.interp = gains_at(table, std::ldexp(iref.i_ref_pu, -31) * hinf::pu::kIBase_A);
     r.gains = prepared(C, r.interp);
     r.in.i_meas_pu = foc::DQ{pu(x[0] + wd), pu(x[1] + wd)};
     r.in.ref = ref;
@@ -494,7 +494,7 @@ TEST(PaperLaw, ShippedTablesVerifyWithTheStableFlag) {
   EXPECT_EQ(tables::paper_20k::kSamplePeriod_ns, 50000U);
   EXPECT_EQ(tables::paper_fast::kSamplePeriod_ns, 25000U);
   // a configuration whose rate does not match the table's is refused (compile-time ok flag)
-  constexpr ctl::PaperConfig bad = ctl::make_paper_config(ctl::kPaperFastDesign, ctl::kPaperFastLayout, app::kIBase_A, app::kVBase_V, 20000.0);
+  constexpr ctl::PaperConfig bad = ctl::make_paper_config(ctl::kPaperFastDesign, ctl::kPaperFastLayout, hinf::pu::kIBase_A, hinf::pu::kVBase_V, 20000.0);
   EXPECT_FALSE(bad.ok);
 }
 

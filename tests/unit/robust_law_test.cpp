@@ -12,8 +12,8 @@
 #include <iterator>
 #include <random>
 
-#include "app/motor_ff.h"
-#include "app/scaling.h"
+#include "control/motor_ff.h"
+#include "units/per_unit.h"
 #include "control/feedforward.h"
 #include "control/gain_interp.h"
 #include "control/reference.h"
@@ -30,8 +30,8 @@ namespace T = hinf::tables::robust;
 using ctl::RobustLaw;
 using ctl::RobustState;
 
-constexpr double kIB = app::kIBase_A;
-constexpr double kVB = app::kVBase_V;
+constexpr double kIB = hinf::pu::kIBase_A;
+constexpr double kVB = hinf::pu::kVBase_V;
 constexpr double kTs = 1.0 / board::f_pwm_Hz;
 constexpr double k2_31 = 2147483648.0;
 // SI value of one LSB of each state: a, b, x3, delta, d, nu_d, nu_q, x5.
@@ -89,7 +89,7 @@ struct Inputs {
   golden::RobustIn g;
 };
 Inputs make_inputs(std::int32_t id_pu, std::int32_t iq_pu, ctl::RefSample ref, const Sched& s) {
-  const ctl::CurrentRef ir = ctl::current_reference(ref, app::kFeedforward);
+  const ctl::CurrentRef ir = ctl::current_reference(ref, hinf::ctl::kMotorFeedforward);
   Inputs in{};
   in.fx = ctl::LawInput{foc::DQ{id_pu, iq_pu}, ref, ir, s.work, q31_of(0.57 * 48.0 / kVB), 0};
   in.g = golden::RobustIn{id_pu * kIB / k2_31, iq_pu * kIB / k2_31, ref.omega_Q16_radps / 65536.0,
@@ -123,7 +123,7 @@ TEST(RobustLaw, ZeroErrorGivesZeroCorrection) {
     const auto wq = static_cast<std::int32_t>(std::lround(w * 65536.0));
     const Sched s = schedule(wq);
     const ctl::RefSample ref{wq, 0, 0};
-    const ctl::CurrentRef ir = ctl::current_reference(ref, app::kFeedforward);
+    const ctl::CurrentRef ir = ctl::current_reference(ref, hinf::ctl::kMotorFeedforward);
     RobustLaw law;
     const fx::angle_q32 th0 = law.theta_q32();
     const ctl::LawOutput out =
@@ -151,7 +151,7 @@ TEST(RobustLaw, NonzeroErrorMovesTheEstimate) {
   // 10 mA of q-current innovation must change z_f (a test that can fail if the gains are dropped).
   const Sched s = schedule(static_cast<std::int32_t>(50 * 65536));
   const ctl::RefSample ref{static_cast<std::int32_t>(50 * 65536), 0, 0};
-  const ctl::CurrentRef ir = ctl::current_reference(ref, app::kFeedforward);
+  const ctl::CurrentRef ir = ctl::current_reference(ref, hinf::ctl::kMotorFeedforward);
   RobustLaw law;
   law.step(ctl::LawInput{foc::DQ{s.work[T::kEntry_I0], ir.i_ref_pu + q31_of(0.01 / kIB)}, ref, ir, s.work, fx::kQ31Max, 0});
   EXPECT_NEAR(law.z_filtered()[1] * kLsb[1], 0.01 * s.si[T::kEntry_Lk22], 1e-6);
@@ -165,7 +165,7 @@ TEST(RobustLaw, AngleAccumulatorWraps) {
   const auto wq = static_cast<std::int32_t>(1000 * 65536 / motor::pole_pairs);
   const Sched s = schedule(wq);
   const ctl::RefSample ref{wq, 0, 0};
-  const ctl::CurrentRef ir = ctl::current_reference(ref, app::kFeedforward);
+  const ctl::CurrentRef ir = ctl::current_reference(ref, hinf::ctl::kMotorFeedforward);
   RobustLaw law;
   int wraps = 0;
   fx::angle_q32 prev = law.theta_q32();
@@ -250,7 +250,7 @@ TEST(RobustLaw, FeedforwardEqualsRobustVoltageFfBitForBit) {
     const ctl::CurrentRef iref{ir, di};
     RobustLaw law;
     law.step(ctl::LawInput{foc::DQ{0, 0}, ref, iref, s.work, fx::kQ31Max, 0});
-    const foc::DQ want = ctl::robust_voltage_ff(ref, iref, s.work[T::kEntry_I0], app::kFeedforward);
+    const foc::DQ want = ctl::robust_voltage_ff(ref, iref, s.work[T::kEntry_I0], hinf::ctl::kMotorFeedforward);
     ASSERT_EQ(law.v_ff_pu().d, want.d) << "w " << w << " di " << di << " i* " << ir;
     ASSERT_EQ(law.v_ff_pu().q, want.q) << "w " << w << " di " << di << " i* " << ir;
     ++n;
@@ -265,7 +265,7 @@ TEST(RobustLaw, FeedforwardEqualsRobustVoltageFfBitForBit) {
       const ctl::CurrentRef iref{octave(), octave()};
       RobustLaw law;
       law.step(ctl::LawInput{foc::DQ{0, 0}, ref, iref, work, fx::kQ31Max, 0});
-      const foc::DQ want = ctl::robust_voltage_ff(ref, iref, i0, app::kFeedforward);
+      const foc::DQ want = ctl::robust_voltage_ff(ref, iref, i0, hinf::ctl::kMotorFeedforward);
       ASSERT_EQ(law.v_ff_pu().d, want.d);
       ASSERT_EQ(law.v_ff_pu().q, want.q);
       ++n;
@@ -303,7 +303,7 @@ TEST(RobustLawGolden, RandomSingleSteps) {
     law.set_state(st);
     golden::GoldenRobustLaw g(golden_motor());
     state_to_golden(st, g.s);
-    const ctl::CurrentRef ir = ctl::current_reference(ref, app::kFeedforward);
+    const ctl::CurrentRef ir = ctl::current_reference(ref, hinf::ctl::kMotorFeedforward);
     const double id_A = s.si[T::kEntry_I0] + st.a * kLsb[0] + 0.03 * u(rng);
     const double iq_A = ir.i_ref_pu * kIB / k2_31 + st.b * kLsb[1] + 0.03 * u(rng);
     const Inputs in = make_inputs(q31_of(id_A / kIB), q31_of(iq_A / kIB), ref, s);
@@ -422,7 +422,7 @@ void limit_d(double& vd, double& vq, double vmax) {
   vq = std::clamp(vq, -qm, qm);
 }
 
-constexpr auto kProfile = ctl::build_paper31<app::kPwmPeriodsPerSecond>(ctl::SpeedUnit::rpm);
+constexpr auto kProfile = ctl::build_paper31<hinf::pu::kPwmPeriodsPerSecond>(ctl::SpeedUnit::rpm);
 static_assert(kProfile.ok, "profile");
 constexpr std::uint32_t kN0 = 6000U, kN1 = 200000U;  // 0.3 s .. 10 s
 

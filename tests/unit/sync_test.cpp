@@ -4,18 +4,18 @@
 
 #include <cmath>
 
-#include "app/scaling.h"
+#include "units/per_unit.h"
 #include "app/sync.h"
 
 namespace {
 
 using namespace hinf;
 constexpr double kR = 4.3, kL = 3.59e-3, kPhi = 0.0245;
-constexpr app::SyncCoefs kC = app::make_sync_coefs(kR, kL, kPhi, app::kIBase_A, app::kVBase_V, 60.0);
+constexpr app::SyncCoefs kC = app::make_sync_coefs(kR, kL, kPhi, hinf::pu::kIBase_A, hinf::pu::kVBase_V, 60.0);
 static_assert(kC.ok, "coefficients");
 
-fx::q31 amps(double a) { return static_cast<fx::q31>(std::lround(a / app::kIBase_A * 2147483648.0)); }
-fx::q31 volts(double v) { return static_cast<fx::q31>(std::lround(v / app::kVBase_V * 2147483648.0)); }
+fx::q31 amps(double a) { return static_cast<fx::q31>(std::lround(a / hinf::pu::kIBase_A * 2147483648.0)); }
+fx::q31 volts(double v) { return static_cast<fx::q31>(std::lround(v / hinf::pu::kVBase_V * 2147483648.0)); }
 
 // Steady state in a frame with angle error delta at electrical speed w: v = R i + j w L i + e,
 // e = phi w (-sin delta, cos delta). Returns the number of periods until a trip (or -1).

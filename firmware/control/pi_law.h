@@ -1,25 +1,25 @@
-// The simple control law of the RUN state until the H-infinity laws land: encoder angle (angle
-// source `true`), speed PI on the measured speed plus the feedforward i* of (21), dq current PI
-// loops with the robust design's voltage feedforward (I0 = 0: v_d = -L p w* iq_cmd,
-// v_q = R iq_cmd + phi p w* + L di*/dt). Implements the interface of control/law.h.
+// The encoder law of the RUN state (design `pi`, angle source `true`; bring-up and the reference
+// the H-infinity designs are compared with): speed PI on the measured speed plus the feedforward
+// i* of (21), dq current PI loops with the robust design's voltage feedforward (I0 = 0:
+// v_d = -L p w* iq_cmd, v_q = R iq_cmd + phi p w* + L di*/dt). Implements control/law.h.
 //
 // Tuning (compile time, from the motor file): current loops kp = L wc, ki = R wc (pole-zero
 // cancellation, closed-loop bandwidth wc = 2 pi 800 rad/s, well inside the 20 kHz loop with its
 // 1.5-period delay); speed loop kp = J ws / KT, ki = kp ws / 4 (ws = 2 pi 150 rad/s).
 // Anti-windup: conditional integration (no integration in a period whose output was limited).
 // Header-only (inline), so the ISR inlines the law.
-// Formats: Q1.31 per unit (app/scaling.h); integrators int64 with 16 extra fractional bits
+// Formats: Q1.31 per unit (units/per_unit.h); integrators int64 with 16 extra fractional bits
 // (Q1.47 per unit), so a small error still integrates (ki Ts is about 0.07 pu/pu per period).
 #pragma once
 
 #include <cstdint>
 
-#include "app/motor_ff.h"
-#include "app/scaling.h"
 #include "control/law.h"
+#include "control/motor_ff.h"
 #include "motor/motor_config.h"
+#include "units/per_unit.h"
 
-namespace hinf::app {
+namespace hinf::ctl {
 
 namespace pi_detail {
 constexpr double kTwoPi = 6.283185307179586476925286766559;
@@ -28,25 +28,25 @@ constexpr double kWc_radps = kTwoPi * 800.0;  // current-loop bandwidth
 constexpr double kWs_radps = kTwoPi * 150.0;  // speed-loop bandwidth
 
 // Compile-time coefficient or a build error.
-constexpr ctl::Coef coef(double v) { return ctl::make_coef(v).c; }
-constexpr bool coef_ok(double v) { return ctl::make_coef(v).ok; }
+constexpr Coef coef(double v) { return make_coef(v).c; }
+constexpr bool coef_ok(double v) { return make_coef(v).ok; }
 
 // Current PI in per unit: kp [pu V / pu A] = L wc I_base / V_base; ki Ts likewise with R, times
 // 2^16 for the Q1.47 integrator.
-constexpr double kKp = motor::L_H * kWc_radps * kIBase_A / kVBase_V;
-constexpr double kKiTs16 = motor::R_ohm * kWc_radps * kTs_s * kIBase_A / kVBase_V * 65536.0;
+constexpr double kKp = motor::L_H * kWc_radps * pu::kIBase_A / pu::kVBase_V;
+constexpr double kKiTs16 = motor::R_ohm * kWc_radps * kTs_s * pu::kIBase_A / pu::kVBase_V * 65536.0;
 // Speed PI: iq [pu] per omega error [Q16 rad/s]: J ws / KT / I_base * 2^31 / 2^16.
-constexpr double kKpw = motor::J_kgm2 * kWs_radps / motor::KT_NmPerA / kIBase_A * 32768.0;
+constexpr double kKpw = motor::J_kgm2 * kWs_radps / motor::KT_NmPerA / pu::kIBase_A * 32768.0;
 constexpr double kKiwTs16 = kKpw * kWs_radps / 4.0 * kTs_s * 65536.0;
 static_assert(coef_ok(kKp) && coef_ok(kKiTs16) && coef_ok(kKpw) && coef_ok(kKiwTs16), "PI gains fit a Coef");
 static_assert(coef(kKiTs16).shift > 1U && coef(kKiwTs16).shift > 1U, "integrator gains keep a positive shift");
-constexpr ctl::Coef kKpC = coef(kKp), kKiC = coef(kKiTs16), kKpwC = coef(kKpw), kKiwC = coef(kKiwTs16);
-constexpr fx::q31 kIqMax_pu = amps_pu(board::i_max_A);
+constexpr Coef kKpC = coef(kKp), kKiC = coef(kKiTs16), kKpwC = coef(kKpw), kKiwC = coef(kKiwTs16);
+constexpr fx::q31 kIqMax_pu = pu::amps_pu(board::i_max_A);
 
 // Q1.47 integrator -> Q1.31: round(x / 2^16), saturates.
 constexpr fx::q31 integ_q31(std::int64_t x) { return fx::acc_to_q31(x, 16U); }
 // x += e * coef (in Q1.47): e * m / 2^shift with 16 extra bits; clamps to +-1.0 pu (Q1.47).
-constexpr std::int64_t integrate(std::int64_t x, std::int32_t e, ctl::Coef c) {
+constexpr std::int64_t integrate(std::int64_t x, std::int32_t e, Coef c) {
   const std::int64_t lim = std::int64_t{fx::kQ31Max} * 65536;
   const std::int64_t y = x + fx::rshift_round(std::int64_t{e} * c.m, c.shift);
   return y > lim ? lim : (y < -lim ? -lim : y);
@@ -63,7 +63,7 @@ class PiLaw {
     return sensor_q32;
   }
   // CALLED IN INTERRUPT CONTEXT.
-  ctl::LawOutput step(const ctl::LawInput& in);
+  LawOutput step(const LawInput& in);
   // CALLED IN INTERRUPT CONTEXT.
   void commit(foc::DQ v_applied_pu, bool limited);
 
@@ -93,8 +93,8 @@ inline void PiLaw::reset() { *this = PiLaw{}; }
 inline foc::DQ PiLaw::current_step(foc::DQ i_ref_pu, foc::DQ i_meas_pu, foc::DQ v_ff_pu) {
   e_ = foc::DQ{fx::sub_sat(i_ref_pu.d, i_meas_pu.d), fx::sub_sat(i_ref_pu.q, i_meas_pu.q)};
   // proportional + integral + feedforward summed exactly in int64, saturated once
-  const std::int64_t vd = std::int64_t{ctl::apply(e_.d, pi_detail::kKpC)} + fx::rshift_round(x_d_, 16U) + v_ff_pu.d;
-  const std::int64_t vq = std::int64_t{ctl::apply(e_.q, pi_detail::kKpC)} + fx::rshift_round(x_q_, 16U) + v_ff_pu.q;
+  const std::int64_t vd = std::int64_t{apply(e_.d, pi_detail::kKpC)} + fx::rshift_round(x_d_, 16U) + v_ff_pu.d;
+  const std::int64_t vq = std::int64_t{apply(e_.q, pi_detail::kKpC)} + fx::rshift_round(x_q_, 16U) + v_ff_pu.q;
   return foc::DQ{fx::sat_q31(vd), fx::sat_q31(vq)};
 }
 
@@ -106,19 +106,19 @@ inline void PiLaw::current_commit(bool limited) {
 }
 
 // CALLED IN INTERRUPT CONTEXT. Q formats of control/law.h; rounds to nearest; saturates.
-inline ctl::LawOutput PiLaw::step(const ctl::LawInput& in) {
+inline LawOutput PiLaw::step(const LawInput& in) {
   // speed PI around the feedforward i*
   e_w_ = fx::sub_sat(in.ref.omega_Q16_radps, in.omega_meas_Q16_radps);
-  std::int64_t iq = std::int64_t{in.i_ref.i_ref_pu} + ctl::apply(e_w_, pi_detail::kKpwC) + pi_detail::integ_q31(x_w_);
+  std::int64_t iq = std::int64_t{in.i_ref.i_ref_pu} + apply(e_w_, pi_detail::kKpwC) + pi_detail::integ_q31(x_w_);
   w_sat_ = iq > pi_detail::kIqMax_pu || iq < -pi_detail::kIqMax_pu;
   iq = iq > pi_detail::kIqMax_pu ? pi_detail::kIqMax_pu : (iq < -pi_detail::kIqMax_pu ? -pi_detail::kIqMax_pu : iq);
   iq_cmd_pu_ = static_cast<fx::q31>(iq);
   // voltage feedforward for (id, iq) = (0, iq_cmd) at the reference speed
-  const ctl::CurrentRef cmd{iq_cmd_pu_, in.i_ref.di_ref_Q16_Aps};
-  const foc::DQ v_ff = ctl::robust_voltage_ff(in.ref, cmd, 0, kFeedforward);
+  const CurrentRef cmd{iq_cmd_pu_, in.i_ref.di_ref_Q16_Aps};
+  const foc::DQ v_ff = robust_voltage_ff(in.ref, cmd, 0, kMotorFeedforward);
   const foc::DQ v = current_step(foc::DQ{0, iq_cmd_pu_}, in.i_meas_pu, v_ff);
   const std::int32_t w_e = fx::sat_q31(std::int64_t{in.omega_meas_Q16_radps} * motor::pole_pairs);
-  return ctl::LawOutput{v, theta_q32_, w_e};
+  return LawOutput{v, theta_q32_, w_e};
 }
 
 // CALLED IN INTERRUPT CONTEXT.
@@ -127,4 +127,4 @@ inline void PiLaw::commit(foc::DQ, bool limited) {
   if (!limited && !w_sat_) x_w_ = pi_detail::integrate(x_w_, e_w_, pi_detail::kKiwC);
 }
 
-}  // namespace hinf::app
+}  // namespace hinf::ctl

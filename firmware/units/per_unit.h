@@ -1,4 +1,4 @@
-// Per-unit scaling of the firmware application, derived at compile time from the board file
+// Per-unit bases of the firmware, derived at compile time from the board file
 // (board/board_config.h). Integer conversions only at run time.
 //
 // Bases: one per unit = 2^adc_bits ADC counts, so a raw count converts to Q1.31 by a SHIFT:
@@ -15,7 +15,7 @@
 #include "board/board_config.h"
 #include "fixed/q.h"
 
-namespace hinf::app {
+namespace hinf::pu {
 
 inline constexpr unsigned kAdcToQ31Shift = 31U - board::adc_bits;
 inline constexpr double kIBase_A = static_cast<double>(1U << board::adc_bits) * board::current_A_per_count;
@@ -30,19 +30,4 @@ constexpr fx::q31 volts_pu(double v) { return fx::q31_from_double(v / kVBase_V);
 // Bus voltage in ADC counts (COMPILE TIME ONLY), rounded to nearest.
 constexpr std::uint16_t bus_counts(double v) { return static_cast<std::uint16_t>(v / board::bus_V_per_count + 0.5); }
 
-// Protections (minimum set; a fuller set is a later issue).
-// Software overcurrent: 1.1 x the controller's current limit, below the hardware trip (i_trip_A).
-inline constexpr double kSwOvercurrent_A = 1.1 * board::i_max_A;
-static_assert(kSwOvercurrent_A < board::i_trip_A, "software trip below the hardware trip");
-inline constexpr fx::q31 kSwOvercurrent_pu = amps_pu(kSwOvercurrent_A);
-inline constexpr std::uint16_t kBusOver_counts = bus_counts(board::v_bus_max_V);
-inline constexpr std::uint16_t kBusUnder_counts = bus_counts(board::v_bus_min_V);
-static_assert(kBusUnder_counts > 16U, "undervoltage threshold keeps the bus reciprocal in range");
-
-// Current-offset calibration: average of 2^kOffsetLog2Periods periods with the gates off; the
-// result must lie within kOffsetTolerance_counts of the nominal zero (amp_offset_V).
-inline constexpr unsigned kOffsetLog2Periods = 8U;  // 256 periods = 12.8 ms at 20 kHz
-inline constexpr std::int32_t kOffsetTolerance_counts = 200;  // ~0.2 A, ~5 % of full scale
-inline constexpr fx::q31 kNominalOffset_pu = static_cast<fx::q31>(board::current_zero_counts * (1U << kAdcToQ31Shift) + 0.5);
-
-}  // namespace hinf::app
+}  // namespace hinf::pu

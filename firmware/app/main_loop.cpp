@@ -1,0 +1,53 @@
+// Start-up (hinf::app::init) and the main-loop step (hinf::app::background). NOT interrupt
+// context.
+#include <new>
+
+#include "app/app_state.h"
+#include "app/hal_power.h"
+#include "app/protect.h"
+#include "app/sync.h"
+#include "drive/laws.h"
+#include "drive/modulator.h"
+#include "drive/sequencer.h"
+#include "hal/hal.h"
+
+namespace hinf::app {
+
+void init() {
+  hal::gates_disable();
+  App& a = app();
+  a.~App();
+  new (&a) App{};
+  drive::Drive& d = a.drive;
+  drive::reset_laws(d.laws, d.cfg.angle);
+  const foc::Compare3 mid = drive::zero_vector(hal::pwm_arr_ticks());
+  hal::pwm_write_compare(hal::PwmCompare{mid.a, mid.b, mid.c});
+  protect_reset();
+  sync_reset();
+  poll_commands();
+  // Boot check of every shipped gain table (control/tables_check.h: CRC-32, format, grid;
+  // paper_20k must carry the tool's discrete-loop flag), after the boot command batch (a test may
+  // inject a corruption). A failure faults the drive (it cannot run); only checked tables are
+  // scheduled.
+  if (const FaultCode f = protect_boot_check(d.isr.fault_detail); f != FaultCode::none) {
+    HalPower pw;
+    drive::enter_fault(d, f, pw);
+    return;
+  }
+  a.tables_ok = true;
+  // the published buffers hold the gains at omega* = 0 / i* = 0 before anything runs
+  drive::schedule_gains(d.gains, d.shared, Design::paper);
+  drive::schedule_gains(d.gains, d.shared, Design::robust);
+}
+
+void background() {
+  App& a = app();
+  drive::Drive& d = a.drive;
+  poll_commands();
+  protect_background(d);
+  sync_background(d);
+  if (a.tables_ok) drive::schedule_gains(d.gains, d.shared, d.cfg.design);
+  report_events();
+}
+
+}  // namespace hinf::app

@@ -1,0 +1,50 @@
+// The loss-of-synchronism monitor (sync.h) on the ISR's record. MAIN LOOP only.
+#include "app/sync.h"
+
+#include "app/protect.h"
+#include "control/paper_designs.h"
+#include "motor/motor_config.h"
+#include "units/per_unit.h"
+
+namespace hinf::app {
+namespace {
+
+// Each design's motor: pi and robust run the compiled-in motor (robust.toml's), paper the 359 mH
+// motor of its table. 60 rad/s electrical minimum speed: phi w = 1.5 V, well above the residual
+// dead-time error after compensation.
+constexpr double kSyncMinSpeed_radps = 60.0;
+constexpr SyncCoefs kSyncMotor =
+    make_sync_coefs(motor::R_ohm, motor::L_H, motor::phi_Wb, pu::kIBase_A, pu::kVBase_V, kSyncMinSpeed_radps);
+constexpr SyncCoefs kSyncPaper = make_sync_coefs(ctl::kPaper20kDesign.R_ohm, ctl::kPaper20kDesign.L_H,
+                                                 ctl::kPaper20kDesign.phi_Wb, pu::kIBase_A, pu::kVBase_V, kSyncMinSpeed_radps);
+static_assert(kSyncMotor.ok && kSyncPaper.ok, "sync monitor coefficients fit");
+
+SyncMonitor g_sync;
+std::uint32_t g_sync_seen = 0U;  // sequence number of the last record judged
+
+}  // namespace
+
+void sync_reset() {
+  g_sync.reset();
+  g_sync_seen = 0U;
+}
+
+// (cold: compiled for size, like the other main-loop code; it inlines the monitor's step)
+[[gnu::cold]] void sync_background(drive::Drive& d) {
+  RecordCopy s;
+  std::uint32_t seq = 0U;
+  if (!protect_read_sample(d, s, seq)) return;  // the ISR kept writing: next time
+  if (d.cfg.angle != AngleSource::estimated || s.state != DriveState::run) {
+    g_sync.reset();
+    g_sync_seen = seq;
+    return;
+  }
+  if (seq == g_sync_seen) return;
+  const std::uint32_t dn = seq - g_sync_seen;
+  g_sync_seen = seq;
+  const SyncCoefs& c = d.cfg.design == Design::paper || d.cfg.design == Design::paper_without_hinf ? kSyncPaper : kSyncMotor;
+  const drive::PeriodRecord::Sync& y = s.rec.sync;
+  if (g_sync.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) protect_post(d, FaultCode::loss_of_sync, 0);
+}
+
+}  // namespace hinf::app

@@ -1,0 +1,100 @@
+// The law stage of RUN: one PWM period of any law of control/law.h (static dispatch: the RUN
+// state's switch picks Law) on the period's Sample: Park at the law's angle, the law's step with
+// the latest scheduled gains, the voltage limit, and the frame the compare values will act in
+// (advanced for the computation delay). The law's state update (commit) runs after the compare
+// values are written (drive/step.h finish).
+#pragma once
+
+#include <cstdint>
+
+#include "board/board_config.h"
+#include "control/feedforward.h"
+#include "control/law.h"
+#include "control/motor_ff.h"
+#include "drive/measure.h"
+#include "fixed/angle.h"
+#include "fixed/q.h"
+#include "foc/transforms.h"
+#include "units/per_unit.h"
+
+namespace hinf::drive {
+
+namespace law_detail {
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+// Computation-delay advance of the inverse Park, in periods from the sample to the middle of the
+// interval the compare values act on: update at the peak (board timer.update_event): they act
+// from the next sample to the one after, 1.5 Ts; at the valley: from 0.5 to 1.5 Ts, 1.0 Ts.
+constexpr double kAdvancePeriods = board::pwm_update_at_peak ? 1.5 : 1.0;
+// Q16 rad/s (electrical) -> angle_q32.
+constexpr ctl::CoefBuild kAdvanceB = ctl::make_coef(kAdvancePeriods / board::f_pwm_Hz * 4294967296.0 / kTwoPi / 65536.0);
+static_assert(kAdvanceB.ok, "advance coefficient fits");
+constexpr ctl::Coef kAdvance = kAdvanceB.c;
+
+// Law::kStepKeepsParkFrame (when declared): step's theta_q32 always equals park_angle's.
+template <class Law>
+constexpr auto keeps_park_frame(int) -> decltype(Law::kStepKeepsParkFrame) { return Law::kStepKeepsParkFrame; }
+template <class Law>
+constexpr bool keeps_park_frame(long) { return false; }
+}  // namespace law_detail
+
+// Voltage limit: 0.57 v_bus (0.987 of the linear SVPWM range v_bus / sqrt(3)).
+inline constexpr fx::q31 kVmaxPerBus = fx::q31_from_double(0.57);
+
+// The current predictor of the dead-time compensation (control/feedforward.h predict_current)
+// for the compiled-in motor (pi, robust, alignment): the sampled current is 1.5 periods late
+// for the interval the compare values act in. The paper design runs on its own 359 mH motor,
+// whose current moves by at most ~2 mA in those 1.5 periods (Ts V / L at 12 V), well inside the
+// 12.5 mA ramp: it uses the sampled current (no predictor: code and ISR time).
+inline constexpr ctl::CurrentPredictor kDtMotor =
+    ctl::make_current_predictor(ctl::kMotorParams, static_cast<double>(pu::kPwmPeriodsPerSecond));
+static_assert(kDtMotor.ok, "current predictor coefficients fit");
+
+// What one RUN period of a law leaves for the modulator, the law's commit and the record.
+struct LawStep {
+  fx::angle_q32 theta;   // Park angle
+  foc::DQ i_dq;          // measured currents in the law's frame
+  foc::DQ v;             // the limited voltage request
+  fx::SinCos frame;      // the frame the compare values act in (advanced)
+  foc::DQ i_dt;          // the current the dead-time compensation assumes (same frame)
+  std::int32_t omega_e_Q16;  // the law's electrical frame speed
+  bool limited;
+};
+
+// One RUN period (see top). in: the law's input with the reference (ref, i_ref), the gains and
+// the measured speed filled in; this stage adds the frame currents and the voltage limit. P: the
+// dead-time current predictor, or nullptr (the sample). v_applied: the voltage acting during this
+// period (the previous period's request). Formats of control/law.h. CALLED IN INTERRUPT CONTEXT.
+template <class Law, const ctl::CurrentPredictor* P>
+[[gnu::always_inline]] inline LawStep law_step_body(Law& law, ctl::LawInput& in, const Sample& s, foc::DQ v_applied) {
+  const fx::angle_q32 th = law.park_angle(s.sensor_q32);
+  const fx::SinCos sc_park = fx::sincos(th);
+  in.i_meas_pu = foc::park(foc::clarke3(s.i_a_pu, s.i_b_pu, s.i_c_pu), sc_park);
+  in.v_max_pu = fx::mul_q31(s.v_bus_pu, kVmaxPerBus);
+  const ctl::LawOutput out = law.step(in);
+  const foc::VoltageLimitOut lim = foc::limit_voltage(out.v_pu, in.v_max_pu);
+  // The compare values apply from the next update event: the frame is advanced by
+  // kAdvancePeriods of the frame speed, plus the law's own frame correction (zero for a law whose
+  // step keeps the Park frame, Law::kStepKeepsParkFrame). That is a small rotation of the Park
+  // frame: rotate_small (a third of a sincos) up to its bound (1/256 turn, 1.4 deg), else sincos.
+  std::int64_t adv = ctl::apply(out.omega_e_Q16_radps, law_detail::kAdvance);
+  if constexpr (!law_detail::keeps_park_frame<Law>(0)) adv += fx::angle_diff(out.theta_q32, th);
+  const bool small = adv <= fx::kRotateSmallMax && adv >= -fx::kRotateSmallMax;
+  const fx::SinCos frame = small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
+                                 : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv)));  // wraps
+  foc::DQ i_dt = in.i_meas_pu;
+  if constexpr (P != nullptr) i_dt = ctl::predict_current<*P>(in.i_meas_pu, v_applied, lim.v, in.ref.omega_Q16_radps);
+  return LawStep{th, in.i_meas_pu, lim.v, frame, i_dt, out.omega_e_Q16_radps, lim.limited};
+}
+
+// The same, out of line: the pi and paper laws' code runs from flash (the ART accelerator) and
+// the ISR body from CCM SRAM (hal/stm32g4/stm32g431xb.ld). The robust design calls the body
+// inlined into the ISR: its step and commit are out-of-line functions of robust_law.cpp anyway
+// and the call, its arguments and the returned LawStep cost it ~40 instructions (isr_icount), the
+// design with the least margin. (The Sample by value: copied for this call only, so the inlined
+// robust path keeps it in registers.) CALLED IN INTERRUPT CONTEXT.
+template <class Law, const ctl::CurrentPredictor* P>
+[[gnu::noinline]] LawStep law_step(Law& law, ctl::LawInput& in, Sample s, foc::DQ v_applied) {
+  return law_step_body<Law, P>(law, in, s, v_applied);
+}
+
+}  // namespace hinf::drive

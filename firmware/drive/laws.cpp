@@ -1,0 +1,36 @@
+// The laws' reset and the gain scheduling of the table designs (laws.h).
+#include "drive/laws.h"
+
+#include "tables/paper_20k_gains.h"
+
+namespace hinf::drive {
+
+// CALLED IN INTERRUPT CONTEXT (once per start) and from init.
+void reset_laws(Laws& l, AngleSource angle) {
+  l.pi.reset();
+  l.paper.reset();
+  l.paper.set_angle_source(angle == AngleSource::sensor ? ctl::PaperAngleSource::sensor : ctl::PaperAngleSource::estimated);
+  l.robust.reset();
+}
+
+// MAIN LOOP.
+
+// (cold: main-loop code, compiled for size like the other main-loop sources on the MCU)
+[[gnu::cold]] void schedule_gains(Gains& g, const Shared& sh, Design des) {
+  if (des == Design::paper || des == Design::paper_without_hinf) {
+    const std::int32_t x = ctl::apply(sh.i_ref_published_pu.load(std::memory_order_relaxed), kPaperGrid.c);
+    const bool compensator = des == Design::paper;
+    if (g.paper_at.valid && g.paper_at.x_grid == x && g.paper_at.compensator == compensator) return;
+    g.paper_at = Gains::PaperPoint{true, x, compensator};
+    ctl::paper_schedule(kPaperCfg, tables::paper_20k::kTable, x, compensator, g.paper.begin_write());
+    g.paper.publish();
+  } else if (des == Design::robust) {
+    const std::int32_t w = sh.omega_ref_published_Q16.load(std::memory_order_relaxed);
+    if (g.robust_at.valid && g.robust_at.omega_Q16 == w) return;
+    g.robust_at = Gains::RobustPoint{true, w};
+    ctl::robust_schedule(w, g.robust.begin_write());
+    g.robust.publish();
+  }
+}
+
+}  // namespace hinf::drive

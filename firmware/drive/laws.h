@@ -1,0 +1,62 @@
+// The control laws of the RUN state as this firmware builds them (board and motor at compile
+// time), their states, the scheduled-gain double buffers the ISR reads and the main-loop
+// scheduling that fills them.
+#pragma once
+
+#include <cstdint>
+
+#include "control/gain_interp.h"
+#include "control/paper_designs.h"
+#include "control/paper_law.h"
+#include "control/pi_law.h"
+#include "control/robust_law.h"
+#include "drive/state.h"
+#include "tables/paper_20k_gains.h"
+#include "units/per_unit.h"
+
+namespace hinf::drive {
+
+// paper: table paper_20k (20 kHz, L = 359 mH) at the firmware's bases and PWM rate
+inline constexpr ctl::PaperConfig kPaperCfg = ctl::make_paper_config(
+    ctl::kPaper20kDesign, ctl::kPaper20kLayout, pu::kIBase_A, pu::kVBase_V, static_cast<double>(pu::kPwmPeriodsPerSecond));
+static_assert(kPaperCfg.ok, "paper_20k fits the law's formats at the firmware's bases and PWM rate");
+using PaperLaw = ctl::PaperLaw<kPaperCfg>;
+// i* (Q1.31 pu) -> the paper table's grid units
+inline constexpr ctl::CoefBuild kPaperGrid = ctl::paper_grid_per_pu(pu::kIBase_A, tables::paper_20k::kGridShift);
+static_assert(kPaperGrid.ok, "paper grid coefficient");
+
+// The laws' states (one of them runs: Config::design). ISR-owned.
+struct Laws {
+  ctl::PiLaw pi;
+  PaperLaw paper;
+  ctl::RobustLaw robust;
+};
+
+// Back to the initial state of every law, the paper law's frame on `angle` (entering RUN, and at
+// start-up). Once per start: out of line. CALLED IN INTERRUPT CONTEXT (and from init).
+void reset_laws(Laws& l, AngleSource angle);
+
+// The scheduled gains of the table designs: the main loop writes the buffer the ISR is not
+// reading and publishes it (control/gain_interp.h GainBuffer); the ISR reads the latest.
+struct Gains {
+  ctl::GainBuffer<ctl::kPaperPreparedEntries> paper;  // paper_prepare_gains's buffer (paper_law.h)
+  ctl::GainBuffer<ctl::kRobustWorkWords> robust;       // robust_schedule's working buffer (robust_law.h)
+  // MAIN LOOP: the scheduling point of each published buffer (valid = computed since start-up)
+  struct PaperPoint {
+    bool valid = false;
+    std::int32_t x_grid = 0;   // i* in the table's grid units
+    bool compensator = true;   // false: paper_without_hinf (Ku rows zeroed)
+  } paper_at;
+  struct RobustPoint {
+    bool valid = false;
+    std::int32_t omega_Q16 = 0;  // omega*, Q15.16 rad/s
+  } robust_at;
+};
+
+// MAIN LOOP: the gains of design `des` at the scheduling variable the ISR published (i* for the
+// paper table, omega* for the robust one) into the buffer the ISR does not read, then published.
+// An unchanged scheduling point (exact comparison) has nothing to redo: the ISR keeps reading the
+// same, complete buffer. Designs without a table (pi): nothing.
+void schedule_gains(Gains& g, const Shared& sh, Design des);
+
+}  // namespace hinf::drive

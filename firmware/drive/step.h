@@ -1,0 +1,57 @@
+// One PWM period of the drive, hardware-free: the HAL glue (app/app.cpp isr_adc_eoc) reads the
+// inputs, calls step, writes the compare values step returns, then calls finish.
+//
+//   step:   measure (measure.h) -> protections (protections.h, sequencer.h protect) -> the main
+//           loop's requests and the state's function, the law in RUN (sequencer.h, law_step.h)
+//           -> modulator (modulator.h)
+//   finish: the RUN law's state update (after the compare write: off the ADC -> compare path),
+//           the period count, the record published to the main loop (Shared::n_published)
+//
+// Timing budget (Cortex-M4, instructions per period, measured on the recorded replay by
+// `cmake --build --preset cm4 --target isr_icount`): firmware/README.md "ISR budget".
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+
+#include "drive/drive.h"
+#include "drive/law_step.h"
+#include "drive/measure.h"
+#include "drive/modulator.h"
+#include "drive/sequencer.h"
+#include "foc/transforms.h"
+
+namespace hinf::drive {
+
+// CALLED IN INTERRUPT CONTEXT.
+template <class Power>
+[[gnu::always_inline]] inline foc::Compare3 step(Drive& d, const Inputs& in, Power& pw) {
+  const Sample s = measure(d.isr, d.cfg, in, d.record.measured);
+  protect(d, s, in.break_latched, pw);
+  take_requests(d, s, pw);
+  const Actuation a = sequence(d, s, pw);
+  return modulate(a, s, d.cfg, in.arr_ticks);
+}
+
+// After the compare values are written. CALLED IN INTERRUPT CONTEXT.
+[[gnu::always_inline]] inline void finish(Drive& d) {
+  IsrState& st = d.isr;
+  if (st.law_stepped) {
+    st.law_stepped = false;
+    const PeriodRecord::Control& c = d.record.control;
+    switch (d.cfg.design) {
+      case Design::paper:
+      case Design::paper_without_hinf: d.laws.paper.commit(c.v_dq_pu, c.limited); break;
+      case Design::robust: d.laws.robust.commit(c.v_dq_pu, c.limited); break;
+      case Design::pi:
+      default: d.laws.pi.commit(c.v_dq_pu, c.limited); break;
+    }
+  }
+  if (st.state != DriveState::idle && st.state != DriveState::fault && st.n != 0xFFFFFFFFU) ++st.n;
+  st.omega_drive_Q16_radps = st.state == DriveState::run ? d.record.control.w_hat_Q16 : st.omega_hat_Q16_radps;
+  // the record is complete: its sequence number last (the main loop copies, then re-checks it)
+  std::atomic_signal_fence(std::memory_order_release);
+  d.shared.n_published.store(st.n, std::memory_order_relaxed);
+}
+
+}  // namespace hinf::drive

@@ -1,0 +1,3 @@
+// Planted for firmware.layers_selftest: foc/ sits below control/.
+#include "control/law.h"
+#include "fixed/q.h"
