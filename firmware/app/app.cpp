@@ -2,6 +2,9 @@
 // (drive/step.h), and the application's state. The same code runs in the emulator (hal/host)
 // and on the MCU. Start-up and main loop: main_loop.cpp; commands: commands.cpp, frames.cpp;
 // protections: protect.cpp, sync.cpp; state: app_state.h.
+#include <new>
+#include <type_traits>
+
 #include "app/app_state.h"
 #include "app/frames.h"
 #include "app/hal_power.h"
@@ -14,7 +17,9 @@ namespace {
 
 namespace hal = hinf::hal;
 
-App g_app;
+// The application's state: constructed by init() (the back end calls it before the first
+// interrupt) in zero-initialised storage, so the image carries no copy of its power-on values.
+alignas(App) unsigned char g_app_storage[sizeof(App)];
 
 // x * c for a coefficient |c| < 1: round(x m / 2^shift), cannot overflow (no saturation).
 // CALLED IN INTERRUPT CONTEXT.
@@ -29,17 +34,17 @@ constexpr ctl::Coef kPuToMillivolt = ctl::make_coef(pu::kVBase_V * 1e3 / 2147483
 constexpr ctl::Coef kQ16ToMilli = ctl::make_coef(1000.0 / 65536.0).c;
 
 // Read ADC: the injected results, the encoder (angle source `true` only: a sensorless run never
-// reads the sensor), the break latch, the PWM full scale. CALLED IN INTERRUPT CONTEXT.
+// reads the sensor), the PWM full scale. CALLED IN INTERRUPT CONTEXT.
 drive::Inputs read_inputs(const drive::Config& cfg) {
-  const hal::AdcInjected adc = hal::adc_read_injected();
   drive::Inputs in;
+  // (the ADC last: its four counts go straight into the measure stage, not across two calls)
+  in.sensor_q32 = cfg.angle == AngleSource::sensor ? hal::position_sensor_q32() : 0U;
+  in.arr_ticks = hal::pwm_arr_ticks();
+  const hal::AdcInjected adc = hal::adc_read_injected();
   in.i_counts[0] = adc.i_a_counts;
   in.i_counts[1] = adc.i_b_counts;
   in.i_counts[2] = adc.i_c_counts;
   in.v_bus_counts = adc.v_bus_counts;
-  in.sensor_q32 = cfg.angle == AngleSource::sensor ? hal::position_sensor_q32() : 0U;
-  in.break_latched = hal::break_latched();
-  in.arr_ticks = hal::pwm_arr_ticks();
   return in;
 }
 
@@ -67,19 +72,20 @@ void publish_probes(const drive::PeriodRecord::Control& c, DriveState state, std
 
 }  // namespace
 
-App& app() { return g_app; }
+App& app() { return *std::launder(static_cast<App*>(static_cast<void*>(g_app_storage))); }
 
 // CALLED IN INTERRUPT CONTEXT: once per PWM period, end of the injected conversion. Never
 // blocks; no division except the modulator's one 32-bit bus reciprocal (UDIV on Cortex-M4).
 void isr_adc_eoc() {
-  drive::Drive& d = g_app.drive;
+  App& a = app();
+  drive::Drive& d = a.drive;
   HalPower pw;
   const drive::Inputs in = read_inputs(d.cfg);               // read ADC
   const foc::Compare3 c = drive::step(d, in, pw);             // measure -> protections -> sequencer/law -> modulator
   hal::pwm_write_compare(hal::PwmCompare{c.a, c.b, c.c});     // write compare
   drive::finish(d);                                           // the law's state update; the record published
-  publish_probes(d.record.control, d.isr.state, g_app.probe_rr);  // publish: probes
-  telemetry_isr(g_app.frames, d.record, d.isr.omega_drive_Q16_radps, static_cast<std::uint8_t>(d.isr.state),
+  publish_probes(d.record.control, d.isr.state, a.probe_rr);  // publish: probes
+  telemetry_isr(a.frames, d.record, d.isr.omega_drive_Q16_radps, static_cast<std::uint8_t>(d.isr.state),
                 d.shared.fault);                              // publish: framed telemetry snapshot (frames.h)
 }
 

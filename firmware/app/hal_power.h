@@ -8,6 +8,7 @@ namespace hinf::app {
 struct HalPower {
   static void gates_off() { hal::gates_disable(); }
   static bool gates_on() { return hal::gates_enable(); }
+  static bool break_latched() { return hal::break_latched(); }
   static void break_clear() { hal::break_clear(); }
 };
 

@@ -1,6 +1,7 @@
 // Start-up (hinf::app::init) and the main-loop step (hinf::app::background). NOT interrupt
 // context.
 #include <new>
+#include <type_traits>
 
 #include "app/app_state.h"
 #include "app/hal_power.h"
@@ -15,9 +16,9 @@ namespace hinf::app {
 
 void init() {
   hal::gates_disable();
-  App& a = app();
-  a.~App();
-  new (&a) App{};
+  // the power-on state (App's storage: app.cpp); trivially destructible, so no destructor to run
+  static_assert(std::is_trivially_destructible_v<App>, "init() rebuilds App over the old one");
+  App& a = *new (&app()) App{};
   drive::Drive& d = a.drive;
   drive::reset_laws(d.laws, d.cfg.angle);
   const foc::Compare3 mid = drive::zero_vector(hal::pwm_arr_ticks());

@@ -17,10 +17,12 @@ struct Drive {
   Gains gains;          // the main loop schedules, the ISR reads (drive/laws.h)
 };
 
-// The power stage as the sequencer commands it: the HAL glue passes one that calls the HAL, a
-// unit test a fake (a template parameter: no call through a pointer in the ISR). Members:
-//   void gates_off();    all six switches off at once
-//   bool gates_on();     false: refused (break latched)
-//   void break_clear();  re-arms the hardware break latch
+// The power stage as the protections and the sequencer use it: the HAL glue passes one that calls
+// the HAL, a unit test a fake (a template parameter: no call through a pointer in the ISR).
+// Members:
+//   void gates_off();      all six switches off at once
+//   bool gates_on();       false: refused (break latched)
+//   bool break_latched();  the hardware break (overcurrent comparator) has tripped
+//   void break_clear();    re-arms the break latch
 
 }  // namespace hinf::drive

@@ -1,8 +1,8 @@
 // The law stage of RUN: one PWM period of any law of control/law.h (static dispatch: the RUN
 // state's switch picks Law) on the period's Sample: Park at the law's angle, the law's step with
-// the latest scheduled gains, the voltage limit, and the frame the compare values will act in
-// (advanced for the computation delay). The law's state update (commit) runs after the compare
-// values are written (drive/step.h finish).
+// the latest scheduled gains, the voltage limit, the frame the compare values will act in
+// (advanced for the computation delay), the period's record. The law's state update (commit)
+// runs after the compare values are written (drive/step.h finish).
 #pragma once
 
 #include <cstdint>
@@ -11,10 +11,13 @@
 #include "control/feedforward.h"
 #include "control/law.h"
 #include "control/motor_ff.h"
+#include "drive/drive.h"
 #include "drive/measure.h"
+#include "drive/modulator.h"
 #include "fixed/angle.h"
 #include "fixed/q.h"
 #include "foc/transforms.h"
+#include "motor/motor_config.h"
 #include "units/per_unit.h"
 
 namespace hinf::drive {
@@ -49,23 +52,14 @@ inline constexpr ctl::CurrentPredictor kDtMotor =
     ctl::make_current_predictor(ctl::kMotorParams, static_cast<double>(pu::kPwmPeriodsPerSecond));
 static_assert(kDtMotor.ok, "current predictor coefficients fit");
 
-// What one RUN period of a law leaves for the modulator, the law's commit and the record.
-struct LawStep {
-  fx::angle_q32 theta;   // Park angle
-  foc::DQ i_dq;          // measured currents in the law's frame
-  foc::DQ v;             // the limited voltage request
-  fx::SinCos frame;      // the frame the compare values act in (advanced)
-  foc::DQ i_dt;          // the current the dead-time compensation assumes (same frame)
-  std::int32_t omega_e_Q16;  // the law's electrical frame speed
-  bool limited;
-};
-
 // One RUN period (see top). in: the law's input with the reference (ref, i_ref), the gains and
-// the measured speed filled in; this stage adds the frame currents and the voltage limit. P: the
-// dead-time current predictor, or nullptr (the sample). v_applied: the voltage acting during this
-// period (the previous period's request). Formats of control/law.h. CALLED IN INTERRUPT CONTEXT.
+// the measured speed filled in; this stage adds the frame currents and the voltage limit and
+// fills the record's control and sync parts (finish, drive/step.h, completes them). P: the
+// dead-time current predictor, or nullptr (the sample). Returns the modulator's request.
+// Formats of control/law.h. CALLED IN INTERRUPT CONTEXT.
 template <class Law, const ctl::CurrentPredictor* P>
-[[gnu::always_inline]] inline LawStep law_step_body(Law& law, ctl::LawInput& in, const Sample& s, foc::DQ v_applied) {
+[[gnu::always_inline]] inline Actuation law_step_body(Law& law, ctl::LawInput& in, const Sample& s, Drive& d) {
+  IsrState& st = d.isr;
   const fx::angle_q32 th = law.park_angle(s.sensor_q32);
   const fx::SinCos sc_park = fx::sincos(th);
   in.i_meas_pu = foc::park(foc::clarke3(s.i_a_pu, s.i_b_pu, s.i_c_pu), sc_park);
@@ -82,19 +76,29 @@ template <class Law, const ctl::CurrentPredictor* P>
   const fx::SinCos frame = small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
                                  : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv)));  // wraps
   foc::DQ i_dt = in.i_meas_pu;
-  if constexpr (P != nullptr) i_dt = ctl::predict_current<*P>(in.i_meas_pu, v_applied, lim.v, in.ref.omega_Q16_radps);
-  return LawStep{th, in.i_meas_pu, lim.v, frame, i_dt, out.omega_e_Q16_radps, lim.limited};
+  if constexpr (P != nullptr) i_dt = ctl::predict_current<*P>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps);
+  // the period's record (finish, drive/step.h, completes it after the compare write)
+  PeriodRecord::Control& c = d.record.control;
+  c.theta_q32 = th;
+  c.w_ref_Q16 = in.ref.omega_Q16_radps;
+  c.i_ref_pu = in.i_ref.i_ref_pu;
+  c.i_dq_pu = in.i_meas_pu;
+  c.v_dq_pu = lim.v;
+  c.limited = lim.limited;
+  d.record.sync.w_frame_Q16 = out.omega_e_Q16_radps;
+  st.law_stepped = true;
+  return Actuation{false, lim.v, frame, i_dt};
 }
 
 // The same, out of line: the pi and paper laws' code runs from flash (the ART accelerator) and
 // the ISR body from CCM SRAM (hal/stm32g4/stm32g431xb.ld). The robust design calls the body
 // inlined into the ISR: its step and commit are out-of-line functions of robust_law.cpp anyway
-// and the call, its arguments and the returned LawStep cost it ~40 instructions (isr_icount), the
-// design with the least margin. (The Sample by value: copied for this call only, so the inlined
-// robust path keeps it in registers.) CALLED IN INTERRUPT CONTEXT.
+// and the call and its arguments cost it ~40 instructions (isr_icount), the design with the least
+// margin. (The Sample by value: copied for this call only, so the inlined robust path keeps it
+// in registers.) CALLED IN INTERRUPT CONTEXT.
 template <class Law, const ctl::CurrentPredictor* P>
-[[gnu::noinline]] LawStep law_step(Law& law, ctl::LawInput& in, Sample s, foc::DQ v_applied) {
-  return law_step_body<Law, P>(law, in, s, v_applied);
+[[gnu::noinline]] Actuation law_step(Law& law, ctl::LawInput& in, Sample s, Drive& d) {
+  return law_step_body<Law, P>(law, in, s, d);
 }
 
 }  // namespace hinf::drive

@@ -20,7 +20,6 @@ struct Inputs {
   std::uint16_t i_counts[3];   // injected ADC results of phases a, b, c (right-aligned counts)
   std::uint16_t v_bus_counts;  // injected ADC result of the bus divider
   fx::angle_q32 sensor_q32;    // encoder angle (read for angle source `true` only, else 0)
-  bool break_latched;          // hardware break latch
   std::uint16_t arr_ticks;     // PWM auto-reload value (the compare values' full scale)
 };
 

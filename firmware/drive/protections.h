@@ -27,13 +27,15 @@ static_assert(kBusUnder_counts > 16U, "undervoltage threshold keeps the modulato
 // The offset calibration, alignment and RUN drive current: a bus undervoltage trips there only.
 constexpr bool active(DriveState s) { return s == DriveState::offset_cal || s == DriveState::align || s == DriveState::run; }
 
-// The period's fault, in this order: break latch, software overcurrent on any phase, bus
-// overvoltage, bus undervoltage (active states), a fault posted by the main loop; else none.
+// The period's fault, in this order: the break latch (Power port, drive/drive.h), software
+// overcurrent on any phase, bus overvoltage, bus undervoltage (active states), a fault posted by
+// the main loop; else none.
 // (Before the offset calibration the currents use the board file's nominal zero.)
 // CALLED IN INTERRUPT CONTEXT.
-[[gnu::always_inline]] inline FaultCode isr_check(const Sample& s, bool break_latched, DriveState st, const Shared& sh) {
+template <class Power>
+[[gnu::always_inline]] inline FaultCode isr_check(const Sample& s, Power& pw, DriveState st, const Shared& sh) {
   constexpr fx::q31 kI = kSwOvercurrent_pu;
-  if (break_latched) return FaultCode::break_input;
+  if (pw.break_latched()) return FaultCode::break_input;
   if (s.i_a_pu > kI || s.i_a_pu < -kI || s.i_b_pu > kI || s.i_b_pu < -kI || s.i_c_pu > kI || s.i_c_pu < -kI) {
     return FaultCode::overcurrent;
   }

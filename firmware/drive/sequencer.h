@@ -75,9 +75,9 @@ void enter_fault(Drive& d, FaultCode f, Power& pw) {
 
 // The ISR's protections (drive/protections.h) in every state but fault. CALLED IN INTERRUPT CONTEXT.
 template <class Power>
-[[gnu::always_inline]] inline void protect(Drive& d, const Sample& s, bool break_latched, Power& pw) {
+[[gnu::always_inline]] inline void protect(Drive& d, const Sample& s, Power& pw) {
   if (d.isr.state == DriveState::fault) return;
-  const FaultCode f = isr_check(s, break_latched, d.isr.state, d.shared);
+  const FaultCode f = isr_check(s, pw, d.isr.state, d.shared);
   if (f != FaultCode::none) enter_fault(d, f, pw);
 }
 
@@ -180,8 +180,8 @@ template <class Power>
 }
 
 // run: the reference of the period (switching to a published plan once its first period has
-// come), i* (21), the scheduling variables for the main loop, then the design's law and the
-// record's control and sync parts (the law's commit follows the compare write: finish).
+// come), i* (21), the scheduling variables for the main loop, then the design's law (law_step.h:
+// it fills the record; the law's commit follows the compare write, drive/step.h finish).
 [[gnu::always_inline]] inline Actuation state_run(Drive& d, const Sample& s) {
   IsrState& st = d.isr;
   Shared& sh = d.shared;
@@ -203,47 +203,34 @@ template <class Power>
   in.omega_meas_Q16_radps = st.omega_hat_Q16_radps;
   sh.omega_ref_published_Q16.store(in.ref.omega_Q16_radps, std::memory_order_relaxed);
   sh.i_ref_published_pu.store(in.i_ref.i_ref_pu, std::memory_order_relaxed);
-  LawStep r;
-  fx::q31 i_cmd = in.i_ref.i_ref_pu;
   switch (d.cfg.design) {
     case Design::paper:
     case Design::paper_without_hinf:
       in.gains = d.gains.paper.latest();
-      r = law_step<PaperLaw, nullptr>(d.laws.paper, in, s, st.v_applied);
-      break;
+      return law_step<PaperLaw, nullptr>(d.laws.paper, in, s, d);
     case Design::robust:
       in.gains = d.gains.robust.latest();
       in.omega_meas_Q16_radps = 0;  // sensorless
-      r = law_step_body<ctl::RobustLaw, &kDtMotor>(d.laws.robust, in, s, st.v_applied);
-      break;
+      return law_step_body<ctl::RobustLaw, &kDtMotor>(d.laws.robust, in, s, d);
     case Design::pi:
     default:
       in.gains = nullptr;
-      r = law_step<ctl::PiLaw, &kDtMotor>(d.laws.pi, in, s, st.v_applied);
-      i_cmd = d.laws.pi.iq_cmd_pu();
-      break;
+      return law_step<ctl::PiLaw, &kDtMotor>(d.laws.pi, in, s, d);
   }
-  d.record.sync = PeriodRecord::Sync{r.i_dq, st.v_applied, r.omega_e_Q16};
-  st.v_applied = r.v;
-  const std::int32_t w_hat =
-      d.cfg.angle == AngleSource::sensor ? st.omega_hat_Q16_radps : r.omega_e_Q16 / static_cast<std::int32_t>(motor::pole_pairs);
-  d.record.control = PeriodRecord::Control{r.theta, in.ref.omega_Q16_radps, in.i_ref.i_ref_pu, r.i_dq, r.v, i_cmd, w_hat, r.limited};
-  st.law_stepped = true;
-  return Actuation{false, r.v, r.frame, r.i_dt};
 }
 
 // The state of the period. CALLED IN INTERRUPT CONTEXT.
 template <class Power>
 [[gnu::always_inline]] inline Actuation sequence(Drive& d, const Sample& s, Power& pw) {
   switch (d.isr.state) {
+    case DriveState::idle: return kZeroVoltage;
     case DriveState::offset_cal: return state_offset_cal(d, s, pw);
     case DriveState::align: return state_align(d, s);
     case DriveState::run: return state_run(d, s);
     case DriveState::stop: return state_stop(d);
-    case DriveState::idle:
-    case DriveState::fault:
-    default: return kZeroVoltage;
+    case DriveState::fault: return kZeroVoltage;
   }
+  return kZeroVoltage;
 }
 
 }  // namespace hinf::drive

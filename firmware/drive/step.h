@@ -20,6 +20,7 @@
 #include "drive/modulator.h"
 #include "drive/sequencer.h"
 #include "foc/transforms.h"
+#include "motor/motor_config.h"
 
 namespace hinf::drive {
 
@@ -27,7 +28,7 @@ namespace hinf::drive {
 template <class Power>
 [[gnu::always_inline]] inline foc::Compare3 step(Drive& d, const Inputs& in, Power& pw) {
   const Sample s = measure(d.isr, d.cfg, in, d.record.measured);
-  protect(d, s, in.break_latched, pw);
+  protect(d, s, pw);
   take_requests(d, s, pw);
   const Actuation a = sequence(d, s, pw);
   return modulate(a, s, d.cfg, in.arr_ticks);
@@ -37,15 +38,29 @@ template <class Power>
 [[gnu::always_inline]] inline void finish(Drive& d) {
   IsrState& st = d.isr;
   if (st.law_stepped) {
+    // the law's state update with the applied (limited) voltage, and the rest of RUN's record:
+    // the q current command (pi: the speed loop's output, else i*), the frame's currents and the
+    // voltage applied during this period (the previous request) for the sync monitor, the frame
+    // speed in mechanical units; the request acts during the next period
     st.law_stepped = false;
-    const PeriodRecord::Control& c = d.record.control;
+    PeriodRecord::Control& c = d.record.control;
+    PeriodRecord::Sync& y = d.record.sync;
+    c.i_cmd_pu = c.i_ref_pu;
     switch (d.cfg.design) {
       case Design::paper:
       case Design::paper_without_hinf: d.laws.paper.commit(c.v_dq_pu, c.limited); break;
       case Design::robust: d.laws.robust.commit(c.v_dq_pu, c.limited); break;
       case Design::pi:
-      default: d.laws.pi.commit(c.v_dq_pu, c.limited); break;
+      default:
+        d.laws.pi.commit(c.v_dq_pu, c.limited);
+        c.i_cmd_pu = d.laws.pi.iq_cmd_pu();
+        break;
     }
+    y.i_frame_pu = c.i_dq_pu;
+    y.v_prev_pu = st.v_applied;
+    st.v_applied = c.v_dq_pu;
+    c.w_hat_Q16 = d.cfg.angle == AngleSource::sensor ? st.omega_hat_Q16_radps
+                                                      : y.w_frame_Q16 / static_cast<std::int32_t>(motor::pole_pairs);
   }
   if (st.state != DriveState::idle && st.state != DriveState::fault && st.n != 0xFFFFFFFFU) ++st.n;
   st.omega_drive_Q16_radps = st.state == DriveState::run ? d.record.control.w_hat_Q16 : st.omega_hat_Q16_radps;

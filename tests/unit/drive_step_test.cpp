@@ -28,6 +28,7 @@ struct FakePower {
   const drv::Drive* d;
   bool refuse;  // gates_on() refused (break latched)
   bool gates = false;
+  bool tripped = false;  // the break latch
   std::vector<std::string> log;
   void note(const char* what) {
     log.push_back(std::string(what) + " fault=" + std::to_string(d != nullptr ? d->shared.fault.load() : 0));
@@ -41,7 +42,11 @@ struct FakePower {
     gates = !refuse;
     return !refuse;
   }
-  void break_clear() { note("break_clear"); }
+  bool break_latched() const { return tripped; }
+  void break_clear() {
+    tripped = false;
+    note("break_clear");
+  }
 };
 
 constexpr std::uint16_t kZero = static_cast<std::uint16_t>(hinf::board::current_zero_counts + 0.5);
