@@ -1,7 +1,7 @@
 // The firmware application's state: the drive's (drive/drive.h: ISR-owned, configuration,
 // shared) and what only the main loop uses (the command front ends, the reference selection,
-// the fault report). Internal to firmware/app (app.cpp = ISR glue and main loop, commands.cpp,
-// frames.cpp, executor.cpp); tests read it.
+// the fault report). Internal to firmware/app (app.cpp: the ISR glue; main_loop.cpp: init and
+// background; commands.cpp, frames.cpp, executor.cpp); tests read it.
 #pragma once
 
 #include <cstdint>

@@ -7,14 +7,14 @@
 //           belong to the paper's current controllers, control law part 3):
 //             v_d = -L p omega* i_q                      (decoupling, measured i_q)
 //             v_q = R i* + phi p omega* + L p omega* i_d + L di*/dt
-//   robust  (shared/design.md): v_d = R I0 - L p omega* i*,
+//   robust  (control/robust_law.h): v_d = R I0 - L p omega* i*,
 //                               v_q = R i* + phi p omega* + L p omega* I0 + L di*/dt
 // p omega* is the electrical speed; the paper writes the back-EMF as phi omega_r with p = 1, the
 // same for this motor.
 //
 // Formats: omega*, omega*', omega*'' as RefSample (reference.h); currents in per unit of the
 // firmware's current base I_base (Q1.31, q31); voltages in per unit of the voltage base V_base
-// (Q1.31); di*/dt in Q15.16 A/s. The bases come from the board (app/scaling.h) and are passed to
+// (Q1.31); di*/dt in Q15.16 A/s. The bases come from the board (units/per_unit.h) and are passed to
 // the compile-time coefficient builder together with the motor constants (motor/motor_config.h).
 // Coefficients are block floating point (mantissa + shift chosen at compile time); the firmware
 // never computes a scale at run time.
@@ -125,9 +125,9 @@ inline std::int32_t w_times_i(std::int32_t w_Q16, fx::q31 i_pu) {
   return fx::sat_q31(fx::rshift_round(std::int64_t{w_Q16} * i_pu, 31U));
 }
 
-// The functions below are inline so that, called with a constexpr FeedforwardCoeffs (the app's
-// kFeedforward), every coefficient and shift is a compile-time constant (about 3x fewer
-// Cortex-M4 instructions than with run-time shifts).
+// The functions below are inline so that, called with a constexpr FeedforwardCoeffs
+// (control/motor_ff.h kMotorFeedforward), every coefficient and shift is a compile-time constant
+// (about 3x fewer Cortex-M4 instructions than with run-time shifts).
 
 // (21) and its derivative. Q formats above. Rounds to nearest per product (i*: <= 2 LSB +
 // 2^-30 relative). Saturates. CALLED IN INTERRUPT CONTEXT.
@@ -159,7 +159,7 @@ inline foc::DQ paper_voltage_ff(const RefSample& r, CurrentRef i_ref, foc::DQ i_
 // w: the reference speed omega* (mechanical Q16; the frame speed carries the sensorless law's
 // correction noise). Why: the sampled current alone is 1.5 periods late; with the robust law's
 // gain that delay turned the dead-time error near a phase current zero into a limit cycle
-// (issue 5 note).
+// (firmware/README.md, "Design notes").
 // Coefficients folded at compile time, as mantissas m * 2^-shift with ONE shift for the per-axis
 // sum (each |m| < 2^29, shift <= 30: the five terms stay below 2^61 + 4 * 2^60 < 2^63):
 //   v:  Ts V_base / (L I_base)  (pu A per pu V; halved for v_next)   r: 1.5 Ts R / L

@@ -1,7 +1,8 @@
 // The paper law is a class template on its compile-time configuration (paper_law.h), inlined into
-// the ISR. This file instantiates it for the shipped 20 kHz table with the app's per-unit bases,
-// so the firmware build (host and Cortex-M4, firmware flags: no float, no exceptions) compiles
-// and checks the law and its configuration even before the app selects it.
+// its RUN step (drive/law_step.h). This file instantiates it for the shipped 20 kHz table with the
+// firmware's per-unit bases, so the control library's build (host and Cortex-M4, firmware flags:
+// no float, no exceptions) compiles and checks the law and its configuration on its own; and it
+// holds the law's main-loop part (gain preparation and scheduling).
 #include "control/paper_law.h"
 
 #include "control/gain_interp.h"
@@ -13,7 +14,7 @@ namespace hinf::ctl::paper_detail {
 extern const PaperConfig kBuildCheck20k;
 constexpr PaperConfig kBuildCheck20k =
     make_paper_config(kPaper20kDesign, kPaper20kLayout, pu::kIBase_A, pu::kVBase_V, static_cast<double>(pu::kPwmPeriodsPerSecond));
-static_assert(kBuildCheck20k.ok, "paper_20k configuration fits the law's formats with the app's bases and PWM rate");
+static_assert(kBuildCheck20k.ok, "paper_20k configuration fits the law's formats with the firmware's bases and PWM rate");
 }  // namespace hinf::ctl::paper_detail
 
 namespace hinf::ctl {

@@ -13,7 +13,7 @@
 // Ad, Bdy, Bdn, Ku come from the table interpolated at i* (control/gain_interp.h: value = mantissa *
 // 2^-entry_shift), prepared for the ISR by paper_prepare_gains (below); LawInput::gains points to
 // the prepared buffer. The law does not read P or Z (Ku holds B2' P); Bdn's third column
-// multiplies n3 = 0 and is not read. y enters in Q1.31 per unit of I_base (the app's format).
+// multiplies n3 = 0 and is not read. y enters in Q1.31 per unit of I_base (units/per_unit.h).
 // Scheduling: i* in A (the tables' grid variable); paper_grid_per_pu (paper_designs.h) converts.
 //
 // State formats (int32, SI, power-of-two scaling, so a table shift is only offset by constants):
@@ -39,7 +39,7 @@
 //
 // Configuration: a PaperConfig built at compile time (make_paper_config) from the design's motor
 // constants and current gains (PaperDesign), the table's entry layout and shifts (PaperLayout),
-// and the app's per-unit bases. The law is a class template on that constexpr config, so every
+// and the firmware's per-unit bases. The law is a class template on that constexpr config, so every
 // shift and coefficient is a compile-time constant in the ISR (no run-time scale, no division, no
 // floating point at run time).
 #pragma once
@@ -54,7 +54,7 @@
 
 namespace hinf::ctl {
 
-// Which angle the law's dq frame uses: the estimate (30), or the sensor angle the app passes
+// Which angle the law's dq frame uses: the estimate (30), or the sensor angle the drive passes
 // (angle source `true`, for analysis of the compensator without the angle error).
 enum class PaperAngleSource : std::uint8_t { estimated = 0U, sensor = 1U };
 
@@ -269,7 +269,7 @@ LawOutput PaperLaw<C>::step(const LawInput& in) {
   const std::int64_t v_q = mulc(in.i_ref.i_ref_pu, C.ff.v_per_i) + mulc(w, C.ff.v_per_w) +
                            mulc(w_times_i(w, in.i_meas_pu.d), C.ff.v_per_wi) + mulc(fx::sat_q31(uq), C.ff.v_per_di);
   // (30) with xi3[k]: theta += Ts p (xi3 + w*), xi3 rounded to Q16 (<= 7.6e-10 rad per period);
-  // the electrical frame speed for the app's computation-delay advance
+  // the electrical frame speed for the drive's computation-delay advance
   const std::int32_t w_hat = fx::add_sat(fx::shr_round(x3, kX3 - kW), w);
   theta_q32_ = fx::angle_add(theta_q32_, apply(w_hat, C.dtheta_per_w));
   const std::int32_t w_frame = src_ == PaperAngleSource::sensor ? in.omega_meas_Q16_radps : w_hat;

@@ -111,7 +111,8 @@ constexpr RefSegment make_segment(std::uint32_t n_start, std::uint32_t len_perio
 
 // ---- the paper's profile (31), built at compile time ----------------------------------------
 
-// The unit in which the profile's numbers are read (the paper does not state it; design.md 5).
+// The unit in which the profile's numbers are read: the paper does not state it, so both readings
+// are offered (command `ref paper31 rpm|rad_s`).
 enum class SpeedUnit : std::uint8_t { rpm = 0U, rad_s = 1U };
 
 constexpr double unit_to_radps(SpeedUnit u) {
@@ -210,7 +211,7 @@ constexpr RefTable<2 * K + 1> build_piecewise_linear(const Knot (&knots)[K], Spe
   return t;
 }
 
-// The paper's reference (31) (readings in shared/paper.md), knots in the profile's unit.
+// The paper's reference (31) as (time s, speed) knots, the speed in the profile's unit (SpeedUnit).
 inline constexpr Knot kPaper31Knots[] = {
     {0.0, 0.0},    {0.5, 0.0},    {1.5, 750.0}, {3.5, 750.0}, {4.5, 1500.0},
     {6.5, 1500.0}, {7.5, -750.0}, {9.0, -750.0}, {9.5, 0.0},

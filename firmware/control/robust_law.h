@@ -1,28 +1,28 @@
-// The `robust` control law (shared/design.md, "Sensorless in a real frame"; gains from
-// tools/hinf_gains, family `robust`, table generated/tables/robust_gains.h). Implements the
-// interface of control/law.h.
+// The `robust` control law: the sensorless observer-compensator of tools/hinf_gains/README.md
+// ("The robust design"; gains from tools/hinf_gains, family `robust`, table
+// generated/tables/robust_gains.h). Implements the interface of control/law.h.
 //
 // Per PWM period (the tool's tools/hinf_gains/src/robust.cpp is the source of truth):
 //   y   = (i_d - I0, i_q - i*)                               measured in the frame theta_hat
 //   z_f = z_p + Lk (y - C z_p)                               C = [I2 0], z = (a, b, x3, delta, d)
 //   U   = (nu_d, nu_q, u3) = -K [z_f; nu_prev; x5]
-//   v   = v_ff + L nu                                        (limited by the app, see commit)
-// step() ends here (the ADC -> compare path); commit(), after the app wrote the compare values:
+//   v   = v_ff + L nu                                        (limited by the drive, see commit)
+// step() ends here (the ADC -> compare path); commit(), after the compare values are written:
 //   z_p <- Az z_f + Bz [nu_prev; u3]                          (nu_prev: the voltage being applied
 //                                                              during this period, one-period delay)
 //   x5  <- x5 + Ts u3                                        (x5 = theta_hat - theta*)
 //   theta_hat <- theta_hat + Ts (p omega* + u3)
 //   nu_prev <- (v_applied - v_ff) / L                         (anti-windup by construction)
-// The returned frame speed p omega* + u3 is what the app advances the inverse Park by (1.5 Ts).
+// The returned frame speed p omega* + u3 is what the drive advances the inverse Park by (1.5 Ts).
 //
 // State formats (int32 each; value = raw * scale; saturate when stored):
-//   a, b      Q1.31 per unit of I_base (app/scaling.h: 4.0 A), LSB 1.9e-9 A, range +-4 A
+//   a, b      Q1.31 per unit of I_base (units/per_unit.h: 4.0 A), LSB 1.9e-9 A, range +-4 A
 //   x3        Q15.16 rad/s (mechanical), LSB 1.5e-5 rad/s, range +-32768 rad/s
 //   delta     Q3.28 rad (electrical), LSB 3.7e-9 rad, range +-8 rad
-//   d         Q16.15 rad/s^2, LSB 3.1e-5 rad/s^2, range +-65536 rad/s^2 (design.md: reaches 1.4e4)
+//   d         Q16.15 rad/s^2, LSB 3.1e-5 rad/s^2, range +-65536 rad/s^2 (above KT i_max / J =
+//             5.3e4 rad/s^2, the largest load the current limit can balance)
 //   nu_prev   L nu in Q1.31 per unit of V_base (63.5 V): LSB 3.0e-8 V = 8.2e-6 A/s, range
-//             +-V_base / L = +-1.77e4 A/s (design.md: nu reaches 1e4 A/s; beyond V_base/L the
-//             request exceeds any voltage limit anyway)
+//             +-V_base / L = +-1.77e4 A/s (beyond V_base/L the request exceeds any voltage limit)
 //   x5        Q7.24 rad, LSB 6.0e-8 rad, range +-128 rad
 //   u3        Q15.16 rad/s (electrical)
 //   theta_hat uint64, 2^-63 turn per LSB (angle_q32 = bits 31..62); wraps for free.
@@ -77,8 +77,8 @@ class RobustLaw {
   // theta_hat at this period's sampling instant. Sensorless: the sensor angle is ignored.
   // CALLED IN INTERRUPT CONTEXT.
   fx::angle_q32 park_angle(fx::angle_q32 /*sensor_q32*/) const { return theta_q32(); }
-  // step's LawOutput::theta_q32 is this same angle (theta_hat moves in commit only): the app's
-  // computation-delay advance needs no frame difference (app.cpp, run_law_body).
+  // step's LawOutput::theta_q32 is this same angle (theta_hat moves in commit only): the drive's
+  // computation-delay advance needs no frame difference (drive/law_step.h).
   static constexpr bool kStepKeepsParkFrame = true;
 
   // One PWM period (see top). in.gains: the working buffer of robust_schedule (must not be

@@ -2,8 +2,8 @@
 //   idle -> offset_cal (2^8 periods, gates off) -> align (DC current along theta = 0) -> run -> stop -> idle
 // and fault from any state (enter_fault: gates off first). The main loop's requests (start, stop,
 // clear) are taken at the start of the period (take_requests); every state change happens here,
-// in the ISR. Each state function returns what the modulator is to do this period.
-// Power: the power-stage port of drive/drive.h.
+// in the ISR. Each state function returns what the modulator is to do this period (the zero
+// vector once it has entered a fault). Power: the power-stage port of drive/drive.h.
 #pragma once
 
 #include <atomic>
@@ -48,7 +48,8 @@ constexpr fx::SinCos kAxis{0, fx::kQ31Max};  // sin/cos of theta = 0
 void latch_fault_snapshot(Drive& d, FaultCode f);
 
 // Every state change except to fault. Entering a state without control (idle, offset_cal, stop)
-// clears the record's control and sync parts. CALLED IN INTERRUPT CONTEXT.
+// clears the record's control and sync parts, so probes, telemetry and the main loop's detectors
+// read zero there (ALIGN and RUN write them every period). CALLED IN INTERRUPT CONTEXT.
 [[gnu::always_inline]] inline void enter(Drive& d, DriveState s) {
   d.isr.state = s;
   d.isr.k_state = 0U;

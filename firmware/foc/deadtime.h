@@ -1,5 +1,5 @@
-// Dead-time compensation in the modulator (issue 5, part 4; design.md: "dead-time compensation
-// is mandatory").
+// Dead-time compensation in the modulator (what was measured and tried: firmware/README.md,
+// "Design notes").
 //
 // Why: during the dead time Td both switches of a leg are off and the phase follows the diode
 // that conducts, i.e. the sign of the phase current. With the centre-aligned counter (period
@@ -11,8 +11,8 @@
 // where the linear ramp over the current-sign deadband |i| < i_band keeps the correction from
 // chattering at the zero crossing (the diode state there is not known from a noisy sample).
 //
-// Formats: compare values in timer ticks (uint16, 0..period); currents Q1.31 per unit of the app's
-// current base; the correction is one multiply: ticks = round(i * M / 2^S) with the compile-time
+// Formats: compare values in timer ticks (uint16, 0..period); currents Q1.31 per unit of the
+// firmware's current base (units/per_unit.h); the correction is one multiply: ticks = round(i * M / 2^S) with the compile-time
 // mantissa M = Td / (2 i_band) 2^(S - 31) (ticks per pu), clamped to +-(Td / 2) (integer half,
 // floor). Rounding: to nearest (ties up), |error| <= 0.5 tick + M's 2^-30 relative error.
 // Overflow: |i * M| < 2^62 in int64; the clamp bounds the result; each compare value is clamped to
@@ -53,8 +53,8 @@ constexpr DeadtimeComp make_deadtime_comp(std::uint16_t td_ticks, double i_band_
   return c;
 }
 
-// Inline (header): with the app's constexpr coefficients the shift and the multiplier are
-// compile-time constants in the ISR.
+// Inline (header): with the drive's constexpr coefficients (drive/modulator.h) the shift and the
+// multiplier are compile-time constants in the ISR.
 
 // The correction of one leg in ticks (signed): clamp(round(i Td / (2 i_band)), +-Td/2), the
 // current i in Q(31 - extra_shift) (extra_shift 0: Q1.31 pu; 1: Q2.30). One SMULL, rounding add,
@@ -93,8 +93,8 @@ inline Compare3 deadtime_compensate(Compare3 c, DQ i_dq, fx::SinCos sc, const De
                   detail::add_clamp(c.c, deadtime_ticks(-hb - half_alpha, k, 1U), period_ticks)};
 }
 
-// Input dead-zone compensation (design.md: "a 0.25 V input dead zone costs ~130 rpm unless
-// compensated"; the emulator's [inverter] dead_zone_V): an inverter that drops dz of each phase
+// Input dead-zone compensation (the emulator's [inverter] dead_zone_V; what it gains:
+// firmware/README.md, "Design notes"): an inverter that drops dz of each phase
 // voltage's differential part is inverted by adding dz sgn(x_k) to each leg, x_k = c_k - mean(c)
 // of the modulator's compare values (their common mode does not reach a star-connected motor).
 // The sign is a ramp as wide as the dead zone: the correction is clamp(x_k, -dz, +dz), so a
