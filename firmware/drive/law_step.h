@@ -54,10 +54,10 @@ static_assert(kDtMotor.ok, "current predictor coefficients fit");
 
 // One RUN period (see top). in: the law's input with the reference (ref, i_ref), the gains and
 // the measured speed filled in; this stage adds the frame currents and the voltage limit and
-// fills the record's control and sync parts (finish, drive/step.h, completes them). P: the
-// dead-time current predictor, or nullptr (the sample). Returns the modulator's request.
-// Formats of control/law.h. CALLED IN INTERRUPT CONTEXT.
-template <class Law, const ctl::CurrentPredictor* P>
+// fills the record's control and sync parts (finish, drive/step.h, completes them). kPredict:
+// the dead-time compensation assumes kDtMotor's predicted current, else the sample. Returns the
+// modulator's request. Formats of control/law.h. CALLED IN INTERRUPT CONTEXT.
+template <class Law, bool kPredict>
 [[gnu::always_inline]] inline Actuation law_step_body(Law& law, ctl::LawInput& in, const Sample& s, Drive& d) {
   IsrState& st = d.isr;
   const fx::angle_q32 th = law.park_angle(s.sensor_q32);
@@ -76,7 +76,7 @@ template <class Law, const ctl::CurrentPredictor* P>
   const fx::SinCos frame = small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
                                  : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv)));  // wraps
   foc::DQ i_dt = in.i_meas_pu;
-  if constexpr (P != nullptr) i_dt = ctl::predict_current<*P>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps);
+  if constexpr (kPredict) i_dt = ctl::predict_current<kDtMotor>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps);
   // the period's record (finish, drive/step.h, completes it after the compare write)
   PeriodRecord::Control& c = d.record.control;
   c.theta_q32 = th;
@@ -96,9 +96,9 @@ template <class Law, const ctl::CurrentPredictor* P>
 // and the call and its arguments cost it ~40 instructions (isr_icount), the design with the least
 // margin. (The Sample by value: copied for this call only, so the inlined robust path keeps it
 // in registers.) CALLED IN INTERRUPT CONTEXT.
-template <class Law, const ctl::CurrentPredictor* P>
+template <class Law, bool kPredict>
 [[gnu::noinline]] Actuation law_step(Law& law, ctl::LawInput& in, Sample s, Drive& d) {
-  return law_step_body<Law, P>(law, in, s, d);
+  return law_step_body<Law, kPredict>(law, in, s, d);
 }
 
 }  // namespace hinf::drive

@@ -208,15 +208,15 @@ template <class Power>
     case Design::paper:
     case Design::paper_without_hinf:
       in.gains = d.gains.paper.latest();
-      return law_step<PaperLaw, nullptr>(d.laws.paper, in, s, d);
+      return law_step<PaperLaw, false>(d.laws.paper, in, s, d);
     case Design::robust:
       in.gains = d.gains.robust.latest();
       in.omega_meas_Q16_radps = 0;  // sensorless
-      return law_step_body<ctl::RobustLaw, &kDtMotor>(d.laws.robust, in, s, d);
+      return law_step_body<ctl::RobustLaw, true>(d.laws.robust, in, s, d);
     case Design::pi:
     default:
       in.gains = nullptr;
-      return law_step<ctl::PiLaw, &kDtMotor>(d.laws.pi, in, s, d);
+      return law_step<ctl::PiLaw, true>(d.laws.pi, in, s, d);
   }
 }
 

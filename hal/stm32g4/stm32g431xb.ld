@@ -44,7 +44,7 @@ SECTIONS
     /* the ISR (app.cpp: the drive's period, drive/step.h, inlined into it) and its helpers (the
      * anonymous namespace of app.cpp), the fault entry, the reference slots */
     *libhinf_fw_app*.a:app.cpp.obj(.text._ZN4hinf3app11isr_adc_eocEv .text._ZN4hinf3app12_GLOBAL__N_1*)
-    *libhinf_fw_app*.a:app.cpp.obj(.text._ZN4hinf5drive11enter_fault*)
+    *libhinf_fw_app*.a:*(.text._ZN4hinf5drive11enter_fault*)
     *libhinf_fw_app*.a:setpoint.cpp.obj(.text._ZN4hinf5drive12slot_profile*)
     /* The control laws' own code (their RUN step, drive::law_step, and the robust law's step and
      * commit) runs from flash (ART accelerator, 4 wait states): CCM is 10 KiB. To move a law into
