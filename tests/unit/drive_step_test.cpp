@@ -183,6 +183,38 @@ TEST(DriveStep, StopTurnsTheGatesOffAtOnceThenIdles) {
   EXPECT_EQ(d.isr.state, DriveState::idle);
 }
 
+// The main loop's scheduling (drive/laws.h): a new buffer is published only when the scheduling
+// point or the design's variant changes; the ISR keeps reading the same complete one otherwise.
+TEST(DriveStep, GainsAreRescheduledOnlyWhenTheSchedulingPointChanges) {
+  drv::Drive d{};
+  drv::schedule_gains(d.gains, d.shared, drv::Design::paper);
+  const std::uint8_t first = d.gains.paper.ready_index();
+  const std::vector<std::int32_t> at0(d.gains.paper.latest(), d.gains.paper.latest() + hinf::ctl::kPaperPreparedEntries);
+  drv::schedule_gains(d.gains, d.shared, drv::Design::paper);
+  EXPECT_EQ(d.gains.paper.ready_index(), first) << "same i*, same design: nothing published";
+  drv::schedule_gains(d.gains, d.shared, drv::Design::paper_without_hinf);
+  EXPECT_NE(d.gains.paper.ready_index(), first) << "the variant changed: a new buffer";
+  const std::int32_t* g = d.gains.paper.latest();
+  EXPECT_EQ(g[hinf::ctl::kPaperPreparedEntries - 1U], 0) << "without the compensator the Ku rows are zero";
+  EXPECT_NE(at0[hinf::ctl::kPaperPreparedEntries - 1U], 0);
+  d.shared.i_ref_published_pu.store(hinf::pu::amps_pu(0.3));
+  const std::uint8_t before = d.gains.paper.ready_index();
+  drv::schedule_gains(d.gains, d.shared, drv::Design::paper_without_hinf);
+  EXPECT_NE(d.gains.paper.ready_index(), before) << "i* moved: a new buffer";
+  // robust schedules on omega*, into its own buffer
+  const std::uint8_t paper_now = d.gains.paper.ready_index();
+  drv::schedule_gains(d.gains, d.shared, drv::Design::robust);
+  const std::uint8_t r0 = d.gains.robust.ready_index();
+  drv::schedule_gains(d.gains, d.shared, drv::Design::robust);
+  EXPECT_EQ(d.gains.robust.ready_index(), r0);
+  d.shared.omega_ref_published_Q16.store(50 << 16);
+  drv::schedule_gains(d.gains, d.shared, drv::Design::robust);
+  EXPECT_NE(d.gains.robust.ready_index(), r0);
+  EXPECT_EQ(d.gains.paper.ready_index(), paper_now);
+  drv::schedule_gains(d.gains, d.shared, drv::Design::pi);  // no table: nothing
+  EXPECT_EQ(d.gains.paper.ready_index(), paper_now);
+}
+
 // Two drives stepped interleaved give exactly what each gives alone: the period depends on its
 // Drive, its inputs and the port's answers only (no hidden state shared between drives).
 TEST(DriveStep, IsAFunctionOfItsDriveAndInputsOnly) {

@@ -498,6 +498,27 @@ TEST(PaperLaw, ShippedTablesVerifyWithTheStableFlag) {
   EXPECT_FALSE(bad.ok);
 }
 
+// The main loop's scheduling of the paper table (paper_schedule): the interpolated, prepared
+// buffer; without the compensator (Fig. 3, paper_without_hinf) the same with the Ku rows zeroed.
+TEST(PaperLaw, ScheduleInterpolatesPreparesAndZeroesKuWithoutTheCompensator) {
+  const ctl::GainTable& t = tables::paper_20k::kTable;
+  for (const double istar_A : {0.0, 0.0123, 0.31, -0.2}) {
+    const auto x = static_cast<std::int32_t>(std::lround(std::ldexp(istar_A, t.header.grid_shift)));
+    const std::vector<std::int32_t> want = prepared(kCfg20k, gains_at(t, istar_A));
+    std::vector<std::int32_t> with(ctl::kPaperPreparedEntries, -1), without(ctl::kPaperPreparedEntries, -1);
+    ctl::paper_schedule(kCfg20k, t, x, true, with.data());
+    ctl::paper_schedule(kCfg20k, t, x, false, without.data());
+    EXPECT_EQ(with, want) << "i* = " << istar_A;
+    int ku_nonzero = 0;
+    for (unsigned e = 0; e < ctl::kPaperPreparedEntries; ++e) {
+      const bool ku = e >= ctl::kPaperPreparedEntries - 6U;  // rows u_d, u_q: the last 6 entries
+      EXPECT_EQ(without[e], ku ? 0 : want[e]) << "entry " << e << ", i* = " << istar_A;
+      if (ku && want[e] != 0) ++ku_nonzero;
+    }
+    EXPECT_GT(ku_nonzero, 0) << "the compensator's rows carry gains (so zeroing them is seen)";
+  }
+}
+
 // The PaperDesign constants compiled into the firmware equal the design files and their motor.
 TEST(PaperDesigns, MatchDesignFiles) {
   struct Case {
