@@ -4,8 +4,9 @@
 //   step:   measure (measure.h) -> protections (protections.h, sequencer.h protect) -> the main
 //           loop's requests and the state's function, the law in RUN (sequencer.h, law_step.h)
 //           -> modulator (modulator.h)
-//   finish: the RUN law's state update (after the compare write: off the ADC -> compare path),
-//           the period count, the record published to the main loop (Shared::n_published)
+//   finish: after the compare write (off the ADC -> compare path): the RUN law's state update
+//           and the rest of RUN's record, the period count, the record published to the main
+//           loop (Shared::n_published)
 //
 // Timing budget (Cortex-M4, instructions per period, measured on the recorded replay by
 // `cmake --build --preset cm4 --target isr_icount`): firmware/README.md "ISR budget".
