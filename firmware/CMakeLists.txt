@@ -271,10 +271,14 @@ endif()
 # (control/foc/fixed/util/proto/units -> drive or app, drive -> app), nothing from the emulator
 # or a HAL back end. The selftest shows the check fails: eight includes against the order are
 # planted in tests/unit/layers_fixture (and one file of allowed includes is not reported).
-add_test(NAME firmware.layers COMMAND ${HINF_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_layers.py ${CMAKE_CURRENT_SOURCE_DIR})
-set_tests_properties(firmware.layers PROPERTIES LABELS unit)
-add_test(NAME firmware.layers_selftest
-  COMMAND ${HINF_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_layers.py ${PROJECT_SOURCE_DIR}/tests/unit/layers_fixture)
-set_tests_properties(firmware.layers_selftest PROPERTIES LABELS unit
-                     PASS_REGULAR_EXPRESSION "check_layers.py: 8 includes against the layer order")
+if(HINF_PYTHON)
+  add_test(NAME firmware.layers COMMAND ${HINF_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_layers.py ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties(firmware.layers PROPERTIES LABELS unit)
+  add_test(NAME firmware.layers_selftest
+    COMMAND ${HINF_PYTHON} ${PROJECT_SOURCE_DIR}/tools/check_layers.py ${PROJECT_SOURCE_DIR}/tests/unit/layers_fixture)
+  set_tests_properties(firmware.layers_selftest PROPERTIES LABELS unit
+                       PASS_REGULAR_EXPRESSION "check_layers.py: 8 includes against the layer order")
+else()
+  message(WARNING "No Python 3 (HINF_PYTHON): the layer check firmware.layers is disabled")
+endif()
 # --- end layer order ---
