@@ -13,7 +13,7 @@
 // Ad, Bdy, Bdn, Ku come from the table interpolated at i* (control/gain_interp.h: value = mantissa *
 // 2^-entry_shift), prepared for the ISR by paper_prepare_gains (below); LawInput::gains points to
 // the prepared buffer. The law does not read P or Z (Ku holds B2' P); Bdn's third column
-// multiplies n3 = 0 and is not read. y enters in Q1.31 per unit of I_base (the app's format).
+// multiplies n3 = 0 and is not read. y enters in Q1.31 per unit of I_base (units/per_unit.h).
 // Scheduling: i* in A (the tables' grid variable); paper_grid_per_pu (paper_designs.h) converts.
 //
 // State formats (int32, SI, power-of-two scaling, so a table shift is only offset by constants):
@@ -39,7 +39,7 @@
 //
 // Configuration: a PaperConfig built at compile time (make_paper_config) from the design's motor
 // constants and current gains (PaperDesign), the table's entry layout and shifts (PaperLayout),
-// and the app's per-unit bases. The law is a class template on that constexpr config, so every
+// and the firmware's per-unit bases. The law is a class template on that constexpr config, so every
 // shift and coefficient is a compile-time constant in the ISR (no run-time scale, no division, no
 // floating point at run time).
 #pragma once
@@ -47,13 +47,14 @@
 #include <cstdint>
 
 #include "control/feedforward.h"
+#include "control/gain_table.h"
 #include "control/law.h"
 #include "fixed/angle.h"
 #include "fixed/q.h"
 
 namespace hinf::ctl {
 
-// Which angle the law's dq frame uses: the estimate (30), or the sensor angle the app passes
+// Which angle the law's dq frame uses: the estimate (30), or the sensor angle the drive passes
 // (angle source `true`, for analysis of the compensator without the angle error).
 enum class PaperAngleSource : std::uint8_t { estimated = 0U, sensor = 1U };
 
@@ -79,6 +80,7 @@ inline constexpr unsigned kPaperXi3Frac = 20U;      // xi3: Q11.20 rad/s
 inline constexpr unsigned kPaperSpeedFrac = 16U;    // n (A rad/s), u (A/s), omega*: Q15.16
 
 inline constexpr unsigned kPaperPreparedEntries = 27U;  // 3 rows x 7 (xi) + 2 rows x 3 (u)
+inline constexpr std::uint16_t kPaperMaxEntries = 64U;  // largest table a configuration accepts (paper_schedule's buffer)
 
 struct PaperConfig {
   std::uint16_t src[kPaperPreparedEntries];    // table entry of each prepared entry
@@ -102,7 +104,7 @@ constexpr PaperConfig make_paper_config(const PaperDesign& d, const PaperLayout&
   // (No null test of t.entry_shift: it always names a generated array, and GCC under ASan does not
   // treat the address of a global compared with nullptr as a constant expression.)
   bool ok = t.ad11 + 9U <= t.entry_count && t.bdy11 + 6U <= t.entry_count &&
-            t.bdn11 + 9U <= t.entry_count && t.ku11 + 6U <= t.entry_count;
+            t.bdn11 + 9U <= t.entry_count && t.ku11 + 6U <= t.entry_count && t.entry_count <= kPaperMaxEntries;
   if (!ok) return c;
   // exact exponent of each term: m * x_raw * 2^-(shift + fi - fo) in output LSBs
   int ex[kPaperPreparedEntries] = {};
@@ -166,6 +168,14 @@ constexpr PaperConfig make_paper_config(const PaperDesign& d, const PaperLayout&
 // entries -> the law's prepared buffer out[kPaperPreparedEntries] (see top). Rounds to nearest
 // (ties up); cannot overflow (|result| <= 2^28 by the alignment).
 void paper_prepare_gains(const PaperConfig& c, const std::int32_t* interpolated, std::int32_t* out);
+
+// MAIN LOOP: the prepared buffer out[kPaperPreparedEntries] at the scheduling point x_grid (i* in
+// the table's grid units: ctl::apply(i*, paper_grid_per_pu(...)), paper_designs.h): `table`, the
+// verified table the configuration was made for (its layout), interpolated (gain_interp)
+// and prepared (paper_prepare_gains). compensator = false is the paper's Fig. 3 (design
+// paper_without_hinf): the Ku rows are zeroed, so u = -Ku xi = 0 while xi and (30) still run.
+// Rounds as gain_interp and paper_prepare_gains; cannot overflow.
+void paper_schedule(const PaperConfig& c, const GainTable& table, std::int32_t x_grid, bool compensator, std::int32_t* out);
 
 namespace paper_detail {
 // int64 row sum with exponent s -> int32: round to nearest (ties up), saturates.
@@ -259,7 +269,7 @@ LawOutput PaperLaw<C>::step(const LawInput& in) {
   const std::int64_t v_q = mulc(in.i_ref.i_ref_pu, C.ff.v_per_i) + mulc(w, C.ff.v_per_w) +
                            mulc(w_times_i(w, in.i_meas_pu.d), C.ff.v_per_wi) + mulc(fx::sat_q31(uq), C.ff.v_per_di);
   // (30) with xi3[k]: theta += Ts p (xi3 + w*), xi3 rounded to Q16 (<= 7.6e-10 rad per period);
-  // the electrical frame speed for the app's computation-delay advance
+  // the electrical frame speed for the drive's computation-delay advance
   const std::int32_t w_hat = fx::add_sat(fx::shr_round(x3, kX3 - kW), w);
   theta_q32_ = fx::angle_add(theta_q32_, apply(w_hat, C.dtheta_per_w));
   const std::int32_t w_frame = src_ == PaperAngleSource::sensor ? in.omega_meas_Q16_radps : w_hat;
