@@ -70,8 +70,8 @@ TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
 }
 
 // The same law with an inverter without dead time (the runner then turns the firmware's
-// compensation off, `deadtime_comp off`): design.md's figure for this design "under firmware
-// conditions" (about 18 rpm) is reached, and the issue's 20 rpm target with it. So the law is
+// compensation off, `deadtime_comp off`): the figure this design reaches under firmware
+// conditions without dead time (about 18 rpm) is reached, and the issue's 20 rpm target with it. So the law is
 // not what misses the target above: the dead time is (its 0.48 V per phase, compensated from the
 // sampled currents, leaves a limit cycle near i_q = 0). Measured 14.2 rpm, 0.28 rad; the bound
 // is the issue's target itself.
@@ -88,7 +88,7 @@ TEST(FwHinf, RobustFig4WithoutDeadTimeMeetsTheTarget) {
 
 // Fig. 6's 0.25 V input dead zone alone (its 15 dB noise removed): the runner sends
 // `deadzone_comp 0.25` and the modulator inverts it. Measured 36.1 rpm, 0.29 rad (uncompensated:
-// 148 rpm, design.md "~130 rpm unless compensated"); bound measured + 25 %.
+// 148 rpm); bound measured + 25 %.
 TEST(FwHinf, RobustFig6DeadZoneAloneIsCompensated) {
   const Metrics m = run("fig6_noise_deadzone.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0, 0.0, [](Scenario& sc) {
     sc.snr_set = false;  // its 15 dB noise removed
@@ -101,7 +101,7 @@ TEST(FwHinf, RobustFig6DeadZoneAloneIsCompensated) {
 
 // Robust, Fig. 5 (non-vanishing perturbation (34): 10 mA at 0.5 Hz on the measured currents).
 // Measured: 55.2 rpm, 0.45 rad, 0.0 %. Target 25 rpm NOT reached (regression bound measured + 27 %);
-// without dead time the law gives 25.9 rpm (the 10 mA perturbation's floor, design.md).
+// without dead time the law gives 25.9 rpm (the 10 mA perturbation's floor R w / phi is about 17 rpm).
 TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
   const Metrics m = run("fig5_nonvanishing.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
@@ -110,7 +110,7 @@ TEST(FwHinf, RobustFig5NonVanishingPerturbation) {
   EXPECT_LT(m.voltage_limited_fraction, 0.05);
 }
 
-// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4 (design.md). Measured 23.8 rpm, 0.27 rad
+// Robust, Fig. 9 (F +-25 % at 1 Hz): no effect beyond Fig. 4. Measured 23.8 rpm, 0.27 rad
 // (regression bound measured + 26 %).
 TEST(FwHinf, RobustFig9FrictionVariation) {
   const Metrics m = run("fig9_F_pm25.toml", "robust", "estimated", short_mode() ? 2.0 : 0.0);
@@ -145,7 +145,7 @@ TEST(FwHinf, ReportInitialAngleSweepRepeatsTheSensorlessRows) {
   EXPECT_NE(text.find("| 4 | fig4_hinf_nominal (`robust`) | 0, 2 |"), std::string::npos) << text;
 }
 
-// Figs. 7 (R +40 %) and 8 (L +-50 %) are beyond a fixed-parameter back-EMF design (design.md): the
+// Figs. 7 (R +40 %) and 8 (L +-50 %) are beyond a fixed-parameter back-EMF design: the
 // drive must detect it and stop, gates off, with no current beyond 1.2 x the hardware trip level
 // (1.9 A). Measured: Fig. 7 software overcurrent at 0.70 s (peak 1.80 A); Fig. 8 loss of
 // synchronism at 0.33 s (peak 1.14 A).
@@ -161,7 +161,7 @@ TEST(FwHinf, RobustFig7AndFig8StopSafely) {
 }
 
 // Paper, encoder angle (the paper's idealised frame), Fig. 4 on the printed L = 359 mH (the runner
-// puts the design on its table's motor). design.md item 2: the load (32) moves the 1.1e-6 kg m^2
+// puts the design on its table's motor). As README.md "The paper's claims, measured" says, the load (32) moves the 1.1e-6 kg m^2
 // rotor by ~900 rpm with or without the H-infinity layer; measured 996 rpm, no fault. At 48 V the
 // 359 mH motor saturates the voltage above ~1000 rpm (w L iq ~ 60 V), so the paper's 2.5 mA max |id|
 // is not reproduced on this board (measured 20 mA below 1000 rpm, 0.16 A saturated).
@@ -169,16 +169,16 @@ TEST(FwHinf, PaperTrueAngleReproducesTheLoadDrivenSpeedError) {
   const Metrics m = run("fig4_hinf_nominal.toml", "paper", "true", short_mode() ? 2.0 : 0.0);
   EXPECT_TRUE(m.faults.empty()) << faults_text(m);
   EXPECT_EQ(m.motor, "table1-L359mH");
-  EXPECT_GT(m.max_speed_err_rpm, 600.0);   // ~900 rpm is the load's own effect (design.md)
+  EXPECT_GT(m.max_speed_err_rpm, 600.0);   // ~900 rpm is the load's own effect, T_L / |F + j 10 pi J|
   EXPECT_LT(m.max_speed_err_rpm, 1300.0);  // bounded: the current loops hold
   EXPECT_LT(m.max_abs_id_A, 0.25);
 }
 
-// Paper, sensorless angle (30): it cannot hold synchronism under load (design.md item 3); the
+// Paper, sensorless angle (30): it cannot hold synchronism under load (README.md, "The paper's claims, measured"); the
 // loss-of-synchronism monitor must stop the drive within 50 ms (issue 7) of the loss becoming
 // observable: |theta - theta_hat| > 45 degrees (the monitor's criterion) while the speed is above
-// the monitor's 60 rad/s (below it the back-EMF is too small to judge; design.md: unobservable
-// at standstill). Measured on the 1-period trace (the reference speed as the speed): the angle
+// the monitor's 60 rad/s (below it the back-EMF is too small to judge; the angle is unobservable
+// from the back-EMF at standstill). Measured on the 1-period trace (the reference speed as the speed): the angle
 // error passes 45 deg at 0.53 s already (unobservable there); both conditions hold from 1.2639 s;
 // the fault comes at 1.2868 s: 22.9 ms; peak 1.05 A.
 TEST(FwHinf, PaperEstimatedAngleLosesSynchronismAndStopsWithin50ms) {

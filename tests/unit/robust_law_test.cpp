@@ -111,7 +111,7 @@ TEST(RobustLaw, ScheduleMatchesInterpolationAndHoldsI0) {
   }
   std::int32_t work[ctl::kRobustWorkWords];
   ctl::robust_schedule(0, work);
-  EXPECT_NEAR(work[T::kEntry_I0] * kIB / k2_31, 1.0, 1e-6);  // design.md: hold 1 A at omega* = 0
+  EXPECT_NEAR(work[T::kEntry_I0] * kIB / k2_31, 1.0, 1e-6);  // the design holds 1 A at omega* = 0
   ctl::robust_schedule(static_cast<std::int32_t>(150 * 65536), work);
   // robust.toml run_current_A = 0.2 A; the table's int16 quantisation is <= 2^-16 of 1 A
   EXPECT_NEAR(work[T::kEntry_I0] * kIB / k2_31, 0.2, 2e-5);
@@ -483,7 +483,7 @@ TEST(RobustLawGolden, PaperScenarioPerStepOnRecordedLikeSequence) {
   for (int i = 0; i < 8; ++i) EXPECT_LE(worst[i], bound[i]) << kName[i];
   EXPECT_LT(worst_v, 0.05 * kTick_V);  // see RandomSingleSteps
   // The loop must work (guards against a sign or scale error): synchronism held, speed tracked
-  // to within 30 rpm (design.md's reference model: about 18 rpm in the emulator).
+  // to within 30 rpm (the closed loop reaches about 18 rpm in the emulator).
   EXPECT_LT(max_ang_run, 0.6);
   EXPECT_LT(max_w_err * 60 / (2 * M_PI), 30.0);
 }
