@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Dependencies of the firmware point down only (firmware/README.md, "Layers").
 
 Every #include in firmware/<folder>/ must name a folder that <folder> may depend on (LAYERS
@@ -9,8 +9,9 @@ path out of the tree (../...). A quoted include without a folder must name a fil
 folder; <header> without a folder is the standard library.
 
 Usage: check_layers.py <firmware dir>
-Exit status: 0 every include allowed; 1 an include against the layer order (each one named
-with file:line); 2 bad input (no such directory, a folder missing from LAYERS).
+Exit status (the project's table, host_sim/README.md "Exit status"): 0 every include allowed;
+4 an include against the layer order (each one named with file:line); 2 bad input (no such
+directory, a folder missing from LAYERS); 1 internal error.
 """
 import os
 import re
@@ -70,6 +71,9 @@ def check(root):
 
 
 def main():
+    if sys.argv[1:2] in (["--help"], ["-h"]):
+        print(__doc__)
+        return 0
     if len(sys.argv) != 2 or not os.path.isdir(sys.argv[1]):
         print(__doc__.strip().split("\n\n")[2], file=sys.stderr)
         return 2
@@ -77,7 +81,7 @@ def main():
     if bad:
         print("\n".join(bad))
         print(f"check_layers.py: {len(bad)} includes against the layer order in {sys.argv[1]} (firmware/README.md, \"Layers\")")
-        return 1
+        return 4
     print(f"check_layers.py: {files} files, every include follows the layer order")
     return 0
 

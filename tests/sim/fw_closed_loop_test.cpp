@@ -50,6 +50,50 @@ TEST(FwClosedLoop, SpeedStepIsTrackedWithTheFirmwarePiLaw) {
   EXPECT_LT(std::fabs(m.energy_balance_rel_err), 1e-3);
 }
 
+// trace.csv's firmware columns come from the drive's PeriodRecord (through the probes): at a
+// steady 1000 rpm (no load) the firmware's speed omega_hat_rpm is the plant's, its commanded
+// |v_dq| is the applied period-averaged |v_alpha,beta|, and the voltage limit is not active.
+TEST(FwClosedLoop, TraceCarriesTheFirmwaresSpeedAndVoltages) {
+  Scenario sc = load_scenario(scenario("fig4_hinf_nominal.toml"));
+  sc.ref_profile = RefProfile::constant;
+  sc.ref_unit = SpeedUnit::rpm;
+  sc.ref_value = 1000.0;
+  sc.ref_scale = 1.0;
+  sc.loads.clear();
+  sc.perturbation = Perturbation::none;
+  RunOptions o;
+  o.design = "pi";
+  o.angle = "true";
+  o.plot = false;
+  o.duration_s = 0.8;
+  o.decimation = 1;
+  o.out_dir = (std::filesystem::temp_directory_path() / "hinf_fw_trace_probes").string();
+  const Metrics m = run_scenario(sc, o, kApp);
+  ASSERT_TRUE(m.faults.empty()) << m.faults[0].kind;
+  const test::TraceCsv tr(o.out_dir + "/trace.csv");
+  const std::size_t t = tr.column("t_s"), w = tr.column("omega_rpm"), w_hat = tr.column("omega_hat_rpm"),
+                    vd = tr.column("v_d_V"), vq = tr.column("v_q_V"), va = tr.column("v_alpha_V"),
+                    vb = tr.column("v_beta_V"), lim = tr.column("v_limited");
+  double max_w_diff = 0, sum_vdq = 0, sum_vab = 0, n_limited = 0;
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < tr.rows(); ++k) {
+    if (tr.at(k, t) < 0.5) continue;
+    ++n;
+    max_w_diff = std::max(max_w_diff, std::fabs(tr.at(k, w_hat) - tr.at(k, w)));
+    sum_vdq += std::hypot(tr.at(k, vd), tr.at(k, vq));
+    sum_vab += std::hypot(tr.at(k, va), tr.at(k, vb));
+    n_limited += tr.at(k, lim);
+  }
+  ASSERT_GT(n, 5000U);
+  // measured 0.041 rpm (the encoder speed; the round-robin channel is at most 5 periods old at a
+  // steady speed); an electrical-for-mechanical or unit mix-up would be hundreds of rpm
+  EXPECT_LT(max_w_diff, 0.5);
+  // measured 4.499 V vs 4.492 V (the dead-time compensation's share); a wrong voltage base or
+  // unit would be off by far more than 2 %
+  EXPECT_NEAR(sum_vdq / n, sum_vab / n, 0.02 * sum_vab / n);
+  EXPECT_EQ(n_limited, 0);
+}
+
 // The paper's Fig. 4 conditions (reference (31) in rpm, load (32), perturbation (33)) with the
 // firmware PI law and the encoder angle.
 TEST(FwClosedLoop, Fig4ProfileUnderLoadWithTheFirmwarePiLaw) {
