@@ -176,7 +176,7 @@ ReportResult run_report(const std::vector<std::string>& files, const RunOptions&
   md << "The last two columns judge each row: **vs paper** against the paper's reported values of the figure (max abs(id), "
         "max abs(iq − i*), max speed error, where the paper gives them), **vs target** against the project's own target "
         "([target] of the scenario: max speed error, max abs(angle error), voltage-limited share, for the design and angle "
-        "source it names); a row whose outcome differs from the scenario's [expect] (no fault by default) fails both.\n\n";
+        "source it names); a row whose outcome differs from the scenario's [expect] (no fault by default) fails both (a column without a bound for the row says —).\n\n";
   md << "| fig | scenario (design, angle) | paper: max abs(id) | measured max abs(id) A | paper: iq − i* | measured max abs(iq − i*) A | "
         "paper: speed error | measured max speed error rpm (rms) | max abs(angle error) rad | voltage-limited % | peak phase V / A | faults | "
         "settle s | vs paper | vs target |\n";

@@ -33,6 +33,14 @@ if(HINF_SIM_APP STREQUAL "hinf_fw_app")
     COMMAND ${CMAKE_COMMAND} -DHIL=$<TARGET_FILE:hil> -DHIL_BENCH=$<TARGET_FILE:hil_bench> -DSRC=${PROJECT_SOURCE_DIR}
             -DOUT=${CMAKE_CURRENT_BINARY_DIR}/exit_status -P ${CMAKE_CURRENT_SOURCE_DIR}/hil_exit_status_test.cmake)
   set_tests_properties(sim.hil_exit_status PROPERTIES LABELS sim TIMEOUT 60)
+  # hil report with plots: "run k of N", the vs paper / vs target verdicts, each run's plot.png
+  # (Python and matplotlib: not repeated under the sanitizers; the report's C++ is FwHinf.Report*)
+  if(NOT HINF_SANITIZE)
+    add_test(NAME sim.hil_report_verdicts_and_plots
+      COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/hil_report_test.py --hil $<TARGET_FILE:hil> --src ${PROJECT_SOURCE_DIR}
+              --out ${CMAKE_CURRENT_BINARY_DIR}/report)
+    set_tests_properties(sim.hil_report_verdicts_and_plots PROPERTIES LABELS sim TIMEOUT 180)
+  endif()
 endif()
 # SIGINT/SIGTERM on `hil run` (unpaced, and paced with --tcp): trace and metrics of what ran.
 add_test(NAME sim.hil_signal_keeps_results
