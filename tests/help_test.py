@@ -14,7 +14,8 @@ import tempfile
 
 SCRIPTS = ["tools/hinfctl.py", "tools/run_tests.sh", "tools/run_main.sh", "tools/bootstrap.sh", "host_sim/plot/plot_run.py",
            "tests/proto/e2e_test.py", "tests/proto/test_hinfproto.py", "tests/proto/test_hinfctl.py",
-           "tests/sim/hil_signal_test.py", "tests/fuzz/make_corpus.py", "tests/target/icount.py", "tests/help_test.py", "tests/install_test.py"]
+           "tests/sim/hil_signal_test.py", "tests/sim/hil_report_test.py", "tools/check_layers.py", "tests/fuzz/make_corpus.py",
+           "tests/target/icount.py", "tests/help_test.py", "tests/install_test.py"]
 
 
 def main():
