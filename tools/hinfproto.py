@@ -47,8 +47,10 @@ REJECT_COBS, REJECT_TRUNCATED, REJECT_OVERSIZED, REJECT_CRC, REJECT_VERSION = ra
 REJECT_TEXT = ["malformed COBS", "truncated", "oversized", "CRC mismatch", "wrong protocol version"]
 
 STATE_TEXT = ["idle", "offset_cal", "align", "run", "stop", "fault"]
+# by the firmware's FaultCode (firmware/drive/state.h; tests/proto/test_hinfctl.py checks the count)
 FAULT_TEXT = ["none", "overcurrent (software)", "bus overvoltage", "bus undervoltage",
-              "current offset out of range", "break input (hardware trip)", "gates refused"]
+              "current offset out of range", "break input (hardware trip)", "gates refused", "stall", "open phase",
+              "gain table check failed", "watchdog", "command timeout (keep-alive)", "loss of synchronism"]
 
 MAX_SPEED_MRAD_S = 32767000
 MIN_TELEMETRY_DECIMATION = 20

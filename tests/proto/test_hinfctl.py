@@ -6,12 +6,14 @@ usage: test_hinfctl.py
      longer frame (a firmware with one more field) read for the fields hinfproto knows;
   2. the frame size on the wire (51 bytes for the 42-byte telemetry payload) and the serial
      link's capacity: a rate above it warns on a serial port, not on a pty or TCP;
-  3. exit status 2 and a message (no traceback) for bad usage, no --port, a missing device.
+  3. every fault code of the firmware (firmware/drive/state.h) has a name in hinfproto;
+  4. exit status 2 and a message (no traceback) for bad usage, no --port, a missing device.
 Exits non-zero with a message on the first difference.
 """
 import contextlib
 import io
 import os
+import re
 import struct
 import subprocess
 import sys
@@ -98,7 +100,20 @@ def main():
         if w:
             fail("unexpected warning for %s at %g frames/s: %s" % (link.port, rate, w))
 
-    # 3. usage and connection errors: exit 2, one line, no traceback
+    # 3. every fault code of the firmware has a name in hinfproto (`status` prints it, not the number)
+    with open(os.path.join(TOOLS, "..", "firmware", "drive", "state.h")) as f:
+        src = f.read()
+    body = src[src.index("enum class FaultCode"):]
+    body = body[body.index("{") + 1:body.index("};")]
+    codes = [int(m) for m in re.findall(r"=\s*(\d+)U?\s*,", body)]
+    if codes != list(range(len(codes))) or len(hp.FAULT_TEXT) != len(codes):
+        fail("FaultCode has %d codes (%s), hinfproto.FAULT_TEXT %d names" % (len(codes), codes, len(hp.FAULT_TEXT)))
+    st = hinfctl.status_text({"state": 5, "fault": 12, "omega_ref_mrad_s": 0, "omega_hat_mrad_s": 0, "n_periods": 1,
+                              "telemetry_decimation": 0})
+    if "fault loss of synchronism" not in st:
+        fail("status of fault 12: " + st)
+
+    # 4. usage and connection errors: exit 2, one line, no traceback
     ctl = [sys.executable, os.path.join(TOOLS, "hinfctl.py")]
     for args, needle in ((["status"], "--port is required"), (["--port", "/dev/no_such_tty", "status"], "no such device"),
                          (["--port", "tcp:127.0.0.1:x", "status"], "expected tcp:HOST:PORT"),
@@ -109,7 +124,8 @@ def main():
     r = subprocess.run(ctl + ["--help"], capture_output=True, text=True, timeout=30)
     if r.returncode != 0 or "Exit status" not in r.stdout:
         fail("hinfctl --help: exit %d" % r.returncode)
-    print("ok: telemetry by name, 51-byte frames (225 frames/s at 115200 baud), usage errors exit 2")
+    print("ok: telemetry by name, 51-byte frames (225 frames/s at 115200 baud), %d fault names, usage errors exit 2"
+          % len(hp.FAULT_TEXT))
 
 
 if __name__ == "__main__":
