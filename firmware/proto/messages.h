@@ -52,8 +52,9 @@ inline constexpr std::size_t kTelemetryLen = 42U;
 // Speeds in mrad/s, |omega| <= 32767 rad/s: the range of the firmware's Q15.16 rad/s (the ASCII
 // console accepts the same: values that do not fit Q15.16 are refused there too).
 inline constexpr std::int32_t kMaxSpeed_mrad_s = 32767000;
-// Telemetry: at most one frame per kMinTelemetryDecimation PWM periods (1 kHz at 20 kHz PWM;
-// a 44-byte wire frame at 1 kHz is 44 kB/s, within a 460800-baud UART).
+// Telemetry: at most one frame per kMinTelemetryDecimation PWM periods (1 kHz at 20 kHz PWM, for
+// TCP and USB links; a 51-byte wire frame on the 115200-baud UART carries about 225 frames/s,
+// and hinfctl warns above that).
 inline constexpr std::uint16_t kMinTelemetryDecimation = 20U;
 // Telemetry angle error field when the sender does not know it (the firmware never does; the
 // emulator's bridge fills it in).
