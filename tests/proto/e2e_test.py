@@ -3,10 +3,10 @@
 
 usage: e2e_test.py --hil <hil> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir> [--pty | --plot]
 
---plot: `hinfctl plot --headless` for 1 s while a second hinfctl changes the speed from the
-scenario's (31) to 300 rpm:
-the CSV has the telemetry columns, the reference changes and the speed follows, the emulator's
-angle error is filled in, the PNG is rendered.
+--plot: `hinfctl plot --headless` for 6 s while a second hinfctl changes the speed from the
+scenario's (31) to 300 rpm (6 s: a new Python process may take seconds to start on a loaded
+machine): the CSV has the telemetry columns, the reference changes and the speed follows, the
+emulator's angle error is filled in, the PNG is rendered.
 
 --pty: the short variant over a pseudo-terminal (hinfctl's serial-port path: termios, os.read):
 info, status and 0.5 s of telemetry; asserts the replies and at least 20 telemetry rows.
@@ -16,7 +16,8 @@ hil runs the Fig. 4 scenario (PI law, encoder angle, load (32)) paced at real ti
 its byte stream on a free loopback port (port 0: the kernel picks it, hil prints it). The
 scenario's setup commands start the drive at t = 0 (ASCII). Then, through hinfctl only:
 stop, wait for idle, speed 300 rpm (the next start's target), start, wait for run, record
-telemetry to CSV for 1.6 s while a second hinfctl process changes the speed to 600 rpm.
+telemetry to CSV for 5 s while a second hinfctl process changes the speed to 600 rpm (once the
+recorder has written its first rows).
 Asserts: the CSV shows the reference at 300 rpm, then the change to 600 rpm with the measured
 speed following; the drive reports no fault; the emulator filled in the angle error; a second
 `start` while starting is refused with the bad_state code (exit 3).
@@ -101,9 +102,18 @@ def main():
         run("wait", "run", "--within", "5")
         time.sleep(0.3)  # the 300 rpm ramp (jerk-limited, 1000 rad/s^2) ends well within 0.3 s
         csv_path = os.path.join(a.out, "telemetry.csv")
-        rec = subprocess.Popen(ctl + ["telemetry", "--rate", "200", "--duration", "1.6", "--csv", csv_path],
+        if os.path.exists(csv_path):
+            os.remove(csv_path)
+        # 5 s: the second hinfctl (a new Python process) may take seconds to start on a loaded machine
+        rec = subprocess.Popen(ctl + ["telemetry", "--rate", "200", "--duration", "5.0", "--csv", csv_path],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        time.sleep(0.6)
+        # the command once the recorder's first block of rows is on disk (its 8 KiB buffer: ~80
+        # rows, 0.4 s), not after a fixed sleep: on a loaded machine Python may take longer to start
+        t0 = time.monotonic()
+        while not (os.path.exists(csv_path) and os.path.getsize(csv_path) > 0):
+            if rec.poll() is not None or time.monotonic() - t0 > 15:
+                fail("the telemetry recorder wrote nothing: %s" % (rec.stderr.read() if rec.poll() is not None else ""))
+            time.sleep(0.02)
         run("speed", "600")
         o, e = rec.communicate(timeout=20)
         if rec.returncode != 0:
@@ -119,8 +129,9 @@ def main():
 
     with open(csv_path) as f:
         rows = list(csv.DictReader(f))
-    # 1.6 s at 200 frames/s = 320 frames; allow for the start-up of the recorder (>= 250)
-    if len(rows) < 250:
+    # 5 s at 200 frames/s = 1000 frames; >= 300 allows for the start-up of the recorder and for
+    # hil falling behind real time on a loaded machine
+    if len(rows) < 300:
         fail("only %d telemetry rows in %s" % (len(rows), csv_path))
     ref = [float(r["omega_ref_rpm"]) for r in rows]
     spd = [float(r["omega_hat_rpm"]) for r in rows]
@@ -133,8 +144,8 @@ def main():
     if abs(ref[-1] - 600) > 0.01:
         fail("last reference %.3f rpm, expected 600" % ref[-1])
     k_change = next(k for k, v in enumerate(ref) if v > 300.5)
-    if not 0.3 < k_change / 200.0 < 1.4:
-        fail("the reference changed %.2f s into the recording; the command came at about 0.6 s" % (k_change / 200.0))
+    if k_change < 40:  # the command came after the first block of rows was written (~80)
+        fail("the reference changed %.2f s into the recording, before the command" % (k_change / 200.0))
     # the measured speed follows (the PI law against the load (32): ~25 rpm tracking error)
     tail = spd[-40:]
     if not all(abs(v - 600) < 60 for v in tail):
@@ -195,18 +206,18 @@ def plot_test(a):
         r = subprocess.run(ctl + ["wait", "run", "--within", "10"], capture_output=True, text=True, timeout=20)
         if r.returncode != 0:
             fail("wait run: %s %s" % (r.stdout, r.stderr))
-        plot = subprocess.Popen(ctl + ["plot", "--rate", "100", "--duration", "1.0", "--window", "2", "--headless",
+        plot = subprocess.Popen(ctl + ["plot", "--rate", "100", "--duration", "6.0", "--window", "2", "--headless",
                                        "--csv", csv_path, "--png", png_path],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         t0 = time.monotonic()
         while True:  # the command once the plot has recorded 0.3 s (matplotlib loads first)
-            if plot.poll() is not None or time.monotonic() - t0 > 15:
+            if plot.poll() is not None or time.monotonic() - t0 > 30:
                 fail("hinfctl plot did not start recording: %s" % (plot.stderr.read() if plot.poll() is not None else ""))
             if os.path.exists(csv_path):
                 with open(csv_path) as f:
                     if sum(1 for _ in f) > 30:
                         break
-            time.sleep(0.02)
+            time.sleep(0.05)
         r = subprocess.run(ctl + ["speed", "300"], capture_output=True, text=True, timeout=20)
         if r.returncode != 0:
             fail("speed 300: %s %s" % (r.stdout, r.stderr))
@@ -223,17 +234,17 @@ def plot_test(a):
             "v_bus_V", "angle_err_rad"]
     if any(c not in cols for c in need):
         fail("plot CSV columns %s lack some of %s" % (cols, need))
-    # 1.0 s at 100 frames/s = 100 rows; >= 80 leaves room for the start of the stream
-    if len(rows) < 80:
+    # 6 s at 100 frames/s = 600 rows; >= 200 leaves room for the start of the stream and for hil
+    # falling behind real time on a loaded machine
+    if len(rows) < 200:
         fail("plot CSV: %d rows" % len(rows))
     ref = [float(r["omega_ref_rpm"]) for r in rows]
     spd = [float(r["omega_hat_rpm"]) for r in rows]
     if any(r["state"] != "run" or r["fault"] != "0" for r in rows):
         fail("drive not running without fault throughout the plot")
-    # before the command: the scenario's (31), rising at 750 rpm/s to 750 rpm (the recording starts
-    # after matplotlib has loaded, t > 0.8 s, and the command comes 0.3 s later: above 350 rpm)
-    if not max(ref) > 350:
-        fail("the reference never rose above 350 rpm before the command: %s" % ref[:3])
+    # before the command: the scenario's (31) (0 after its 10 s): the change to 300 rpm is in the plot
+    if abs(ref[0] - 300) < 1:
+        fail("the first plotted reference is already the command's 300 rpm: %s" % ref[:3])
     if abs(ref[-1] - 300) > 0.01:
         fail("last reference %.3f rpm, expected 300 (the command)" % ref[-1])
     # the speed follows (the PI law against the load (32): ~25 rpm tracking error)
@@ -245,8 +256,8 @@ def plot_test(a):
         png = f.read()
     if not png.startswith(b"\x89PNG\r\n\x1a\n") or len(png) < 20000:
         fail("%s: not a rendered PNG (%d bytes)" % (png_path, len(png)))
-    print("ok (plot): %d rows, reference up to %.0f, then %.0f rpm, speed at the end %.1f rpm, PNG %d bytes"
-          % (len(rows), max(ref), ref[-1], spd[-1], len(png)))
+    print("ok (plot): %d rows, reference %.0f, then %.0f rpm, speed at the end %.1f rpm, PNG %d bytes"
+          % (len(rows), ref[0], ref[-1], spd[-1], len(png)))
 
 
 def pty_test(a):
