@@ -10,10 +10,10 @@ namespace hinf::sim {
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
-// DriveState::fault of firmware/app/drive.h (the probe drive_state carries the code)
+// DriveState::fault of firmware/drive/state.h (the probe drive_state carries the code)
 constexpr std::int32_t kFirmwareFaultState = 5;
 
-// Software overcurrent level of the firmware (firmware/app/scaling.h: 1.1 x i_max): the
+// Software overcurrent level of the firmware (firmware/drive/protections.h: 1.1 x i_max): the
 // "condition" of an overcurrent is the first instant a motor phase current (or a shoot-through
 // switch current) exceeds it.
 double sw_trip_A(const Board& b) { return 1.1 * b.i_max_A; }

@@ -14,7 +14,7 @@ target_compile_definitions(gains_tests PRIVATE
   HINF_GAINS_TOOL="$<TARGET_FILE:hinf_gains>"
   HINF_GAINS_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 add_dependencies(gains_tests hinf_gains)
-if(TARGET hinf_fw_tables)  # HINF_GAIN_TABLES (firmware/CMakeLists.txt)
+if(TARGET hinf_fw_tables)  # the generated table headers (firmware/CMakeLists.txt)
   # The generated headers, as the firmware build sees them.
   target_sources(gains_tests PRIVATE generated_tables_test.cpp)
   target_link_libraries(gains_tests PRIVATE hinf_fw_tables)
