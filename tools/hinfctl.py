@@ -11,7 +11,8 @@ Debian python3-serial; the firmware's UART runs 115200 baud 8N1).
   hinfctl --port tcp:127.0.0.1:5555 plot --rate 100 --window 5
 
 Exit status: 0 done; 1 internal error; 2 bad usage, no connection (no such port, not a serial
-port); 3 the drive refused (error reply, its code printed) or did not answer within --timeout;
+port); 3 the drive refused (error reply, its code printed), did not answer within --timeout, or
+closed the connection (`telemetry` and `plot` write the files of what arrived);
 4 a check failed (`wait`: the state was not reached in time); 128 + N interrupted by signal N
 (130: Ctrl-C; `telemetry` and `plot` still write their files).
 """
@@ -37,6 +38,11 @@ EXIT_OK, EXIT_INTERNAL, EXIT_USAGE, EXIT_RUN_FAILED, EXIT_CHECK_FAILED = 0, 1, 2
 
 class CliError(Exception):
     """Bad usage or no connection (exit 2)."""
+
+
+class LinkClosed(Exception):
+    """The drive's end closed the connection while a command ran (exit 3; `telemetry` and `plot`
+    write the files of what arrived first)."""
 
 
 class Refused(Exception):
@@ -137,9 +143,9 @@ class Link:
         except (BlockingIOError, InterruptedError):
             return
         except OSError as e:
-            raise CliError("--port %s: read failed: %s" % (self.port, e))
+            raise LinkClosed("--port %s: read failed: %s" % (self.port, e))
         if self.sock and not data:
-            raise CliError("the connection was closed by the other side")
+            raise LinkClosed("the connection was closed by the other side")
         for ev in self.decoder.feed(data):
             if ev[0] == "frame":
                 self.pending.append(ev[1])
@@ -357,6 +363,7 @@ def run_plot(link, args, info):
     dec = set_telemetry(link, info, args.rate, None)
     n = 0
     interrupted = False
+    closed = None
     until = time.monotonic() + (args.duration if args.duration > 0 else 1e9)
     with open(csv_path, "w", newline="") as out:
         w = csv.writer(out)
@@ -379,15 +386,20 @@ def run_plot(link, args, info):
                     lp.fig.canvas.flush_events()
         except KeyboardInterrupt:
             interrupted = True
+        except LinkClosed as e:  # the drive or the emulator went away: the plot of what came
+            closed = e
     try:
-        link.request(hp.SET_TELEMETRY, hp.pack_set_telemetry(0))
-    except (Refused, Timeout, CliError):
+        if closed is None:
+            link.request(hp.SET_TELEMETRY, hp.pack_set_telemetry(0))
+    except (Refused, Timeout, CliError, LinkClosed):
         pass  # the files matter more than switching the stream off
     lp.draw()
     if png_path:
         lp.fig.savefig(png_path, dpi=100)
     print("plot: %d frames (every %d periods), %d lost; %s%s" % (n, dec, link.lost, csv_path,
                                                                ", " + png_path if png_path else ""), file=sys.stderr)
+    if closed is not None:
+        raise LinkClosed("%s after %d frames (the files are written)" % (closed, n))
     if interrupted:
         return 128 + 2
     if n == 0:
@@ -473,7 +485,7 @@ def main(argv=None):
         return EXIT_USAGE
     try:
         return run(link, args)
-    except (Refused, Timeout) as e:
+    except (Refused, Timeout, LinkClosed) as e:
         print("hinfctl %s: %s" % (args.cmd, e), file=sys.stderr)
         return EXIT_RUN_FAILED
     except CheckFailed as e:
@@ -558,20 +570,25 @@ def run(link, args):
             try:
                 w = csv.writer(out)
                 w.writerow(CSV_COLUMNS)
+                closed = None
                 try:
                     for row in telemetry_rows(link, float(info["f_pwm_Hz"]), time.monotonic() + args.duration):
                         w.writerow([csv_cell(row.get(k)) for k in CSV_COLUMNS])
                         n += 1
                 except KeyboardInterrupt:
                     interrupted = True
+                except LinkClosed as e:
+                    closed = e
             finally:
                 if args.csv:
                     out.close()
-            if not args.keep:
+            if not args.keep and closed is None:
                 link.request(hp.SET_TELEMETRY, hp.pack_set_telemetry(0))
             print("telemetry: %d frames (every %d periods), %d lost%s" % (n, dec, link.lost,
                                                                           ", " + args.csv if args.csv else ""),
                   file=sys.stderr)
+            if closed is not None:
+                raise LinkClosed("%s after %d frames (written)" % (closed, n))
             if interrupted:
                 return 128 + 2
             if n == 0:

@@ -3,9 +3,9 @@
 
 usage: e2e_test.py --hil <hil> --hinfctl <tools/hinfctl.py> --src <source dir> --out <dir> [--pty | --plot]
 
---plot: `hinfctl plot --headless` for 6 s while a second hinfctl changes the speed from the
-scenario's (31) to 300 rpm (6 s: a new Python process may take seconds to start on a loaded
-machine): the CSV has the telemetry columns, the reference changes and the speed follows, the
+--plot: `hinfctl plot --headless` while a second hinfctl changes the speed from the scenario's
+(31) to 300 rpm; the emulator is stopped once the speed follows: the plot exits 3 (connection
+closed), the CSV has the telemetry columns, the reference changes and the speed follows, the
 emulator's angle error is filled in, the PNG is rendered.
 
 --pty: the short variant over a pseudo-terminal (hinfctl's serial-port path: termios, os.read):
@@ -192,40 +192,55 @@ def stop_hil(hil):
         hil.kill()
 
 
+def rows_of(path):
+    try:
+        with open(path) as f:
+            return list(csv.DictReader(f))
+    except FileNotFoundError:
+        return []
+
+
 def plot_test(a):
-    """`hinfctl plot --headless` against the emulator: a PNG and a CSV of what it showed, with a
-    speed command (to 300 rpm) sent by a second hinfctl while it plots."""
+    """`hinfctl plot --headless` (no --duration: until the stream ends) against the emulator, with
+    a speed command (to 300 rpm) sent by a second hinfctl while it plots; once the CSV shows the
+    speed at 300 rpm for 0.2 s, hil is stopped (SIGTERM): the plot says the connection closed,
+    exits 3 and has written the PNG and the CSV of what it showed."""
     os.makedirs(a.out, exist_ok=True)
     csv_path, png_path = os.path.join(a.out, "plot.csv"), os.path.join(a.out, "plot.png")
     for f in (csv_path, png_path):
         if os.path.exists(f):
             os.remove(f)
     hil, port = start_hil(a, "run_plot")
+    plot = None
     try:
         ctl = [sys.executable, a.hinfctl, "--port", port, "--timeout", "3"]
         r = subprocess.run(ctl + ["wait", "run", "--within", "10"], capture_output=True, text=True, timeout=20)
         if r.returncode != 0:
             fail("wait run: %s %s" % (r.stdout, r.stderr))
-        plot = subprocess.Popen(ctl + ["plot", "--rate", "100", "--duration", "6.0", "--window", "2", "--headless",
-                                       "--csv", csv_path, "--png", png_path],
+        plot = subprocess.Popen(ctl + ["plot", "--rate", "100", "--window", "2", "--headless", "--csv", csv_path,
+                                       "--png", png_path],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        t0 = time.monotonic()
-        while True:  # the command once the plot has recorded 0.3 s (matplotlib loads first)
-            if plot.poll() is not None or time.monotonic() - t0 > 30:
-                fail("hinfctl plot did not start recording: %s" % (plot.stderr.read() if plot.poll() is not None else ""))
-            if os.path.exists(csv_path):
-                with open(csv_path) as f:
-                    if sum(1 for _ in f) > 30:
-                        break
-            time.sleep(0.05)
+
+        def wait_for(what, ok):  # polls the plot's CSV (it is flushed every row); bounded
+            t0 = time.monotonic()
+            while not ok(rows_of(csv_path)):
+                if plot.poll() is not None or time.monotonic() - t0 > 30:
+                    fail("hinfctl plot: %s not seen within 30 s: %s" % (what, plot.stderr.read() if plot.poll() is not None
+                                                                         else ""))
+                time.sleep(0.05)
+
+        wait_for("0.3 s of telemetry", lambda rs: len(rs) > 30)  # matplotlib loads first
         r = subprocess.run(ctl + ["speed", "300"], capture_output=True, text=True, timeout=20)
         if r.returncode != 0:
             fail("speed 300: %s %s" % (r.stdout, r.stderr))
-        o, e = plot.communicate(timeout=20)
-        if plot.returncode != 0:
-            fail("hinfctl plot: exit %d: %s %s" % (plot.returncode, o, e))
+        # the speed follows (the PI law against the load (32): ~25 rpm tracking error): 20 rows
+        wait_for("the speed at 300 rpm for 0.2 s", lambda rs: len(rs) > 20 and all(
+            abs(float(x["omega_ref_rpm"]) - 300) < 0.01 and abs(float(x["omega_hat_rpm"]) - 300) < 60 for x in rs[-20:]))
     finally:
         stop_hil(hil)
+    o, e = plot.communicate(timeout=30)
+    if plot.returncode != 3 or "connection was closed" not in e or "Traceback" in e:
+        fail("hinfctl plot after hil stopped: exit %d (expected 3): %s %s" % (plot.returncode, o, e))
     with open(csv_path) as f:
         reader = csv.DictReader(f)
         rows = list(reader)
@@ -234,9 +249,7 @@ def plot_test(a):
             "v_bus_V", "angle_err_rad"]
     if any(c not in cols for c in need):
         fail("plot CSV columns %s lack some of %s" % (cols, need))
-    # 6 s at 100 frames/s = 600 rows; >= 200 leaves room for the start of the stream and for hil
-    # falling behind real time on a loaded machine
-    if len(rows) < 200:
+    if len(rows) < 50:  # at least the 0.3 s before and the 0.2 s after the command
         fail("plot CSV: %d rows" % len(rows))
     ref = [float(r["omega_ref_rpm"]) for r in rows]
     spd = [float(r["omega_hat_rpm"]) for r in rows]
@@ -247,9 +260,6 @@ def plot_test(a):
         fail("the first plotted reference is already the command's 300 rpm: %s" % ref[:3])
     if abs(ref[-1] - 300) > 0.01:
         fail("last reference %.3f rpm, expected 300 (the command)" % ref[-1])
-    # the speed follows (the PI law against the load (32): ~25 rpm tracking error)
-    if not all(abs(v - 300) < 60 for v in spd[-20:]):
-        fail("speed does not follow 300 rpm at the end: %s" % spd[-5:])
     if any(r["angle_err_rad"] == "" for r in rows):
         fail("the emulator's angle error is missing")
     with open(png_path, "rb") as f:
