@@ -281,7 +281,8 @@ def column_panel(col):
     return None
 
 
-LABELS = {"omega_ref_rpm": "ω* (reference)", "omega_hat_rpm": r"$\hat\omega$ (the drive's: encoder or estimate)", "omega_rpm": "ω (encoder)",
+LABELS = {"omega_ref_rpm": "ω* (reference)", "omega_hat_rpm": r"$\hat\omega$ (the drive's: encoder or estimate)",
+          "omega_rpm": "ω (encoder)",
           "i_d_A": "i_d", "i_q_A": "i_q", "i_ref_A": "i*", "v_d_V": "v_d", "v_q_V": "v_q",
           "angle_err_rad": r"$\theta - \hat\theta$ (emulator)"}
 
