@@ -210,11 +210,26 @@ set(HINF_FW_APP_SOURCES
   app/app.cpp
   app/main_loop.cpp
   app/commands.cpp
+  app/decimal.cpp
   app/executor.cpp
   app/frames.cpp
+  app/info.cpp
+  app/params.cpp
   app/protect.cpp
+  app/record_store.cpp
   app/sync.cpp
 )
+# Build identification for `info` (app/info.cpp): version, git hash, build date, regenerated at
+# every build and rewritten only when it changes (cmake/BuildInfo.cmake).
+set(_build_info_dir ${CMAKE_BINARY_DIR}/generated_build_info)
+add_custom_target(hinf_build_info_header
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${_build_info_dir}/build_info/build_info.h
+          -DVERSION=${PROJECT_VERSION} -P ${PROJECT_SOURCE_DIR}/cmake/BuildInfo.cmake
+  BYPRODUCTS ${_build_info_dir}/build_info/build_info.h
+  COMMENT "Build identification (git hash, date)" VERBATIM)
+add_library(hinf_build_info INTERFACE)
+target_include_directories(hinf_build_info INTERFACE ${_build_info_dir})
+add_dependencies(hinf_build_info hinf_build_info_header)
 list(TRANSFORM HINF_FW_CONTROL_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 list(TRANSFORM HINF_FW_APP_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 function(hinf_add_control_libraries suffix core cpu)
@@ -224,7 +239,7 @@ function(hinf_add_control_libraries suffix core cpu)
   add_dependencies(hinf_fw_control${suffix} hinf_gain_tables)  # control/*.cpp include generated/tables/*_gains.h
   add_library(hinf_fw_app${suffix} STATIC ${HINF_FW_APP_SOURCES})
   target_link_libraries(hinf_fw_app${suffix} PUBLIC hinf_fw_control${suffix} hinf_hal_contract hinf_board_config
-                        hinf_fw_proto${suffix} PRIVATE hinf_firmware_options)
+                        hinf_fw_proto${suffix} hinf_build_info PRIVATE hinf_firmware_options)
   add_dependencies(hinf_fw_app${suffix} hinf_gain_tables)  # drive/laws.h includes generated/tables/*_gains.h
   if(cpu)
     target_link_libraries(hinf_fw_control${suffix} PUBLIC ${cpu})
@@ -236,6 +251,7 @@ endfunction()
 if(NOT HINF_TARGET STREQUAL "host")
   # (the board images compile the app again in hal/stm32g4: the property is set there too)
   set(_main_loop_sources app/main_loop.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/protect.cpp app/sync.cpp
+                         app/decimal.cpp app/info.cpp app/params.cpp app/record_store.cpp
                          control/gain_table.cpp control/reference_plan.cpp control/gain_interp.cpp control/tables_check.cpp
                          drive/laws.cpp drive/state.cpp util/crc32.cpp proto/proto.cpp)
   list(TRANSFORM _main_loop_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)

@@ -17,7 +17,7 @@ import re
 import sys
 
 # folder -> the folders its sources may include (itself included). Bottom to top.
-GENERATED = {"board", "motor", "tables"}
+GENERATED = {"board", "motor", "tables", "build_info"}
 LAYERS = {
     "fixed": {"fixed"},
     "util": {"util"},

@@ -27,6 +27,8 @@ struct App {
   std::int32_t constant_target_Q16 = 0;
   bool speed_cmd_pending = false;  // a `speed` command waiting for the plan double buffer
   std::int32_t speed_cmd_target_Q16 = 0;
+  std::int32_t speed_max_Q16 = 32767 << 16;  // parameter speed_max: |speed| of `speed`/`ref constant`, Q15.16 rad/s
+  std::int32_t deadzone_mV = 0;              // parameter deadzone_comp as set (Config holds it in bus counts)
   bool fault_reported = false;
   bool tables_ok = false;  // the boot check of the gain tables passed (init())
   // framed protocol front end and telemetry snapshot (frames.h: ownership rules there)

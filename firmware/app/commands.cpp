@@ -31,8 +31,11 @@
 #include <cstdint>
 
 #include "app/app_state.h"
+#include "app/decimal.h"
 #include "app/executor.h"  // shared with the framed protocol (frames.cpp)
 #include "app/frames.h"
+#include "app/info.h"
+#include "app/params.h"
 #include "app/protect.h"
 #include "app/text_line.h"
 #include "control/feedforward.h"
@@ -52,69 +55,6 @@ bool eq(const char* a, const char* b) {
   return *a == *b;
 }
 
-// A decimal number: value = mant * 10^exp (mant >= 0 with sign separate).
-struct Dec {
-  std::int64_t mant = 0;
-  int exp = 0;
-  bool neg = false;
-};
-// Parses [+-]digits[.digits][(e|E)[+-]digits]; false on anything else. Keeps 18 digits.
-bool parse_dec(const char* t, Dec& d) {
-  d = Dec{};
-  if (*t == '+' || *t == '-') d.neg = *t++ == '-';
-  int digits = 0, sig = 0;
-  bool dot = false;
-  for (; *t && *t != 'e' && *t != 'E'; ++t) {
-    if (*t == '.') {
-      if (dot) return false;
-      dot = true;
-      continue;
-    }
-    if (*t < '0' || *t > '9') return false;
-    ++digits;
-    if (sig < 18) {
-      d.mant = d.mant * 10 + (*t - '0');
-      if (d.mant) ++sig;
-      if (dot) --d.exp;
-    } else if (!dot) {
-      ++d.exp;  // digits beyond 18 before the point scale the value
-    }
-  }
-  if (!digits) return false;
-  if (*t == 'e' || *t == 'E') {
-    ++t;
-    bool eneg = false;
-    if (*t == '+' || *t == '-') eneg = *t++ == '-';
-    int e = 0, ed = 0;
-    for (; *t; ++t) {
-      if (*t < '0' || *t > '9' || e > 999) return false;
-      e = e * 10 + (*t - '0');
-      ++ed;
-    }
-    if (!ed) return false;
-    d.exp += eneg ? -e : e;
-  }
-  return true;
-}
-// round(value * 2^frac_bits) into out, |out| <= max_abs; false if out of range.
-bool to_fixed(Dec d, unsigned frac_bits, std::int64_t max_abs, std::int64_t& out) {
-  std::int64_t m = d.mant;
-  int e = d.exp;
-  const std::int64_t lim = (std::int64_t{1} << (62 - frac_bits));
-  while (m >= lim) {  // keep m * 2^frac_bits in int64
-    m = (m + 5) / 10;
-    ++e;
-  }
-  std::int64_t v = m << frac_bits;
-  for (; e > 0; --e) {
-    if (v > max_abs) return false;
-    v *= 10;
-  }
-  for (; e < 0 && v; ++e) v = (v + 5) / 10;
-  if (v > max_abs) return false;
-  out = d.neg ? -v : v;
-  return true;
-}
 // 12 significant digits: mant in [1e11, 1e12), exp adjusted (0 stays 0).
 Dec sig12(Dec d) {
   while (d.mant >= 1000000000000LL) {
@@ -165,6 +105,13 @@ bool parse_speed(const char* unit, const char* tok, std::int32_t& w_Q16) {
 
 void err_busy(const char* cmd, const App& a) {
   Out().s("err ").s(cmd).s(": drive is ").s(drive::state_text(published_state(a))).s("; send 'stop' first").send();
+}
+
+void err_speed_max(const char* cmd, const App& a) {
+  TextLine l;
+  l.s("err ").s(cmd).s(": |speed| above speed_max = ");
+  const int k = params::find("speed_max");
+  put_scaled(l, params::get(a, static_cast<std::size_t>(k)), params::def(static_cast<std::size_t>(k)).decimals).s(" rad/s ('set speed_max ...')").send();
 }
 
 void command(char* line) {
@@ -229,7 +176,8 @@ void command(char* line) {
       return Out::say("err deadzone_comp: expected a voltage in V, 0 (off) .. 2");
     if (!configurable(a)) return err_busy(c, a);
     cfg.deadzone_Q16_counts = ctl::apply(static_cast<std::int32_t>(dz_Q16), kVoltsToBusCounts);
-    Out().s("ok deadzone_comp ").i((dz_Q16 * 1000 + (1 << 15)) >> 16U).s(" mV").send();
+    a.deadzone_mV = static_cast<std::int32_t>((dz_Q16 * 1000 + (1 << 15)) >> 16U);
+    Out().s("ok deadzone_comp ").i(a.deadzone_mV).s(" mV").send();
   } else if (eq(c, "angle")) {
     if (nt != 2) return Out::say("err angle: expected true|estimated");
     if (!configurable(a)) return err_busy(c, a);
@@ -264,7 +212,7 @@ void command(char* line) {
     } else if (eq(tok[1], "constant")) {
       std::int32_t w = 0;
       if (nt != 4 || !parse_speed(tok[2], tok[3], w)) return Out::say("err ref constant: expected a speed value (|v| <= 1e5)");
-      exec_ref_constant(a, w);
+      if (exec_ref_constant(a, w) == ExecStatus::over_limit) return err_speed_max("ref constant", a);
       Out().s("ok ref constant ").i(ctl::apply(w, ctl::make_coef(1000.0 / 65536.0).c)).s(" mrad/s").send();
     } else {
       Out().s("err ref ").s(tok[1]).s(": unknown profile (paper31, constant, zero)").send();
@@ -283,7 +231,8 @@ void command(char* line) {
     if (nt != 3 || !parse_speed(tok[1], tok[2], w)) return Out::say("err speed: expected 'speed rpm|rad_s <value>'");
     const ExecStatus st = exec_speed(a, w);
     if (st == ExecStatus::bad_state) return err_busy(c, a);
-    if (st == ExecStatus::plan_failed) Out::say("err speed: cannot plan the move (limits or range)");
+    if (st == ExecStatus::over_limit) return err_speed_max(c, a);
+    if (st == ExecStatus::plan_failed) return Out::say("err speed: cannot plan the move (limits or range)");
     Out::say("ok speed");
   } else if (eq(c, "run")) {
     const ExecStatus st = exec_start(a);
@@ -303,6 +252,10 @@ void command(char* line) {
   } else if (eq(c, "status")) {
     const DriveState s = published_state(a);
     Out().s("ok status ").s(drive::state_text(s)).s(" fault ").s(drive::fault_text(static_cast<FaultCode>(a.drive.shared.fault.load()))).send();
+  } else if (params::command(a, tok, nt)) {
+    // params, get, set, save (params.cpp)
+  } else if (info_command(a, tok, nt)) {
+    // info, help (info.cpp)
   } else if (protect_command(tok, nt)) {
     // keepalive, ping, inject (protect.cpp)
   } else {
@@ -363,6 +316,7 @@ void report_events() {
   if (f != FaultCode::none && !a.fault_reported) {
     a.fault_reported = true;
     protect_report_fault(a.drive, f);  // "fault <text>; code=.. snapshot ..." (protect.cpp)
+    frames_fault_event();
   } else if (f == FaultCode::none) {
     a.fault_reported = false;
   }

@@ -59,7 +59,12 @@ const char* exec_clear(App& a) {
   return nullptr;
 }
 
+namespace {
+bool over_limit(const App& a, std::int32_t w_Q16) { return w_Q16 > a.speed_max_Q16 || w_Q16 < -a.speed_max_Q16; }
+}  // namespace
+
 ExecStatus exec_speed(App& a, std::int32_t w_Q16) {
+  if (over_limit(a, w_Q16)) return ExecStatus::over_limit;
   if (published_state(a) == DriveState::run) {
     a.speed_cmd_target_Q16 = w_Q16;
     a.speed_cmd_pending = true;
@@ -88,6 +93,7 @@ ExecStatus exec_ref_paper31(App& a, bool rpm, std::int32_t scale_Q24) {
 }
 
 ExecStatus exec_ref_constant(App& a, std::int32_t w_Q16) {
+  if (over_limit(a, w_Q16)) return ExecStatus::over_limit;
   if (!configurable(a)) return ExecStatus::bad_state;
   a.constant_ref = true;
   a.constant_target_Q16 = w_Q16;

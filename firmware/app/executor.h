@@ -15,6 +15,7 @@ enum class ExecStatus : std::uint8_t {
   ok = 0U,
   bad_state = 1U,    // not allowed in the drive's current state
   plan_failed = 2U,  // the jerk-limited move cannot be planned (limits or range)
+  over_limit = 3U,   // a speed above the parameter speed_max (params.h)
 };
 
 // Configuration is accepted only while the drive is idle or in fault (drive/state.h).
@@ -31,6 +32,7 @@ const char* exec_clear(App& a);
 // `speed`: while running, a jerk-limited move from the current reference (through the plan
 // double buffer, handed over at once or by service_speed_command); while idle or in fault, the
 // constant reference for the next start; otherwise bad_state. w_Q16: Q15.16 rad/s.
+// |w| above App::speed_max_Q16 (parameter speed_max): over_limit.
 ExecStatus exec_speed(App& a, std::int32_t w_Q16);
 // `ref zero`, `ref paper31 <unit> <scale>` (scale Q8.24, rpm: true for the rpm reading),
 // `ref constant <w>` (Q15.16 rad/s). Only while configurable (bad_state otherwise).

@@ -7,6 +7,7 @@
 
 #include "app/app_state.h"
 #include "app/executor.h"
+#include "app/params.h"
 #include "control/feedforward.h"
 #include "drive/setpoint.h"
 #include "hal/hal.h"
@@ -70,6 +71,9 @@ void reply_exec(const proto::Frame& f, ExecStatus st) {
     case ExecStatus::plan_failed:
       proto::count_sat(c.plan_failed);
       return reply_error(f.type, f.seq, ErrorCode::plan_failed);
+    case ExecStatus::over_limit:  // above the parameter speed_max
+      proto::count_sat(c.out_of_range);
+      return reply_error(f.type, f.seq, ErrorCode::out_of_range);
   }
 }
 
@@ -171,6 +175,84 @@ void send_counters(std::uint8_t seq) {
   send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::get_counters) | proto::kResponseBit), seq, p, sizeof p);
 }
 
+std::int32_t bus_mV(std::uint16_t counts) {
+  // counts -> pu is the shift of the ISR (exact, < 2^31), then pu -> mV
+  return ctl::apply(static_cast<std::int32_t>(std::uint32_t{counts} << pu::kAdcToQ31Shift), kPuToMillivolt.c);
+}
+
+// The fault payload (get_fault reply and fault_event): the latched code now and the snapshot of
+// the last fault entered (drive/record.h), in the telemetry's units.
+void fault_payload(std::uint8_t* p) {
+  const App& a = app();
+  const drive::FaultSnapshot& s = a.drive.snap;
+  p[0] = a.drive.shared.fault.load(std::memory_order_acquire);
+  p[1] = s.code;
+  p[2] = s.state;
+  p[3] = 0U;
+  proto::put_i32(p + 4, s.detail);
+  proto::put_u32(p + 8, s.n);
+  for (int k = 0; k < 3; ++k) proto::put_i32(p + 12 + 4 * k, ctl::apply(s.i_pu[k], kPuToMicroamp.c));
+  proto::put_i32(p + 24, bus_mV(s.v_bus_counts));
+  proto::put_i32(p + 28, Q16_to_mrad(s.omega_Q16));
+}
+
+void send_fault(std::uint8_t seq) {
+  std::uint8_t p[proto::kFaultLen] = {};
+  fault_payload(p);
+  send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::get_fault) | proto::kResponseBit), seq, p, sizeof p);
+}
+
+void put_text(std::uint8_t* p, std::size_t n, const char* t) {
+  for (std::size_t k = 0U; k + 1U < n && t[k]; ++k) p[k] = static_cast<std::uint8_t>(t[k]);
+}
+
+void send_param_info(const proto::Frame& f) {
+  const std::size_t k = f.payload[0];
+  if (k >= params::count()) return out_of_range(f);
+  const params::Def& d = params::def(k);
+  std::uint8_t p[proto::kParamInfoLen] = {};
+  p[0] = static_cast<std::uint8_t>(k);
+  p[1] = static_cast<std::uint8_t>(params::count());
+  p[2] = d.flags;
+  p[3] = d.decimals;
+  proto::put_i32(p + 4, params::get(app(), k));
+  proto::put_i32(p + 8, d.min);
+  proto::put_i32(p + 12, d.max);
+  proto::put_i32(p + 16, d.def);
+  put_text(p + 20, proto::kParamNameBytes, d.name);
+  put_text(p + 20 + proto::kParamNameBytes, proto::kParamUnitBytes, d.unit);
+  send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::param_info) | proto::kResponseBit), f.seq, p, sizeof p);
+}
+
+void param_set(const proto::Frame& f) {
+  App& a = app();
+  const std::size_t k = f.payload[0];
+  if (k >= params::count()) return out_of_range(f);
+  switch (params::set(a, k, proto::get_i32(f.payload + 1))) {
+    case params::SetStatus::ok: break;
+    case params::SetStatus::out_of_range: return out_of_range(f);
+    case params::SetStatus::read_only: return reply_error(f.type, f.seq, ErrorCode::read_only);
+    case params::SetStatus::busy: return reply_exec(f, ExecStatus::bad_state);
+  }
+  std::uint8_t p[proto::kParamSetLen] = {};
+  p[0] = static_cast<std::uint8_t>(k);
+  proto::put_i32(p + 1, params::get(a, k));
+  send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::param_set) | proto::kResponseBit), f.seq, p, sizeof p);
+}
+
+void param_save(const proto::Frame& f) {
+  const App& a = app();
+  if (published_state(a) != DriveState::idle) return reply_exec(f, ExecStatus::bad_state);  // flash writes only while idle
+  nv::Found w;
+  const nv::Status st = params::save(a, w);
+  if (st != nv::Status::ok) return reply_error(f.type, f.seq, ErrorCode::flash_failed, static_cast<std::uint8_t>(st));
+  std::uint8_t p[proto::kParamSaveLen] = {};
+  p[0] = w.copy;
+  proto::put_u32(p + 1, w.seq);
+  proto::put_u32(p + 5, w.length);
+  send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::param_save) | proto::kResponseBit), f.seq, p, sizeof p);
+}
+
 // A frame that passed the framing checks: type, length, range, state; then the executor.
 void handle(const proto::Frame& f) {
   App& a = app();
@@ -221,13 +303,15 @@ void handle(const proto::Frame& f) {
     case Msg::set_telemetry: {
       const std::uint16_t dec = proto::get_u16(f.payload);
       if (dec != 0U && dec < proto::kMinTelemetryDecimation) return out_of_range(f);
-      FramesState& s = fs();
-      s.decimation.store(dec, std::memory_order_relaxed);
-      const auto armed = static_cast<std::uint8_t>((s.armed.load(std::memory_order_relaxed) & 2U) | (dec != 0U ? 1U : 0U));
-      s.armed.store(armed, std::memory_order_release);
+      frames_set_decimation(dec);
       return reply_empty(f.type, f.seq);
     }
     case Msg::get_counters: return send_counters(f.seq);
+    case Msg::get_fault: return send_fault(f.seq);
+    case Msg::param_info: return send_param_info(f);
+    case Msg::param_set: return param_set(f);
+    case Msg::param_save: return param_save(f);
+    case Msg::fault_event:
     case Msg::telemetry:
     case Msg::error: break;  // not requests: request_length() < 0 above
   }
@@ -235,7 +319,8 @@ void handle(const proto::Frame& f) {
 
 static_assert(proto::kInfoLen <= proto::kMaxPayload && proto::kStatusLen <= proto::kMaxPayload &&
                   proto::kParamsLen <= proto::kMaxPayload && proto::kCountersLen <= proto::kMaxPayload &&
-                  proto::kTelemetryLen <= proto::kMaxPayload,
+                  proto::kTelemetryLen <= proto::kMaxPayload && proto::kFaultLen <= proto::kMaxPayload &&
+                  proto::kParamInfoLen <= proto::kMaxPayload,
               "every reply fits one frame");
 
 }  // namespace
@@ -255,6 +340,21 @@ StreamByte frames_feed(std::uint8_t byte) {
       return StreamByte::frame;
   }
   return StreamByte::frame;
+}
+
+void frames_fault_event() {
+  FramesState& s = fs();
+  if (s.decoder.counters().frames_ok == 0U) return;  // no framed client has spoken: a console-only stream stays text
+  std::uint8_t p[proto::kFaultLen] = {};
+  fault_payload(p);
+  send(Msg::fault_event, s.fault_events++, p, sizeof p);
+}
+
+void frames_set_decimation(std::uint16_t dec) {
+  FramesState& s = fs();
+  s.decimation.store(dec, std::memory_order_relaxed);
+  const auto armed = static_cast<std::uint8_t>((s.armed.load(std::memory_order_relaxed) & 2U) | (dec != 0U ? 1U : 0U));
+  s.armed.store(armed, std::memory_order_release);
 }
 
 void frames_count_binary_line() { proto::count_sat(fs().counters.binary_lines); }
@@ -277,8 +377,7 @@ void frames_background() {
   proto::put_i32(p + 20, Q16_to_mrad(t.w_hat_Q16));
   proto::put_i32(p + 24, Q16_to_mrad(t.w_ref_Q16));
   proto::put_u32(p + 28, t.theta_q32);
-  // counts -> pu is the shift of the ISR (exact, < 2^31), then pu -> mV
-  proto::put_i32(p + 32, ctl::apply(static_cast<std::int32_t>(std::uint32_t{t.v_bus_counts} << pu::kAdcToQ31Shift), kPuToMillivolt.c));
+  proto::put_i32(p + 32, bus_mV(t.v_bus_counts));
   p[36] = t.state;
   p[37] = t.fault;
   proto::put_i32(p + 38, proto::kAngleErrUnknown);

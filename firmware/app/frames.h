@@ -66,6 +66,7 @@ struct FramesState {
   TelemetrySnapshot snap;    // ISR writes while !snap_ready; main loop reads while snap_ready
   TelemetrySnapshot latest;  // main loop: last snapshot taken (status replies)
   std::uint8_t telemetry_seq = 0U;
+  std::uint8_t fault_events = 0U;  // fault_event frames sent (their seq, mod 256)
   std::uint32_t telemetry_sent = 0U;
   std::uint8_t status_seq[kMaxPendingStatus] = {};  // status requests waiting for the snapshot
   std::uint8_t status_pending = 0U;
@@ -81,6 +82,13 @@ enum class StreamByte : std::uint8_t {
 StreamByte frames_feed(std::uint8_t byte);
 // MAIN LOOP: the console dropped a line for non-text bytes (counted).
 void frames_count_binary_line();
+// MAIN LOOP: the fault_event frame, once per latched fault (report_events, after the console's
+// fault line; the ISR turned the gates off before it published the code). Sent only once a valid
+// frame has been received, so a console-only client never sees binary bytes.
+void frames_fault_event();
+// MAIN LOOP: the telemetry decimation (0 = off, else >= proto::kMinTelemetryDecimation; the
+// caller checks), for set_telemetry and the parameter telemetry_rate.
+void frames_set_decimation(std::uint16_t dec);
 // MAIN LOOP: sends the telemetry frame when a snapshot is ready and telemetry is on.
 void frames_background();
 

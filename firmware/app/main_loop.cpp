@@ -5,6 +5,7 @@
 
 #include "app/app_state.h"
 #include "app/hal_power.h"
+#include "app/params.h"
 #include "app/protect.h"
 #include "app/sync.h"
 #include "drive/laws.h"
@@ -25,6 +26,7 @@ void init() {
   hal::pwm_write_compare(hal::PwmCompare{mid.a, mid.b, mid.c});
   protect_reset();
   sync_reset();
+  params::load_at_boot(a);  // before the boot command batch: a command overrides a saved value
   poll_commands();
   // Boot check of every shipped gain table (control/tables_check.h: CRC-32, format, grid;
   // paper_20k must carry the tool's discrete-loop flag), after the boot command batch (a test may

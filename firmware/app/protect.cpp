@@ -191,6 +191,13 @@ void protect_background(drive::Drive& d) {
   }
 }
 
+void protect_set_keepalive(std::uint32_t ms) {
+  g_det.keep_ms = ms;
+  g_det.keep_periods = ms * (pu::kPwmPeriodsPerSecond / 1000U);  // 20 periods per ms at 20 kHz
+  g_det.last_cmd_seq = g_det.seq_seen;
+}
+std::uint32_t protect_keepalive_ms() { return g_det.keep_ms; }
+
 [[gnu::cold]] bool protect_command(char* const* tok, int nt) {
   const char* c = tok[0];
   if (eq(c, "ping")) {
@@ -203,9 +210,7 @@ void protect_background(drive::Drive& d) {
       Line::say("err keepalive: expected a time in ms, 0 (off) .. 60000");
       return true;
     }
-    g_det.keep_ms = ms;
-    g_det.keep_periods = ms * (pu::kPwmPeriodsPerSecond / 1000U);  // 20 periods per ms at 20 kHz
-    g_det.last_cmd_seq = g_det.seq_seen;
+    protect_set_keepalive(ms);
     Line().s("ok keepalive ").i(ms).s(ms ? " ms" : " (off)").send();
     return true;
   }

@@ -90,6 +90,10 @@ bool protect_read_sample(const drive::Drive& d, RecordCopy& out, std::uint32_t& 
 // MAIN LOOP: posts a fault for the ISR to enter at its next period (gates off first there);
 // the first posting wins until the ISR has taken it. Used by the loss-of-synchronism monitor.
 void protect_post(drive::Drive& d, FaultCode f, std::int32_t detail);
+// Keep-alive time in ms (0 = off, else <= kKeepaliveMax_ms): command `keepalive`, parameter
+// keepalive_timeout.
+void protect_set_keepalive(std::uint32_t ms);
+std::uint32_t protect_keepalive_ms();
 // Protection commands (keepalive, ping, inject); true if `tok[0]` was one (reply sent).
 bool protect_command(char* const* tok, int nt);
 // `clear`: nullptr if the cause of the latched fault is gone, else the reason (for "err clear: ").

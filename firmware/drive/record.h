@@ -50,6 +50,7 @@ struct FaultSnapshot {
   std::int32_t omega_Q16 = 0;       // the speed the drive ran on (IsrState::omega_drive_Q16_radps), Q15.16 rad/s
   std::uint32_t n = 0U;             // periods since `run` (the reference time base)
   std::int32_t detail = 0;          // code-specific: phase 0..2 (open phase), table status, ...
+  std::uint8_t code = 0U;           // the FaultCode this snapshot belongs to (0: no fault since init)
 };
 
 }  // namespace hinf::drive

@@ -4,23 +4,45 @@
 
 namespace hinf::drive {
 
-const char* fault_text(FaultCode f) {
-  switch (f) {
-    case FaultCode::none: return "none";
-    case FaultCode::overcurrent: return "overcurrent (software)";
-    case FaultCode::bus_overvoltage: return "bus overvoltage";
-    case FaultCode::bus_undervoltage: return "bus undervoltage";
-    case FaultCode::offset_out_of_range: return "current offset out of range";
-    case FaultCode::break_input: return "break input (hardware trip)";
-    case FaultCode::gates_refused: return "gates refused";
-    case FaultCode::stall: return "stall";
-    case FaultCode::open_phase: return "open phase (or current sensor stuck at zero)";
-    case FaultCode::table_check: return "gain table check failed";
-    case FaultCode::watchdog: return "watchdog";
-    case FaultCode::command_timeout: return "command timeout";
-    case FaultCode::loss_of_sync: return "loss of synchronism (angle estimate inconsistent with the back-EMF)";
+namespace {
+struct FaultInfo {
+  FaultCode code;
+  const char* name;
+  const char* text;
+};
+constexpr FaultInfo kFaults[kFaultCodeCount] = {
+    {FaultCode::none, "none", "none"},
+    {FaultCode::overcurrent, "overcurrent", "overcurrent (software)"},
+    {FaultCode::bus_overvoltage, "bus_overvoltage", "bus overvoltage"},
+    {FaultCode::bus_undervoltage, "bus_undervoltage", "bus undervoltage"},
+    {FaultCode::offset_out_of_range, "offset_out_of_range", "current offset out of range"},
+    {FaultCode::break_input, "break_input", "break input (hardware trip)"},
+    {FaultCode::gates_refused, "gates_refused", "gates refused"},
+    {FaultCode::stall, "stall", "stall"},
+    {FaultCode::open_phase, "open_phase", "open phase (or current sensor stuck at zero)"},
+    {FaultCode::table_check, "table_check", "gain table check failed"},
+    {FaultCode::watchdog, "watchdog", "watchdog"},
+    {FaultCode::command_timeout, "command_timeout", "command timeout"},
+    {FaultCode::loss_of_sync, "loss_of_sync", "loss of synchronism (angle estimate inconsistent with the back-EMF)"},
+};
+constexpr bool table_in_code_order() {
+  for (std::uint8_t k = 0U; k < kFaultCodeCount; ++k) {
+    if (static_cast<std::uint8_t>(kFaults[k].code) != k) return false;
   }
-  return "unknown";
+  return true;
+}
+static_assert(table_in_code_order(), "kFaults[k] describes code k");
+static_assert(static_cast<std::uint8_t>(FaultCode::loss_of_sync) + 1U == kFaultCodeCount, "every code in the table");
+}  // namespace
+
+const char* fault_name(FaultCode f) {
+  const auto k = static_cast<std::uint8_t>(f);
+  return k < kFaultCodeCount ? kFaults[k].name : "unknown";
+}
+
+const char* fault_text(FaultCode f) {
+  const auto k = static_cast<std::uint8_t>(f);
+  return k < kFaultCodeCount ? kFaults[k].text : "unknown";
 }
 
 const char* design_text(Design d) {
@@ -56,6 +78,7 @@ void latch_fault_snapshot(Drive& d, FaultCode f) {
   s.state = static_cast<std::uint8_t>(d.isr.state);
   s.omega_Q16 = d.isr.omega_drive_Q16_radps;  // the previous period's: sensorless, the frame speed
   s.n = d.isr.n;
+  s.code = static_cast<std::uint8_t>(f);
   const bool posted = d.shared.req_fault.load(std::memory_order_relaxed) == static_cast<std::uint8_t>(f);
   std::atomic_signal_fence(std::memory_order_acquire);
   s.detail = posted ? d.shared.req_detail : d.isr.fault_detail;

@@ -63,7 +63,11 @@ enum class FaultCode : std::uint8_t {
 //           output rows zeroed in the prepared gains; its state and the angle (30) still run)
 enum class Design : std::uint8_t { pi = 0U, paper = 1U, robust = 2U, paper_without_hinf = 3U };
 
-const char* fault_text(FaultCode f);
+// The one table of fault codes (state.cpp): a name (the enumerator's, used by the protocol
+// document, tools/hinfproto.py and the emulator's scenario files) and a description for reports.
+inline constexpr std::uint8_t kFaultCodeCount = 13U;  // none .. loss_of_sync
+const char* fault_name(FaultCode f);  // "overcurrent"; "unknown" outside the table
+const char* fault_text(FaultCode f);  // "overcurrent (software)"
 const char* state_text(DriveState s);
 const char* design_text(Design d);
 

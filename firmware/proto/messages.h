@@ -22,7 +22,12 @@ enum class Msg : std::uint8_t {
   get_params = 0x16,      // -> params
   set_telemetry = 0x17,   // u16 decimation (0 = off; else every N PWM periods, >= kMinTelemetryDecimation)
   get_counters = 0x18,    // -> counters (per-reason rejections)
+  get_fault = 0x19,       // -> fault: the latched code and the last fault's snapshot
+  param_info = 0x20,      // u8 index -> param: name, unit, range, default, value (app/params.h)
+  param_set = 0x21,       // u8 index, i32 value (counts of 10^-decimals unit) -> u8 index, i32 value in force
+  param_save = 0x22,      // -> u8 copy, u32 seq, u32 length: the parameters saved to flash (idle only)
   telemetry = 0xC0,       // unsolicited, seq = telemetry frame counter mod 256
+  fault_event = 0xC1,     // unsolicited, the fault payload, when a fault latches (to a framed client)
   error = 0xFF,           // u8 request type, u8 ErrorCode, u8 detail (drive state for bad_state)
 };
 inline constexpr std::uint8_t kResponseBit = 0x80U;
@@ -38,6 +43,8 @@ enum class ErrorCode : std::uint8_t {
   out_of_range = 4U,  // a value outside its documented range
   bad_state = 5U,     // not allowed in the drive's state (detail: DriveState)
   plan_failed = 6U,   // the jerk-limited move cannot be planned (limits or range)
+  read_only = 7U,     // param_set of a parameter fixed by the build
+  flash_failed = 8U,  // param_save: the flash write failed (detail: app/record_store.h Status); the old record stands
 };
 
 // Payload lengths (requests exactly, responses as sent).
@@ -48,6 +55,11 @@ inline constexpr std::size_t kStatusLen = 28U;
 inline constexpr std::size_t kParamsLen = 44U;
 inline constexpr std::size_t kCountersLen = 4U * 14U;
 inline constexpr std::size_t kTelemetryLen = 42U;
+inline constexpr std::size_t kFaultLen = 32U;
+inline constexpr std::size_t kParamInfoReqLen = 1U, kParamSetReqLen = 5U;
+inline constexpr std::size_t kParamNameBytes = 20U, kParamUnitBytes = 8U;  // NUL-padded
+inline constexpr std::size_t kParamInfoLen = 20U + kParamNameBytes + kParamUnitBytes;
+inline constexpr std::size_t kParamSetLen = 5U, kParamSaveLen = 9U;
 
 // Speeds in mrad/s, |omega| <= 32767 rad/s: the range of the firmware's Q15.16 rad/s (the ASCII
 // console accepts the same: values that do not fit Q15.16 are refused there too).
@@ -68,11 +80,16 @@ constexpr int request_length(std::uint8_t type) {
     case Msg::clear_faults:
     case Msg::get_status:
     case Msg::get_params:
-    case Msg::get_counters: return 0;
+    case Msg::get_counters:
+    case Msg::get_fault:
+    case Msg::param_save: return 0;
+    case Msg::param_info: return static_cast<int>(kParamInfoReqLen);
+    case Msg::param_set: return static_cast<int>(kParamSetReqLen);
     case Msg::set_speed: return static_cast<int>(kSetSpeedLen);
     case Msg::select_ref: return static_cast<int>(kSelectRefLen);
     case Msg::set_telemetry: return static_cast<int>(kSetTelemetryLen);
     case Msg::telemetry:
+    case Msg::fault_event:
     case Msg::error: return -1;
   }
   return -1;

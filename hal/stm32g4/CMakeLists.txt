@@ -73,11 +73,11 @@ function(hinf_stm32_image board)
   set(_img hinf_${board})
   # (src/udivmoddi4.cpp: the 64-bit division of libgcc's __aeabi_*divmod, smaller than libgcc's;
   # main-loop code only divides in 64 bits)
-  add_executable(${_img} src/startup.cpp src/main.cpp src/hal_stm32g4.cpp src/udivmoddi4.cpp
+  add_executable(${_img} src/startup.cpp src/main.cpp src/hal_stm32g4.cpp src/nv_stm32g4.cpp src/udivmoddi4.cpp
                  $<TARGET_OBJECTS:hinf_board_check_${board}>)
   # the back end is mostly start-up code (clock tree, peripherals): for size. Its ISR-path leaves
   # (ADC results, compare write, probe ring) are a few loads and stores either way.
-  set_source_files_properties(src/startup.cpp src/main.cpp src/hal_stm32g4.cpp src/udivmoddi4.cpp PROPERTIES COMPILE_OPTIONS "-Os")
+  set_source_files_properties(src/startup.cpp src/main.cpp src/hal_stm32g4.cpp src/nv_stm32g4.cpp src/udivmoddi4.cpp PROPERTIES COMPILE_OPTIONS "-Os")
   set_target_properties(${_img} PROPERTIES SUFFIX .elf LINK_DEPENDS ${HINF_STM32_LD})
   target_include_directories(${_img} BEFORE PRIVATE ${_gen} ${_pins} ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(${_img} PRIVATE ${_app} ${_cfg} hinf_hal_contract hinf_cpu_cm4 hinf_firmware_options)

@@ -15,9 +15,14 @@
  * flash (ART accelerator). Read-only data (tables) stays in flash (.rodata) and is reported
  * separately from code by the size check. */
 
+/* NV: the top two 2 KiB pages (62, 63) are the firmware's record store (hal/nv.h,
+ * src/nv_stm32g4.cpp; layout in hal/stm32g4/README.md "Flash layout"), outside the image, so
+ * programming a new image (openocd `program` erases only the sectors it writes) keeps the saved
+ * parameters. */
 MEMORY
 {
-  FLASH (rx)  : ORIGIN = 0x08000000, LENGTH = 128K
+  FLASH (rx)  : ORIGIN = 0x08000000, LENGTH = 124K
+  NV    (r)   : ORIGIN = 0x0801F000, LENGTH = 4K
   SRAM  (rwx) : ORIGIN = 0x20000000, LENGTH = 22K
   CCM   (rwx) : ORIGIN = 0x10000000, LENGTH = 10K
 }
@@ -112,6 +117,10 @@ SECTIONS
     . = ALIGN(4);
     __bss_end = .;
   } > SRAM
+
+  __nv_start = ORIGIN(NV);
+  __nv_end = ORIGIN(NV) + LENGTH(NV);
+  ASSERT(ORIGIN(NV) == ORIGIN(FLASH) + LENGTH(FLASH) && __nv_end == 0x08020000, "NV region: the top of the 128 KiB flash")
 
   __stack_top = ORIGIN(SRAM) + LENGTH(SRAM);
   ASSERT(__bss_end + __stack_size <= __stack_top, "SRAM overflow: .data + .bss + 4 KiB stack")

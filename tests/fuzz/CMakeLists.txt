@@ -30,10 +30,10 @@ hinf_fuzzer(frame_decoder 4096 fuzz_frame_decoder.cpp)
 target_link_libraries(fuzz_frame_decoder PRIVATE hinf_fw_proto)
 
 hinf_fuzzer(frames_handler 2048 fuzz_frames_handler.cpp fuzz_hal.cpp)
-target_link_libraries(fuzz_frames_handler PRIVATE hinf_fw_app)
+target_link_libraries(fuzz_frames_handler PRIVATE hinf_fw_app hinf_hal_host_nv)
 
 hinf_fuzzer(ascii 2048 fuzz_ascii.cpp fuzz_hal.cpp)
-target_link_libraries(fuzz_ascii PRIVATE hinf_fw_app)
+target_link_libraries(fuzz_ascii PRIVATE hinf_fw_app hinf_hal_host_nv)
 
 # the verifier's sources directly (hinf_fw_tables would also compile the generated tables)
 hinf_fuzzer(gain_table 65536 fuzz_gain_table.cpp ${PROJECT_SOURCE_DIR}/firmware/control/gain_table.cpp

@@ -7,7 +7,7 @@ gtest_discover_tests(proto_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 add_executable(frames_tests frames_test.cpp ${PROJECT_SOURCE_DIR}/tests/unit/fake_hal.cpp)
 target_include_directories(frames_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)
-target_link_libraries(frames_tests PRIVATE hinf_fw_app hinf_host_options GTest::gtest_main)
+target_link_libraries(frames_tests PRIVATE hinf_fw_app hinf_hal_host_nv hinf_host_options GTest::gtest_main)
 gtest_discover_tests(frames_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # C++ <-> Python codec agreement (both directions).

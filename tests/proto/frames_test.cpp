@@ -11,6 +11,8 @@
 
 #include "app/app_state.h"
 #include "app/frames.h"
+#include "app/params.h"
+#include "board/board_config.h"
 #include "fake_hal.h"
 #include "hal/hal.h"
 #include "proto/messages.h"
@@ -378,3 +380,103 @@ TEST_F(Frames, TelemetryShowsTheRunningDrive) {
 }
 
 }  // namespace
+
+// Generic parameter access: every parameter enumerable by index (name, unit, range, default,
+// value), set with the console's range and state checks, saved to flash.
+TEST_F(Frames, ParametersByIndexSetAndSave) {
+  const proto::Frame first = request(Msg::param_info, 10, {0U});
+  expect_ok(first, Msg::param_info, 10);
+  ASSERT_EQ(first.len, proto::kParamInfoLen);
+  const std::size_t n = first.payload[1];
+  EXPECT_EQ(n, hinf::app::params::count());
+  int accel = -1, current = -1;
+  for (std::size_t k = 0; k < n; ++k) {
+    const proto::Frame f = request(Msg::param_info, static_cast<std::uint8_t>(k), {static_cast<std::uint8_t>(k)});
+    ASSERT_EQ(f.len, proto::kParamInfoLen);
+    const std::string name(reinterpret_cast<const char*>(f.payload + 20));
+    const std::string unit(reinterpret_cast<const char*>(f.payload + 20 + proto::kParamNameBytes));
+    EXPECT_EQ(name, hinf::app::params::def(k).name);
+    EXPECT_EQ(unit, hinf::app::params::def(k).unit);
+    EXPECT_EQ(proto::get_i32(f.payload + 4), proto::get_i32(f.payload + 16)) << name << ": value = default after boot";
+    if (name == "accel_max") accel = static_cast<int>(k);
+    if (name == "current_max") current = static_cast<int>(k);
+  }
+  expect_error(request(Msg::param_info, 11, {static_cast<std::uint8_t>(n)}), Msg::param_info, 11, proto::ErrorCode::out_of_range);
+  ASSERT_GE(accel, 0);
+  ASSERT_GE(current, 0);
+  auto set = [](int k, std::int32_t v) {
+    Bytes p{static_cast<std::uint8_t>(k)};
+    const Bytes b = i32(v);
+    p.insert(p.end(), b.begin(), b.end());
+    return request(Msg::param_set, 12, p);
+  };
+  const proto::Frame ok = set(accel, 5000);  // 500.0 rad/s^2
+  expect_ok(ok, Msg::param_set, 12);
+  ASSERT_EQ(ok.len, proto::kParamSetLen);
+  EXPECT_EQ(proto::get_i32(ok.payload + 1), 5000);
+  EXPECT_EQ(app::app().limits.a_max_Q12_radps2, 500 * 4096);
+  expect_error(set(accel, 0), Msg::param_set, 12, proto::ErrorCode::out_of_range);
+  expect_error(set(current, 1000), Msg::param_set, 12, proto::ErrorCode::read_only);
+  const proto::Frame sv = request(Msg::param_save, 13);
+  expect_ok(sv, Msg::param_save, 13);
+  ASSERT_EQ(sv.len, proto::kParamSaveLen);
+  EXPECT_EQ(sv.payload[0], 0U);
+  EXPECT_EQ(proto::get_u32(sv.payload + 1), 1U);
+  // the saved value comes back at the next boot
+  app::init();
+  take();
+  EXPECT_EQ(app::app().limits.a_max_Q12_radps2, 500 * 4096);
+  // while active: an idle-only parameter and the save are refused with the state
+  to_run();
+  expect_error(set(accel, 6000), Msg::param_set, 12, proto::ErrorCode::bad_state);
+  expect_error(request(Msg::param_save, 14), Msg::param_save, 14, proto::ErrorCode::bad_state);
+}
+
+// A latched fault: the gates go off in the ISR, then the main loop sends the console line and a
+// fault_event frame (to a client that has spoken frames); get_fault reads the same snapshot.
+TEST_F(Frames, FaultEventAfterTheGatesAreOffAndTheSnapshotOnRequest) {
+  to_run();
+  take();
+  fake_hal::s().break_latched = true;
+  const long from = static_cast<long>(fake_hal::s().events.size());
+  isr();
+  EXPECT_FALSE(fake_hal::s().gates);
+  const long off = fake_hal::find(fake_hal::Ev::gates_disable, from);
+  ASSERT_GE(off, 0);
+  app::background();
+  const long wrote = fake_hal::find(fake_hal::Ev::stream_write, from);
+  EXPECT_GT(wrote, off) << "gates off first, the report second";
+  const Rx r = take();
+  ASSERT_EQ(r.lines.size(), 1U);
+  EXPECT_EQ(r.lines[0].rfind("fault break input (hardware trip); code=5", 0), 0U) << r.lines[0];
+  ASSERT_EQ(r.frames.size(), 1U);
+  const proto::Frame& ev = r.frames[0];
+  EXPECT_EQ(ev.type, static_cast<std::uint8_t>(Msg::fault_event));
+  ASSERT_EQ(ev.len, proto::kFaultLen);
+  EXPECT_EQ(ev.payload[0], 5U);  // latched now: break_input
+  EXPECT_EQ(ev.payload[1], 5U);  // the snapshot's code
+  EXPECT_EQ(ev.payload[2], static_cast<std::uint8_t>(DriveState::run));
+  // the fake ADC's bus counts in mV (1 mV: the rounding of the pu -> mV coefficient)
+  EXPECT_NEAR(proto::get_i32(ev.payload + 24), fake_hal::s().adc.v_bus_counts * hinf::board::bus_V_per_count * 1e3, 1.0);
+  const proto::Frame g = request(Msg::get_fault, 20);
+  expect_ok(g, Msg::get_fault, 20);
+  ASSERT_EQ(g.len, proto::kFaultLen);
+  EXPECT_EQ(Bytes(g.payload, g.payload + g.len), Bytes(ev.payload, ev.payload + ev.len));
+  // no second event for the same fault
+  app::background();
+  EXPECT_TRUE(take().frames.empty());
+}
+
+// A console-only client (no frame received since boot) never gets a binary fault frame.
+TEST(FramesConsoleOnly, NoFaultFrameWithoutAFramedClient) {
+  fake_hal::reset();
+  app::init();
+  take();
+  fake_hal::s().break_latched = true;
+  isr();
+  app::background();
+  const Rx r = take();
+  EXPECT_EQ(r.lines.size(), 1U);
+  EXPECT_TRUE(r.frames.empty());
+  EXPECT_EQ(fake_hal::s().tx.find('\0'), std::string::npos);
+}

@@ -1,7 +1,10 @@
 // Replay back end of the HAL contract (see replay_hal.h). Test code for the QEMU image.
 #include "replay_hal.h"
 
+#include <cstring>
+
 #include "board/board_config.h"
+#include "hal/nv.h"
 
 namespace hinf::replay {
 namespace {
@@ -62,6 +65,35 @@ void probe(Probe channel, std::int32_t value) {
   replay::Captured& c = replay::captured();
   c.probe[k] = value;
   c.probe_mask |= 1U << k;
+}
+
+// NV storage (hal/nv.h): two erased pages in RAM, as the STM32 image reserves; the replay never
+// saves, so the boot reads the same empty record as the host run it was recorded from.
+namespace {
+std::uint8_t g_nv[2][kNvPageBytes];
+bool g_nv_init = false;
+void nv_init() {
+  if (!g_nv_init) std::memset(g_nv, 0xFF, sizeof g_nv), g_nv_init = true;
+}
+}  // namespace
+std::uint32_t nv_page_count() { return 2U; }
+bool nv_erase(std::uint32_t page) {
+  nv_init();
+  if (page >= 2U) return false;
+  std::memset(g_nv[page], 0xFF, kNvPageBytes);
+  return true;
+}
+bool nv_program(std::uint32_t page, std::uint32_t offset, const std::uint8_t* src, std::size_t len) {
+  nv_init();
+  if (page >= 2U || offset % kNvWriteBytes || len % kNvWriteBytes || offset > kNvPageBytes || len > kNvPageBytes - offset) return false;
+  std::memcpy(g_nv[page] + offset, src, len);
+  return true;
+}
+bool nv_read(std::uint32_t page, std::uint32_t offset, std::uint8_t* dst, std::size_t len) {
+  nv_init();
+  if (page >= 2U || offset > kNvPageBytes || len > kNvPageBytes - offset) return false;
+  std::memcpy(dst, g_nv[page] + offset, len);
+  return true;
 }
 
 }  // namespace hinf::hal

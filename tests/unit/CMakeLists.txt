@@ -12,8 +12,8 @@ target_link_libraries(control_tests PRIVATE hinf_fw_control hinf_host_options GT
 gtest_discover_tests(control_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # The firmware application on a test-only HAL back end that records the call order.
-add_executable(app_tests app_test.cpp sync_test.cpp fake_hal.cpp)
-target_link_libraries(app_tests PRIVATE hinf_fw_app hinf_host_options GTest::gtest_main)
+add_executable(app_tests app_test.cpp params_test.cpp sync_test.cpp fake_hal.cpp)
+target_link_libraries(app_tests PRIVATE hinf_fw_app hinf_hal_host_nv hinf_host_options GTest::gtest_main)
 gtest_discover_tests(app_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # The drive's period (firmware/drive/step.h) as a pure function, with no HAL linked.

@@ -359,7 +359,9 @@ TEST(AppBoot, CorruptedTableRefusesToRun) {
   EXPECT_EQ(static_cast<FaultCode>(app::app().drive.shared.fault.load()), FaultCode::table_check);
   hinf::app::background();
   auto lines = fake_hal::take_lines();
-  ASSERT_GE(lines.size(), 2U);
+  ASSERT_GE(lines.size(), 3U);
+  EXPECT_EQ(lines[0], "params: no valid saved parameters (copy 0 erased, copy 1 erased); defaults in force");
+  lines.erase(lines.begin());
   EXPECT_EQ(lines[0], "ok inject table_bitflip 3 7");
   EXPECT_EQ(lines[1].rfind("fault gain table check failed; code=9 detail=9 (CRC mismatch) snapshot state=idle", 0), 0U) << lines[1];
   EXPECT_EQ(cmd("clear").at(0), "err clear: gain table still fails its check");

@@ -3,13 +3,20 @@
 
 #include <algorithm>
 
+#include "hal_host/nv.h"
+
 namespace fake_hal {
 
 State& s() {
   static State st;
   return st;
 }
-void reset() { s() = State{}; }
+// Power-on state, the flash pages erased too (hal/host's NV back end: a test that reboots calls
+// hinf::app::init() again without this, so the flash keeps what was saved).
+void reset() {
+  s() = State{};
+  hinf::hal::host::nv_reset();
+}
 void send(const std::string& line) {
   for (char c : line) s().rx.push_back(static_cast<std::uint8_t>(c));
   s().rx.push_back('\n');

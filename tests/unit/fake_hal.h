@@ -32,7 +32,7 @@ struct State {
   int watchdog_kicks = 0;
 };
 State& s();
-void reset();
+void reset();  // also erases the emulated flash pages (hal_host/nv.h)
 void send(const std::string& line);
 // Lines written by the firmware since the last call.
 std::vector<std::string> take_lines();

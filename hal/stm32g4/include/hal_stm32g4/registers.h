@@ -112,14 +112,35 @@ inline constexpr std::uint32_t CR5_R1MODE = 1U << 8;
 inline constexpr std::uint32_t SR2_VOSF = 1U << 10;  // voltage scaling in progress
 }  // namespace pwr
 
-// ---- FLASH interface (RM0440 5.7, register map 5.7.16) ----
+// ---- FLASH interface (RM0440, FLASH register map; offsets and bits checked against ST's
+// stm32g431xx.h: FLASH_TypeDef and the FLASH_ACR/SR/CR bit definitions) ----
 struct FlashIf {
-  reg32 ACR;   // 0x00: LATENCY[3:0], PRFTEN 8, ICEN 9, DCEN 10
+  reg32 ACR;      // 0x00: LATENCY[3:0], PRFTEN 8, ICEN 9, DCEN 10, ICRST 11, DCRST 12
+  reg32 PDKEYR;   // 0x04
+  reg32 KEYR;     // 0x08: unlock sequence KEY1, KEY2 (clears CR.LOCK)
+  reg32 OPTKEYR;  // 0x0C
+  reg32 SR;       // 0x10: EOP 0, OPERR 1, PROGERR 3, WRPERR 4, PGAERR 5, SIZERR 6, PGSERR 7, MISERR 8,
+                  //       FASTERR 9, RDERR 14, OPTVERR 15 (write 1 to clear), BSY 16
+  reg32 CR;       // 0x14: PG 0, PER 1, PNB[5:0] 3..8 (64 pages of 2 KiB on the G431), STRT 16, LOCK 31
+  reg32 ECCR;     // 0x18
 };
+static_assert(offsetof(FlashIf, KEYR) == 0x08 && offsetof(FlashIf, SR) == 0x10 && offsetof(FlashIf, CR) == 0x14 &&
+                  offsetof(FlashIf, ECCR) == 0x18,
+              "stm32g431xx.h FLASH_TypeDef offsets");
 namespace flash {
 // 170 MHz in range 1 boost needs 4 wait states (RM0440 Table 29 "Number of wait states").
 inline constexpr std::uint32_t ACR_LATENCY_4WS = 4U, ACR_LATENCY_Msk = 0xFU;
 inline constexpr std::uint32_t ACR_PRFTEN = 1U << 8, ACR_ICEN = 1U << 9, ACR_DCEN = 1U << 10;
+inline constexpr std::uint32_t ACR_ICRST = 1U << 11, ACR_DCRST = 1U << 12;
+inline constexpr std::uint32_t KEY1 = 0x45670123U, KEY2 = 0xCDEF89ABU;  // RM0440: unlocking the flash memory
+inline constexpr std::uint32_t SR_EOP = 1U << 0, SR_BSY = 1U << 16;
+// every error flag of SR (OPERR .. FASTERR, RDERR, OPTVERR): cleared before an operation, checked after
+inline constexpr std::uint32_t SR_ERRORS = (1U << 1) | (1U << 3) | (1U << 4) | (1U << 5) | (1U << 6) | (1U << 7) |
+                                           (1U << 8) | (1U << 9) | (1U << 14) | (1U << 15);
+inline constexpr std::uint32_t CR_PG = 1U << 0, CR_PER = 1U << 1, CR_STRT = 1U << 16, CR_LOCK = 1U << 31;
+inline constexpr unsigned CR_PNB_Pos = 3U;
+inline constexpr std::uint32_t CR_PNB_Msk = 0x3FU << CR_PNB_Pos;
+inline constexpr std::uint32_t kPageBytes = 2048U;  // 128 KiB in 64 pages (PNB is 6 bits wide)
 }  // namespace flash
 
 // ---- GPIO (RM0440 9.4, register map 9.4.13) ----
