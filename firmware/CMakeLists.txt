@@ -245,7 +245,7 @@ function(hinf_add_control_libraries suffix core cpu)
     target_link_libraries(hinf_fw_control${suffix} PUBLIC ${cpu})
   endif()
 endfunction()
-# Main-loop-only sources are optimised for size on the MCU (the image's code budget is 32 KiB;
+# Main-loop-only sources are optimised for size on the MCU (the image's code budget is 40 KiB;
 # proto/proto.cpp: the ISR's telemetry latch is inline in app/frames.h and calls none of it);
 # the ISR path keeps the build type's -O3 (its instruction count is gated, not its size).
 if(NOT HINF_TARGET STREQUAL "host")

@@ -7,6 +7,8 @@ Standard library only (serial ports through termios/os; no pyserial).
   hinfctl.py --port tcp:127.0.0.1:5555 status
   hinfctl.py --port /dev/ttyACM0 --baud 460800 speed 1500
   hinfctl.py --port tcp:127.0.0.1:5555 telemetry --rate 200 --duration 5 --csv run.csv
+  hinfctl.py --port tcp:127.0.0.1:5555 dump > drive.toml       # the named parameters, SI units
+  hinfctl.py --port tcp:127.0.0.1:5555 restore drive.toml --save
 
 Exit status: 0 done; 1 the drive refused (error reply) or did not answer in time; 2 bad usage
 or connection failure.
@@ -202,6 +204,113 @@ def telemetry_rows(link, f_pwm, duration_s):
             "%.6g" % (t["v_bus_mV"] * 1e-3), ae]
 
 
+def read_params(link):
+    """Every named parameter of the drive (param_info by index)."""
+    first = hp.unpack_param_info(link.request(hp.PARAM_INFO, hp.pack_param_info(0)))
+    out = [first]
+    for k in range(1, first["count"]):
+        out.append(hp.unpack_param_info(link.request(hp.PARAM_INFO, hp.pack_param_info(k))))
+    return out
+
+
+def param_text(p, counts):
+    """A value of parameter p in its unit ("on"/"off" for a switch)."""
+    if p["flags"] & hp.PARAM_ON_OFF:
+        return "on" if counts else "off"
+    return "%.*f" % (p["decimals"], counts / 10 ** p["decimals"])
+
+
+def param_counts(p, value, where):
+    """A user value (number, or on/off for a switch) -> counts; CliError naming where and the range."""
+    rng = "[%s, %s] %s" % (param_text(p, p["min"]), param_text(p, p["max"]), p["unit"])
+    if p["flags"] & hp.PARAM_ON_OFF:
+        v = {"on": 1, "off": 0, "1": 1, "0": 0, "true": 1, "false": 0}.get(str(value).lower())
+        if v is None:
+            raise CliError("%s: %s = %r: expected on or off" % (where, p["name"], value))
+        return v
+    try:
+        if isinstance(value, bool):
+            raise ValueError
+        c = int(round(float(value) * 10 ** p["decimals"]))
+    except (TypeError, ValueError):
+        raise CliError("%s: %s = %r: expected a number in %s" % (where, p["name"], value, rng))
+    if not p["min"] <= c <= p["max"]:
+        raise CliError("%s: %s = %s outside %s" % (where, p["name"], value, rng))
+    return c
+
+
+def find_param(params, name, where):
+    for p in params:
+        if p["name"] == name:
+            return p
+    raise CliError("%s: unknown parameter '%s' (the drive has: %s)" % (where, name, ", ".join(q["name"] for q in params)))
+
+
+def set_param(link, p, counts):
+    try:
+        return hp.unpack_param_set(link.request(hp.PARAM_SET, hp.pack_param_set(p["index"], counts)))["value"]
+    except Refused as e:
+        raise Refused("%s: %s" % (p["name"], e))
+
+
+def dump_toml(params, info):
+    lines = ["# hinf-drive parameters (hinfctl dump; firmware %s, protocol %d). Values in SI units;" % (info["name"],
+                                                                                                     info["version"]),
+             "# `hinfctl restore <file> [--save]` sets them. Read-only values (fixed by the build) are comments.",
+             "[params]"]
+    for p in params:
+        rng = "[%s, %s]" % (param_text(p, p["min"]), param_text(p, p["max"]))
+        v = param_text(p, p["value"])
+        v = '"%s"' % v if p["flags"] & hp.PARAM_ON_OFF else v
+        note = "%s, range %s, default %s" % (p["unit"], rng, param_text(p, p["default"]))
+        if p["flags"] & hp.PARAM_READ_ONLY:
+            lines.append("# %s = %s  # %s, read-only" % (p["name"], v, p["unit"]))
+        else:
+            lines.append("%s = %s  # %s" % (p["name"], v, note))
+    return "\n".join(lines) + "\n"
+
+
+def restore(link, path, save):
+    try:
+        import tomllib
+    except ImportError:  # Python < 3.11
+        raise CliError("restore needs Python 3.11 (tomllib)")
+    try:
+        with open(path, "rb") as f:
+            doc = tomllib.load(f)
+    except OSError as e:
+        raise CliError("%s: %s" % (path, e.strerror))
+    except tomllib.TOMLDecodeError as e:
+        raise CliError("%s: not TOML: %s" % (path, e))
+    table = doc.get("params")
+    extra = [k for k in doc if k != "params"]
+    if not isinstance(table, dict) or extra:
+        raise CliError("%s: expected one [params] table%s" % (path, " (found: %s)" % ", ".join(extra) if extra else ""))
+    params = read_params(link)
+    todo = []
+    for name, value in table.items():  # every value checked before anything is sent
+        p = find_param(params, name, path)
+        if p["flags"] & hp.PARAM_READ_ONLY:
+            raise CliError("%s: %s is read-only on the drive (fixed by the build)" % (path, name))
+        todo.append((p, param_counts(p, value, path)))
+    for p, c in todo:
+        got = set_param(link, p, c)
+        print("ok set %s %s %s" % (p["name"], param_text(p, got), "" if p["flags"] & hp.PARAM_ON_OFF else p["unit"]))
+    if save:
+        s = hp.unpack_param_save(link.request(hp.PARAM_SAVE))
+        print("ok save (flash copy %d, seq %d)" % (s["copy"], s["seq"]))
+    print("restored %d parameters from %s" % (len(todo), path), file=sys.stderr)
+
+
+def fault_text(f):
+    s = ("latched %s; last fault %s (%s) detail %d, state before %s, n %d, i_a %.3f A, i_b %.3f A, i_c %.3f A, "
+         "bus %.2f V, speed %.1f rpm")
+    return s % (f["latched_name"], f["name"], f["text"], f["detail"],
+                hp.STATE_TEXT[f["state_before"]] if f["state_before"] < len(hp.STATE_TEXT) else f["state_before"],
+                f["n_periods"], f["i_a_uA"] * 1e-6, f["i_b_uA"] * 1e-6, f["i_c_uA"] * 1e-6, f["v_bus_mV"] * 1e-3,
+                f["omega_mrad_s"] / RPM_TO_MRAD_S)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(prog="hinfctl", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -232,6 +341,17 @@ def main(argv=None):
     lp = sub.add_parser("live", help="live status line from the telemetry")
     lp.add_argument("--rate", type=float, default=50.0, help="telemetry frames per second (default 50)")
     lp.add_argument("--duration", type=float, default=0.0, help="seconds (0: until Ctrl-C)")
+    sub.add_parser("dump", help="the named parameters as TOML (stdout), for `restore`")
+    rs = sub.add_parser("restore", help="set the parameters of a TOML file written by `dump`")
+    rs.add_argument("file", help="TOML file with a [params] table")
+    rs.add_argument("--save", action="store_true", help="then save them to the drive's flash")
+    gp = sub.add_parser("get", help="one named parameter")
+    gp.add_argument("name")
+    st = sub.add_parser("set", help="set one named parameter (SI units, as `params` lists them)")
+    st.add_argument("name")
+    st.add_argument("value", help="number, or on/off")
+    sub.add_parser("save", help="save the parameters to the drive's flash (idle only)")
+    sub.add_parser("fault", help="the latched fault and the last fault's snapshot, by name")
     wp = sub.add_parser("wait", help="wait until the drive reaches a state")
     wp.add_argument("state", choices=hp.STATE_TEXT)
     wp.add_argument("--within", type=float, default=5.0, help="seconds (default 5)")
@@ -295,6 +415,20 @@ def run(link, args):
     elif c == "counters":
         for k, v in hp.unpack_counters(link.request(hp.GET_COUNTERS)).items():
             print("%-20s %d" % (k, v))
+    elif c == "dump":
+        info = hp.unpack_info(link.request(hp.GET_INFO))
+        sys.stdout.write(dump_toml(read_params(link), info))
+    elif c == "restore":
+        restore(link, args.file, args.save)
+    elif c in ("get", "set"):
+        p = find_param(read_params(link), args.name, c)
+        v = p["value"] if c == "get" else set_param(link, p, param_counts(p, args.value, "set"))
+        print("%s %s %s" % (p["name"], param_text(p, v), "" if p["flags"] & hp.PARAM_ON_OFF else p["unit"]))
+    elif c == "save":
+        s = hp.unpack_param_save(link.request(hp.PARAM_SAVE))
+        print("ok save (flash copy %d, seq %d, %d bytes)" % (s["copy"], s["seq"], s["length"]))
+    elif c == "fault":
+        print(fault_text(hp.unpack_fault(link.request(hp.GET_FAULT))))
     elif c == "wait":
         end = time.monotonic() + args.within
         while True:

@@ -28,7 +28,12 @@ GET_STATUS = 0x15
 GET_PARAMS = 0x16
 SET_TELEMETRY = 0x17
 GET_COUNTERS = 0x18
+GET_FAULT = 0x19
+PARAM_INFO = 0x20
+PARAM_SET = 0x21
+PARAM_SAVE = 0x22
 TELEMETRY = 0xC0
+FAULT_EVENT = 0xC1
 ERROR = 0xFF
 RESPONSE_BIT = 0x80
 
@@ -41,14 +46,27 @@ ERROR_TEXT = {
     4: "out_of_range (a value outside its documented range)",
     5: "bad_state (not allowed in the drive's state)",
     6: "plan_failed (the jerk-limited move cannot be planned: limits or range)",
+    7: "read_only (the parameter is fixed by the build)",
+    8: "flash_failed (the flash write failed; the previous record stands)",
 }
 # decoder rejection reasons (proto.h: Reject), same indices
 REJECT_COBS, REJECT_TRUNCATED, REJECT_OVERSIZED, REJECT_CRC, REJECT_VERSION = range(5)
 REJECT_TEXT = ["malformed COBS", "truncated", "oversized", "CRC mismatch", "wrong protocol version"]
 
 STATE_TEXT = ["idle", "offset_cal", "align", "run", "stop", "fault"]
+# the firmware's fault table (firmware/drive/state.cpp), index = code; tests/proto/test_hinfproto.py
+# checks both lists against it
+FAULT_NAMES = ["none", "overcurrent", "bus_overvoltage", "bus_undervoltage", "offset_out_of_range", "break_input",
+               "gates_refused", "stall", "open_phase", "table_check", "watchdog", "command_timeout", "loss_of_sync"]
 FAULT_TEXT = ["none", "overcurrent (software)", "bus overvoltage", "bus undervoltage",
-              "current offset out of range", "break input (hardware trip)", "gates refused"]
+              "current offset out of range", "break input (hardware trip)", "gates refused", "stall",
+              "open phase (or current sensor stuck at zero)", "gain table check failed", "watchdog", "command timeout",
+              "loss of synchronism (angle estimate inconsistent with the back-EMF)"]
+
+
+def fault_name(code):
+    """The firmware's name of a fault code ("code N" for one this table does not know)."""
+    return FAULT_NAMES[code] if 0 <= code < len(FAULT_NAMES) else "code %d" % code
 
 MAX_SPEED_MRAD_S = 32767000
 MIN_TELEMETRY_DECIMATION = 20
@@ -64,6 +82,12 @@ _TELEMETRY = struct.Struct("<IiiiiiiIiBBi")
 _STATUS = struct.Struct("<BBBBIiiHBBIi")
 _PARAMS = struct.Struct("<IBBBBiiiiiIIIHH")
 _INFO = struct.Struct("<BBHI16s")
+_FAULT = struct.Struct("<BBBxiIiiiii")
+_PARAM_INFO = struct.Struct("<BBBBiiii20s8s")
+_PARAM_SET = struct.Struct("<Bi")
+_PARAM_SAVE = struct.Struct("<BII")
+PARAM_READ_ONLY, PARAM_ON_OFF, PARAM_IDLE_ONLY = 1, 2, 4
+assert _FAULT.size == 32 and _PARAM_INFO.size == 48 and _PARAM_SET.size == 5 and _PARAM_SAVE.size == 9
 assert _TELEMETRY.size == 42 and _STATUS.size == 28 and _PARAMS.size == 44 and _INFO.size == 24
 
 
@@ -258,3 +282,39 @@ def unpack_counters(p):
 
 def unpack_error(p):
     return {"request": p[0], "code": p[1], "detail": p[2], "text": ERROR_TEXT.get(p[1], "unknown error %d" % p[1])}
+
+
+def unpack_fault(p):
+    """get_fault reply / fault_event: the latched code now and the last fault's snapshot."""
+    k = ["latched", "code", "state_before", "detail", "n_periods", "i_a_uA", "i_b_uA", "i_c_uA", "v_bus_mV",
+         "omega_mrad_s"]
+    d = dict(zip(k, _FAULT.unpack(p)))
+    d["latched_name"], d["name"] = fault_name(d["latched"]), fault_name(d["code"])
+    d["text"] = FAULT_TEXT[d["code"]] if d["code"] < len(FAULT_TEXT) else d["name"]
+    return d
+
+
+def pack_param_info(index):
+    return struct.pack("<B", index)
+
+
+def pack_param_set(index, value):
+    return _PARAM_SET.pack(index, value)
+
+
+def unpack_param_info(p):
+    """A parameter: value, min, max, default are counts of 10^-decimals unit."""
+    idx, count, flags, dec, value, lo, hi, default, name, unit = _PARAM_INFO.unpack(p)
+    return {"index": idx, "count": count, "flags": flags, "decimals": dec, "value": value, "min": lo, "max": hi,
+            "default": default, "name": name.rstrip(b"\x00").decode("ascii", "replace"),
+            "unit": unit.rstrip(b"\x00").decode("ascii", "replace")}
+
+
+def unpack_param_set(p):
+    idx, value = _PARAM_SET.unpack(p)
+    return {"index": idx, "value": value}
+
+
+def unpack_param_save(p):
+    copy, seq, length = _PARAM_SAVE.unpack(p)
+    return {"copy": copy, "seq": seq, "length": length}

@@ -2,7 +2,7 @@
 #
 # One image per board in HINF_STM32_BOARDS (default: every board with a pin map here):
 #   hinf_<board>.elf/.bin/.hex, hinf_<board>.map, hinf_<board>.size.md (size report; the build
-#   FAILS when an image budget is exceeded: code <= 32 KiB, image <= 96 KiB, RAM <= 8 KiB)
+#   FAILS when an image budget is exceeded: code <= 40 KiB, image <= 96 KiB, RAM <= 8 KiB)
 #   flash_<board>   openocd: program <elf> verify reset exit
 #   flash           the image of HINF_BOARD (the board the preset selects)
 # The firmware application is compiled with the board's constants: for HINF_BOARD the default

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "hal/hal.h"
+#include "hal_host/nv.h"
 #include "sim/exit_codes.h"
 #include "sim/outcome.h"
 #include "sim/runner.h"
@@ -49,6 +50,8 @@ const char* kUsage =
     "                         127.0.0.1:<port> (0: any free port; the port is printed on stderr)\n"
     "  --pty                  run: expose it on a pseudo-terminal (the path is printed on stderr)\n"
     "  --realtime <f>         with --tcp/--pty: emulated s per wall-clock s (default 1; 0 = unpaced)\n"
+    "  --flash <file>         run: the firmware's flash pages (saved parameters) in this file,\n"
+    "                         created erased if absent, kept across runs (default: erased, in memory)\n"
     "  --help                 this text\n"
     "A scenario may declare the fault its run should end in ([expect] fault = \"overcurrent\", or a\n"
     "list of names; default: no fault). SIGINT/SIGTERM during `hil run` ends the run after the\n"
@@ -102,6 +105,7 @@ int main(int argc, char** argv) {
   }
   const std::string cmd = args[0];
   if (cmd != "run" && cmd != "report") usage_error("unknown command '" + cmd + "'");
+  std::string flash_file;  // --flash
   hinf::sim::RunOptions opt;
   opt.progress = true;
   opt.python = python_path();
@@ -183,6 +187,8 @@ int main(int argc, char** argv) {
       if (!end || *end || !(f >= 0) || f > 1e6) usage_error("--realtime: expected a factor >= 0 (0 = unpaced), got '" + std::string(v) + "'");
       bridge.realtime = f;
       realtime_given = true;
+    } else if (a == "--flash" && cmd == "run") {
+      flash_file = value();
     } else if (a == "--no-plot") {
       opt.plot = false;
     } else if (a == "--scenarios" && cmd == "report") {
@@ -196,6 +202,10 @@ int main(int argc, char** argv) {
     }
   }
   if (opt.out_dir.empty()) usage_error("--out <dir> is required");
+  if (!flash_file.empty()) {
+    std::string why;
+    if (!hinf::hal::host::nv_attach_file(flash_file, why)) usage_error("--flash: " + why);
+  }
   if (realtime_given && bridge.tcp_port < 0 && !bridge.pty) usage_error("--realtime: only with --tcp or --pty");
   const hinf::sim::AppHooks app{&hinf::app::init, &hinf::app::isr_adc_eoc, &hinf::app::background};
   try {

@@ -12,7 +12,7 @@ gtest_discover_tests(frames_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # C++ <-> Python codec agreement (both directions).
 add_executable(proto_vectors proto_vectors.cpp)
-target_link_libraries(proto_vectors PRIVATE hinf_fw_proto hinf_host_options)
+target_link_libraries(proto_vectors PRIVATE hinf_fw_proto hinf_fw_app hinf_host_options)  # (drive/state.cpp: the fault table)
 add_test(NAME proto.python_codec_matches_cpp
   COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfproto.py $<TARGET_FILE:proto_vectors>)
 set_tests_properties(proto.python_codec_matches_cpp PROPERTIES LABELS unit TIMEOUT 60)
@@ -28,4 +28,9 @@ if(TARGET hil AND HINF_SIM_APP STREQUAL "hinf_fw_app")  # the framed protocol is
     COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --pty --hil $<TARGET_FILE:hil>
             --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
   set_tests_properties(sim.hinfctl_pty PROPERTIES LABELS sim TIMEOUT 120)
+  # named parameters: dump/restore/save through hinfctl, and a restart over the saved flash file
+  add_test(NAME sim.hinfctl_params
+    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/params_e2e_test.py --hil $<TARGET_FILE:hil>
+            --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/params_e2e)
+  set_tests_properties(sim.hinfctl_params PROPERTIES LABELS sim TIMEOUT 120)
 endif()

@@ -5,6 +5,7 @@
 //                          feeds them all, in order, to ONE firmware FrameDecoder and prints one
 //                          line per event: "frame <type> <seq> <payload hex or ->",
 //                          "reject <reason index>", "text <byte hex>", "start".
+#include "drive/state.h"
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -83,8 +84,13 @@ int main(int argc, char** argv) {
     emit();
   } else if (mode == "decode") {
     decode();
+  } else if (mode == "faults") {  // the firmware's fault table (drive/state.h): "fault <code> <name> <text>"
+    for (std::uint8_t k = 0U; k < hinf::drive::kFaultCodeCount; ++k) {
+      const auto f = static_cast<hinf::drive::FaultCode>(k);
+      std::printf("fault %u %s %s\n", static_cast<unsigned>(k), hinf::drive::fault_name(f), hinf::drive::fault_text(f));
+    }
   } else {
-    std::fprintf(stderr, "usage: proto_vectors emit|decode\n");
+    std::fprintf(stderr, "usage: proto_vectors emit|decode|faults\n");
     return 2;
   }
   return 0;

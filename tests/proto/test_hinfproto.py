@@ -46,6 +46,17 @@ def main():
     if n_frames < 8:
         fail("expected at least 8 vectors from the C++ side, got %d" % n_frames)
 
+    # the fault table: every firmware code has the same name and text in hinfproto
+    faults = subprocess.run([exe, "faults"], check=True, capture_output=True, text=True, timeout=30).stdout.splitlines()
+    if len(faults) != len(hp.FAULT_NAMES) or len(hp.FAULT_TEXT) != len(hp.FAULT_NAMES):
+        fail("firmware has %d fault codes, hinfproto %d names / %d texts" % (len(faults), len(hp.FAULT_NAMES),
+                                                                              len(hp.FAULT_TEXT)))
+    for line in faults:
+        _, code, name, text = line.split(" ", 3)
+        if hp.FAULT_NAMES[int(code)] != name or hp.FAULT_TEXT[int(code)] != text:
+            fail("fault %s: firmware '%s' (%s), hinfproto '%s' (%s)" % (code, name, text, hp.FAULT_NAMES[int(code)],
+                                                                       hp.FAULT_TEXT[int(code)]))
+
     # random stream: valid frames, corruptions, text, in one byte stream
     rng = random.Random(5)
     chunks = []
@@ -89,8 +100,8 @@ def main():
     for need in ["frame", "text", "reject 0", "reject 1", "reject 2", "reject 3", "reject 4"]:
         if need not in kinds:
             fail("the random stream did not exercise '%s'" % need)
-    print("ok: %d C++ vectors encode identically; %d events of a %d-byte mixed stream decode identically"
-          % (n_frames, len(py), len(stream)))
+    print("ok: %d C++ vectors encode identically; %d events of a %d-byte mixed stream decode identically; "
+          "%d fault names agree" % (n_frames, len(py), len(stream), len(faults)))
 
 
 if __name__ == "__main__":

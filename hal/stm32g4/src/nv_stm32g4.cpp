@@ -57,7 +57,9 @@ bool finish() {
 
 }  // namespace
 
-std::uint32_t nv_page_count() { return static_cast<std::uint32_t>((__nv_end - __nv_start) / kNvPageBytes); }
+std::uint32_t nv_page_count() {
+  return static_cast<std::uint32_t>((reinterpret_cast<std::uintptr_t>(__nv_end) - nv_base()) / kNvPageBytes);
+}
 
 bool nv_erase(std::uint32_t page) {
   if (page >= nv_page_count() || !unlock()) return false;
