@@ -25,6 +25,9 @@
 //                                        reference; otherwise the same as `ref constant`
 //   run | stop | clear | status        clear: only when the fault's cause is gone (app/protect.h)
 //   keepalive <ms> | ping | inject table_bitflip <w> <b>   protections (app/protect.cpp)
+//   params | get NAME | set NAME VALUE | save   named parameters in SI units, saved to flash
+//                                        (app/params.h; save: idle only)
+//   info | help                          what is on the board; the commands (app/info.h)
 // Configuration commands (motor, design, angle, deadtime_comp, deadzone_comp, ref, limits) are
 // accepted only while the drive is idle or in fault.
 #include <cstddef>

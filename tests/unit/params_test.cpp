@@ -5,12 +5,17 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstdio>
 #include <string>
 #include <vector>
 
 #include "app/app_state.h"
 #include "app/params.h"
 #include "app/record_store.h"
+#include "board/board_config.h"
+#include "build_info/build_info.h"
+#include "control/tables_check.h"
+#include "motor/motor_config.h"
 #include "fake_hal.h"
 #include "hal/nv.h"
 #include "hal_host/nv.h"
@@ -270,6 +275,36 @@ TEST(RecordStore, HostFlashRefusesWhatTheMcuRefuses) {
   EXPECT_TRUE(hinf::hal::nv_erase(0U));
   EXPECT_TRUE(hinf::hal::nv_program(0U, 8U, d, 8U));
   host::nv_reset();
+}
+
+}  // namespace
+
+namespace {
+
+// `info`: what is on the board, one fact per line; `help`: every command group.
+TEST_F(Params, InfoNamesTheBuildTheBoardAndTheTablesAndHelpListsTheCommands) {
+  const auto info = cmd("info");
+  ASSERT_GE(info.size(), 6U);
+  EXPECT_EQ(info[0].rfind(std::string("info firmware hinf-fw ") + hinf::build::kVersion + " git " + hinf::build::kGitHash +
+                              " built " + hinf::build::kBuildDate + " protocol 1",
+                          0),
+            0U)
+      << info[0];
+  EXPECT_EQ(info[1].rfind(std::string("info board ") + hinf::board::kName, 0), 0U) << info[1];
+  EXPECT_EQ(info[2], std::string("info design pi angle true motor ") + hinf::motor::kName);
+  char crc[16];
+  std::snprintf(crc, sizeof crc, "0x%08x", static_cast<unsigned>(hinf::ctl::shipped_table(hinf::ctl::ShippedTable::robust).header.crc32));
+  EXPECT_EQ(info[4].rfind(std::string("info table robust crc32 ") + crc, 0), 0U) << info[4];
+  EXPECT_NE(info[4].find("boot check passed"), std::string::npos);
+  EXPECT_EQ(info.back(), "ok info");
+  const auto help = cmd("help");
+  ASSERT_GE(help.size(), 2U);
+  std::string all;
+  for (const auto& l : help) all += l + "\n";
+  for (const char* c : {"info", "status", "run", "design", "ref paper31", "deadtime_comp", "params", "get NAME", "set NAME VALUE",
+                        "save", "keepalive", "inject"})
+    EXPECT_NE(all.find(c), std::string::npos) << c;
+  EXPECT_EQ(help.back(), "ok help");
 }
 
 }  // namespace
