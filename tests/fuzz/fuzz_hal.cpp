@@ -6,6 +6,7 @@
 
 #include "app/app_state.h"
 #include "hal/hal.h"
+#include "hal_host/nv.h"
 
 namespace fuzz_hal {
 
@@ -13,7 +14,12 @@ State& s() {
   static State st;
   return st;
 }
-void reset() { s() = State{}; }
+// Power-on state; the emulated flash erased too (each input starts from the same boot, even after
+// an input that sent `save`).
+void reset() {
+  s() = State{};
+  hinf::hal::host::nv_reset();
+}
 
 void feed(const std::uint8_t* p, std::size_t n) {
   s().rx.insert(s().rx.end(), p, p + n);
