@@ -5,6 +5,7 @@
 # Core sources: fixed-point arithmetic and FOC transforms (no HAL, no state).
 set(HINF_FW_CORE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/fixed/angle.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/fixed/bfp.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/foc/transforms.cpp
 )
 
@@ -212,6 +213,7 @@ set(HINF_FW_APP_SOURCES
   app/commands.cpp
   app/executor.cpp
   app/frames.cpp
+  app/identify.cpp
   app/protect.cpp
   app/sync.cpp
 )
@@ -235,7 +237,7 @@ endfunction()
 # the ISR path keeps the build type's -O3 (its instruction count is gated, not its size).
 if(NOT HINF_TARGET STREQUAL "host")
   # (the board images compile the app again in hal/stm32g4: the property is set there too)
-  set(_main_loop_sources app/main_loop.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/protect.cpp app/sync.cpp
+  set(_main_loop_sources app/main_loop.cpp app/commands.cpp app/identify.cpp fixed/bfp.cpp app/executor.cpp app/frames.cpp app/protect.cpp app/sync.cpp
                          control/gain_table.cpp control/reference_plan.cpp control/gain_interp.cpp control/tables_check.cpp
                          drive/laws.cpp drive/state.cpp util/crc32.cpp proto/proto.cpp)
   list(TRANSFORM _main_loop_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)

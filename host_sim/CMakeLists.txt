@@ -23,6 +23,7 @@ add_library(hinf_sim STATIC
   src/metrics_json.cpp
   src/report.cpp
   src/outcome.cpp
+  src/identify.cpp
 )
 # The inner loop (one exponential step per switching edge) is the emulator's cost: optimise it
 # also in RelWithDebInfo/Debug-free builds. No -ffast-math: NaN detection must keep working.

@@ -23,6 +23,9 @@
 //   limits <a_max rad/s^2> <j_max rad/s^3>   limits of constant / speed commands
 //   speed rpm|rad_s <value>              while running: a new jerk-limited move from the current
 //                                        reference; otherwise the same as `ref constant`
+//   identify <pole_pairs>                measures R, Ld, Lq, phi, J, F of the connected motor (idle
+//                                        only; app/identify.h): progress `identify: ...`, results
+//                                        `identify result <key> <value> +- <u>`, `ok identify done`
 //   run | stop | clear | status        clear: only when the fault's cause is gone (app/protect.h)
 //   keepalive <ms> | ping | inject table_bitflip <w> <b>   protections (app/protect.cpp)
 // Configuration commands (motor, design, angle, deadtime_comp, deadzone_comp, ref, limits) are
@@ -33,6 +36,7 @@
 #include "app/app_state.h"
 #include "app/executor.h"  // shared with the framed protocol (frames.cpp)
 #include "app/frames.h"
+#include "app/identify.h"
 #include "app/protect.h"
 #include "app/text_line.h"
 #include "control/feedforward.h"
@@ -285,6 +289,18 @@ void command(char* line) {
     if (st == ExecStatus::bad_state) return err_busy(c, a);
     if (st == ExecStatus::plan_failed) Out::say("err speed: cannot plan the move (limits or range)");
     Out::say("ok speed");
+  } else if (eq(c, "identify")) {
+    Dec v;
+    std::int64_t pp = 0;
+    if (nt != 2 || !parse_dec(tok[1], v) || v.neg || !to_fixed(v, 0U, 1000, pp))
+      return Out::say("err identify: expected 'identify <pole_pairs>' (1 .. 50)");
+    const IdentStart st = identify_start(a, static_cast<int>(pp));
+    if (st == IdentStart::bad_state) {
+      if (identify_running()) return Out::say("err identify: an identification is running (send 'stop')");
+      return err_busy(c, a);
+    }
+    if (st == IdentStart::bad_pole_pairs) return Out::say("err identify: pole pairs out of range (1 .. 50)");
+    Out().s("ok identify started pole_pairs ").i(pp).s(" (").i(identify_steps()).s(" steps)").send();
   } else if (eq(c, "run")) {
     const ExecStatus st = exec_start(a);
     if (st == ExecStatus::bad_state) {

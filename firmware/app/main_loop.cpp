@@ -5,6 +5,7 @@
 
 #include "app/app_state.h"
 #include "app/hal_power.h"
+#include "app/identify.h"
 #include "app/protect.h"
 #include "app/sync.h"
 #include "drive/laws.h"
@@ -47,6 +48,7 @@ void background() {
   poll_commands();
   protect_background(d);
   sync_background(d);
+  identify_background(a);
   if (a.tables_ok) drive::schedule_gains(d.gains, d.shared, d.cfg.design);
   report_events();
 }

@@ -1,6 +1,7 @@
 // Everything the per-period pipeline works on (drive/step.h), grouped by owner (drive/state.h).
 #pragma once
 
+#include "drive/ident_state.h"
 #include "drive/laws.h"
 #include "drive/record.h"
 #include "drive/state.h"
@@ -15,6 +16,7 @@ struct Drive {
   FaultSnapshot snap;   // ISR-written in enter_fault; the main loop reads it after Shared::fault
   Laws laws;            // ISR-owned
   Gains gains;          // the main loop schedules, the ISR reads (drive/laws.h)
+  Ident ident;          // identification: the main loop's commands, the ISR's sums (drive/ident_state.h)
 };
 
 // The power stage as the protections and the sequencer use it: the HAL glue passes one that calls

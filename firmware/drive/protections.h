@@ -24,8 +24,10 @@ inline constexpr std::uint16_t kBusOver_counts = pu::bus_counts(board::v_bus_max
 inline constexpr std::uint16_t kBusUnder_counts = pu::bus_counts(board::v_bus_min_V);
 static_assert(kBusUnder_counts > 16U, "undervoltage threshold keeps the modulator's bus reciprocal in range");
 
-// The offset calibration, alignment and RUN drive current: a bus undervoltage trips there only.
-constexpr bool active(DriveState s) { return s == DriveState::offset_cal || s == DriveState::align || s == DriveState::run; }
+// The offset calibration, alignment, RUN and identification drive current: a bus undervoltage trips there only.
+constexpr bool active(DriveState s) {
+  return s == DriveState::offset_cal || s == DriveState::align || s == DriveState::run || s == DriveState::ident;
+}
 
 // The period's fault, in this order: the break latch (Power port, drive/drive.h), software
 // overcurrent on any phase, bus overvoltage, bus undervoltage (active states), a fault posted by

@@ -12,6 +12,7 @@
 #include "control/feedforward.h"
 #include "control/motor_ff.h"
 #include "drive/drive.h"
+#include "drive/ident.h"
 #include "drive/law_step.h"
 #include "drive/measure.h"
 #include "drive/modulator.h"
@@ -98,7 +99,9 @@ template <class Power>
     sh.fault.store(0U, std::memory_order_release);
     enter(d, DriveState::idle);
   }
-  if (seq_detail::take(sh.req_start) && st.state == DriveState::idle) {
+  const bool ident = seq_detail::take(d.ident.req_start);
+  if ((seq_detail::take(sh.req_start) || ident) && st.state == DriveState::idle) {
+    d.ident.isr.after_cal = ident;
     if (s.v_bus_counts < kBusUnder_counts) {
       enter_fault(d, FaultCode::bus_undervoltage, pw);
     } else {
@@ -145,6 +148,12 @@ template <class Power>
       enter_fault(d, FaultCode::offset_out_of_range, pw);
     } else if (!pw.gates_on()) {
       enter_fault(d, FaultCode::gates_refused, pw);
+    } else if (d.ident.isr.after_cal) {
+      // zero voltage until the main loop's first command (an older one is not replayed)
+      IdentIsr& w = d.ident.isr;
+      w = IdentIsr{};
+      w.seq = d.ident.cmd_seq.load(std::memory_order_relaxed);
+      enter(d, DriveState::ident);
     } else {
       st.id_align_pu = 0;
       d.laws.pi.reset();
@@ -230,6 +239,7 @@ template <class Power>
     case DriveState::run: return state_run(d, s);
     case DriveState::stop: return state_stop(d);
     case DriveState::fault: return kZeroVoltage;
+    case DriveState::ident: return state_ident(d, s);
   }
   return kZeroVoltage;
 }

@@ -41,6 +41,7 @@ const char* state_text(DriveState s) {
     case DriveState::run: return "run";
     case DriveState::stop: return "stop";
     case DriveState::fault: return "fault";
+    case DriveState::ident: return "ident";
   }
   return "unknown";
 }

@@ -36,6 +36,7 @@ enum class DriveState : std::uint8_t {
   run = 3U,          // the control law
   stop = 4U,         // gates off, currents decaying, then idle
   fault = 5U,        // gates off until `clear`
+  ident = 6U,        // gates on, the identification's excitation (drive/ident.h; after offset_cal)
 };
 
 enum class FaultCode : std::uint8_t {

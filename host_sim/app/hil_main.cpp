@@ -18,6 +18,7 @@
 
 #include "hal/hal.h"
 #include "sim/exit_codes.h"
+#include "sim/identify.h"
 #include "sim/outcome.h"
 #include "sim/runner.h"
 #include "stream_bridge.h"
@@ -30,6 +31,11 @@ namespace exit_code = hinf::sim::exit_code;
 const char* kUsage =
     "usage:\n"
     "  hil run <scenario.toml> --out <dir> [options]   run one scenario: trace.csv, metrics.json, plot.png\n"
+    "  hil identify --motor <plant.toml> --pole-pairs <p> --out <motor.toml> [--board <file>]\n"
+    "             [--seed <n>] [--noise-mA <rms>] [--theta0 <rad>]\n"
+    "                                                  run the firmware's identification on the emulated\n"
+    "                                                  plant (dead time, 1 mA rms ADC noise) and write the\n"
+    "                                                  motor file it measured (config/motors format)\n"
     "  hil report --out <dir> [--scenarios <dir>] [options]\n"
     "                                                  run every fig*.toml scenario with both angle\n"
     "                                                  sources (or the one of --angle), write report.md\n"
@@ -91,6 +97,87 @@ double parse_double(const std::string& opt, const char* v) {
   return d;
 }
 
+// `hil identify`: exit 0 with the motor file written, 2 bad input, 3 the identification failed
+// (the firmware's message on stderr, no file written).
+int identify_main(const std::vector<std::string>& args) {
+  hinf::sim::IdentifyOptions o;
+  o.board_file = (fs::path(HINF_SOURCE_DIR) / "config" / "boards" / "nucleo_g431rb_ihm07m1.toml").string();
+  std::string out;
+  bool have_p = false;
+  for (std::size_t k = 1; k < args.size(); ++k) {
+    const std::string& a = args[k];
+    auto value = [&]() -> std::string {
+      if (k + 1 >= args.size()) usage_error(a + ": missing value");
+      return args[++k];
+    };
+    auto number = [&](double lo, double hi) {
+      const std::string v = value();
+      char* end = nullptr;
+      const double d = std::strtod(v.c_str(), &end);
+      if (v.empty() || !end || *end || !(d >= lo && d <= hi))
+        usage_error(a + ": expected a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "], got '" + v + "'");
+      return d;
+    };
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return exit_code::ok;
+    } else if (a == "--motor") {
+      o.motor_file = value();
+    } else if (a == "--board") {
+      o.board_file = value();
+    } else if (a == "--out") {
+      out = value();
+    } else if (a == "--pole-pairs") {
+      const double p = number(1, 50);
+      if (p != static_cast<int>(p)) usage_error("--pole-pairs: expected an integer 1..50");
+      o.pole_pairs = static_cast<int>(p);
+      have_p = true;
+    } else if (a == "--seed") {
+      o.seed = static_cast<std::uint64_t>(number(0, 1e15));
+    } else if (a == "--noise-mA") {
+      o.noise_A_rms = number(0, 100) * 1e-3;
+    } else if (a == "--theta0") {
+      o.theta0_rad = number(-3.1416, 3.1416);
+    } else {
+      usage_error("identify: unexpected argument '" + a + "'");
+    }
+  }
+  if (o.motor_file.empty()) usage_error("identify: --motor <plant.toml> is required");
+  if (!have_p) usage_error("identify: --pole-pairs <p> is required");
+  if (out.empty()) usage_error("identify: --out <motor.toml> is required");
+  const hinf::sim::AppHooks app{&hinf::app::init, &hinf::app::isr_adc_eoc, &hinf::app::background};
+  try {
+    const hinf::sim::IdentifyResult r = hinf::sim::identify_on_emulator(o, app);
+    for (const std::string& l : r.lines) std::fprintf(stderr, "fw: %s\n", l.c_str());
+    if (!r.ok) {
+      std::fprintf(stderr, "hil: identify failed: %s (no file written)\n", r.error.c_str());
+      return exit_code::run_failed;
+    }
+    const std::string name = fs::path(out).stem().string();
+    const std::string text = hinf::sim::identified_motor_toml(r, name, o.motor_file);
+    const fs::path tmp = fs::path(out).string() + ".tmp";
+    {
+      std::FILE* f = std::fopen(tmp.string().c_str(), "w");
+      if (!f) usage_error("identify: cannot write " + tmp.string());
+      std::fputs(text.c_str(), f);
+      if (std::fclose(f) != 0) usage_error("identify: cannot write " + tmp.string());
+    }
+    hinf::sim::load_motor(tmp.string());  // through the schema before it replaces anything
+    fs::rename(tmp, out);
+    std::fprintf(stderr, "hil: wrote %s (identification took %.3g s of emulated time)\n", out.c_str(), r.t_s);
+    return exit_code::ok;
+  } catch (const hinf::sim::ConfigError& e) {
+    std::fprintf(stderr, "hil: error: %s\n", e.what());
+    return exit_code::usage;
+  } catch (const hinf::sim::SimError& e) {
+    std::fprintf(stderr, "hil: run stopped: %s\n", e.what());
+    return exit_code::run_failed;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hil: internal error: %s\n", e.what());
+    return exit_code::internal;
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -101,6 +188,7 @@ int main(int argc, char** argv) {
     return exit_code::ok;
   }
   const std::string cmd = args[0];
+  if (cmd == "identify") return identify_main(args);
   if (cmd != "run" && cmd != "report") usage_error("unknown command '" + cmd + "'");
   hinf::sim::RunOptions opt;
   opt.progress = true;
