@@ -10,11 +10,11 @@
 //       so the constant e drops out): 1 - a = sum s di / (sum s v / R - sum s i), L = R Ts / -ln a.
 //       A first pass with a small A sizes the wave for 0.1 A of ripple; two half windows, their
 //       half difference the uncertainty. |Ld - Lq| > 5 % of the mean: salient.
-//  phi, F, J   I/f: 1 A along the d axis of a frame turning at a ramped speed (current PI from
+//  phi, F, J   I/f: 1.4 A along the d axis of a frame turning at a ramped speed (current PI from
 //       R, L at 300 Hz). In the frame the back-EMF is E = v - R i - j w L i = w phi (sin d + j cos d),
 //       d the rotor's lag, and the torque 1.5 p phi i sin d = J dw_m/dt + F w_m. Constant speeds
 //       wa = 50, wb = 100 rad/s (electrical; rough phi and F, the rotor must follow: else
-//       "does not turn"), then wc (friction at 30 % of the torque, within the voltage) and
+//       "does not turn"), then wc (friction at 50 % of the torque, within 90 % of the voltage limit) and
 //       wc / 2: F from E_par(wc) - E_par(wc/2) (R and the inverter error cancel), phi from E_perp and
 //       F; J from a ramp up and a ramp down through the same speeds, wc/2 .. wc (E_par differs by
 //       2 J a_m w / (1.5 p i)); their half difference the uncertainty.
@@ -70,7 +70,7 @@ constexpr Bfp kBusVPerCount = bfp_const(board::bus_V_per_count);
 
 constexpr int kLevels = 4;
 constexpr Bfp kLevelB[kLevels] = {bfp_const(1.0), bfp_const(0.8), bfp_const(0.6), bfp_const(0.4)};  // A
-constexpr double kISpinA = 1.0;
+constexpr double kISpinA = 1.4;  // A: torque for speed (back-EMF) against friction, below i_max with the ripple
 // half wave of the injection: d 4 periods (2.5 kHz); q 1 period (10 kHz), where the torque the q
 // ripple makes shakes the rotor and its back-EMF would read as inductance (down as 1/f^2)
 constexpr std::uint8_t kInjHalfLog2[2] = {2U, 0U};
@@ -125,6 +125,7 @@ struct Run {
   std::int64_t w_now_Q16 = 0, accel_J_Q16 = 0;
   Bfp accel_J;  // rad/s^2 electrical
   Bfp kp_pu, ki_pu, ff_q_pu;
+  Bfp L_eff;
   IdentResult res;
 };
 
@@ -203,6 +204,7 @@ IdentCmd spin_cmd(const Run& r, Bfp w_target, Bfp accel, std::uint32_t settle, s
   c.mode = IdentMode::spin;
   c.v_pu = foc::DQ{to_pu_V(r.lv_v[0]), 0};
   c.i_ref_pu = to_pu_A(KB(kISpinA));
+  c.dither_pu = to_pu_V(bfp_div(r.v_bus_V, bfp(8 * board::pwm_arr_ticks)));
   to_coef(r.kp_pu, c.kp);
   to_coef(r.ki_pu, c.ki_ts16);
   to_coef(r.ff_q_pu, c.ff_q);  // 0 (no feedforward) until the rough flux is known
@@ -238,9 +240,22 @@ void result_line(const char* key, Bfp v, Bfp u) {
   sci(o, fx::bfp_abs(u)).send();
 }
 
-// E_par, E_perp (V) of a window: v - R i -+ w L i (drive/ident.h frame, i_ref on d)
+// exp(-y) for 0 <= y <= 1: Taylor series, 24 terms (truncation < 1e-23).
+Bfp exp_neg(Bfp y) {
+  Bfp term = bfp(1), sum = bfp(1);
+  for (int k = 1; k < 24; ++k) {
+    term = bfp_div(bfp_mul(term, fx::bfp_neg(y)), bfp(k));
+    sum = bfp_add(sum, term);
+  }
+  return sum;
+}
+
+// E_par, E_perp (V) of a window: v - R i -+ w L_eff i (drive/ident.h frame, i_ref on d). The
+// sampled-data circuit (a voltage held per period, placed at the interval's mean angle, the current
+// sampled at its end) turns at speed w like R + j w L_eff with L_eff = (R Ts / 2) coth(R Ts / 2L):
+// L when L / R >> Ts, R Ts / 2 when the current settles within a period.
 void emf(const Run& r, const Window& w, Bfp& par, Bfp& perp) {
-  const Bfp L = bfp_mul(bfp_add(r.L_dq[0], r.L_dq[1]), KB(0.5));
+  const Bfp L = r.L_eff;
   par = bfp_add(bfp_sub(w.v_d, bfp_mul(r.R, w.i_d)), bfp_mul(L, w.wi_q));
   perp = bfp_sub(bfp_sub(w.v_q, bfp_mul(r.R, w.i_q)), bfp_mul(L, w.wi_d));
   // the torque is 1.5 p (E_par i_d + E_perp i_q) / w: a q current the loop leaves (ramps) carries
@@ -304,10 +319,10 @@ std::uint32_t ramp_periods(Bfp dw, std::int64_t accel_Q16) {
 constexpr std::uint32_t periods(double s) { return static_cast<std::uint32_t>(s * board::f_pwm_Hz + 0.5); }
 
 void start_spin_window(App& a, Run& r, Bfp w_target, Step next) {
-  // ramp at the start rate, then 1 s for the rotor's swing to decay, then the first half
+  // ramp at the start rate, then 2 s for the rotor's swing to decay, then the first half
   const std::int64_t acc = to_wQ16(bfp_mul(KB(kAccel0Radps2), kTsB));
   const Bfp dw = bfp_sub(w_target, bfp_div(bfp(r.w_now_Q16), kWQ16PerRadps));
-  post(a, spin_cmd(r, w_target, KB(kAccel0Radps2), ramp_periods(dw, acc) + periods(1.0), periods(0.25)));
+  post(a, spin_cmd(r, w_target, KB(kAccel0Radps2), ramp_periods(dw, acc) + periods(2.0), periods(0.35)));
   r.w_now_Q16 = to_wQ16(w_target);
   r.step = next;
 }
@@ -432,7 +447,12 @@ bool advance(App& a, Run& r) {
         fail(a, "spin: current-loop gains out of range");
         return false;
       }
-      progress("flux, friction, inertia: spinning (I/f, 1 A)");
+      {
+        const Bfp y = bfp_div(bfp_mul(r.R, kTsB), Lm);  // R Ts / L (< 1 for every motor L > R Ts)
+        const Bfp a_y = exp_neg(y);
+        r.L_eff = bfp_div(bfp_mul(bfp_mul(bfp_mul(r.R, kTsB), KB(0.5)), bfp_add(bfp(1), a_y)), bfp_sub(bfp(1), a_y));
+      }
+      progress("flux, friction, inertia: spinning (I/f, 1.4 A)");
       r.w_now_Q16 = 0;
       r.w_a = KB(kWaRadps);
       start_spin_window(a, r, r.w_a, Step::spin_a);
@@ -443,7 +463,7 @@ bool advance(App& a, Run& r) {
     case Step::spin_c:
     case Step::spin_h: {
       r.ws[0] = means(s);
-      post(a, spin_cmd(r, bfp_div(bfp(r.w_now_Q16), kWQ16PerRadps), KB(kAccel0Radps2), 0U, periods(0.25)));
+      post(a, spin_cmd(r, bfp_div(bfp(r.w_now_Q16), kWQ16PerRadps), KB(kAccel0Radps2), 0U, periods(0.35)));
       r.step = static_cast<Step>(static_cast<int>(r.step) + 1);
       return true;
     }
@@ -485,14 +505,15 @@ bool advance(App& a, Run& r) {
         const Bfp dE = bfp_mul(bfp_sub(bfp_add(par[0], par[1]), bfp_add(r.epar_h[0], r.epar_h[1])), KB(0.5));
         const Bfp dw2 = bfp_sub(bfp_mul(r.w_b, r.w_b), bfp_mul(r.w_a, r.w_a));
         r.F_rough = bfp_div(bfp_mul(bfp_mul(k15pI, p), dE), dw2);
-        // wc: friction torque 30 % of 1.5 p phi I, within 40 % of the voltage limit and 2000 rad/s
+        // wc: friction torque 50 % of 1.5 p phi I; the ramps' top speed 1.2 wc within 85 % of the
+        // voltage limit (|v| ~ R I + w (phi + L I)) and 2000 rad/s
         const Bfp Lm = bfp_mul(bfp_add(r.L_dq[0], r.L_dq[1]), KB(0.5));
-        const Bfp v_lim = bfp_mul(r.v_bus_V, KB(0.57 * 0.6));
-        Bfp w_v = bfp_div(bfp_sub(v_lim, bfp_mul(r.R, I)), bfp_add(r.phi_rough, bfp_mul(Lm, I)));
+        const Bfp v_lim = bfp_mul(r.v_bus_V, KB(0.57 * 0.85));
+        Bfp w_v = bfp_div(bfp_sub(v_lim, bfp_mul(r.R, I)), bfp_mul(bfp_add(r.phi_rough, bfp_mul(Lm, I)), KB(1.2)));
         if (fx::bfp_lt(KB(2000.0), w_v)) w_v = KB(2000.0);
         Bfp w_c = w_v;
         if (bfp_sign(r.F_rough) > 0) {
-          const Bfp w_f = bfp_div(bfp_mul(bfp_mul(KB(0.35), bfp_mul(k15pI, r.phi_rough)), p), r.F_rough);
+          const Bfp w_f = bfp_div(bfp_mul(bfp_mul(KB(0.5), bfp_mul(k15pI, r.phi_rough)), p), r.F_rough);
           if (fx::bfp_lt(w_f, w_c)) w_c = w_f;
         }
         if (fx::bfp_lt(w_c, r.w_a)) w_c = r.w_a;
@@ -540,7 +561,7 @@ bool advance(App& a, Run& r) {
       r.accel_J_Q16 = to_wQ16(bfp_mul(r.accel_J, kTsB));
       if (r.accel_J_Q16 < 1) r.accel_J_Q16 = 1;
       r.w_lo = bfp_mul(r.w_c, KB(0.2));
-      r.w_hi = bfp_mul(r.w_c, KB(1.3));
+      r.w_hi = bfp_mul(r.w_c, KB(1.2));
       progress("inertia: ramps");
       start_spin_window(a, r, r.w_lo, Step::j_lead);
       return true;
@@ -597,20 +618,18 @@ bool advance(App& a, Run& r) {
       progress_vals("inertia", "J_up", J[0], "J_down", J[1]);
       r.res.J_kgm2 = bfp_mul(bfp_add(J[0], J[1]), KB(0.5));
       r.res.dJ_kgm2 = bfp_mul(bfp_sub(J[0], J[1]), KB(0.5));
-      if (bfp_sign(r.res.J_kgm2) <= 0) {
-        fail(a, "inertia: the ramps give J <= 0");
-        return false;
-      }
       if (r.j_pass == 0) {
-        // a light rotor needs a faster ramp for a signal above the inverter's noise: again with
-        // J a_m = 15 % of the torque 1.5 p phi I, the window no shorter than 50 ms and 16 of the
-        // rotor's swing decay times 2 J / F
+        // a light rotor needs a faster ramp for a signal above the inverter's errors: again with
+        // J a_m = 15 % of the torque 1.5 p phi I (pass 1's J; if that is not positive, the fastest
+        // ramp), the window no shorter than 50 ms plus 32 of the rotor's time constants J / F
         r.j_pass = 1;
-        const Bfp a_m2 = bfp_div(bfp_mul(KB(0.15), bfp_mul(bfp_mul(KB(1.5 * kISpinA), p), r.res.phi_Wb)), r.res.J_kgm2);
-        Bfp a_e = bfp_mul(a_m2, p);
-        const Bfp t_min = bfp_add(KB(0.05), bfp_div(bfp_mul(bfp(32), r.res.J_kgm2), r.res.F_Nms));
-        const Bfp a_cap = bfp_div(bfp_sub(r.w_c, r.w_h), t_min);
-        if (fx::bfp_lt(a_cap, a_e)) a_e = a_cap;
+        const Bfp J1 = bfp_sign(r.res.J_kgm2) > 0 ? r.res.J_kgm2 : Bfp{};
+        const Bfp t_min = bfp_add(KB(0.05), bfp_div(bfp_mul(bfp(32), J1), r.res.F_Nms));
+        Bfp a_e = bfp_div(bfp_sub(r.w_c, r.w_h), t_min);
+        if (J1.m != 0) {
+          const Bfp a_m2 = bfp_div(bfp_mul(KB(0.15), bfp_mul(bfp_mul(KB(1.5 * kISpinA), p), r.res.phi_Wb)), J1);
+          if (fx::bfp_lt(bfp_mul(a_m2, p), a_e)) a_e = bfp_mul(a_m2, p);
+        }
         if (fx::bfp_lt(bfp_mul(r.accel_J, KB(1.5)), a_e)) {
           r.accel_J = a_e;
           r.accel_J_Q16 = to_wQ16(bfp_mul(r.accel_J, kTsB));
@@ -618,6 +637,10 @@ bool advance(App& a, Run& r) {
           start_spin_window(a, r, r.w_lo, Step::j_lead);
           return true;
         }
+      }
+      if (bfp_sign(r.res.J_kgm2) <= 0) {
+        fail(a, "inertia: the ramps give J <= 0");
+        return false;
       }
       post(a, spin_cmd(r, Bfp{}, KB(kAccel0Radps2), 0U, 0U));
       r.w_now_Q16 = 0;

@@ -77,7 +77,13 @@ namespace ident_detail {
     v_req = foc::DQ{fx::sat_q31(std::int64_t{ctl::apply(e_d, c.kp)} + fx::rshift_round(w.x_d, 16U)),
                     fx::sat_q31(std::int64_t{ctl::apply(e_q, c.kp)} + fx::rshift_round(w.x_q, 16U) +
                                 ctl::apply(static_cast<std::int32_t>(w.w_Q16 >> 16U), c.ff_q))};
-    const foc::VoltageLimitOut lim = foc::limit_voltage(v_req, v_max);
+    // the dither of the voltage modes on both axes (at a few hertz the compare quantum would
+    // otherwise bias the window's mean voltage)
+    const std::int32_t ph_d = static_cast<std::int32_t>(w.k & 15U) * 2 - 15;
+    const std::int32_t ph_q = static_cast<std::int32_t>((w.k + 4U) & 15U) * 2 - 15;
+    const foc::DQ v_dith{fx::add_sat(v_req.d, fx::sat_q31((std::int64_t{c.dither_pu} * ph_d) >> 1)),
+                         fx::add_sat(v_req.q, fx::sat_q31((std::int64_t{c.dither_pu} * ph_q) >> 1))};
+    const foc::VoltageLimitOut lim = foc::limit_voltage(v_dith, v_max);
     if (!lim.limited) {
       w.x_d = ident_detail::integrate(w.x_d, e_d, c.ki_ts16);
       w.x_q = ident_detail::integrate(w.x_q, e_q, c.ki_ts16);
