@@ -642,6 +642,12 @@ bool advance(App& a, Run& r) {
         fail(a, "inertia: the ramps give J <= 0");
         return false;
       }
+      if (fx::bfp_lt(bfp_mul(r.res.J_kgm2, KB(0.25)), fx::bfp_abs(r.res.dJ_kgm2))) {
+        // the ramps up and down disagree by more than 25 % of J: a rotor too light for the ramps
+        // the current loop can follow at this speed (its torque J a is lost in the friction's)
+        fail(a, "inertia: the up and down ramps disagree by more than 25 % (rotor too light for the ramp method)");
+        return false;
+      }
       post(a, spin_cmd(r, Bfp{}, KB(kAccel0Radps2), 0U, 0U));
       r.w_now_Q16 = 0;
       r.step = Step::spin_stop;
