@@ -36,6 +36,7 @@ IdentifyResult identify_on_emulator(const IdentifyOptions& opt, const AppHooks& 
   cfg.adc_noise_A_rms = opt.noise_A_rms;
   cfg.seed = opt.seed;
   cfg.theta0_rad = opt.theta0_rad;
+  if (opt.locked_rotor) cfg.mech = EmulatorConfig::Mech::locked;
   Emulator emu(cfg);  // resets the HAL registers
   emu.inputs = [](double) { return PeriodInputs{}; };
   emu.isr = [&app]() { app.isr(); };

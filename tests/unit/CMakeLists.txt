@@ -1,5 +1,6 @@
 add_executable(unit_tests
   fixed_test.cpp
+  bfp_test.cpp
   angle_test.cpp
   foc_test.cpp
 )
@@ -25,7 +26,8 @@ gtest_discover_tests(drive_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 # registered here so tests/sim/CMakeLists.txt, owned by the emulator, stays untouched).
 if(TARGET hinf_sim)
   add_executable(fw_closed_loop_tests ${PROJECT_SOURCE_DIR}/tests/sim/fw_closed_loop_test.cpp
-                                     ${PROJECT_SOURCE_DIR}/tests/sim/fw_hinf_test.cpp)
+                                     ${PROJECT_SOURCE_DIR}/tests/sim/fw_hinf_test.cpp
+                                     ${PROJECT_SOURCE_DIR}/tests/sim/fw_identify_test.cpp)
   target_link_libraries(fw_closed_loop_tests PRIVATE hinf_sim hinf_fw_app hinf_host_options GTest::gtest_main)
   target_compile_definitions(fw_closed_loop_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set(_fw_sim_props LABELS sim)

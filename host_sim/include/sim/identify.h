@@ -19,6 +19,7 @@ struct IdentifyOptions {
   std::uint64_t seed = 1;
   double theta0_rad = 0;    // initial rotor angle (mechanical)
   double max_s = 120;       // emulated-time limit
+  bool locked_rotor = false;  // the rotor held (a test of the plausibility checks)
 };
 
 struct IdentifyResult {
