@@ -143,8 +143,8 @@ foreach(_design paper paper_20k paper_fast robust)
   add_custom_command(
     OUTPUT ${HINF_TABLES_DIR}/${_design}_gains.h ${HINF_TABLES_DIR}/${_design}_gains.csv
            ${HINF_TABLES_DIR}/${_design}_report.md
-    COMMAND ${_hg_tool} ${_toml} --out-dir ${HINF_TABLES_DIR} --quiet
-    DEPENDS ${_toml} ${_motor} ${_hg_deps}
+    COMMAND ${_hg_tool} ${_toml} --out-dir ${HINF_TABLES_DIR} --board ${HINF_BOARD} --quiet
+    DEPENDS ${_toml} ${_motor} ${HINF_BOARD} ${_hg_deps}
     COMMENT "hinf_gains: config/designs/${_design}.toml -> generated/tables/${_design}_gains.h"
     VERBATIM)
   list(APPEND _hg_outputs ${HINF_TABLES_DIR}/${_design}_gains.h)

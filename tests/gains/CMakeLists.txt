@@ -7,6 +7,7 @@ add_executable(gains_tests
   input_test.cpp
   golden_test.cpp
   robust_test.cpp
+  image_test.cpp
 )
 target_link_libraries(gains_tests PRIVATE hinf_gains_lib GTest::gtest_main)
 target_compile_definitions(gains_tests PRIVATE

@@ -31,6 +31,7 @@ add_library(hinf_gains_lib STATIC
   src/table.cpp
   src/run.cpp
   src/refine.cpp
+  src/image.cpp
   # The firmware's own table format and CRC, so the tool serialises exactly what firmware checks.
   ${_fw}/control/gain_table.cpp
   ${_fw}/util/crc32.cpp

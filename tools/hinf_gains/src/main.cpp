@@ -6,6 +6,7 @@
 #include <iostream>
 #include <string>
 
+#include "image.h"
 #include "run.h"
 
 namespace {
@@ -27,6 +28,9 @@ constexpr const char* kUsage =
     "      --csv PATH           write the CSV to PATH instead\n"
     "      --report PATH        write the report to PATH instead\n"
     "      --motor PATH         use this motor file instead of the one the design names\n"
+    "      --board PATH         board whose per-unit bases the motor is checked at (default:\n"
+    "                           ../boards/nucleo_g431rb_ihm07m1.toml next to the design file)\n"
+    "      --image PATH         write the run-time table image to PATH (default <dir>/<design>_gains.bin)\n"
     "      --discrete-check require|report\n"
     "                           override the design's [firmware] discrete_check\n"
     "      --no-dre             skip the differential Riccati equations along the reference\n"
@@ -56,7 +60,7 @@ bool write_file(const std::string& path, const std::string& text) {
 
 int main(int argc, char** argv) {
   using namespace hinf::gains;
-  std::string design, out_dir = ".", header, csv, report, motor;
+  std::string design, out_dir = ".", header, csv, report, motor, board, image;
   RunOptions opt;
   bool quiet = false;
   for (int i = 1; i < argc; ++i) {
@@ -74,6 +78,8 @@ int main(int argc, char** argv) {
     else if (a == "--csv") csv = value("a path");
     else if (a == "--report") report = value("a path");
     else if (a == "--motor") motor = value("a path");
+    else if (a == "--board") board = value("a path");
+    else if (a == "--image") image = value("a path");
     else if (a == "--discrete-check") {
       opt.discrete_check = value("require or report");
       if (opt.discrete_check != "require" && opt.discrete_check != "report") {
@@ -90,8 +96,17 @@ int main(int argc, char** argv) {
   if (design.empty()) { std::fprintf(stderr, "hinf_gains: no design file given\n%s", kUsage); return 1; }
 
   RunOutputs out;
+  hinf::config::Board bd;
+  Design d;
   try {
-    const Design d = load_design(design, motor);
+    d = load_design(design, motor);
+    // the motor against the firmware's fixed-point paths (firmware/control/motor_limits.h)
+    if (board.empty()) board = (std::filesystem::path(design).parent_path() / ".." / "boards" / "nucleo_g431rb_ihm07m1.toml").string();
+    bd = hinf::config::load_board(board);
+    if (const std::string why = motor_range_error(d.motor, bd); !why.empty()) {
+      std::fprintf(stderr, "hinf_gains: check failed: %s\n", why.c_str());
+      return 4;
+    }
     if (!quiet)
       for (const auto& n : d.notes) std::fprintf(stderr, "hinf_gains: note: %s\n", n.c_str());
     out = run_design(d, opt);
@@ -115,6 +130,15 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "hinf_gains: error: cannot write '%s'\n", path.c_str());
       return 4;
     }
+  }
+  if (image.empty()) image = (dir / (out.table.design_name + "_gains.bin")).string();
+  {
+    const std::vector<std::uint8_t> img = write_image(out.table, out.quant, d.motor, bd);
+    if (!write_file(image, std::string(img.begin(), img.end()))) {
+      std::fprintf(stderr, "hinf_gains: error: cannot write '%s'\n", image.c_str());
+      return 4;
+    }
+    if (!quiet) std::printf("hinf_gains: wrote %s (%zu bytes, run-time table image)\n", image.c_str(), img.size());
   }
   if (!quiet) {
     const RunFigures& f = out.fig;
