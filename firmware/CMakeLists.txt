@@ -5,7 +5,6 @@
 # Core sources: fixed-point arithmetic and FOC transforms (no HAL, no state).
 set(HINF_FW_CORE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/fixed/angle.cpp
-  ${CMAKE_CURRENT_SOURCE_DIR}/fixed/bfp.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/foc/transforms.cpp
 )
 
@@ -205,6 +204,8 @@ set(HINF_FW_CONTROL_SOURCES
   util/crc32.cpp
 )
 set(HINF_FW_APP_SOURCES
+  fixed/bfp.cpp
+  drive/ident.cpp
   drive/laws.cpp
   drive/setpoint.cpp
   drive/state.cpp
@@ -237,7 +238,7 @@ endfunction()
 # the ISR path keeps the build type's -O3 (its instruction count is gated, not its size).
 if(NOT HINF_TARGET STREQUAL "host")
   # (the board images compile the app again in hal/stm32g4: the property is set there too)
-  set(_main_loop_sources app/main_loop.cpp app/commands.cpp app/identify.cpp fixed/bfp.cpp app/executor.cpp app/frames.cpp app/protect.cpp app/sync.cpp
+  set(_main_loop_sources app/main_loop.cpp app/commands.cpp app/identify.cpp fixed/bfp.cpp drive/ident.cpp app/executor.cpp app/frames.cpp app/protect.cpp app/sync.cpp
                          control/gain_table.cpp control/reference_plan.cpp control/gain_interp.cpp control/tables_check.cpp
                          drive/laws.cpp drive/state.cpp util/crc32.cpp proto/proto.cpp)
   list(TRANSFORM _main_loop_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)

@@ -7,6 +7,7 @@ Standard library only (serial ports through termios/os; no pyserial).
   hinfctl.py --port tcp:127.0.0.1:5555 status
   hinfctl.py --port /dev/ttyACM0 --baud 460800 speed 1500
   hinfctl.py --port tcp:127.0.0.1:5555 telemetry --rate 200 --duration 5 --csv run.csv
+  hinfctl.py --port /dev/ttyACM0 identify --pole-pairs 7 --out motor.toml
 
 Exit status: 0 done; 1 the drive refused (error reply) or did not answer in time; 2 bad usage
 or connection failure.
@@ -232,6 +233,10 @@ def main(argv=None):
     lp = sub.add_parser("live", help="live status line from the telemetry")
     lp.add_argument("--rate", type=float, default=50.0, help="telemetry frames per second (default 50)")
     lp.add_argument("--duration", type=float, default=0.0, help="seconds (0: until Ctrl-C)")
+    ip = sub.add_parser("identify", help="measure the connected motor (idle only) and write its motor file")
+    ip.add_argument("--pole-pairs", type=int, required=True, help="pole pairs of the motor (1..50)")
+    ip.add_argument("--out", required=True, help="motor file to write (config/motors format)")
+    ip.add_argument("--within", type=float, default=600.0, help="seconds to wait for the result (default 600)")
     wp = sub.add_parser("wait", help="wait until the drive reaches a state")
     wp.add_argument("state", choices=hp.STATE_TEXT)
     wp.add_argument("--within", type=float, default=5.0, help="seconds (default 5)")
@@ -260,8 +265,64 @@ def main(argv=None):
         link.close()
 
 
+def text_lines(link, until):
+    """Console lines (the firmware's text on the shared stream) as they arrive, until the deadline."""
+    while time.monotonic() < until:
+        link.poll(0.1)
+        while b"\n" in link.text:
+            line, _, rest = bytes(link.text).partition(b"\n")
+            link.text = bytearray(rest)
+            yield line.decode("ascii", "replace").strip()
+
+
+def identify(link, args):
+    """`identify <p>` on the console (firmware/app/identify.h): progress to stderr, the results into
+    a motor file (written only when the firmware reports `ok identify done`)."""
+    if not 1 <= args.pole_pairs <= 50:
+        raise CliError("identify: --pole-pairs must be 1..50")
+    link.text.clear()
+    link.write(b"identify %d\n" % args.pole_pairs)
+    res = {}
+    for line in text_lines(link, time.monotonic() + args.within):
+        if line.startswith("identify result "):
+            f = line.split()
+            res[f[2]] = (float(f[3]), float(f[5]))
+        elif line.startswith("ok identify done"):
+            salient = " salient" in line and "not salient" not in line
+            write_motor_file(args.out, res, args.pole_pairs, salient)
+            print("hinfctl identify: wrote %s" % args.out, file=sys.stderr)
+            return 0
+        elif line.startswith("err"):
+            raise Refused(line)
+        if line:
+            print(line, file=sys.stderr)
+    raise Timeout("no result within %.0f s" % args.within)
+
+
+def write_motor_file(path, r, p, salient):
+    need = ("R_ohm", "Ld_H", "Lq_H", "phi_Wb", "J_kgm2", "F_Nms")
+    missing = [k for k in need if k not in r]
+    if missing:
+        raise Refused("identify: the firmware reported no %s" % ", ".join(missing))
+    L = 0.5 * (r["Ld_H"][0] + r["Lq_H"][0])
+    name = os.path.splitext(os.path.basename(path))[0]
+    text = ("# Identified by the firmware (`identify %d` over hinfctl, firmware/app/identify.h).\n"
+            "# Uncertainties (the firmware's own, statistical): %s\n"
+            "# %s\n# KT_NmPerA is not measured: readers use 1.5 * pole_pairs * phi_Wb.\n"
+            "[motor]\nname = \"%s\"\nR_ohm = %.6g\nL_H = %.6g\nphi_Wb = %.6g\npole_pairs = %d\nF_Nms = %.6g\nJ_kgm2 = %.6g\n"
+            % (p, ", ".join("%s +- %.3g" % (k, abs(r[k][1])) for k in need),
+               "SALIENT: Ld and Lq differ by more than 5 %; L_H is their mean" if salient else "Not salient: L_H is the mean of Ld and Lq",
+               name, r["R_ohm"][0], L, r["phi_Wb"][0], p, r["F_Nms"][0], r["J_kgm2"][0]))
+    tmp = path + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
 def run(link, args):
     c = args.cmd
+    if c == "identify":
+        return identify(link, args)
     if c == "info":
         i = hp.unpack_info(link.request(hp.GET_INFO))
         print("protocol %d, firmware %s, f_pwm %d Hz, pole pairs %d, telemetry every >= %d periods"

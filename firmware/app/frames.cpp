@@ -7,6 +7,7 @@
 
 #include "app/app_state.h"
 #include "app/executor.h"
+#include "app/identify.h"
 #include "control/feedforward.h"
 #include "drive/setpoint.h"
 #include "hal/hal.h"
@@ -171,6 +172,23 @@ void send_counters(std::uint8_t seq) {
   send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::get_counters) | proto::kResponseBit), seq, p, sizeof p);
 }
 
+// identify reply: 0 u8 running, 1 u8 step, 2 u8 steps, 3 u8 result valid, 4 u8 salient, 5 u8 pole
+// pairs, 6 u16 0, 8 i32 x 13 (identify_result_units), 60 i32 0.
+void send_identify(std::uint8_t seq) {
+  std::uint8_t p[proto::kIdentifyReplyLen] = {};
+  const IdentResult& r = identify_result();
+  p[0] = identify_running() ? 1U : 0U;
+  p[1] = static_cast<std::uint8_t>(identify_step());
+  p[2] = static_cast<std::uint8_t>(identify_steps());
+  p[3] = r.valid ? 1U : 0U;
+  p[4] = r.salient ? 1U : 0U;
+  p[5] = static_cast<std::uint8_t>(r.pole_pairs);
+  std::int32_t v[13];
+  identify_result_units(v);
+  for (std::size_t k = 0U; k < 13U; ++k) proto::put_i32(p + 8U + 4U * k, r.valid ? v[k] : 0);
+  send(static_cast<Msg>(static_cast<std::uint8_t>(Msg::get_identify) | proto::kResponseBit), seq, p, sizeof p);
+}
+
 // A frame that passed the framing checks: type, length, range, state; then the executor.
 void handle(const proto::Frame& f) {
   App& a = app();
@@ -228,6 +246,16 @@ void handle(const proto::Frame& f) {
       return reply_empty(f.type, f.seq);
     }
     case Msg::get_counters: return send_counters(f.seq);
+    case Msg::identify: {
+      const IdentStart st = identify_start(a, f.payload[0]);
+      if (st == IdentStart::bad_pole_pairs) return out_of_range(f);
+      if (st == IdentStart::bad_state) {
+        proto::count_sat(c.bad_state);
+        return reply_error(f.type, f.seq, ErrorCode::bad_state, static_cast<std::uint8_t>(published_state(a)));
+      }
+      return reply_empty(f.type, f.seq);
+    }
+    case Msg::get_identify: return send_identify(f.seq);
     case Msg::telemetry:
     case Msg::error: break;  // not requests: request_length() < 0 above
   }
@@ -235,7 +263,7 @@ void handle(const proto::Frame& f) {
 
 static_assert(proto::kInfoLen <= proto::kMaxPayload && proto::kStatusLen <= proto::kMaxPayload &&
                   proto::kParamsLen <= proto::kMaxPayload && proto::kCountersLen <= proto::kMaxPayload &&
-                  proto::kTelemetryLen <= proto::kMaxPayload,
+                  proto::kTelemetryLen <= proto::kMaxPayload && proto::kIdentifyReplyLen <= proto::kMaxPayload,
               "every reply fits one frame");
 
 }  // namespace

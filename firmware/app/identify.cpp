@@ -691,6 +691,16 @@ IdentStart identify_start(App& a, int pole_pairs) {
   return IdentStart::ok;
 }
 
+void identify_result_units(std::int32_t out[13]) {
+  const IdentResult& q = g_result;
+  const Bfp v[13] = {q.R_ohm, fx::bfp_abs(q.dR_ohm), q.Ld_H, fx::bfp_abs(q.dLd_H), q.Lq_H, fx::bfp_abs(q.dLq_H), q.phi_Wb,
+                     fx::bfp_abs(q.dphi_Wb), q.J_kgm2, fx::bfp_abs(q.dJ_kgm2), q.F_Nms, fx::bfp_abs(q.dF_Nms), q.v0_V};
+  constexpr Bfp kUnit[13] = {bfp_const(1e6),  bfp_const(1e6),  bfp_const(1e9),  bfp_const(1e9),  bfp_const(1e9),
+                             bfp_const(1e9),  bfp_const(1e9),  bfp_const(1e9),  bfp_const(1e12), bfp_const(1e12),
+                             bfp_const(1e12), bfp_const(1e12), bfp_const(1e6)};
+  for (int k = 0; k < 13; ++k) out[k] = fx::sat_q31(fx::bfp_to_fixed(bfp_mul(v[k], kUnit[k]), 0));
+}
+
 bool identify_running() { return g_run.step != Step::idle; }
 const IdentResult& identify_result() { return g_result; }
 int identify_step() { return static_cast<int>(g_run.step); }

@@ -32,6 +32,9 @@ const IdentResult& identify_result();
 // 0 idle, else the step in progress (1..identify_steps()).
 int identify_step();
 int identify_steps();
+// The result in integer units for the framed reply: R, dR uohm; Ld, dLd, Lq, dLq nH; phi, dphi nWb;
+// J, dJ 1e-12 kg m^2; F, dF 1e-12 N m s; v0 uV; (the uncertainties as magnitudes), saturated to int32.
+void identify_result_units(std::int32_t out[13]);
 // The main loop's share: takes the finished window, computes, posts the next step, reports.
 void identify_background(App& a);
 

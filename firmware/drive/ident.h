@@ -26,8 +26,12 @@ namespace ident_detail {
 }
 }  // namespace ident_detail
 
-// CALLED IN INTERRUPT CONTEXT.
-[[gnu::always_inline]] inline Actuation state_ident(Drive& d, const Sample& s) {
+// Out of line (drive/ident.cpp, flash): the ident state is not on the RUN path, and CCM keeps
+// its room for that. CALLED IN INTERRUPT CONTEXT.
+Actuation state_ident(Drive& d, const Sample& s);
+
+namespace ident_detail {
+[[gnu::always_inline]] inline Actuation state_ident_body(Drive& d, const Sample& s) {
   Ident& id = d.ident;
   IdentIsr& w = id.isr;
   // a new command (acquire: its fields were written before cmd_seq)
@@ -135,5 +139,6 @@ namespace ident_detail {
   d.record.control = PeriodRecord::Control{static_cast<fx::angle_q32>(w.theta_Q16 >> 16U), 0, c.i_ref_pu, i_dq, v_req, 0, 0, false};
   return Actuation{false, v_req, sc_act, i_dq};
 }
+}  // namespace ident_detail
 
 }  // namespace hinf::drive

@@ -156,6 +156,7 @@ template <class Power>
       enter(d, DriveState::ident);
     } else {
       st.id_align_pu = 0;
+      st.align_extra = 0U;
       d.laws.pi.reset();
       d.shared.omega_ref_published_Q16.store(0, std::memory_order_relaxed);
       d.shared.i_ref_published_pu.store(0, std::memory_order_relaxed);
@@ -166,7 +167,8 @@ template <class Power>
 }
 
 // align: DC current along theta = 0 through the PI current loops, ramped to kAlignCurrent_A in
-// kAlignRampPeriods and held until kRunStartPeriod, then the laws reset and RUN starts.
+// kAlignRampPeriods and held until the rotor has settled (kAlignEndPeriod, drive/state.h), then the
+// laws reset and RUN starts.
 [[gnu::always_inline]] inline Actuation state_align(Drive& d, const Sample& s) {
   using seq_detail::kAxis;
   IsrState& st = d.isr;
@@ -182,9 +184,14 @@ template <class Power>
   st.v_applied = lim.v;
   d.record.control = PeriodRecord::Control{0U, 0, 0, i_dq, lim.v, st.id_align_pu, st.omega_hat_Q16_radps, lim.limited};
   if (st.n + 1U >= kRunStartPeriod) {
-    reset_laws(d.laws, d.cfg.angle);
-    st.v_applied = foc::DQ{0, 0};
-    enter(d, DriveState::run);
+    if (kRunStartPeriod + st.align_extra >= kAlignEndPeriod) {
+      reset_laws(d.laws, d.cfg.angle);
+      st.v_applied = foc::DQ{0, 0};
+      enter(d, DriveState::run);
+    } else {
+      ++st.align_extra;
+      --st.n;  // the reference's time base waits with the rotor (finish() counts this period again)
+    }
   }
   return Actuation{false, lim.v, kAxis, i_dt};
 }

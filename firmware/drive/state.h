@@ -25,6 +25,7 @@
 #include "fixed/angle.h"
 #include "fixed/q.h"
 #include "foc/transforms.h"
+#include "motor/motor_config.h"
 #include "units/per_unit.h"
 
 namespace hinf::drive {
@@ -80,6 +81,16 @@ inline constexpr std::uint8_t kSlotPaperRpm = 0U, kSlotPaperRad = 1U, kSlotPlan0
 // the sensorless law starts at omega* = 0; the paper profile (31) starts moving at 0.5 s.
 inline constexpr std::uint32_t kAlignRampPeriods = static_cast<std::uint32_t>(0.05 * board::f_pwm_Hz + 0.5);  // 50 ms
 inline constexpr std::uint32_t kRunStartPeriod = static_cast<std::uint32_t>(0.3 * board::f_pwm_Hz + 0.5);     // 0.3 s
+// The alignment lasts until the rotor has settled, from the motor's constants: its swing about
+// theta = 0 decays with the time constant 2 J / F (friction is its only damping with the current
+// held), so the alignment ends kAlignSettleTaus of them after the ramp, but never before 0.3 s
+// (the default motor: 0.13 s, so 0.3 s) and never after 3 s. Past 0.3 s the reference's time base
+// waits (RUN and the reference start as with a settled rotor at 0.3 s).
+inline constexpr double kAlignSettleTaus = 6.0;
+inline constexpr double kAlignSettle_s = 0.05 + kAlignSettleTaus * 2.0 * motor::J_kgm2 / (motor::F_Nms > 0.0 ? motor::F_Nms : 1e-12);
+inline constexpr std::uint32_t kAlignEndPeriod =
+    static_cast<std::uint32_t>((kAlignSettle_s < 0.3 ? 0.3 : (kAlignSettle_s > 3.0 ? 3.0 : kAlignSettle_s)) * board::f_pwm_Hz + 0.5);
+static_assert(kAlignEndPeriod >= kRunStartPeriod, "the alignment ends at 0.3 s or later");
 inline constexpr std::uint32_t kStopPeriods = static_cast<std::uint32_t>(0.01 * board::f_pwm_Hz + 0.5);       // 10 ms, gates off, before idle
 inline constexpr double kAlignCurrent_A = 1.0;
 
@@ -130,6 +141,7 @@ struct IsrState {
   std::uint32_t off_sum[3] = {0U, 0U, 0U};
   fx::q31 offset_pu[3] = {kNominalOffset_pu, kNominalOffset_pu, kNominalOffset_pu};  // Q1.31 pu (nominal until calibrated)
   fx::q31 id_align_pu = 0;
+  std::uint32_t align_extra = 0U;      // ALIGN: periods held past kRunStartPeriod (kAlignEndPeriod)
   fx::angle_q32 theta_prev_q32 = 0U;
   bool have_theta = false;
   std::int32_t omega_hat_Q16_radps = 0;  // encoder speed estimate (Q15.16 rad/s mechanical); read by the main loop

@@ -22,6 +22,8 @@ enum class Msg : std::uint8_t {
   get_params = 0x16,      // -> params
   set_telemetry = 0x17,   // u16 decimation (0 = off; else every N PWM periods, >= kMinTelemetryDecimation)
   get_counters = 0x18,    // -> counters (per-reason rejections)
+  identify = 0x19,        // u8 pole_pairs (1..50): as ASCII `identify <p>` (idle only)
+  get_identify = 0x1A,    // -> identify: progress and the last result (app/identify.h)
   telemetry = 0xC0,       // unsolicited, seq = telemetry frame counter mod 256
   error = 0xFF,           // u8 request type, u8 ErrorCode, u8 detail (drive state for bad_state)
 };
@@ -41,7 +43,8 @@ enum class ErrorCode : std::uint8_t {
 };
 
 // Payload lengths (requests exactly, responses as sent).
-inline constexpr std::size_t kSetSpeedLen = 4U, kSelectRefLen = 5U, kSetTelemetryLen = 2U;
+inline constexpr std::size_t kSetSpeedLen = 4U, kSelectRefLen = 5U, kSetTelemetryLen = 2U, kIdentifyLen = 1U;
+inline constexpr std::size_t kIdentifyReplyLen = 8U + 14U * 4U;  // firmware/proto/README.md
 inline constexpr std::size_t kErrorLen = 3U;
 inline constexpr std::size_t kInfoLen = 8U + 16U;     // u8 version, u8 pole_pairs, u16 min decimation, u32 f_pwm_Hz, char[16] name
 inline constexpr std::size_t kStatusLen = 28U;
@@ -68,7 +71,9 @@ constexpr int request_length(std::uint8_t type) {
     case Msg::clear_faults:
     case Msg::get_status:
     case Msg::get_params:
-    case Msg::get_counters: return 0;
+    case Msg::get_counters:
+    case Msg::get_identify: return 0;
+    case Msg::identify: return static_cast<int>(kIdentifyLen);
     case Msg::set_speed: return static_cast<int>(kSetSpeedLen);
     case Msg::select_ref: return static_cast<int>(kSelectRefLen);
     case Msg::set_telemetry: return static_cast<int>(kSetTelemetryLen);

@@ -2,14 +2,16 @@
 """Size report and budget check of an STM32G431 image (the image budgets of README.md, Performance).
 
 Usage: size_check.py --size arm-none-eabi-size --elf image.elf --report image.size.md
-                     [--code-max 32768] [--image-max 98304] [--ram-max 8192]
+                     [--code-max 49152] [--image-max 114688] [--ram-max 8192]
 
 Classes (sections of stm32g431xb.ld):
   code    .isr_vector, .text, .ccmram_text (ISR code run from CCM SRAM), .ARM.exidx, .init_array
   tables  .rodata (constants: gain tables, sin table, reference profiles, strings)
   image   everything stored in flash: code + tables + .data load image
   RAM     static RAM: .data + .bss + .ccmram_data + .ccmram_bss (the stack, 4 KiB, is reported apart)
-Budgets: code <= 32 KiB (tables not included), image <= 96 KiB, static RAM <= 8 KiB.
+Budgets: code <= 48 KiB (tables not included), image <= 112 KiB, static RAM <= 8 KiB. (32 and 96 KiB
+until the motor identification: its main-loop code, app/identify.cpp and fixed/bfp.cpp at -Os, and
+the ident state, drive/ident.cpp, take ~13 KiB; the G431's flash is 128 KiB.)
 Exit status: 0 within budget, 1 a budget exceeded (named), 2 bad input.
 """
 import argparse
@@ -28,8 +30,8 @@ def main():
     ap.add_argument("--size", required=True)
     ap.add_argument("--elf", required=True)
     ap.add_argument("--report", required=True)
-    ap.add_argument("--code-max", type=int, default=32 * 1024)
-    ap.add_argument("--image-max", type=int, default=96 * 1024)
+    ap.add_argument("--code-max", type=int, default=48 * 1024)
+    ap.add_argument("--image-max", type=int, default=112 * 1024)
     ap.add_argument("--ram-max", type=int, default=8 * 1024)
     ap.add_argument("--stack", type=int, default=4096)
     a = ap.parse_args()
