@@ -1,7 +1,8 @@
 // Motor identification, main loop (identify.h). The steps, each one ISR window (drive/ident.h):
 //
-//  R    voltage along theta = 0 (the rotor aligns to it): probes until the current is near 1 A,
-//       a 1 s hold (a heavy, lightly damped rotor settles), then four levels 1.0, 0.8, 0.6, 0.4 A.
+//  R    voltage along theta = 0 (the rotor aligns to it): probes until the current is near 0.3 A
+//       (held 0.3 s: the rotor turns at a low current), then 1 A, a 1 s hold (a heavy, lightly
+//       damped rotor settles), then four levels 1.0, 0.8, 0.6, 0.4 A.
 //       v = R i + v0 by least squares: the slope is R, the intercept v0 the inverter's voltage
 //       error (dead time), the slope's standard error the uncertainty.
 //  L    a +-A square wave (half period 4 periods) on the d axis, then on the q axis, on the 1 A
@@ -113,6 +114,7 @@ struct Run {
   Step step = Step::idle;
   int p = 1;
   int probes = 0, level = 0, axis = 0, j_pass = 0;
+  bool aligned = false;
   Bfp v_bus_V;
   Bfp v_try_V;
   Bfp lv_v[kLevels], lv_i[kLevels];
@@ -342,7 +344,9 @@ bool advance(App& a, Run& r) {
     }
     case Step::r_probe: {
       const Window w = means(s);
-      const Bfp target = kLevelB[0];
+      // 0.3 A first, held 0.3 s: the rotor turns to theta = 0 at a low current (from up to pi
+      // away its swing's back-EMF would add to the 1 A), then 1 A
+      const Bfp target = r.aligned ? kLevelB[0] : KB(0.3);
       ++r.probes;
       const Bfp v_max = bfp_mul(r.v_bus_V, KB(0.5));
       if (fx::bfp_lt(w.i_d, KB(0.1))) {
@@ -354,6 +358,12 @@ bool advance(App& a, Run& r) {
       } else {
         const Bfp ratio = bfp_div(w.i_d, target);
         if (fx::bfp_lt(KB(0.95), ratio) && fx::bfp_lt(ratio, KB(1.05))) {
+          if (!r.aligned) {
+            r.aligned = true;
+            r.probes = 0;
+            post(a, voltage_cmd(r, r.v_try_V, periods(0.3), 512U));
+            return true;
+          }
           post(a, voltage_cmd(r, r.v_try_V, periods(1.0), 256U));
           r.step = Step::r_hold;
           return true;

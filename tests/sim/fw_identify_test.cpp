@@ -18,8 +18,9 @@ using test::kApp;
 
 std::string src(const char* rel) { return std::string(HINF_SOURCE_DIR) + "/" + rel; }
 
-IdentifyResult identify(const std::string& motor, int p, bool locked = false) {
+IdentifyResult identify(const std::string& motor, int p, bool locked = false, double theta0_rad = 0) {
   IdentifyOptions o;
+  o.theta0_rad = theta0_rad;
   o.motor_file = motor;
   o.board_file = src("config/boards/nucleo_g431rb_ihm07m1.toml");
   o.pole_pairs = p;
@@ -47,7 +48,9 @@ void expect_motor(const IdentifyResult& r, const Motor& m) {
 
 TEST(FwIdentify, DefaultMotorWithinTheIssuesTolerances) {
   const std::string f = src("config/motors/table1_L3m59.toml");
-  const IdentifyResult r = identify(f, 1);
+  // the rotor starts 2.5 rad from the d axis the identification aligns it to (at 1 A at once its
+  // swing's back-EMF tripped the software overcurrent: the alignment runs at 0.3 A first)
+  const IdentifyResult r = identify(f, 1, false, 2.5);
   expect_motor(r, load_motor(f));
   // the motor file round-trips through the schema
   const std::string text = identified_motor_toml(r, "id-test", f);
