@@ -1,6 +1,5 @@
 add_executable(unit_tests
   fixed_test.cpp
-  bfp_test.cpp
   angle_test.cpp
   foc_test.cpp
 )
@@ -13,7 +12,9 @@ target_link_libraries(control_tests PRIVATE hinf_fw_control hinf_host_options GT
 gtest_discover_tests(control_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # The firmware application on a test-only HAL back end that records the call order.
-add_executable(app_tests app_test.cpp sync_test.cpp fake_hal.cpp)
+# (bfp_test.cpp: fixed/bfp.cpp is built with the main-loop sources of hinf_fw_app, kept out of the
+# core library whose code the STM32 image runs from CCM)
+add_executable(app_tests app_test.cpp sync_test.cpp fake_hal.cpp bfp_test.cpp)
 target_link_libraries(app_tests PRIVATE hinf_fw_app hinf_host_options GTest::gtest_main)
 gtest_discover_tests(app_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 

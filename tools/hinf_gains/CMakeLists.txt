@@ -43,6 +43,9 @@ target_compile_options(hinf_gains_lib PUBLIC -Wno-deprecated-copy)
 
 add_executable(hinf_gains src/main.cpp)
 target_link_libraries(hinf_gains PRIVATE hinf_gains_lib)
+# the board the motor is checked at without --board (the firmware build passes its HINF_BOARD)
+target_compile_definitions(hinf_gains PRIVATE
+  HINF_GAINS_DEFAULT_BOARD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/boards/nucleo_g431rb_ihm07m1.toml")
 
 find_package(benchmark QUIET)
 if(benchmark_FOUND AND NOT CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)

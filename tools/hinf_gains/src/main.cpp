@@ -29,7 +29,7 @@ constexpr const char* kUsage =
     "      --report PATH        write the report to PATH instead\n"
     "      --motor PATH         use this motor file instead of the one the design names\n"
     "      --board PATH         board whose per-unit bases the motor is checked at (default:\n"
-    "                           ../boards/nucleo_g431rb_ihm07m1.toml next to the design file)\n"
+    "                           the repository's config/boards/nucleo_g431rb_ihm07m1.toml)\n"
     "      --image PATH         write the run-time table image to PATH (default <dir>/<design>_gains.bin)\n"
     "      --discrete-check require|report\n"
     "                           override the design's [firmware] discrete_check\n"
@@ -101,7 +101,7 @@ int main(int argc, char** argv) {
   try {
     d = load_design(design, motor);
     // the motor against the firmware's fixed-point paths (firmware/control/motor_limits.h)
-    if (board.empty()) board = (std::filesystem::path(design).parent_path() / ".." / "boards" / "nucleo_g431rb_ihm07m1.toml").string();
+    if (board.empty()) board = HINF_GAINS_DEFAULT_BOARD;
     bd = hinf::config::load_board(board);
     if (const std::string why = motor_range_error(d.motor, bd); !why.empty()) {
       std::fprintf(stderr, "hinf_gains: check failed: %s\n", why.c_str());
