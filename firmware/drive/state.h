@@ -76,8 +76,9 @@ enum class AngleSource : std::uint8_t { sensor = 0U, estimated = 1U };
 // Config::scale_Q24), 2 and 3 = the run-time plan double buffer (drive/setpoint.h).
 inline constexpr std::uint8_t kSlotPaperRpm = 0U, kSlotPaperRad = 1U, kSlotPlan0 = 2U, kSlotPlan1 = 3U;
 
-// Timing of the start sequence (periods since `run`): offset calibration first, alignment until
-// 0.3 s, RUN from 0.3 s. The alignment pulls the rotor to theta = 0 from any initial angle before
+// Timing of the start sequence (periods since `run`, the reference's time base): offset calibration
+// first, alignment until 0.3 s (longer for a slowly settling rotor: kAlignEndPeriod below), RUN
+// from 0.3 s. The alignment pulls the rotor to theta = 0 from any initial angle before
 // the sensorless law starts at omega* = 0; the paper profile (31) starts moving at 0.5 s.
 inline constexpr std::uint32_t kAlignRampPeriods = static_cast<std::uint32_t>(0.05 * board::f_pwm_Hz + 0.5);  // 50 ms
 inline constexpr std::uint32_t kRunStartPeriod = static_cast<std::uint32_t>(0.3 * board::f_pwm_Hz + 0.5);     // 0.3 s
