@@ -378,3 +378,33 @@ TEST_F(Frames, TelemetryShowsTheRunningDrive) {
 }
 
 }  // namespace
+
+namespace {
+TEST_F(Frames, IdentifyStartsFromIdleOnlyAndReportsItsProgress) {
+  expect_error(request(Msg::identify, 1, {0}), Msg::identify, 1, proto::ErrorCode::out_of_range);
+  expect_error(request(Msg::identify, 2, {51}), Msg::identify, 2, proto::ErrorCode::out_of_range);
+  expect_error(request(Msg::identify, 3), Msg::identify, 3, proto::ErrorCode::bad_length);
+  proto::Frame g = request(Msg::get_identify, 4);
+  expect_ok(g, Msg::get_identify, 4);
+  ASSERT_EQ(g.len, proto::kIdentifyReplyLen);
+  EXPECT_EQ(g.payload[0], 0U) << "not running";
+  EXPECT_EQ(g.payload[3], 0U) << "no result yet";
+  expect_ok(request(Msg::identify, 5, {7}), Msg::identify, 5);
+  // offset calibration, then the ident state with the gates on and the first step posted
+  isr(2 + (1 << hinf::drive::kOffsetLog2Periods));
+  app::background();
+  take();  // the progress line
+  EXPECT_EQ(state(), DriveState::ident);
+  EXPECT_TRUE(fake_hal::s().gates);
+  g = request(Msg::get_identify, 6);
+  ASSERT_EQ(g.len, proto::kIdentifyReplyLen);
+  EXPECT_EQ(g.payload[0], 1U) << "running";
+  EXPECT_GE(g.payload[1], 1U) << "a step in progress";
+  EXPECT_EQ(g.payload[3], 0U);
+  // a second identify and a start are refused while it runs, with the state as detail
+  const proto::Frame e = request(Msg::identify, 7, {7});
+  expect_error(e, Msg::identify, 7, proto::ErrorCode::bad_state);
+  EXPECT_EQ(e.payload[2], static_cast<std::uint8_t>(DriveState::ident));
+  expect_error(request(Msg::start, 8), Msg::start, 8, proto::ErrorCode::bad_state);
+}
+}  // namespace
