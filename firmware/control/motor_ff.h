@@ -3,7 +3,6 @@
 #pragma once
 
 #include "control/feedforward.h"
-#include "control/motor_limits.h"
 #include "motor/motor_config.h"
 #include "units/per_unit.h"
 
@@ -15,9 +14,6 @@ inline constexpr FeedforwardParams kMotorParams{motor::R_ohm,  motor::L_H,    mo
                                                 motor::pole_pairs, pu::kIBase_A, pu::kVBase_V};
 inline constexpr FeedforwardCoeffs kMotorFeedforward = make_feedforward_coeffs(kMotorParams);
 static_assert(kMotorFeedforward.ok, "feedforward coefficients of this motor and board fit the formats");
-// Every bound of the fixed-point paths at once (control/motor_limits.h). When this fails,
-// `hinf_gains <design.toml> --motor <motor.toml>` names the motor constant and its range.
-static_assert(motor_fit(kMotorParams, board::f_pwm_Hz).ok,
-              "the motor does not fit the firmware's fixed-point paths: run hinf_gains <design> --motor <file> for the constant and its range");
+
 
 }  // namespace hinf::ctl

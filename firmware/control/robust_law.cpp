@@ -4,6 +4,7 @@
 #include "control/feedforward.h"
 #include "control/gain_interp.h"
 #include "control/motor_ff.h"
+#include "control/motor_limits.h"
 #include "motor/motor_config.h"
 #include "tables/robust_gains.h"
 #include "units/per_unit.h"
@@ -223,6 +224,11 @@ inline std::int32_t predict(const std::int32_t* g, const std::int32_t* zf, std::
 // result is the same value (the final saturations of v_d and of the int64 sum v_q are kept).
 // Outside that range, robust_voltage_ff itself.
 constexpr FeedforwardCoeffs kFf = kMotorFeedforward;
+// Every bound below and of the other fixed-point paths at once (control/motor_limits.h, the check
+// hinf_gains runs on a motor file): when it fails, `hinf_gains <design.toml> --motor <motor.toml>
+// --board <board.toml>` names the motor constant, the condition and the range that fits.
+static_assert(motor_fit(kMotorParams, board::f_pwm_Hz).ok,
+              "the motor does not fit the firmware's fixed-point paths: run hinf_gains <design> --motor <file> for the constant and its range");
 // largest |x| with |x m| + 2^(s-1) <= (2^31 - 2) 2^s: |round(x m / 2^s)| <= 2^31 - 2
 constexpr std::int64_t no_sat_bound(Coef c) {
   const std::int64_t m = c.m < 0 ? -std::int64_t{c.m} : std::int64_t{c.m};
