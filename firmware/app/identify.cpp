@@ -5,20 +5,27 @@
 //       damped rotor settles), then four levels 1.0, 0.8, 0.6, 0.4 A.
 //       v = R i + v0 by least squares: the slope is R, the intercept v0 the inverter's voltage
 //       error (dead time), the slope's standard error the uncertainty.
-//  L    a +-A square wave (half period 4 periods) on the d axis, then on the q axis, on the 1 A
-//       bias. Exact discrete model of the RL circuit with the one-period delay,
-//       i_n = a i_(n-1) + (1 - a)(v_(n-2) - e)/R; correlated with the wave's sign s (zero mean,
-//       so the constant e drops out): 1 - a = sum s di / (sum s v / R - sum s i), L = R Ts / -ln a.
-//       A first pass with a small A sizes the wave for 0.1 A of ripple; two half windows, their
-//       half difference the uncertainty. |Ld - Lq| > 5 % of the mean: salient.
+//  L    a +-A square wave on the d axis (half period 4 periods), then on the q axis (1 period: the
+//       rotor's shake from the q ripple's torque falls as 1/f^2), on the 1 A bias. Exact discrete
+//       model of the RL circuit with the one-period delay, i_n = a i_(n-1) + (1 - a)(v_(n-2) - e)/R;
+//       correlated with the wave's sign s (zero mean, so the constant e drops out):
+//       1 - a = sum s di / (sum s v / R - sum s i), L = R Ts / -ln a. A first pass with a small A
+//       sizes the wave for 0.1 A of ripple; two half windows, their half difference the
+//       uncertainty. |Ld - Lq| > 5 % of the mean: salient.
 //  phi, F, J   I/f: 1.4 A along the d axis of a frame turning at a ramped speed (current PI from
-//       R, L at 300 Hz). In the frame the back-EMF is E = v - R i - j w L i = w phi (sin d + j cos d),
-//       d the rotor's lag, and the torque 1.5 p phi i sin d = J dw_m/dt + F w_m. Constant speeds
-//       wa = 50, wb = 100 rad/s (electrical; rough phi and F, the rotor must follow: else
-//       "does not turn"), then wc (friction at 50 % of the torque, within 90 % of the voltage limit) and
-//       wc / 2: F from E_par(wc) - E_par(wc/2) (R and the inverter error cancel), phi from E_perp and
-//       F; J from a ramp up and a ramp down through the same speeds, wc/2 .. wc (E_par differs by
-//       2 J a_m w / (1.5 p i)); their half difference the uncertainty.
+//       R, L at 300 Hz, v_q feedforward w (phi + L I) once phi is known, the voltage dithered as in
+//       the voltage steps). In the frame the back-EMF is E = v - R i - j w L_eff i =
+//       w_r phi (sin d + j cos d), d the rotor's lag, w_r its electrical speed, and the torque
+//       1.5 p phi (i_d sin d + i_q cos d) = J dw_m/dt + F w_m (so E_par is taken as the
+//       torque-equivalent E_par + E_perp i_q / i_d, scaled to the reference current). Constant
+//       speeds wa = 20, wb = 40 rad/s (electrical; rough phi and F; the rotor must follow, else
+//       "does not turn"), then wc (friction at 50 % of the torque, the ramps' top within 85 % of
+//       the voltage limit) and wc / 2, 2 s of settling and two half windows each: F from
+//       E_par(wc) - E_par(wc/2) (R and the inverter error cancel), phi from E_perp and F. J from a
+//       ramp up and a ramp down through the same speeds wc/2 .. wc (lead-ins from 0.2 wc and
+//       1.2 wc), E_par = c0 + w_r (+-J a_m + F w_m) / (1.5 p I) with w_r the frame's speed less the
+//       lag's rate F a_m / (1.5 p phi I cos d); a second pass with a faster ramp when J is small;
+//       the two ramps' half difference the uncertainty.
 //
 // Arithmetic: block floating point (fixed/bfp.h), SI units; the ISR's sums are int64 in the
 // formats of drive/ident_state.h. MAIN LOOP only.
