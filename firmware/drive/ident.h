@@ -47,7 +47,7 @@ namespace ident_detail {
       w.spinning = true;
       w.theta_Q16 = 0U;
       w.w_Q16 = 0;
-      w.x_d = std::int64_t{w.cmd.v_pu.d} << 16;
+      w.x_d = std::int64_t{w.cmd.v_pu.d} * 65536;  // Q1.31 -> Q1.47 (a multiply: v may be negative)
       w.x_q = 0;
     }
     if (w.cmd.mode != IdentMode::spin) w.spinning = false;

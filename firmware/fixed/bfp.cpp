@@ -6,7 +6,7 @@
 namespace hinf::fx {
 
 namespace {
-constexpr std::int64_t kLo = std::int64_t{1} << 29, kHi = std::int64_t{1} << 30;
+constexpr std::int64_t kHi = std::int64_t{1} << 30;
 // |v| as uint64 without overflow at INT64_MIN.
 std::uint64_t mag(std::int64_t v) { return v < 0 ? static_cast<std::uint64_t>(-(v + 1)) + 1U : static_cast<std::uint64_t>(v); }
 }  // namespace
@@ -51,7 +51,7 @@ Bfp bfp_add(Bfp a, Bfp b) {
   const int e = a.e > b.e ? a.e : b.e;
   auto align = [e](Bfp x) -> std::int64_t {
     const int d = e - x.e;  // >= 0
-    const std::int64_t v = std::int64_t{x.m} << 30;
+    const std::int64_t v = std::int64_t{x.m} * (std::int64_t{1} << 30);  // (a multiply: m may be negative)
     if (d == 0) return v;
     if (d > 61) return 0;
     return (v + (std::int64_t{1} << (d - 1))) >> d;
@@ -89,7 +89,7 @@ std::int64_t bfp_to_fixed(Bfp a, int frac) {
   const int sh = a.e + frac;  // value * 2^frac = m * 2^sh
   constexpr std::int64_t kMax = std::int64_t{1} << 62;
   if (sh >= 32) return a.m < 0 ? -kMax : kMax;
-  if (sh >= 0) return std::int64_t{a.m} << sh;
+  if (sh >= 0) return std::int64_t{a.m} * (std::int64_t{1} << sh);
   if (sh < -40) return 0;
   const std::int64_t v = std::int64_t{a.m};
   return v >= 0 ? (v + (std::int64_t{1} << (-sh - 1))) >> -sh : -((-v + (std::int64_t{1} << (-sh - 1))) >> -sh);
