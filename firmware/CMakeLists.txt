@@ -142,8 +142,8 @@ foreach(_design paper paper_20k paper_fast robust)
   add_custom_command(
     OUTPUT ${HINF_TABLES_DIR}/${_design}_gains.h ${HINF_TABLES_DIR}/${_design}_gains.csv
            ${HINF_TABLES_DIR}/${_design}_report.md
-    COMMAND ${_hg_tool} ${_toml} --out-dir ${HINF_TABLES_DIR} --quiet
-    DEPENDS ${_toml} ${_motor} ${_hg_deps}
+    COMMAND ${_hg_tool} ${_toml} --out-dir ${HINF_TABLES_DIR} --board ${HINF_BOARD} --quiet
+    DEPENDS ${_toml} ${_motor} ${HINF_BOARD} ${_hg_deps}
     COMMENT "hinf_gains: config/designs/${_design}.toml -> generated/tables/${_design}_gains.h"
     VERBATIM)
   list(APPEND _hg_outputs ${HINF_TABLES_DIR}/${_design}_gains.h)
@@ -204,6 +204,8 @@ set(HINF_FW_CONTROL_SOURCES
   util/crc32.cpp
 )
 set(HINF_FW_APP_SOURCES
+  fixed/bfp.cpp
+  drive/ident.cpp
   drive/laws.cpp
   drive/setpoint.cpp
   drive/state.cpp
@@ -215,6 +217,7 @@ set(HINF_FW_APP_SOURCES
   app/frames.cpp
   app/info.cpp
   app/params.cpp
+  app/identify.cpp
   app/protect.cpp
   app/record_store.cpp
   app/sync.cpp
@@ -250,7 +253,7 @@ endfunction()
 # the ISR path keeps the build type's -O3 (its instruction count is gated, not its size).
 if(NOT HINF_TARGET STREQUAL "host")
   # (the board images compile the app again in hal/stm32g4: the property is set there too)
-  set(_main_loop_sources app/main_loop.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/protect.cpp app/sync.cpp
+  set(_main_loop_sources app/main_loop.cpp app/commands.cpp app/identify.cpp fixed/bfp.cpp drive/ident.cpp app/executor.cpp app/frames.cpp app/protect.cpp app/sync.cpp
                          app/decimal.cpp app/info.cpp app/params.cpp app/record_store.cpp
                          control/gain_table.cpp control/reference_plan.cpp control/gain_interp.cpp control/tables_check.cpp
                          drive/laws.cpp drive/state.cpp util/crc32.cpp proto/proto.cpp)

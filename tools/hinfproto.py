@@ -32,6 +32,8 @@ GET_FAULT = 0x19
 PARAM_INFO = 0x20
 PARAM_SET = 0x21
 PARAM_SAVE = 0x22
+IDENTIFY = 0x1A
+GET_IDENTIFY = 0x1B
 TELEMETRY = 0xC0
 FAULT_EVENT = 0xC1
 ERROR = 0xFF
@@ -53,7 +55,7 @@ ERROR_TEXT = {
 REJECT_COBS, REJECT_TRUNCATED, REJECT_OVERSIZED, REJECT_CRC, REJECT_VERSION = range(5)
 REJECT_TEXT = ["malformed COBS", "truncated", "oversized", "CRC mismatch", "wrong protocol version"]
 
-STATE_TEXT = ["idle", "offset_cal", "align", "run", "stop", "fault"]
+STATE_TEXT = ["idle", "offset_cal", "align", "run", "stop", "fault", "ident"]  # DriveState (firmware/drive/state.h)
 # the firmware's fault table (firmware/drive/state.cpp), index = code; tests/proto/test_hinfproto.py
 # checks both lists against it
 FAULT_NAMES = ["none", "overcurrent", "bus_overvoltage", "bus_undervoltage", "offset_out_of_range", "break_input",

@@ -15,4 +15,5 @@ inline constexpr FeedforwardParams kMotorParams{motor::R_ohm,  motor::L_H,    mo
 inline constexpr FeedforwardCoeffs kMotorFeedforward = make_feedforward_coeffs(kMotorParams);
 static_assert(kMotorFeedforward.ok, "feedforward coefficients of this motor and board fit the formats");
 
+
 }  // namespace hinf::ctl

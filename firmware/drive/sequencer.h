@@ -12,6 +12,7 @@
 #include "control/feedforward.h"
 #include "control/motor_ff.h"
 #include "drive/drive.h"
+#include "drive/ident.h"
 #include "drive/law_step.h"
 #include "drive/measure.h"
 #include "drive/modulator.h"
@@ -98,7 +99,9 @@ template <class Power>
     sh.fault.store(0U, std::memory_order_release);
     enter(d, DriveState::idle);
   }
-  if (seq_detail::take(sh.req_start) && st.state == DriveState::idle) {
+  const bool ident = seq_detail::take(d.ident.req_start);
+  if ((seq_detail::take(sh.req_start) || ident) && st.state == DriveState::idle) {
+    d.ident.isr.after_cal = ident;
     if (s.v_bus_counts < kBusUnder_counts) {
       enter_fault(d, FaultCode::bus_undervoltage, pw);
     } else {
@@ -145,8 +148,15 @@ template <class Power>
       enter_fault(d, FaultCode::offset_out_of_range, pw);
     } else if (!pw.gates_on()) {
       enter_fault(d, FaultCode::gates_refused, pw);
+    } else if (d.ident.isr.after_cal) {
+      // zero voltage until the main loop's first command (an older one is not replayed)
+      IdentIsr& w = d.ident.isr;
+      w = IdentIsr{};
+      w.seq = d.ident.cmd_seq.load(std::memory_order_relaxed);
+      enter(d, DriveState::ident);
     } else {
       st.id_align_pu = 0;
+      st.align_extra = 0U;
       d.laws.pi.reset();
       d.shared.omega_ref_published_Q16.store(0, std::memory_order_relaxed);
       d.shared.i_ref_published_pu.store(0, std::memory_order_relaxed);
@@ -157,7 +167,8 @@ template <class Power>
 }
 
 // align: DC current along theta = 0 through the PI current loops, ramped to kAlignCurrent_A in
-// kAlignRampPeriods and held until kRunStartPeriod, then the laws reset and RUN starts.
+// kAlignRampPeriods and held until the rotor has settled (kAlignEndPeriod, drive/state.h), then the
+// laws reset and RUN starts.
 [[gnu::always_inline]] inline Actuation state_align(Drive& d, const Sample& s) {
   using seq_detail::kAxis;
   IsrState& st = d.isr;
@@ -173,9 +184,14 @@ template <class Power>
   st.v_applied = lim.v;
   d.record.control = PeriodRecord::Control{0U, 0, 0, i_dq, lim.v, st.id_align_pu, st.omega_hat_Q16_radps, lim.limited};
   if (st.n + 1U >= kRunStartPeriod) {
-    reset_laws(d.laws, d.cfg.angle);
-    st.v_applied = foc::DQ{0, 0};
-    enter(d, DriveState::run);
+    if (kRunStartPeriod + st.align_extra >= kAlignEndPeriod) {
+      reset_laws(d.laws, d.cfg.angle);
+      st.v_applied = foc::DQ{0, 0};
+      enter(d, DriveState::run);
+    } else {
+      ++st.align_extra;
+      --st.n;  // the reference's time base waits with the rotor (finish() counts this period again)
+    }
   }
   return Actuation{false, lim.v, kAxis, i_dt};
 }
@@ -230,6 +246,7 @@ template <class Power>
     case DriveState::run: return state_run(d, s);
     case DriveState::stop: return state_stop(d);
     case DriveState::fault: return kZeroVoltage;
+    case DriveState::ident: return state_ident(d, s);
   }
   return kZeroVoltage;
 }

@@ -26,6 +26,8 @@ enum class Msg : std::uint8_t {
   param_info = 0x20,      // u8 index -> param: name, unit, range, default, value (app/params.h)
   param_set = 0x21,       // u8 index, i32 value (counts of 10^-decimals unit) -> u8 index, i32 value in force
   param_save = 0x22,      // -> u8 copy, u32 seq, u32 length: the parameters saved to flash (idle only)
+  identify = 0x1A,        // u8 pole_pairs (1..50): as ASCII `identify <p>` (idle only)
+  get_identify = 0x1B,    // -> identify: progress and the last result (app/identify.h)
   telemetry = 0xC0,       // unsolicited, seq = telemetry frame counter mod 256
   fault_event = 0xC1,     // unsolicited, the fault payload, when a fault latches (to a framed client)
   error = 0xFF,           // u8 request type, u8 ErrorCode, u8 detail (drive state for bad_state)
@@ -48,7 +50,8 @@ enum class ErrorCode : std::uint8_t {
 };
 
 // Payload lengths (requests exactly, responses as sent).
-inline constexpr std::size_t kSetSpeedLen = 4U, kSelectRefLen = 5U, kSetTelemetryLen = 2U;
+inline constexpr std::size_t kSetSpeedLen = 4U, kSelectRefLen = 5U, kSetTelemetryLen = 2U, kIdentifyLen = 1U;
+inline constexpr std::size_t kIdentifyReplyLen = 8U + 14U * 4U;  // firmware/proto/README.md
 inline constexpr std::size_t kErrorLen = 3U;
 inline constexpr std::size_t kInfoLen = 8U + 16U;     // u8 version, u8 pole_pairs, u16 min decimation, u32 f_pwm_Hz, char[16] name
 inline constexpr std::size_t kStatusLen = 28U;
@@ -86,6 +89,8 @@ constexpr int request_length(std::uint8_t type) {
     case Msg::param_save: return 0;
     case Msg::param_info: return static_cast<int>(kParamInfoReqLen);
     case Msg::param_set: return static_cast<int>(kParamSetReqLen);
+    case Msg::get_identify: return 0;
+    case Msg::identify: return static_cast<int>(kIdentifyLen);
     case Msg::set_speed: return static_cast<int>(kSetSpeedLen);
     case Msg::select_ref: return static_cast<int>(kSelectRefLen);
     case Msg::set_telemetry: return static_cast<int>(kSetTelemetryLen);

@@ -31,6 +31,7 @@ add_library(hinf_gains_lib STATIC
   src/table.cpp
   src/run.cpp
   src/refine.cpp
+  src/image.cpp
   # The firmware's own table format and CRC, so the tool serialises exactly what firmware checks.
   ${_fw}/control/gain_table.cpp
   ${_fw}/util/crc32.cpp
@@ -42,6 +43,9 @@ target_compile_options(hinf_gains_lib PUBLIC -Wno-deprecated-copy)
 
 add_executable(hinf_gains src/main.cpp)
 target_link_libraries(hinf_gains PRIVATE hinf_gains_lib)
+# the board the motor is checked at without --board (the firmware build passes its HINF_BOARD)
+target_compile_definitions(hinf_gains PRIVATE
+  HINF_GAINS_DEFAULT_BOARD="${CMAKE_CURRENT_SOURCE_DIR}/../../config/boards/nucleo_g431rb_ihm07m1.toml")
 include(GNUInstallDirs)
 install(TARGETS hinf_gains RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 

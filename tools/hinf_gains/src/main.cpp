@@ -7,6 +7,7 @@
 #include <string>
 
 #include "config/exit_codes.h"
+#include "image.h"
 #include "run.h"
 
 namespace {
@@ -30,6 +31,9 @@ constexpr const char* kUsage =
     "      --csv PATH           write the CSV to PATH instead\n"
     "      --report PATH        write the report to PATH instead\n"
     "      --motor PATH         use this motor file instead of the one the design names\n"
+    "      --board PATH         board whose per-unit bases the motor is checked at (default:\n"
+    "                           the repository's config/boards/nucleo_g431rb_ihm07m1.toml)\n"
+    "      --image PATH         write the run-time table image to PATH (default <dir>/<design>_gains.bin)\n"
     "      --discrete-check require|report\n"
     "                           override the design's [firmware] discrete_check\n"
     "      --no-dre             skip the differential Riccati equations along the reference\n"
@@ -38,7 +42,8 @@ constexpr const char* kUsage =
     "\n"
     "exit status (the table of host_sim/README.md): 0 ok; 1 internal error; 2 usage error, bad\n"
     "input (design or motor file) or an output that cannot be written; 4 a design check failed (no\n"
-    "stabilising solution, a condition, the discrete loop, the interpolation budget).\n";
+    "stabilising solution, a condition, the discrete loop, the interpolation budget) or the motor\n"
+    "does not fit the firmware's fixed-point paths.\n";
 
 bool write_file(const std::string& path, const std::string& text) {
   std::error_code ec;
@@ -60,7 +65,7 @@ bool write_file(const std::string& path, const std::string& text) {
 
 int main(int argc, char** argv) {
   using namespace hinf::gains;
-  std::string design, out_dir = ".", header, csv, report, motor;
+  std::string design, out_dir = ".", header, csv, report, motor, board, image;
   RunOptions opt;
   bool quiet = false;
   for (int i = 1; i < argc; ++i) {
@@ -78,6 +83,8 @@ int main(int argc, char** argv) {
     else if (a == "--csv") csv = value("a path");
     else if (a == "--report") report = value("a path");
     else if (a == "--motor") motor = value("a path");
+    else if (a == "--board") board = value("a path");
+    else if (a == "--image") image = value("a path");
     else if (a == "--discrete-check") {
       opt.discrete_check = value("require or report");
       if (opt.discrete_check != "require" && opt.discrete_check != "report") {
@@ -94,8 +101,17 @@ int main(int argc, char** argv) {
   if (design.empty()) { std::fprintf(stderr, "hinf_gains: no design file given\n%s", kUsage); return exit_code::usage; }
 
   RunOutputs out;
+  hinf::config::Board bd;
+  Design d;
   try {
-    const Design d = load_design(design, motor);
+    d = load_design(design, motor);
+    // the motor against the firmware's fixed-point paths (firmware/control/motor_limits.h)
+    if (board.empty()) board = HINF_GAINS_DEFAULT_BOARD;
+    bd = hinf::config::load_board(board);
+    if (const std::string why = motor_range_error(d.motor, bd); !why.empty()) {
+      std::fprintf(stderr, "hinf_gains: check failed: %s\n", why.c_str());
+      return exit_code::check_failed;
+    }
     if (!quiet)
       for (const auto& n : d.notes) std::fprintf(stderr, "hinf_gains: note: %s\n", n.c_str());
     out = run_design(d, opt);
@@ -119,6 +135,15 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "hinf_gains: error: cannot write '%s'\n", path.c_str());
       return exit_code::usage;
     }
+  }
+  if (image.empty()) image = (dir / (out.table.design_name + "_gains.bin")).string();
+  {
+    const std::vector<std::uint8_t> img = write_image(out.table, out.quant, d.motor, bd);
+    if (!write_file(image, std::string(img.begin(), img.end()))) {
+      std::fprintf(stderr, "hinf_gains: error: cannot write '%s'\n", image.c_str());
+      return exit_code::usage;
+    }
+    if (!quiet) std::printf("hinf_gains: wrote %s (%zu bytes, run-time table image)\n", image.c_str(), img.size());
   }
   if (!quiet) {
     const RunFigures& f = out.fig;
