@@ -28,6 +28,7 @@ struct App {
   bool speed_cmd_pending = false;  // a `speed` command waiting for the plan double buffer
   std::int32_t speed_cmd_target_Q16 = 0;
   bool fault_reported = false;
+  std::uint8_t later_reported = 0U;  // entries of Shared::later reported (report_events)
   bool tables_ok = false;  // the boot check of the gain tables passed (init())
   // framed protocol front end and telemetry snapshot (frames.h: ownership rules there)
   FramesState frames;

@@ -167,6 +167,11 @@ void err_busy(const char* cmd, const App& a) {
   Out().s("err ").s(cmd).s(": drive is ").s(drive::state_text(published_state(a))).s("; send 'stop' first").send();
 }
 
+void err_speed_limit(const char* cmd) {
+  Out().s("err ").s(cmd).s(": |speed| above the board's limit protection.speed_max_rpm = ").i(static_cast<std::int64_t>(board::speed_max_rpm))
+      .s(" rpm; refused").send();
+}
+
 void command(char* line) {
   App& a = app();
   drive::Config& cfg = a.drive.cfg;
@@ -264,7 +269,7 @@ void command(char* line) {
     } else if (eq(tok[1], "constant")) {
       std::int32_t w = 0;
       if (nt != 4 || !parse_speed(tok[2], tok[3], w)) return Out::say("err ref constant: expected a speed value (|v| <= 1e5)");
-      exec_ref_constant(a, w);
+      if (exec_ref_constant(a, w) == ExecStatus::over_speed_limit) return err_speed_limit("ref constant");
       Out().s("ok ref constant ").i(ctl::apply(w, ctl::make_coef(1000.0 / 65536.0).c)).s(" mrad/s").send();
     } else {
       Out().s("err ref ").s(tok[1]).s(": unknown profile (paper31, constant, zero)").send();
@@ -283,6 +288,7 @@ void command(char* line) {
     if (nt != 3 || !parse_speed(tok[1], tok[2], w)) return Out::say("err speed: expected 'speed rpm|rad_s <value>'");
     const ExecStatus st = exec_speed(a, w);
     if (st == ExecStatus::bad_state) return err_busy(c, a);
+    if (st == ExecStatus::over_speed_limit) return err_speed_limit(c);
     if (st == ExecStatus::plan_failed) Out::say("err speed: cannot plan the move (limits or range)");
     Out::say("ok speed");
   } else if (eq(c, "run")) {
@@ -292,6 +298,9 @@ void command(char* line) {
       return Out().s("err run: drive is ").s(drive::state_text(s)).s(s == DriveState::fault ? " (send 'clear')" : "").send();
     }
     if (st == ExecStatus::plan_failed) return Out::say("err run: cannot plan the reference (limits or range)");
+    if (st == ExecStatus::refused) {
+      return Out().s("err run: ").s(protect_start_refusal(board::hardware_overcurrent, board::run_without_hardware_overcurrent)).send();
+    }
     Out::say("ok run");
   } else if (eq(c, "stop")) {
     exec_stop(a);
@@ -365,7 +374,11 @@ void report_events() {
     protect_report_fault(a.drive, f);  // "fault <text>; code=.. snapshot ..." (protect.cpp)
   } else if (f == FaultCode::none) {
     a.fault_reported = false;
+    a.later_reported = 0U;
   }
+  // faults found while in fault, in order ("fault later <text>; code=.. v_bus_mV=..")
+  const std::uint8_t n_later = a.drive.shared.n_later.load(std::memory_order_acquire);
+  for (; a.fault_reported && a.later_reported < n_later; ++a.later_reported) protect_report_later_fault(a.drive, a.later_reported);
   if (service_speed_command(a) != ctl::PlanStatus::kOk) Out::say("err speed: cannot plan the move (limits or range)");
   frames_background();  // framed protocol: telemetry frames, status replies
 }

@@ -37,6 +37,7 @@ ctl::PlanStatus service_speed_command(App& a) {
 
 ExecStatus exec_start(App& a) {
   if (published_state(a) != DriveState::idle) return ExecStatus::bad_state;
+  if (protect_start_refusal(board::hardware_overcurrent, board::run_without_hardware_overcurrent) != nullptr) return ExecStatus::refused;
   drive::Shared& sh = a.drive.shared;
   if (a.constant_ref) {
     if (ctl::plan_speed_command(ctl::RefSample{0, 0, 0}, drive::kRunStartPeriod, a.constant_target_Q16, a.limits,
@@ -60,6 +61,7 @@ const char* exec_clear(App& a) {
 }
 
 ExecStatus exec_speed(App& a, std::int32_t w_Q16) {
+  if (!within_speed_limit(w_Q16)) return ExecStatus::over_speed_limit;
   if (published_state(a) == DriveState::run) {
     a.speed_cmd_target_Q16 = w_Q16;
     a.speed_cmd_pending = true;
@@ -89,6 +91,7 @@ ExecStatus exec_ref_paper31(App& a, bool rpm, std::int32_t scale_Q24) {
 
 ExecStatus exec_ref_constant(App& a, std::int32_t w_Q16) {
   if (!configurable(a)) return ExecStatus::bad_state;
+  if (!within_speed_limit(w_Q16)) return ExecStatus::over_speed_limit;
   a.constant_ref = true;
   a.constant_target_Q16 = w_Q16;
   return ExecStatus::ok;

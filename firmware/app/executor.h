@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "app/app_state.h"
+#include "board/board_config.h"
 #include "control/reference.h"
 
 namespace hinf::app {
@@ -15,13 +16,23 @@ enum class ExecStatus : std::uint8_t {
   ok = 0U,
   bad_state = 1U,    // not allowed in the drive's current state
   plan_failed = 2U,  // the jerk-limited move cannot be planned (limits or range)
+  over_speed_limit = 3U,  // |speed| above the board's protection.speed_max_rpm
+  refused = 4U,           // `run` on a board without a hardware overcurrent path (protect_start_refusal)
 };
+
+// The board's speed command limit (protection.speed_max_rpm), Q15.16 rad/s.
+inline constexpr std::int32_t kSpeedMax_Q16 =
+    static_cast<std::int32_t>(board::speed_max_rpm * 6.283185307179586 / 60.0 * 65536.0 + 0.5);
+static_assert(board::speed_max_rpm * 6.283185307179586 / 60.0 < 32767.0, "speed limit fits Q15.16");
+// |w| within the speed limit.
+constexpr bool within_speed_limit(std::int32_t w_Q16) { return w_Q16 <= kSpeedMax_Q16 && w_Q16 >= -kSpeedMax_Q16; }
 
 // Configuration is accepted only while the drive is idle or in fault (drive/state.h).
 bool configurable(const App& a);
 DriveState published_state(const App& a);
 
-// `run`: from idle only. Arms the selected reference (plans the constant ramp from 0 when a
+// `run`: from idle only, and refused (`refused`) on a board without a hardware overcurrent path
+// unless its file allows it (protect_start_refusal). Arms the selected reference (plans the constant ramp from 0 when a
 // constant reference is selected) and posts the start request.
 ExecStatus exec_start(App& a);
 // `stop` / `clear`: post the request; the ISR acts on it at its next period (always ok).
@@ -30,7 +41,8 @@ void exec_stop(App& a);
 const char* exec_clear(App& a);
 // `speed`: while running, a jerk-limited move from the current reference (through the plan
 // double buffer, handed over at once or by service_speed_command); while idle or in fault, the
-// constant reference for the next start; otherwise bad_state. w_Q16: Q15.16 rad/s.
+// constant reference for the next start; otherwise bad_state. over_speed_limit beyond the board's
+// speed_max_rpm (the command is refused, nothing changes). w_Q16: Q15.16 rad/s.
 ExecStatus exec_speed(App& a, std::int32_t w_Q16);
 // `ref zero`, `ref paper31 <unit> <scale>` (scale Q8.24, rpm: true for the rpm reading),
 // `ref constant <w>` (Q15.16 rad/s). Only while configurable (bad_state otherwise).

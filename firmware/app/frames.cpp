@@ -70,6 +70,12 @@ void reply_exec(const proto::Frame& f, ExecStatus st) {
     case ExecStatus::plan_failed:
       proto::count_sat(c.plan_failed);
       return reply_error(f.type, f.seq, ErrorCode::plan_failed);
+    case ExecStatus::over_speed_limit:
+      proto::count_sat(c.out_of_range);
+      return reply_error(f.type, f.seq, ErrorCode::out_of_range);
+    case ExecStatus::refused:
+      proto::count_sat(c.bad_state);
+      return reply_error(f.type, f.seq, ErrorCode::bad_state, static_cast<std::uint8_t>(published_state(app())));
   }
 }
 

@@ -261,4 +261,18 @@ void protect_background(drive::Drive& d) {
   l.s(" omega_mrad_s=").i((std::int64_t{s.omega_Q16} * 1000) >> 16).send();
 }
 
+[[gnu::cold]] void protect_report_later_fault(const drive::Drive& d, std::uint8_t k) {
+  const drive::Shared& sh = d.shared;
+  const auto f = static_cast<FaultCode>(sh.later[k]);
+  Line l;
+  l.s("fault later ").s(drive::fault_text(f)).s("; code=").i(static_cast<int>(f)).s(" in_fault=").i(sh.fault.load(std::memory_order_relaxed));
+  l.s(" v_bus_mV=").i(std::int64_t{sh.later_v_bus_counts[k]} * kBus_uV_per_count / 1000).send();
+}
+
+const char* protect_start_refusal(bool hardware_overcurrent, bool run_without_hardware_overcurrent) {
+  if (hardware_overcurrent || run_without_hardware_overcurrent) return nullptr;
+  return "the board has no hardware overcurrent path (board file protection.hardware_overcurrent = false): a phase short "
+         "the shunts cannot see would go on; set protection.run_without_hardware_overcurrent = true to run on the software checks alone";
+}
+
 }  // namespace hinf::app

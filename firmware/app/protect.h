@@ -97,6 +97,13 @@ const char* protect_clear_refusal(const drive::Drive& d, FaultCode f);
 // The fault report line: "fault <text>; code=<n> detail=<d> snapshot state=<s> n=<n> i_a_mA=..
 // i_b_mA=.. i_c_mA=.. v_bus_mV=.. omega_mrad_s=..".
 void protect_report_fault(const drive::Drive& d, FaultCode f);
+// The report of Shared::later entry k (a fault found while in fault): "fault later <text>;
+// code=<n> in_fault=<first code> v_bus_mV=..".
+void protect_report_later_fault(const drive::Drive& d, std::uint8_t k);
+// Why `run` is refused on this board, or nullptr: a board without a hardware overcurrent path
+// (board file protection.hardware_overcurrent = false) unless its file allows running on the
+// software checks alone (protection.run_without_hardware_overcurrent = true).
+const char* protect_start_refusal(bool hardware_overcurrent, bool run_without_hardware_overcurrent);
 // Back to power-on state (init).
 void protect_reset();
 

@@ -74,12 +74,22 @@ void enter_fault(Drive& d, FaultCode f, Power& pw) {
   d.shared.state_published.store(static_cast<std::uint8_t>(DriveState::fault), std::memory_order_release);
 }
 
-// The ISR's protections (drive/protections.h) in every state but fault. CALLED IN INTERRUPT CONTEXT.
+// A fault the ISR's checks found while in fault: appended to Shared::later (each code once, in
+// order, with the period's bus voltage) unless it is the latched one or the list is full.
+// CALLED IN INTERRUPT CONTEXT (the fault state only).
+void note_later_fault(Drive& d, FaultCode f, std::uint16_t v_bus_counts);
+
+// The ISR's protections (drive/protections.h) in every state; in fault a new code is only noted
+// (the gates are off already). CALLED IN INTERRUPT CONTEXT.
 template <class Power>
 [[gnu::always_inline]] inline void protect(Drive& d, const Sample& s, Power& pw) {
-  if (d.isr.state == DriveState::fault) return;
-  const FaultCode f = isr_check(s, pw, d.isr.state, d.shared);
-  if (f != FaultCode::none) enter_fault(d, f, pw);
+  const FaultCode f = isr_check(s, pw, d.isr, d.shared);
+  if (f == FaultCode::none) return;
+  if (d.isr.state != DriveState::fault) {
+    enter_fault(d, f, pw);
+  } else {
+    note_later_fault(d, f, s.v_bus_counts);
+  }
 }
 
 // The main loop's requests: stop (gates off at once), clear (only in fault; re-arms the break
@@ -95,6 +105,7 @@ template <class Power>
   }
   if (seq_detail::take(sh.req_clear) && st.state == DriveState::fault) {
     pw.break_clear();
+    sh.n_later.store(0U, std::memory_order_relaxed);
     sh.fault.store(0U, std::memory_order_release);
     enter(d, DriveState::idle);
   }
@@ -147,6 +158,7 @@ template <class Power>
       enter_fault(d, FaultCode::gates_refused, pw);
     } else {
       st.id_align_pu = 0;
+      st.sum_cusum = 0;
       d.laws.pi.reset();
       d.shared.omega_ref_published_Q16.store(0, std::memory_order_relaxed);
       d.shared.i_ref_published_pu.store(0, std::memory_order_relaxed);

@@ -19,6 +19,8 @@ const char* fault_text(FaultCode f) {
     case FaultCode::watchdog: return "watchdog";
     case FaultCode::command_timeout: return "command timeout";
     case FaultCode::loss_of_sync: return "loss of synchronism (angle estimate inconsistent with the back-EMF)";
+    case FaultCode::phase_sum: return "phase currents do not sum to zero (a phase shorted to ground, or a current sensor offset or stuck)";
+    case FaultCode::overspeed: return "overspeed";
   }
   return "unknown";
 }
@@ -61,6 +63,21 @@ void latch_fault_snapshot(Drive& d, FaultCode f) {
   s.detail = posted ? d.shared.req_detail : d.isr.fault_detail;
   d.shared.req_fault.store(0U, std::memory_order_relaxed);
   d.isr.fault_detail = 0;
+}
+
+// CALLED IN INTERRUPT CONTEXT (fault state only): see sequencer.h.
+void note_later_fault(Drive& d, FaultCode f, std::uint16_t v_bus_counts) {
+  Shared& sh = d.shared;
+  const auto code = static_cast<std::uint8_t>(f);
+  if (code == sh.fault.load(std::memory_order_relaxed)) return;
+  const std::uint8_t n = sh.n_later.load(std::memory_order_relaxed);
+  for (std::uint8_t k = 0U; k < n; ++k) {
+    if (sh.later[k] == code) return;
+  }
+  if (n >= Shared::kMaxLaterFaults) return;
+  sh.later[n] = code;
+  sh.later_v_bus_counts[n] = v_bus_counts;
+  sh.n_later.store(static_cast<std::uint8_t>(n + 1U), std::memory_order_release);
 }
 
 }  // namespace hinf::drive

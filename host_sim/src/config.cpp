@@ -38,7 +38,9 @@ FaultSpec parse_fault(const Table& f, const Scenario& sc) {
                             {"locked_rotor", FaultKind::locked_rotor}, {"load_step", FaultKind::load_step},
                             {"adc_stuck", FaultKind::adc_stuck}, {"adc_offset", FaultKind::adc_offset},
                             {"table_corrupt", FaultKind::table_corrupt}, {"main_loop_hang", FaultKind::main_loop_hang},
-                            {"command_timeout", FaultKind::command_timeout}});
+                            {"command_timeout", FaultKind::command_timeout}, {"phase_short", FaultKind::phase_short},
+                            {"adc_drift", FaultKind::adc_drift}, {"encoder_glitch", FaultKind::encoder_glitch},
+                            {"encoder_loss", FaultKind::encoder_loss}});
   x.line = f.line("kind");
   if (x.kind != FaultKind::table_corrupt) {
     x.t_s = f.number("t_s");
@@ -95,6 +97,25 @@ FaultSpec parse_fault(const Table& f, const Scenario& sc) {
     case FaultKind::command_timeout:
       x.keepalive_ms = static_cast<int>(f.integer("keepalive_ms"));
       break;
+    case FaultKind::phase_short:
+      x.phase = pick<int>(f, "phase", {{"a", 0}, {"b", 1}, {"c", 2}});
+      x.phase2 = pick<int>(f, "phase2", {{"a", 0}, {"b", 1}, {"c", 2}});
+      if (x.phase2 == x.phase) f.fail("phase2", "must differ from phase");
+      x.r_short_ohm = f.number("r_short_ohm");
+      break;
+    case FaultKind::adc_drift:
+      x.channel = pick<AdcChannel>(f, "channel", {{"i_a", AdcChannel::i_a}, {"i_b", AdcChannel::i_b}, {"i_c", AdcChannel::i_c}, {"v_bus", AdcChannel::v_bus}});
+      x.counts_per_s = f.number("counts_per_s");
+      break;
+    case FaultKind::encoder_glitch:
+      x.angle_deg = f.number("angle_deg");
+      x.duration_s = f.number("duration_s");
+      break;
+    case FaultKind::encoder_loss:
+      break;
+  }
+  if ((x.kind == FaultKind::encoder_glitch || x.kind == FaultKind::encoder_loss) && sc.angle_source != "true") {
+    f.fail("kind", "an encoder fault needs scenario.angle_source = \"true\" (the sensorless drive reads no encoder)");
   }
   return x;
 }
@@ -128,6 +149,14 @@ void check_board_matches_firmware(const Board& b) {
   cmp("limits.v_bus_min_V", b.v_bus_min_V, fw::v_bus_min_V);
   cmp("limits.i_trip_A", b.i_trip_A, fw::i_trip_A);
   cmp("limits.i_max_A", b.i_max_A, fw::i_max_A);
+  auto cmp_flag = [&](const char* key, bool file_v, bool fw_v) {
+    if (file_v != fw_v) os << "\n  " << key << ": file " << (file_v ? "true" : "false") << ", firmware " << (fw_v ? "true" : "false");
+  };
+  cmp_flag("protection.hardware_overcurrent", b.hardware_overcurrent, fw::hardware_overcurrent);
+  cmp_flag("protection.run_without_hardware_overcurrent", b.run_without_hardware_overcurrent, fw::run_without_hardware_overcurrent);
+  cmp("protection.speed_max_rpm", b.speed_max_rpm, fw::speed_max_rpm);
+  cmp("protection.overspeed_rpm", b.overspeed_rpm, fw::overspeed_rpm);
+  cmp_flag("protection.safe_state (active_short)", b.safe_state_active_short, fw::safe_state_active_short);
   if (!os.str().empty()) {
     throw ConfigError(b.file + ": board file differs from the board compiled into the firmware (rebuild with -DHINF_BOARD=" +
                       b.file + "):" + os.str());

@@ -105,6 +105,7 @@ Emulator::Emulator(const EmulatorConfig& cfg) {
   ad.amp_V_per_A = b.amp_gain * b.shunt_ohm;
   ad.amp_offset_V = b.amp_offset_V;
   ad.bus_divider = b.bus_divider;
+  ad.shunt_ohm = b.shunt_ohm;
   ad.noise_A_rms = cfg.adc_noise_A_rms;
   ad.offset_A = cfg.adc_offset_A;
   ad.gain_error = cfg.adc_gain_error;
@@ -363,6 +364,16 @@ void Emulator::set_phase_short(int leg, bool rail_plus, double r_ohm) {
   fh_.r_short = r_ohm;
   pred_.valid = false;
 }
+void Emulator::set_phase_phase_short(int leg, int leg2, double r_ohm) {
+  fh_.pp_leg = leg;
+  fh_.pp_leg2 = leg2;
+  fh_.r_pp = r_ohm;
+  pred_.valid = false;
+}
+void Emulator::set_encoder_fault(int mode, std::uint32_t offset_q32) {
+  fh_.enc_mode = mode;
+  fh_.enc_offset_q32 = offset_q32;
+}
 void Emulator::set_open_phase(int leg) {
   fh_.open_leg = leg;
   if (leg >= 0) {  // the current of the disconnected phase is forced to zero at once
@@ -397,7 +408,25 @@ void Emulator::mark(double watch_level_A) {
 // step: no inductance in the short's path), seen by the break comparator at once. Returns true
 // if the break tripped.
 bool Emulator::shoot_through_check() {
-  if (fh_.short_leg < 0 || !inv_.moe) return false;
+  if (!inv_.moe) return false;
+  if (fh_.pp_leg >= 0) {
+    // phase-to-phase short: the bus across it while the two legs sit on opposite rails
+    const Gate g1 = inv_.gate_cmd[fh_.pp_leg], g2 = inv_.gate_cmd[fh_.pp_leg2];
+    if ((g1 == Gate::high && g2 == Gate::low) || (g1 == Gate::low && g2 == Gate::high)) {
+      const auto i = i_abc_A();
+      const int hi = g1 == Gate::high ? fh_.pp_leg : fh_.pp_leg2;
+      const double i_sw = std::fabs(plant_.x.v_bus_V / fh_.r_pp + i[static_cast<std::size_t>(hi)]);  // the high switch: short + its phase
+      if (fh_.marked) {
+        fh_.peak_sw_mark = std::max(fh_.peak_sw_mark, i_sw);
+        if (fh_.watch_A > 0 && fh_.t_cross_mark < 0 && i_sw > fh_.watch_A) fh_.t_cross_mark = t_s();
+      }
+      if (inv_.i_trip_A > 0 && i_sw > inv_.i_trip_A) {
+        apply_break();
+        return true;
+      }
+    }
+  }
+  if (fh_.short_leg < 0) return false;
   const Gate opp = fh_.short_plus ? Gate::low : Gate::high;
   if (inv_.gate_cmd[fh_.short_leg] != opp) return false;
   const double i_x = i_abc_A()[static_cast<std::size_t>(fh_.short_leg)];
@@ -514,7 +543,7 @@ void Emulator::advance(double dt) {
   // remaining time is integrated without event location (never left out).
   for (int iter = 0; rem > 1e-9; ++iter) {
     const bool locate = iter < 16;
-    if (fh_.short_leg >= 0) shoot_through_check();
+    if (fh_.short_leg >= 0 || fh_.pp_leg >= 0) shoot_through_check();
     double v[3];
     leg_voltages(v);
     const double t0 = timer_.t_in_period;
@@ -784,6 +813,9 @@ void Emulator::adc_sample_in_step(const PlantState& x0, double ce0, double se0, 
     double ik = shunt ? i[k] : 0.0;
     // a leg shorted to +bus: its low switch carries the shoot-through V_bus / R_short through the shunt
     if (k == fh_.short_leg && fh_.short_plus && g == Gate::low) ik -= x0.v_bus_V / fh_.r_short;
+    // a leg shorted to ground: the short in parallel with the shunt path takes its share of the
+    // phase current (current divider, the low switch's resistance neglected against the shunt)
+    if (k == fh_.short_leg && !fh_.short_plus && shunt) ik *= fh_.r_short / (fh_.r_short + adc_.shunt_ohm);
     double im = ik * (1.0 + adc_.gain_error) + w[k] + adc_.offset_A;
     if (adc_.noise_A_rms > 0) im += adc_.noise_A_rms * adc_.next_gauss();
     adc_.jdr_pending[static_cast<std::size_t>(k)] = adc_.quantise(adc_.amp_offset_V + adc_.amp_V_per_A * im);  // gain * shunt * im
@@ -809,6 +841,12 @@ void Emulator::call_isr(double theta_m) {
   adc_.t_isr = t;
   r.now_us = static_cast<std::uint32_t>(static_cast<std::uint64_t>(t * 1e6) & 0xFFFFFFFFULL);
   r.encoder_q32 = angle_q32(theta_m * plant_.p.pole_pairs);
+  if (fh_.enc_mode == 1) {
+    r.encoder_q32 = fh_.enc_frozen_q32;
+  } else {
+    fh_.enc_frozen_q32 = r.encoder_q32;
+    if (fh_.enc_mode == 2) r.encoder_q32 += fh_.enc_offset_q32;
+  }
   adc_.theta_isr_q32 = r.encoder_q32;
   if (isr) isr();
 }

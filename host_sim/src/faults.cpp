@@ -85,6 +85,12 @@ void FaultInjector::apply(Live& f, double t) {
     case FaultKind::load_step: extra_load_Nm_ += s.value_Nm; break;
     case FaultKind::adc_stuck: emu_.set_adc_fault(static_cast<int>(s.channel), 1, s.counts); break;
     case FaultKind::adc_offset: emu_.set_adc_fault(static_cast<int>(s.channel), 2, s.counts); break;
+    case FaultKind::phase_short: emu_.set_phase_phase_short(s.phase, s.phase2, s.r_short_ohm); break;
+    case FaultKind::adc_drift: emu_.set_adc_fault(static_cast<int>(s.channel), 2, 0); break;  // ramped in before_period
+    case FaultKind::encoder_glitch:
+      emu_.set_encoder_fault(2, static_cast<std::uint32_t>(static_cast<std::int64_t>(std::llround(s.angle_deg / 360.0 * 4294967296.0))));
+      break;
+    case FaultKind::encoder_loss: emu_.set_encoder_fault(1, 0U); break;
     case FaultKind::table_corrupt:
     case FaultKind::main_loop_hang:
     case FaultKind::command_timeout: break;  // boot commands / runner side
@@ -99,6 +105,7 @@ void FaultInjector::end(Live& f) {
     case FaultKind::bus_surge: emu_.set_source_voltage(v_source0_); break;
     case FaultKind::locked_rotor: emu_.set_locked(false); break;
     case FaultKind::load_step: extra_load_Nm_ -= s.value_Nm; break;
+    case FaultKind::encoder_glitch: emu_.set_encoder_fault(0, 0U); break;
     default: break;
   }
 }
@@ -112,6 +119,9 @@ void FaultInjector::before_period(double t) {
     if ((s.kind == FaultKind::bus_sag || s.kind == FaultKind::bus_surge) && s.ramp_s > 0) {
       const double a = std::min(1.0, (t - f.r.t_inject_s) / s.ramp_s);
       emu_.set_source_voltage(v_source0_ + a * (s.value_V - v_source0_));
+    }
+    if (s.kind == FaultKind::adc_drift) {
+      emu_.set_adc_fault(static_cast<int>(s.channel), 2, static_cast<int>(std::lround(s.counts_per_s * (t - f.r.t_inject_s))));
     }
     if (s.duration_s > 0 && t >= f.r.t_inject_s + s.duration_s - 1e-12) end(f);
   }
@@ -167,7 +177,7 @@ std::vector<FaultResult> FaultInjector::finish() const {
       r.peak_switch_current_A = emu_.peak_switch_since_mark_A();
       if (emu_.t_gates_off_since_mark_s() >= 0) r.t_gates_off_s = emu_.t_gates_off_since_mark_s();
       const FaultKind kd = specs_[k].spec.kind;
-      if (kd == FaultKind::phase_short_to_bus || kd == FaultKind::adc_stuck || kd == FaultKind::adc_offset) {
+      if (kd == FaultKind::phase_short_to_bus || kd == FaultKind::phase_short || kd == FaultKind::adc_stuck || kd == FaultKind::adc_offset) {
         if (emu_.t_cross_since_mark_s() >= 0) r.t_condition_s = emu_.t_cross_since_mark_s();
       }
       r.watchdog = emu_.watchdog_fired();

@@ -58,7 +58,8 @@ EmulatorConfig emulator_config(const Scenario& sc) {
   const Motor& mo = sc.motor;
   cfg.motor = PlantParams{mo.R_ohm, mo.L_H, mo.phi_Wb, mo.J_kgm2, mo.F_Nms, mo.KT_NmPerA, mo.pole_pairs};
   cfg.dead_time_enabled = sc.dead_time_enabled;
-  cfg.i_trip_A = sc.break_comparator ? 0.0 : -1.0;  // 0: the board's i_trip_A; < 0: no hardware break
+  // 0: the board's i_trip_A; < 0: no hardware break (the board has none, or the scenario disables it)
+  cfg.i_trip_A = sc.break_comparator && sc.board.hardware_overcurrent ? 0.0 : -1.0;
   cfg.bus = sc.bus;
   cfg.v_source_V = sc.v_source_V;
   cfg.r_source_ohm = sc.r_source_ohm;

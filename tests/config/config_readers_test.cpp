@@ -59,6 +59,10 @@ v_bus_max_V = 52.0
 v_bus_min_V = 10.0
 i_trip_A = 1.9
 i_max_A = 1.6
+[protection]
+hardware_overcurrent = true
+speed_max_rpm = 6000
+overspeed_rpm = 7500
 )";
 
 const char* kDesign = R"([design]
@@ -221,7 +225,8 @@ TEST_F(Readers, Board) {
          {"update_event = \"peak\"", "update_event = \"valey\"",
           "{FILE}:7: key 'timer.update_event': unknown value 'valey' (expected 'peak' or 'valley')"},
          {"dead_time_ns = 500", "dead_time_ns = 5000", "{FILE}:6: key 'timer.dead_time_ns': must be < 5 % of the PWM period (2500 ns)"},
-         {"i_trip_A = 1.9", "i_trip_A = 2.5", "{FILE}:22: key 'limits.i_trip_A': must be below the measurable range 2 A"}},
+         {"i_trip_A = 1.9", "i_trip_A = 2.5", "{FILE}:22: key 'limits.i_trip_A': must be below the measurable range 2 A"},
+         {"overspeed_rpm = 7500", "overspeed_rpm = 5000", "{FILE}:27: key 'protection.overspeed_rpm': must be above speed_max_rpm (6000 rpm)"}},
         board_readers());
 }
 

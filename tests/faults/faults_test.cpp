@@ -190,12 +190,15 @@ TEST(Faults, OpenPhaseDetectedWithin50msAndNamesThePhase) {
   EXPECT_LE(r.latency_periods, 0.050 / kTs);
   expect_common(r);
 }
-// A current channel stuck at the zero count looks like an open phase to the currents (same code,
-// detail = the channel); same bound and reason as above.
-TEST(Faults, StuckCurrentChannelDetectedAsOpenPhaseWithin50ms) {
+// A current channel stuck at the zero count: the other two phases' currents no longer sum to
+// zero with it, which the phase-sum check (drive/protections.h) sees long before the open-phase
+// window (that one needs 1/3 turn); plausibility budget 50 ms. The detail is the residual in
+// counts (the missing i_a, |i| < 0.6 A here: |detail| < 600).
+TEST(Faults, StuckCurrentChannelDetectedByThePhaseSumWithin50ms) {
   const FaultResult r = run("adc_stuck_ia");
-  EXPECT_EQ(r.fault_code, code(FaultCode::open_phase)) << r.fault_line;
-  EXPECT_EQ(field(r, "detail"), 0) << "channel i_a";
+  EXPECT_EQ(r.fault_code, code(FaultCode::phase_sum)) << r.fault_line;
+  EXPECT_NE(field(r, "detail"), 0);
+  EXPECT_LT(std::labs(field(r, "detail")), 600);
   EXPECT_LE(r.latency_periods, 0.050 / kTs);
   expect_common(r);
 }

@@ -58,6 +58,10 @@ enum class FaultKind {
   table_corrupt,       // the firmware is told to flip a bit of its gain-table header copy before its boot check
   main_loop_hang,      // the firmware's main loop (background) is no longer called from t_s (watchdog)
   command_timeout,     // the host sends `keepalive keepalive_ms` and pings until t_s, then stops
+  phase_short,         // two phase terminals (phase, phase2) tied through r_short_ohm, from t_s
+  adc_drift,           // ADC channel reads + counts_per_s * (t - t_s) from t_s (an offset that drifts)
+  encoder_glitch,      // the encoder reads + angle_deg (electrical) from t_s for duration_s
+  encoder_loss,        // the encoder reading frozen from t_s
 };
 enum class AdcChannel { i_a = 0, i_b = 1, i_c = 2, v_bus = 3 };
 struct FaultSpec {
@@ -77,6 +81,9 @@ struct FaultSpec {
   int header_word = 3;      // table_corrupt: 0 format_version, 1 sample_period_ns, 2 flags, 3 crc32
   int bit = 0;              // table_corrupt bit 0..31
   int keepalive_ms = 0;     // command_timeout
+  int phase2 = 1;           // phase_short: the other phase
+  double counts_per_s = 0;  // adc_drift
+  double angle_deg = 0;     // encoder_glitch
 };
 
 struct Scenario {

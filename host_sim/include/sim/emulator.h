@@ -144,6 +144,13 @@ class Emulator {
   // the opposite switch conducts, a shoot-through current V_bus / r_ohm flows through it, which the
   // break comparator sees (as desaturation detection or a bus shunt would). leg < 0: removed.
   void set_phase_short(int leg, bool rail_plus, double r_ohm);
+  // Phase terminals `leg` and `leg2` tied together through r_ohm: while one leg's high switch and
+  // the other's low switch conduct, V_bus / r_ohm flows through them (not through the motor, whose
+  // terminals the switches hold), which the break comparator sees; the low-side shunt sees it only
+  // outside the sample (at the counter peak both low switches conduct). leg < 0: removed.
+  void set_phase_phase_short(int leg, int leg2, double r_ohm);
+  // Encoder reading: mode 0 normal, 1 frozen at its last value (loss), 2 plus offset_q32 (glitch).
+  void set_encoder_fault(int mode, std::uint32_t offset_q32);
   // Phase `leg` disconnected: its current is forced to zero, its terminal floats (leg < 0: none).
   void set_open_phase(int leg);
   // Source voltage (ideal bus: the bus voltage itself).
@@ -234,7 +241,7 @@ class Emulator {
   // ADC: shunt amplifier and bus divider to counts, the sensor errors and noise, the sample of
   // the period, the end of conversion (the ISR instant and the encoder angle there).
   struct Adc {
-    double fs = 4095, vref_V = 0, counts_per_V = 0, amp_V_per_A = 0, amp_offset_V = 0, bus_divider = 0;
+    double fs = 4095, vref_V = 0, counts_per_V = 0, amp_V_per_A = 0, amp_offset_V = 0, bus_divider = 0, shunt_ohm = 0;
     double noise_A_rms = 0, offset_A = 0, gain_error = 0;
     std::mt19937_64 rng;
     std::normal_distribution<double> gauss{0.0, 1.0};
@@ -261,12 +268,16 @@ class Emulator {
   // Fault injection (faults.cpp drives these through the public setters) and its records since mark().
   struct FaultHooks {
     int short_leg = -1, open_leg = -1;
+    int pp_leg = -1, pp_leg2 = -1;  // phase-to-phase short
+    double r_pp = 1.0;
+    int enc_mode = 0;
+    std::uint32_t enc_offset_q32 = 0U, enc_frozen_q32 = 0U;
     bool short_plus = true;
     double r_short = 1.0;
     int adc_mode[4] = {0, 0, 0, 0}, adc_counts[4] = {0, 0, 0, 0};
     bool marked = false;
     double watch_A = 0, peak_mark = 0, peak_sw_mark = 0, t_off_mark = -1, t_cross_mark = -1;
-    bool legs() const { return short_leg >= 0 || open_leg >= 0; }
+    bool legs() const { return short_leg >= 0 || open_leg >= 0 || pp_leg >= 0; }
   };
   // What the runner reads per period: the period's inputs, the period-average voltage, the peak current.
   struct Records {

@@ -13,7 +13,7 @@ namespace hinf::sim {
 inline constexpr const char* kFaultNames[] = {
     "none",          "overcurrent",     "bus_overvoltage", "bus_undervoltage", "offset_out_of_range",
     "break_input",   "gates_refused",   "stall",           "open_phase",       "table_check",
-    "watchdog",      "command_timeout", "loss_of_sync",
+    "watchdog",      "command_timeout", "loss_of_sync",    "phase_sum",        "overspeed",
 };
 inline constexpr std::size_t kFaultNameCount = sizeof kFaultNames / sizeof kFaultNames[0];
 

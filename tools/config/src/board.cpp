@@ -65,6 +65,13 @@ Board load_board(const std::string& path) {
   if (b.i_max_A > b.i_trip_A) l.fail("i_max_A", "must be <= i_trip_A (" + fmt(b.i_trip_A) + " A)");
   const double i_fs = b.current_full_scale_A();
   if (b.i_trip_A >= i_fs) l.fail("i_trip_A", "must be below the measurable range " + fmt(i_fs) + " A");
+  const Table pr = doc.table("protection");
+  b.hardware_overcurrent = pr.boolean("hardware_overcurrent");
+  b.run_without_hardware_overcurrent = pr.boolean("run_without_hardware_overcurrent");
+  b.speed_max_rpm = pr.number("speed_max_rpm");
+  b.overspeed_rpm = pr.number("overspeed_rpm");
+  b.safe_state_active_short = pr.text("safe_state") == "active_short";
+  if (!(b.overspeed_rpm > b.speed_max_rpm)) pr.fail("overspeed_rpm", "must be above speed_max_rpm (" + fmt(b.speed_max_rpm) + " rpm)");
   return b;
 }
 

@@ -119,6 +119,13 @@ std::string board_header(const Board& b) {
   o += d("v_bus_min_V", b.v_bus_min_V);
   o += d("i_trip_A", b.i_trip_A);
   o += d("i_max_A", b.i_max_A);
+  o += "\n// Protection: the hardware overcurrent path, the speed limits, the safe state of a fault.\n";
+  auto flag = [](const char* name, bool v) { return std::string("inline constexpr bool ") + name + " = " + (v ? "true" : "false") + ";\n"; };
+  o += flag("hardware_overcurrent", b.hardware_overcurrent);
+  o += flag("run_without_hardware_overcurrent", b.run_without_hardware_overcurrent);
+  o += d("speed_max_rpm", b.speed_max_rpm);
+  o += d("overspeed_rpm", b.overspeed_rpm);
+  o += flag("safe_state_active_short", b.safe_state_active_short);
   o += "\nstatic_assert(dead_time_ticks < pwm_arr_ticks / 10U, \"dead time vs PWM period\");\n"
        "static_assert(adc_conversion_delay_ticks < pwm_arr_ticks, \"ADC conversion must end before the valley\");\n";
   o += "\n}  // namespace hinf::board\n";

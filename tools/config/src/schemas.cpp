@@ -65,6 +65,19 @@ Schema make_board() {
           number("i_trip_A", "A", gt(0).le(1e3), "hardware overcurrent trip (break input); below the measurable range"),
           number("i_max_A", "A", gt(0).le(1e3), "software current limit (<= i_trip_A)"),
       }, "", {}},
+      {"protection", "what the power stage offers the protections, and the speed limits", true, false, {
+          boolean("hardware_overcurrent",
+                  "a hardware overcurrent path exists (comparator -> break input at i_trip_A); without one a phase short the "
+                  "low-side shunts cannot see is found by the software checks only"),
+          boolean("run_without_hardware_overcurrent",
+                  "accept `run` on a board without the hardware overcurrent path (the software checks only)").or_bool(false),
+          number("speed_max_rpm", "rpm", gt(0).le(1e6), "largest speed command accepted (either direction)"),
+          number("overspeed_rpm", "rpm", gt(0).le(1e6), "overspeed fault above this speed (> speed_max_rpm)"),
+          choice("safe_state", {"gates_off", "active_short"},
+                 "state of the bridge in a fault that is not an overcurrent: all switches off, or the three low-side "
+                 "switches on (active short: the motor brakes on its short-circuit current instead of rectifying into the "
+                 "bus; only if that current stays below i_trip_A)").or_text("gates_off"),
+      }, "", {}},
   }};
 }
 
@@ -156,6 +169,15 @@ Schema make_scenario() {
           integer("bit", "", within(0, 31), "the bit").or_default(0)}},
       {"main_loop_hang", "the firmware's main loop no longer called (watchdog)", {t_s}},
       {"command_timeout", "the host stops sending keep-alives", {t_s, integer("keepalive_ms", "ms", within(1, 60000), "keep-alive timeout sent to the firmware")}},
+      {"phase_short", "two phase terminals tied through r_short_ohm", {
+          t_s, phase, choice("phase2", {"a", "b", "c"}, "the other phase (not phase)"),
+          number("r_short_ohm", "ohm", gt(0).le(1e3), "short resistance")}},
+      {"adc_drift", "the channel reads its count + counts_per_s * (t - t_s)", {
+          t_s, channel, number("counts_per_s", "1/s", within(-1e7, 1e7), "drift rate, ADC counts per second")}},
+      {"encoder_glitch", "the encoder reads angle_deg more (electrical)", {
+          t_s, number("angle_deg", "deg", within(-360, 360), "added to the reading"),
+          number("duration_s", "s", gt(0).le(3600), "how long").or_default(50e-6)}},
+      {"encoder_loss", "the encoder reading frozen (angle_source true)", {t_s}},
   };
   std::vector<std::string> kinds;
   for (const Variant& v : faults) kinds.push_back(v.value);

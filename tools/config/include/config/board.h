@@ -17,6 +17,11 @@ struct Board {
   double shunt_ohm = 0, amp_gain = 0, amp_offset_V = 0;
   double bus_divider = 0;
   double v_bus_nominal_V = 0, v_bus_max_V = 0, v_bus_min_V = 0, i_trip_A = 0, i_max_A = 0;
+  // [protection]
+  bool hardware_overcurrent = true;               // comparator -> break input exists
+  bool run_without_hardware_overcurrent = false;  // `run` accepted without it
+  double speed_max_rpm = 0, overspeed_rpm = 0;
+  bool safe_state_active_short = false;           // safe_state = "active_short" (else "gates_off")
   // derived
   std::uint16_t arr_ticks() const;  // f_timer / (2 f_pwm): the centre-aligned auto-reload value
   double dead_time_ticks() const;
