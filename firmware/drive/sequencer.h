@@ -79,17 +79,30 @@ void enter_fault(Drive& d, FaultCode f, Power& pw) {
 // CALLED IN INTERRUPT CONTEXT (the fault state only).
 void note_later_fault(Drive& d, FaultCode f, std::uint16_t v_bus_counts);
 
-// The ISR's protections (drive/protections.h) in every state; in fault a new code is only noted
-// (the gates are off already). CALLED IN INTERRUPT CONTEXT.
+// In fault: every check of isr_check that still means something with the gates off (the break
+// latch, overcurrent, bus overvoltage, overspeed on the encoder), each noted on its own (the
+// first-match order of isr_check would let the latched condition hide the others).
+// CALLED IN INTERRUPT CONTEXT (the fault state only: off the normal path).
+template <class Power>
+[[gnu::noinline, gnu::cold]] void check_in_fault(Drive& d, const Sample& s, Power& pw) {
+  constexpr fx::q31 kI = kSwOvercurrent_pu;
+  const std::uint16_t v = s.v_bus_counts;
+  if (pw.break_latched()) note_later_fault(d, FaultCode::break_input, v);
+  if (s.i_a_pu > kI || s.i_a_pu < -kI || s.i_b_pu > kI || s.i_b_pu < -kI || s.i_c_pu > kI || s.i_c_pu < -kI) {
+    note_later_fault(d, FaultCode::overcurrent, v);
+  }
+  if (v > kBusOver_counts) note_later_fault(d, FaultCode::bus_overvoltage, v);
+  const std::int32_t w = d.isr.omega_drive_Q16_radps;
+  if (w > kOverspeed_Q16 || w < -kOverspeed_Q16) note_later_fault(d, FaultCode::overspeed, v);
+}
+
+// The ISR's protections (drive/protections.h) in every state; in fault a new condition is only
+// noted (the gates are off already). CALLED IN INTERRUPT CONTEXT.
 template <class Power>
 [[gnu::always_inline]] inline void protect(Drive& d, const Sample& s, Power& pw) {
+  if (d.isr.state == DriveState::fault) return check_in_fault(d, s, pw);
   const FaultCode f = isr_check(s, pw, d.isr, d.shared);
-  if (f == FaultCode::none) return;
-  if (d.isr.state != DriveState::fault) {
-    enter_fault(d, f, pw);
-  } else {
-    note_later_fault(d, f, s.v_bus_counts);
-  }
+  if (f != FaultCode::none) enter_fault(d, f, pw);
 }
 
 // The main loop's requests: stop (gates off at once), clear (only in fault; re-arms the break

@@ -146,6 +146,11 @@ void FaultInjector::after_period(double t, const std::function<void(const std::s
   }
   if (current_ < 0) return;
   Live& f = specs_[static_cast<std::size_t>(current_)];
+  // a load that drives the rotor: the condition is the true speed crossing protection.overspeed_rpm
+  if (f.spec.kind == FaultKind::load_step && std::isnan(f.r.t_condition_s) && emu_.gates_on() &&
+      std::fabs(emu_.state().omega_rad_s) > sc_.board.overspeed_rpm * 6.283185307179586 / 60.0) {
+    f.r.t_condition_s = t;
+  }
   const auto& r = hal::host::regs();
   const bool have_state = r.probe_written_mask & (1U << static_cast<unsigned>(hal::Probe::drive_state));
   if (std::isnan(f.r.t_fault_state_s) && have_state &&
@@ -157,6 +162,10 @@ void FaultInjector::after_period(double t, const std::function<void(const std::s
 void FaultInjector::on_line(const std::string& l, double t) {
   if (current_ < 0 || l.rfind("fault ", 0) != 0) return;
   Live& f = specs_[static_cast<std::size_t>(current_)];
+  if (l.rfind("fault later ", 0) == 0) {
+    f.r.later_lines.push_back(l);
+    return;
+  }
   if (!f.r.fault_line.empty()) return;
   f.r.fault_line = l;
   f.r.t_fault_line_s = t;

@@ -8,3 +8,9 @@ add_executable(faults_tests faults_test.cpp)
 target_link_libraries(faults_tests PRIVATE hinf_sim hinf_fw_app hinf_host_options GTest::gtest_main)
 target_compile_definitions(faults_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 gtest_discover_tests(faults_tests PROPERTIES LABELS faults DISCOVERY_TIMEOUT 60)
+
+# The same faults at several operating points (fault_matrix_test.cpp): one ctest entry per point.
+add_executable(fault_matrix_tests fault_matrix_test.cpp)
+target_link_libraries(fault_matrix_tests PRIVATE hinf_sim hinf_fw_app hinf_host_options GTest::gtest_main)
+target_compile_definitions(fault_matrix_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+gtest_discover_tests(fault_matrix_tests PROPERTIES LABELS faults DISCOVERY_TIMEOUT 60)

@@ -34,6 +34,7 @@ struct FaultResult {
   std::string fault_text;                 // text before "; code="
   std::string snapshot;                   // everything after "snapshot "
   std::string fault_line;                 // the whole line
+  std::vector<std::string> later_lines;   // "fault later ..." lines (faults found while in fault), in order
 };
 
 class FaultInjector {
