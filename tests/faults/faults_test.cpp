@@ -56,12 +56,12 @@ FaultResult run(const std::string& name, Metrics* out = nullptr, const char* des
   o.plot = false;
   const Metrics m = run_scenario(sc, o, kApp);
   if (out) *out = m;
-  EXPECT_EQ(m.injected.size(), 1U);
+  EXPECT_GE(m.injected.size(), 1U);
   // the scenario declares the fault it ends in, so that `hil run` on it exits 0
   EXPECT_NE(sc.expect_faults, std::vector<std::string>{"none"}) << name << ": no [expect] fault";
   const Outcome oc = outcome(sc, m);
   EXPECT_TRUE(oc.as_expected) << name << ": " << describe(oc);
-  const FaultResult r = m.injected.empty() ? FaultResult{} : m.injected[0];
+  const FaultResult r = m.injected.empty() ? FaultResult{} : m.injected.back();  // the last injected fault carries the measurement
   Row row{name, r.fault_code >= 0 ? std::to_string(r.fault_code) + " " + r.fault_text : (r.watchdog ? "watchdog (emulator)" : "none"),
           r.gates_were_off ? std::string("gates never on") : fmt(r.latency_periods, "%.4g") + " (from condition " + fmt(r.latency_from_condition_periods, "%.3g") + ")",
           fmt(r.detect_latency_periods, "%.4g"), fmt(r.peak_over_trip, "%.3f") + " (" + fmt(r.peak_phase_current_A, "%.3f") + " A)",
@@ -161,7 +161,8 @@ TEST(Faults, LockedRotorStallWithin50ms) {
 // monitor (app/sync.h: ~3 ms filter + 20 ms window, main loop, then one period to the gates).
 // Whichever acts first must stop the drive within the issue's 50 ms (loss of synchronism/stall).
 void expect_sensorless_stop(const FaultResult& r) {
-  EXPECT_TRUE(r.fault_code == code(FaultCode::loss_of_sync) || r.fault_code == code(FaultCode::overcurrent)) << r.fault_line;
+  EXPECT_TRUE(r.fault_code == code(FaultCode::loss_of_sync) || r.fault_code == code(FaultCode::overcurrent) ||
+              r.fault_code == code(FaultCode::overspeed)) << r.fault_line;
   EXPECT_LE(r.latency_periods, 0.050 / kTs);
   // the snapshot's speed is the one the drive ran on: the control frame's (there is no encoder;
   // its estimate stays 0). Measured: the frame running away, 571 and 221 rad/s.
@@ -235,6 +236,13 @@ TEST(Faults, MainLoopHangTripsTheWatchdog) {
   for (const auto& f : m.faults) reported = reported || f.kind.rfind("watchdog", 0) == 0;
   EXPECT_TRUE(reported) << "faults[] records the watchdog";
   EXPECT_LE(r.peak_over_trip, kPeakMaxOverTrip);
+  // the firmware's side (not the emulator's model): it started the watchdog and kicked it from
+  // its main loop until the hang (the last kick within 1 ms of it: the main loop runs every period)
+  const auto& regs = hal::host::regs();
+  EXPECT_TRUE(regs.wdg_running) << "the firmware started the watchdog";
+  EXPECT_GT(regs.wdg_kicks, 1000U) << "kicked every main-loop pass before the hang";
+  const double t_hang = 0.6;  // main_loop_hang.toml
+  EXPECT_NEAR(regs.wdg_last_kick_us * 1e-6, t_hang, 1e-3) << "no kick after the hang";
 }
 // Keep-alive: 20 ms after the last command (a ping every 5 ms until 0.6 s), plus 2 periods
 // (main-loop detection, then the ISR).
@@ -245,6 +253,81 @@ TEST(Faults, KeepaliveLostCommandTimeout) {
   EXPECT_EQ(field(r, "detail"), 20) << "the keep-alive time";
   expect_common(r);
 }
+// Issue 14, hole 1: phase b shorted to ground, no hardware break. The low-side shunt of b misses
+// the share of b's current the short carries while its low switch conducts (at the sample), so
+// the three phase currents no longer sum to zero: the phase-sum check (drive/protections.h) turns
+// the gates off (on the code before it, the gates stayed on to the end with ~96 A through the high
+// switch every period). Plausibility budget 50 ms.
+TEST(Faults, ShortToGroundWithoutBreakPhaseSumWithin50ms) {
+  const FaultResult r = run("short_minus_b_no_break");
+  EXPECT_EQ(r.fault_code, code(FaultCode::phase_sum)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  expect_common(r);
+}
+// Hole 9: a current offset that steps (+150 counts) or drifts (6000 counts/s) during RUN: the sum
+// of the phase currents is the offset; the detail is the residual in counts.
+TEST(Faults, OffsetStepDuringRunPhaseSumWithin50ms) {
+  const FaultResult r = run("adc_offset_ib_run");
+  EXPECT_EQ(r.fault_code, code(FaultCode::phase_sum)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  EXPECT_NEAR(field(r, "detail"), 150, 60) << "the residual is the offset (+- noise and the 0.6 A of current ripple in the sum)";
+  expect_common(r);
+}
+TEST(Faults, OffsetDriftDuringRunPhaseSumWithin50ms) {
+  const FaultResult r = run("adc_drift_ic");
+  EXPECT_EQ(r.fault_code, code(FaultCode::phase_sum)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  expect_common(r);
+}
+// A phase-to-phase short with the break: the bus across the short trips it in the same period.
+TEST(Faults, PhaseToPhaseShortTripsTheHardwareBreak) {
+  const FaultResult r = run("phase_short_ab");
+  EXPECT_EQ(r.fault_code, code(FaultCode::break_input)) << r.fault_line;
+  EXPECT_LE(r.latency_from_condition_periods, 1e-9);
+  expect_common(r);
+}
+// Hole 7: a load driving the rotor past protection.overspeed_rpm (7500 rpm): the overspeed fault,
+// 5 ms of persistence (drive/protections.h) + 2 periods after the true speed crossed the limit.
+TEST(Faults, OverhaulingLoadOverspeedFault) {
+  const FaultResult r = run("overspeed_overhauling");
+  EXPECT_EQ(r.fault_code, code(FaultCode::overspeed)) << r.fault_line;
+  EXPECT_LE(r.latency_from_condition_periods, 0.005 / kTs + 2.0);
+  EXPECT_GT(field(r, "omega_mrad_s"), 785000) << "the snapshot speed is above 7500 rpm";
+  expect_common(r);
+}
+// Hole 8: with -0.5 N m the first fault stops the drive and the rotor runs away; what it
+// rectifies raises the soft bus past v_bus_max_V while in fault. The ISR's checks keep running in
+// fault: each later fault is reported once, in order, with the bus voltage (on the code before,
+// nothing was reported after the first fault).
+TEST(Faults, RegenerationIntoASoftBusReportedWhileInFault) {
+  const FaultResult r = run("regen_soft_bus");
+  ASSERT_FALSE(r.later_lines.empty()) << r.fault_line;
+  bool bus = false;
+  for (const std::string& l : r.later_lines) {
+    std::printf("[ faults ]   later: %s\n", l.c_str());
+    if (l.find("code=" + std::to_string(code(FaultCode::bus_overvoltage)) + " ") != std::string::npos) {
+      bus = true;
+      EXPECT_GT(std::atol(l.c_str() + l.find("v_bus_mV=") + 9), 52000) << l;
+    }
+    EXPECT_NE(l.find(" in_fault=" + std::to_string(r.fault_code)), std::string::npos) << l;
+  }
+  EXPECT_TRUE(bus) << "the bus overvoltage while in fault";
+  std::vector<std::string> sorted = r.later_lines;
+  std::sort(sorted.begin(), sorted.end());
+  EXPECT_EQ(std::unique(sorted.begin(), sorted.end()), sorted.end()) << "each later fault once";
+  // (no peak bound here: with the gates off the load keeps driving the rotor, and the diodes carry
+  // what it rectifies, ~3.5 A at 24 000 rpm; the table prints it)
+  EXPECT_NE(r.snapshot.find("state=run"), std::string::npos) << r.fault_line;
+}
+// Encoder faults (angle source true): a frozen reading leaves the speed estimate at zero and the
+// speed loop saturated: the stall detector within 50 ms; one wrong reading is ridden through.
+TEST(Faults, EncoderLossStallWithin50ms) {
+  const FaultResult r = run("encoder_loss");
+  EXPECT_EQ(r.fault_code, code(FaultCode::stall)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  expect_common(r);
+}
+
 // The [[fault]] keys are checked like every other scenario key (file:line:key).
 TEST(FaultConfig, BadFaultEntriesNameFileLineAndKey) {
   const std::string base = scenario("open_phase_c");

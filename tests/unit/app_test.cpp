@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "app/app_state.h"
+#include "app/protect.h"
 #include "units/per_unit.h"
 #include "fake_hal.h"
 #include "hal/hal.h"
@@ -56,6 +57,30 @@ class App : public ::testing::Test {
     ASSERT_EQ(state(), DriveState::stop);
   }
 };
+
+// Issue 14, hole 7: a speed beyond the board's protection.speed_max_rpm (6000 rpm) is refused with
+// a message and changes nothing (before: 100 000 rpm was accepted and ended as a wrong stall).
+TEST_F(App, SpeedCommandsAboveTheBoardLimitAreRefused) {
+  const std::string err = "err speed: |speed| above the board's limit protection.speed_max_rpm = 6000 rpm; refused";
+  EXPECT_EQ(cmd("speed rpm 100000").at(0), err);
+  EXPECT_EQ(cmd("speed rpm -20000").at(0), err);
+  EXPECT_EQ(cmd("speed rad_s 700").at(0), err);  // 6685 rpm
+  EXPECT_EQ(cmd("ref constant rpm 6001").at(0), "err ref constant: |speed| above the board's limit protection.speed_max_rpm = 6000 rpm; refused");
+  EXPECT_EQ(cmd("speed rpm 6000").at(0), "ok speed");
+  EXPECT_EQ(cmd("speed rpm -6000").at(0), "ok speed");
+  EXPECT_EQ(cmd("ref constant rpm 1000").at(0).rfind("ok ref constant", 0), 0U);
+}
+
+// Hole 1: `run` on a board without a hardware overcurrent path is refused unless its file says
+// otherwise (the compiled-in boards have one: the rule is tested on its function).
+TEST(StartRefusal, NoHardwareOvercurrentPathRefusesUnlessAllowed) {
+  EXPECT_EQ(app::protect_start_refusal(true, false), nullptr);
+  EXPECT_EQ(app::protect_start_refusal(true, true), nullptr);
+  EXPECT_EQ(app::protect_start_refusal(false, true), nullptr);
+  const char* why = app::protect_start_refusal(false, false);
+  ASSERT_NE(why, nullptr);
+  EXPECT_NE(std::string(why).find("protection.run_without_hardware_overcurrent = true"), std::string::npos) << why;
+}
 
 TEST_F(App, StartSequenceIdleOffsetAlignRun) {
   EXPECT_EQ(state(), DriveState::idle);
