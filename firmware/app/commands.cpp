@@ -16,6 +16,7 @@
 //   angle true|estimated                 encoder angle, or the law's estimate (pi: true only,
 //                                        robust: estimated only, paper: both)
 //   deadtime_comp on|off                 dead-time compensation (off: an inverter without dead time)
+//   safe_state gates_off|active_short    safe state of a non-current fault (power-on: the board file's; idle only)
 //   deadzone_comp <V>                    input dead-zone inverse, 0 (off) .. 2 V
 //   ref paper31 rpm|rad_s [scale]        the paper's (31), C^2-blended, in the stated unit
 //   ref constant rpm|rad_s <value>       jerk-limited ramp from 0 to value when RUN starts (0.3 s)
@@ -221,6 +222,12 @@ void command(char* line) {
     if (des == Design::robust) cfg.angle = AngleSource::estimated;
     cfg.design = des;
     Out().s("ok design ").s(drive::design_text(des)).s(" angle ").s(cfg.angle == AngleSource::sensor ? "true" : "estimated").send();
+  } else if (eq(c, "safe_state")) {
+    // idle only: the ISR reads it in fault (drive/sequencer.h state_fault)
+    if (nt != 2 || (!eq(tok[1], "gates_off") && !eq(tok[1], "active_short"))) return Out::say("err safe_state: expected gates_off|active_short");
+    if (published_state(a) != DriveState::idle) return Out().s("err safe_state: drive is ").s(drive::state_text(published_state(a))).s("; only while idle").send();
+    cfg.active_short = eq(tok[1], "active_short");
+    Out().s("ok safe_state ").s(cfg.active_short ? "active_short" : "gates_off").send();
   } else if (eq(c, "deadtime_comp")) {
     if (nt != 2 || (!eq(tok[1], "on") && !eq(tok[1], "off"))) return Out::say("err deadtime_comp: expected on|off");
     if (!configurable(a)) return err_busy(c, a);

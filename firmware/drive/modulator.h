@@ -22,8 +22,10 @@ struct Actuation {
   foc::DQ v_pu;       // the limited voltage request, Q1.31 pu
   fx::SinCos frame;   // sin/cos of the frame it acts in (advanced for the delay)
   foc::DQ i_dt_pu;    // the current the dead-time compensation assumes, same frame
+  bool all_low = false;  // with zero: every compare value 0 (the three low switches on: the active short)
 };
-inline constexpr Actuation kZeroVoltage{true, {0, 0}, {0, 0}, {0, 0}};
+inline constexpr Actuation kZeroVoltage{true, {0, 0}, {0, 0}, {0, 0}, false};
+inline constexpr Actuation kActiveShort{true, {0, 0}, {0, 0}, {0, 0}, true};
 
 // Dead-time compensation: the board's dead time, a 12.5 mA ramp (foc/deadtime.h; the ramp width
 // gave the smallest worst speed error of the widths tried, firmware/README.md "Design notes").
@@ -59,9 +61,10 @@ static_assert(kDeadtime.ok, "dead-time compensation coefficients");
   return c;
 }
 
-// The stage: the state's request, or the zero vector. CALLED IN INTERRUPT CONTEXT.
+// The stage: the state's request, the zero vector or the active short. CALLED IN INTERRUPT CONTEXT.
 [[gnu::always_inline]] inline foc::Compare3 modulate(const Actuation& a, const Sample& s, const Config& cfg, std::uint16_t arr) {
-  return a.zero ? zero_vector(arr) : modulate(a.v_pu, a.frame, s.v_bus_counts, a.i_dt_pu, cfg, arr);
+  if (a.zero) return a.all_low ? foc::Compare3{0U, 0U, 0U} : zero_vector(arr);
+  return modulate(a.v_pu, a.frame, s.v_bus_counts, a.i_dt_pu, cfg, arr);
 }
 
 }  // namespace hinf::drive

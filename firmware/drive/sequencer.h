@@ -117,6 +117,7 @@ template <class Power>
     enter(d, DriveState::stop);
   }
   if (seq_detail::take(sh.req_clear) && st.state == DriveState::fault) {
+    pw.gates_off();  // the active short ends
     pw.break_clear();
     sh.n_later.store(0U, std::memory_order_relaxed);
     sh.fault.store(0U, std::memory_order_release);
@@ -245,6 +246,35 @@ template <class Power>
   }
 }
 
+// A fault whose cause is not a current (bus, speed, detectors): the active short may be applied.
+// A current fault (overcurrent, the break, the phase sum: perhaps a phase shorted) keeps every
+// switch off: closing the low switches could feed the short.
+constexpr bool active_short_allowed(FaultCode f) {
+  return f != FaultCode::overcurrent && f != FaultCode::break_input && f != FaultCode::phase_sum && f != FaultCode::gates_refused;
+}
+
+// fault: gates off since enter_fault; with Config::active_short and a fault that allows it, from
+// the next period on the three low switches closed (compare 0, gates on; the power stage refuses
+// once the break has latched: then all off). The motor then brakes on its own short-circuit
+// current instead of rectifying into the bus. Not on the normal path.
+template <class Power>
+[[gnu::always_inline]] inline Actuation state_fault(Drive& d, Power& pw) {
+  if (!d.cfg.active_short) return kZeroVoltage;
+  if (d.isr.k_state == 0U) {  // the period of the fault: gates off
+    d.isr.k_state = 1U;
+    return kZeroVoltage;
+  }
+  const Shared& sh = d.shared;
+  bool ok = active_short_allowed(static_cast<FaultCode>(sh.fault.load(std::memory_order_relaxed)));
+  // an overcurrent or the break while shorting (noted by check_in_fault this period) ends it
+  for (std::uint8_t k = 0U; ok && k < sh.n_later.load(std::memory_order_relaxed); ++k) ok = active_short_allowed(static_cast<FaultCode>(sh.later[k]));
+  if (!ok || !pw.gates_on()) {
+    pw.gates_off();
+    return kZeroVoltage;
+  }
+  return kActiveShort;
+}
+
 // The state of the period. CALLED IN INTERRUPT CONTEXT.
 template <class Power>
 [[gnu::always_inline]] inline Actuation sequence(Drive& d, const Sample& s, Power& pw) {
@@ -254,7 +284,7 @@ template <class Power>
     case DriveState::align: return state_align(d, s);
     case DriveState::run: return state_run(d, s);
     case DriveState::stop: return state_stop(d);
-    case DriveState::fault: return kZeroVoltage;
+    case DriveState::fault: return state_fault(d, pw);
   }
   return kZeroVoltage;
 }

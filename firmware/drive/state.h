@@ -103,6 +103,10 @@ struct Config {
   // Input dead-zone compensation (foc/deadtime.h deadzone_compensate): dz in bus-ADC counts,
   // Q16 (0: off); command `deadzone_comp <V>` (0 .. 2 V).
   std::int32_t deadzone_Q16_counts = 0;
+  // Safe state of a fault that is not a current fault (drive/sequencer.h state_fault): all switches
+  // off, or the active short of the low side; the board file's protection.safe_state, command
+  // `safe_state gates_off|active_short`.
+  bool active_short = board::safe_state_active_short;
   std::int32_t scale_Q24[2] = {1 << 24, 1 << 24};  // scale of the ROM reference slots, Q8.24
   ctl::RefPlan plan[2] = {};                       // plan slots kSlotPlan0, kSlotPlan1 (double buffer)
 };

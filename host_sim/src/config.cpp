@@ -179,6 +179,7 @@ Scenario load_scenario(const std::string& path) {
   sc.design = s.text("design");
   sc.angle_source = s.text("angle_source");
   sc.seed = static_cast<std::uint64_t>(s.integer("seed"));
+  sc.safe_state = s.text("safe_state");
 
   const Table r = doc.table("reference");
   sc.ref_profile = pick<RefProfile>(r, "profile", {{"paper31", RefProfile::paper31}, {"constant", RefProfile::constant}, {"zero", RefProfile::zero}});

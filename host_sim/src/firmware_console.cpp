@@ -29,6 +29,7 @@ std::vector<std::string> setup_commands(const RunPlan& plan, const std::vector<s
     z << std::setprecision(6) << "deadzone_comp " << sc.dead_zone_V;
     c.push_back(z.str());
   }
+  if (sc.safe_state != "board") c.push_back("safe_state " + sc.safe_state);
   c.push_back("id");  // after the configuration: the reply names the design and angle source in use
   const std::string unit = sc.ref_unit == SpeedUnit::rpm ? "rpm" : "rad_s";
   if (sc.ref_profile == RefProfile::paper31) {

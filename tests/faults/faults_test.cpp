@@ -319,6 +319,33 @@ TEST(Faults, RegenerationIntoASoftBusReportedWhileInFault) {
   // what it rectifies, ~3.5 A at 24 000 rpm; the table prints it)
   EXPECT_NE(r.snapshot.find("state=run"), std::string::npos) << r.fault_line;
 }
+// Hole 8, the safe states at speed: the bus fault with the active short (scenario safe_state):
+// gates off in the fault's period, then the three low switches closed (compare 0, gates on) to the
+// end; the motor brakes on its short-circuit current (2.6 V / 4.3 ohm ~ 0.6 A at 1000 rpm, below
+// the trip levels) instead of coasting.
+TEST(Faults, BusSurgeWithTheActiveShortHoldsTheLowSideClosed) {
+  const FaultResult r = run("bus_surge_active_short");
+  EXPECT_EQ(r.fault_code, code(FaultCode::bus_overvoltage)) << r.fault_line;
+  EXPECT_LE(r.latency_from_condition_periods, 2.0);
+  const auto& regs = hal::host::regs();
+  EXPECT_TRUE(regs.moe) << "gates on: the active short";
+  EXPECT_EQ(regs.ccr_preload.a, 0U);
+  EXPECT_EQ(regs.ccr_preload.b, 0U);
+  EXPECT_EQ(regs.ccr_preload.c, 0U);
+  EXPECT_TRUE(r.later_lines.empty()) << r.later_lines.front();
+  expect_common(r);
+}
+// At 7500 rpm the active short would carry phi w / |R + j w L| = 3.7 A on this motor, above the
+// software trip (1.76 A) and i_trip_A: the overcurrent while shorting ends it (gates off, noted
+// as a later fault). That is why this board's file chooses safe_state = "gates_off".
+TEST(Faults, ActiveShortAtOverspeedEndsOnItsOwnOvercurrent) {
+  const FaultResult r = run("overspeed_active_short");
+  EXPECT_EQ(r.fault_code, code(FaultCode::overspeed)) << r.fault_line;
+  ASSERT_FALSE(r.later_lines.empty());
+  EXPECT_NE(r.later_lines.front().find("code=" + std::to_string(code(FaultCode::overcurrent)) + " "), std::string::npos) << r.later_lines.front();
+  EXPECT_FALSE(hal::host::regs().moe) << "all switches off after the short's overcurrent";
+  EXPECT_LE(r.peak_over_trip, kPeakMaxOverTrip);
+}
 // Encoder faults (angle source true): a frozen reading leaves the speed estimate at zero and the
 // speed loop saturated: the stall detector within 50 ms; one wrong reading is ridden through.
 TEST(Faults, EncoderLossStallWithin50ms) {

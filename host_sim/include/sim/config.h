@@ -97,6 +97,7 @@ struct Scenario {
   std::string design = "paper";
   std::string angle_source = "estimated";  // "estimated" | "true"
   std::uint64_t seed = 1;
+  std::string safe_state = "board";  // "board" (no command) | "gates_off" | "active_short": sent as `safe_state`
   // reference
   RefProfile ref_profile = RefProfile::paper31;
   SpeedUnit ref_unit = SpeedUnit::rpm;

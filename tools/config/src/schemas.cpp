@@ -193,6 +193,8 @@ Schema make_scenario() {
           text("design", "design passed to the firmware (`--design` overrides)").or_text("paper"),
           choice("angle_source", {"estimated", "true"}, "angle given to the firmware: sensorless, or the encoder").or_text("estimated"),
           integer("seed", "", ge(0), "ADC noise seed").or_default(1),
+          choice("safe_state", {"board", "gates_off", "active_short"},
+                 "the firmware's safe state of a non-current fault: the board file's, or this one (command `safe_state`)").or_text("board"),
       }, "", {}},
       {"reference", "the speed reference", true, false, {
           choice("profile", {"paper31", "constant", "zero"}, "paper31: the piecewise-linear (31)").or_text("paper31"),
