@@ -21,6 +21,9 @@ struct Detect {
   bool have_sample = false;
   // stall
   std::uint32_t stall_periods = 0U;
+  // phase sum (CUSUM, Q3.29 pu) and overspeed
+  std::int32_t sum_cusum = 0;
+  std::uint32_t overspeed_periods = 0U;
   // open phase window
   std::uint64_t sum[3] = {0U, 0U, 0U};  // sum of |i| >> 8 (Q1.23 pu each)
   std::uint32_t count = 0U;
@@ -74,6 +77,24 @@ void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool h
     }
   } else {
     g_det.stall_periods = 0U;
+  }
+  // ---- overspeed: the speed the drive runs on ----
+  const std::int32_t w = st == DriveState::run ? c.w_hat_Q16 : s.omega_enc_Q16;
+  if (w > drive::kOverspeed_Q16 || w < -drive::kOverspeed_Q16) {
+    g_det.overspeed_periods += dn;
+    if (g_det.overspeed_periods >= kOverspeedPeriods) post(d, FaultCode::overspeed, static_cast<std::int32_t>(g_det.overspeed_periods));
+  } else {
+    g_det.overspeed_periods = 0U;
+  }
+  // ---- phase sum ----
+  const drive::PeriodRecord::Measured& ms = s.rec.measured;
+  if (st != DriveState::align && st != DriveState::run) {
+    g_det.sum_cusum = 0;
+  } else if (ms.low_sides_on) {
+    const std::int32_t r = (ms.i_pu[0] >> 2) + (ms.i_pu[1] >> 2) + (ms.i_pu[2] >> 2);
+    const std::int32_t cs = g_det.sum_cusum + (r < 0 ? -r : r) - kPhaseSumFloor;
+    g_det.sum_cusum = cs > 0 ? cs : 0;
+    if (g_det.sum_cusum > kPhaseSumLimit) post(d, FaultCode::phase_sum, r >> (pu::kAdcToQ31Shift - 2U));
   }
   // ---- open phase ----
   const auto st_code = static_cast<std::uint8_t>(st);
@@ -170,6 +191,8 @@ void protect_background(drive::Drive& d) {
   if (protect_read_sample(d, s, seq) && seq != g_det.seq_seen) {
     if (seq < g_det.seq_seen) {  // a new `run` restarted the period counter: detectors from scratch
       g_det.stall_periods = 0U;
+      g_det.sum_cusum = 0;
+      g_det.overspeed_periods = 0U;
       reset_window(0U);
       g_det.have_sample = false;
       g_det.seq_seen = seq - 1U;

@@ -1,5 +1,5 @@
 // Protections of the firmware application, main-loop side: the detectors that need more than
-// one comparison per period (stall, open phase, command keep-alive), the boot check of the gain
+// one comparison per period (stall, open phase, phase sum, overspeed, command keep-alive), the boot check of the gain
 // tables, the watchdog kick, the fault report and the conditions under which `clear` is accepted.
 // The per-period threshold checks (break, software overcurrent, bus over/under-voltage), the
 // fault entry (gates off first) and the snapshot latch are the ISR's (drive/protections.h,
@@ -64,6 +64,23 @@ inline constexpr std::uint32_t kOpenPhaseRatio = 8U;
 inline constexpr std::uint32_t kOpenPhaseAlignPeriods = pu::kPwmPeriodsPerSecond / 50U;  // 20 ms
 inline constexpr std::uint32_t kOpenPhaseMaxPeriods = pu::kPwmPeriodsPerSecond / 4U;     // 0.25 s
 inline constexpr std::int64_t kOpenPhaseTurn = 0x55555555LL;                        // 1/3 turn
+
+// Phase sum (drive/protections.h: why the three low-side currents sum to zero at the sample):
+// over the records of ALIGN and RUN whose sample had every low switch on, a CUSUM of
+// |i_a + i_b + i_c| - floor, fault above the limit. Floor 0.1 A: above the mean |residual| of the
+// noisiest scenario (0.053 A rms per channel, fig. 6: mean 0.073 A), which keeps the sum's drift
+// negative; limit 2 A x records: a residual of 0.15 A (an offset step of ~150 counts) trips in
+// ~40 periods (2 ms), 0.6 A in 4, and the noise's CUSUM exceeds it with a probability ~e^-36.
+// Detail: the residual in ADC counts. Formats: Q3.29 pu (each phase >> 2: the sum cannot overflow).
+inline constexpr std::int32_t kPhaseSumFloor = pu::amps_pu(0.1) >> 2;
+inline constexpr std::int32_t kPhaseSumLimit = pu::amps_pu(2.0) >> 2;
+static_assert(kPhaseSumLimit < (1 << 30), "CUSUM + one residual (< 3 * 2^29) stays below 2^31");
+
+// Overspeed: |speed| (RUN: the control frame's, sensorless the estimate; else the encoder's)
+// above the board's overspeed_rpm (drive::kOverspeed_Q16) for 5 ms: longer than the sensorless
+// frame speed's excursions at the start of RUN (measured up to ~2 ms); a rotor driven by its
+// load gains ~5 % of speed in that time.
+inline constexpr std::uint32_t kOverspeedPeriods = pu::kPwmPeriodsPerSecond / 200U;
 
 // Command keep-alive: `keepalive <ms>` (1..60000, 0 = off) while the drive is active.
 inline constexpr std::uint32_t kKeepaliveMax_ms = 60000U;

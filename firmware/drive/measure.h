@@ -68,6 +68,7 @@ static_assert(ctl::coef_value(kDthetaToOmega) < 2.2, "|w_raw| < 2^31 * 2.2 < 2^3
   out.i_pu[1] = s.i_b_pu;
   out.i_pu[2] = s.i_c_pu;
   out.v_bus_counts = s.v_bus_counts;
+  out.low_sides_on = st.low_sides_ok == 3U;
   if (cfg.angle == AngleSource::sensor && st.have_theta) {
     const std::int64_t w_raw = fx::rshift_round(std::int64_t{fx::angle_diff(in.sensor_q32, st.theta_prev_q32)} * kDthetaToOmega.m,
                                                 kDthetaToOmega.shift);

@@ -21,6 +21,7 @@ struct PeriodRecord {
   struct Measured {
     fx::q31 i_pu[3];            // phase currents after the offset
     std::uint16_t v_bus_counts; // bus voltage, ADC counts
+    bool low_sides_on;          // every low switch conducted at this sample: the phases sum to zero (app/protect.h)
   };
   struct Control {
     fx::angle_q32 theta_q32;    // Park angle (ALIGN: 0)

@@ -101,7 +101,7 @@ template <class Power>
 template <class Power>
 [[gnu::always_inline]] inline void protect(Drive& d, const Sample& s, Power& pw) {
   if (d.isr.state == DriveState::fault) return check_in_fault(d, s, pw);
-  const FaultCode f = isr_check(s, pw, d.isr, d.shared);
+  const FaultCode f = isr_check(s, pw, d.isr.state, d.shared);
   if (f != FaultCode::none) enter_fault(d, f, pw);
 }
 
@@ -172,7 +172,6 @@ template <class Power>
       enter_fault(d, FaultCode::gates_refused, pw);
     } else {
       st.id_align_pu = 0;
-      st.sum_cusum = 0;
       d.laws.pi.reset();
       d.shared.omega_ref_published_Q16.store(0, std::memory_order_relaxed);
       d.shared.i_ref_published_pu.store(0, std::memory_order_relaxed);

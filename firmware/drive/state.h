@@ -53,8 +53,8 @@ enum class FaultCode : std::uint8_t {
   command_timeout = 11U,   // keep-alive enabled and no command within its time while active
   loss_of_sync = 12U,      // RUN, sensorless: the frame angle no longer consistent with the back-EMF (app/sync.h)
   phase_sum = 13U,         // ALIGN/RUN: i_a + i_b + i_c != 0 with all low sides conducting: a current path the shunts
-                           // miss (a phase shorted to ground), a current offset drifted, a channel stuck (drive/protections.h)
-  overspeed = 14U,         // |speed| > the board's overspeed_rpm (drive/protections.h)
+                           // miss (a phase shorted to ground), a current offset drifted, a channel stuck (app/protect.h)
+  overspeed = 14U,         // |speed| > the board's overspeed_rpm for 5 ms (app/protect.h)
 };
 // The control law of the RUN state (command `design`):
 //   pi      current PI + speed PI on the encoder angle (angle `true` only; control/pi_law.h)
@@ -155,12 +155,9 @@ struct IsrState {
   foc::DQ v_applied{0, 0};               // the limited voltage of the previous period (applied during this one)
   std::int32_t fault_detail = 0;         // snapshot detail of a fault the ISR detects, set before enter_fault
   bool law_stepped = false;              // the RUN law stepped this period: its commit is due (drive/step.h)
-  // Phase-sum check (drive/protections.h): the CUSUM of the residual above its floor (Q3.29 pu),
-  // and one bit per period for the last two compare sets: every leg's low switch conducted at the
-  // sample they act on (bit 0: the latest).
-  std::int32_t sum_cusum = 0;
+  // One bit per period for the last two compare sets: every leg's low switch conducts at the
+  // sample they act on (bit 0: the latest; drive/step.h), for the phase-sum check.
   std::uint8_t low_sides_ok = 0U;
-  std::uint16_t overspeed_periods = 0U;  // periods in a row above the overspeed limit (drive/protections.h)
 };
 
 }  // namespace hinf::drive
