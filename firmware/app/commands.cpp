@@ -271,7 +271,8 @@ void command(char* line) {
       Dec v;
       if (nt >= 4 && (!parse_dec(tok[3], v) || !to_fixed(v, 24U, std::int64_t{127} << 24, scale)))
         return Out().s("err ref: scale '").s(tok[3]).s("' is not a number in [-127, 127]").send();
-      exec_ref_paper31(a, eq(tok[2], "rpm"), static_cast<std::int32_t>(scale));
+      if (exec_ref_paper31(a, eq(tok[2], "rpm"), static_cast<std::int32_t>(scale)) == ExecStatus::over_speed_limit)
+        return err_speed_limit("ref paper31");
       Out().s("ok ref paper31 ").s(tok[2]).send();
     } else if (eq(tok[1], "constant")) {
       std::int32_t w = 0;

@@ -83,6 +83,13 @@ ExecStatus exec_ref_zero(App& a) {
 ExecStatus exec_ref_paper31(App& a, bool rpm, std::int32_t scale_Q24) {
   if (!configurable(a)) return ExecStatus::bad_state;
   const std::uint8_t slot = rpm ? drive::kSlotPaperRpm : drive::kSlotPaperRad;
+  // the profile is piecewise linear with C^2 blends between its pieces: its extremes are segment
+  // starts; each scaled (Q16 x Q8.24 >> 24, |scale| <= 127: < 2^55, no overflow) within the limit
+  const ctl::RefProfile p = drive::slot_profile(a.drive.cfg, slot);
+  for (std::uint16_t k = 0U; k < p.count; ++k) {
+    const std::int64_t w = (std::int64_t{p.seg[k].omega0_Q16_radps} * scale_Q24) >> 24;
+    if (w > kSpeedMax_Q16 || w < -std::int64_t{kSpeedMax_Q16}) return ExecStatus::over_speed_limit;
+  }
   a.drive.cfg.scale_Q24[slot] = scale_Q24;
   a.ref_start_slot = slot;
   a.constant_ref = false;

@@ -69,6 +69,11 @@ TEST_F(App, SpeedCommandsAboveTheBoardLimitAreRefused) {
   EXPECT_EQ(cmd("speed rpm 6000").at(0), "ok speed");
   EXPECT_EQ(cmd("speed rpm -6000").at(0), "ok speed");
   EXPECT_EQ(cmd("ref constant rpm 1000").at(0).rfind("ok ref constant", 0), 0U);
+  // the paper's profile (31) peaks at 1500 (rpm, or rad/s = 14 324 rpm): scaled beyond 6000 rpm, refused
+  EXPECT_EQ(cmd("ref paper31 rpm 3.9").at(0), "ok ref paper31 rpm");
+  EXPECT_EQ(cmd("ref paper31 rpm -4.5").at(0), "err ref paper31: |speed| above the board's limit protection.speed_max_rpm = 6000 rpm; refused");
+  EXPECT_EQ(cmd("ref paper31 rad_s 0.4").at(0), "ok ref paper31 rad_s");
+  EXPECT_EQ(cmd("ref paper31 rad_s 1").at(0).rfind("err ref paper31: |speed| above", 0), 0U);
 }
 
 // Hole 1: `run` on a board without a hardware overcurrent path is refused unless its file says
