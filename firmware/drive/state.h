@@ -2,7 +2,8 @@
 //
 //   IsrState  written and read by the ISR only (the main loop reads a few words for reports)
 //   Config    written by the main loop only while the drive is idle or in fault, when the ISR
-//             does not read it; the two plan slots have their own protocol (below)
+//             does not read it (active_short, which the ISR reads in fault: idle only); the two
+//             plan slots have their own protocol (below)
 //   Shared    what the two sides exchange: single-byte and word atomics, lock-free on Cortex-M0+/M4
 //
 // Concurrency (single core; the ISR preempts the main loop, never the other way):
