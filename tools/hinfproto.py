@@ -28,7 +28,12 @@ GET_STATUS = 0x15
 GET_PARAMS = 0x16
 SET_TELEMETRY = 0x17
 GET_COUNTERS = 0x18
+GET_FAULT = 0x19
+PARAM_INFO = 0x20
+PARAM_SET = 0x21
+PARAM_SAVE = 0x22
 TELEMETRY = 0xC0
+FAULT_EVENT = 0xC1
 ERROR = 0xFF
 RESPONSE_BIT = 0x80
 
@@ -41,14 +46,30 @@ ERROR_TEXT = {
     4: "out_of_range (a value outside its documented range)",
     5: "bad_state (not allowed in the drive's state)",
     6: "plan_failed (the jerk-limited move cannot be planned: limits or range)",
+    7: "read_only (the parameter is fixed by the build)",
+    8: "flash_failed (the flash write failed; the previous record stands)",
 }
 # decoder rejection reasons (proto.h: Reject), same indices
 REJECT_COBS, REJECT_TRUNCATED, REJECT_OVERSIZED, REJECT_CRC, REJECT_VERSION = range(5)
 REJECT_TEXT = ["malformed COBS", "truncated", "oversized", "CRC mismatch", "wrong protocol version"]
 
 STATE_TEXT = ["idle", "offset_cal", "align", "run", "stop", "fault"]
+# the firmware's fault table (firmware/drive/state.cpp), index = code; tests/proto/test_hinfproto.py
+# checks both lists against it
+FAULT_NAMES = ["none", "overcurrent", "bus_overvoltage", "bus_undervoltage", "offset_out_of_range", "break_input",
+               "gates_refused", "stall", "open_phase", "table_check", "watchdog", "command_timeout", "loss_of_sync",
+               "phase_sum", "overspeed"]
 FAULT_TEXT = ["none", "overcurrent (software)", "bus overvoltage", "bus undervoltage",
-              "current offset out of range", "break input (hardware trip)", "gates refused"]
+              "current offset out of range", "break input (hardware trip)", "gates refused", "stall",
+              "open phase (or current sensor stuck at zero)", "gain table check failed", "watchdog", "command timeout",
+              "loss of synchronism (angle estimate inconsistent with the back-EMF)",
+              "phase currents do not sum to zero (a phase shorted to ground, or a current sensor offset or stuck)",
+              "overspeed"]
+
+
+def fault_name(code):
+    """The firmware's name of a fault code ("code N" for one this table does not know)."""
+    return FAULT_NAMES[code] if 0 <= code < len(FAULT_NAMES) else "code %d" % code
 
 MAX_SPEED_MRAD_S = 32767000
 MIN_TELEMETRY_DECIMATION = 20
@@ -57,14 +78,37 @@ ANGLE_ERR_UNKNOWN = -2**31
 COUNTER_NAMES = ["frames_ok", "rej_cobs", "rej_truncated", "rej_oversized", "rej_crc", "rej_version",
                  "unknown_type", "bad_length", "out_of_range", "bad_state", "plan_failed",
                  "binary_lines", "tx_short", "telemetry_overruns"]
-TELEMETRY_FIELDS = ["period", "i_d_uA", "i_q_uA", "v_d_mV", "v_q_mV", "omega_hat_mrad_s",
-                    "omega_ref_mrad_s", "theta_hat_q32", "v_bus_mV", "state", "fault",
-                    "angle_err_urad"]
-_TELEMETRY = struct.Struct("<IiiiiiiIiBBi")
+# The telemetry payload, field by field in wire order (name, struct code; little-endian), as in
+# firmware/proto/README.md. Programs read telemetry by these names (telemetry_row below), so a
+# field the firmware adds is one more line here and shows up under its name everywhere: the
+# name's unit suffix says how it converts (TELEMETRY_UNITS).
+TELEMETRY_LAYOUT = [
+    ("period", "I"), ("i_d_uA", "i"), ("i_q_uA", "i"), ("v_d_mV", "i"), ("v_q_mV", "i"),
+    ("omega_hat_mrad_s", "i"), ("omega_ref_mrad_s", "i"), ("theta_hat_q32", "I"), ("v_bus_mV", "i"),
+    ("state", "B"), ("fault", "B"), ("angle_err_urad", "i"),
+]
+TELEMETRY_FIELDS = [name for name, _ in TELEMETRY_LAYOUT]
+_TELEMETRY = struct.Struct("<" + "".join(code for _, code in TELEMETRY_LAYOUT))
 _STATUS = struct.Struct("<BBBBIiiHBBIi")
 _PARAMS = struct.Struct("<IBBBBiiiiiIIIHH")
 _INFO = struct.Struct("<BBHI16s")
+_FAULT = struct.Struct("<BBBxiIiiiii")
+_PARAM_INFO = struct.Struct("<BBBBiiii20s8s")
+_PARAM_SET = struct.Struct("<Bi")
+_PARAM_SAVE = struct.Struct("<BII")
+PARAM_READ_ONLY, PARAM_ON_OFF, PARAM_IDLE_ONLY = 1, 2, 4
+TELEMETRY_BYTES = _TELEMETRY.size
+assert _FAULT.size == 32 and _PARAM_INFO.size == 48 and _PARAM_SET.size == 5 and _PARAM_SAVE.size == 9
 assert _TELEMETRY.size == 42 and _STATUS.size == 28 and _PARAMS.size == 44 and _INFO.size == 24
+
+# Unit suffix of a telemetry field -> (suffix of its column, factor): i_d_uA -> i_d_A in A.
+_RPM_PER_MRAD_S = 60.0 / (2 * 3.141592653589793) / 1000.0
+TELEMETRY_UNITS = [
+    ("_uA", "_A", 1e-6), ("_mV", "_V", 1e-3), ("_mrad_s", "_rpm", _RPM_PER_MRAD_S), ("_urad", "_rad", 1e-6),
+    ("_q32", "_rad", 2 * 3.141592653589793 / 2**32),
+]
+# An i32 field at this value is unknown (angle_err_urad: only the emulator knows the angle).
+I32_UNKNOWN = -2**31
 
 
 def _crc_table():
@@ -226,7 +270,49 @@ def pack_set_telemetry(decimation):
 
 
 def unpack_telemetry(p):
-    return dict(zip(TELEMETRY_FIELDS, _TELEMETRY.unpack(p)))
+    """The fields of a telemetry payload by name. A longer payload (a firmware with more fields
+    than this module knows) gives the known ones; a shorter one raises ValueError."""
+    if len(p) < TELEMETRY_BYTES:
+        raise ValueError("telemetry payload of %d bytes, expected %d" % (len(p), TELEMETRY_BYTES))
+    return dict(zip(TELEMETRY_FIELDS, _TELEMETRY.unpack_from(p)))
+
+
+def telemetry_columns():
+    """Column names of telemetry_row, in wire order: period -> t_s, the unit-suffixed fields
+    converted (TELEMETRY_UNITS), state and fault as they are."""
+    cols = []
+    for name in TELEMETRY_FIELDS:
+        if name == "period":
+            cols.append("t_s")
+            continue
+        for suffix, unit, _ in TELEMETRY_UNITS:
+            if name.endswith(suffix):
+                name = name[:-len(suffix)] + unit
+                break
+        cols.append(name)
+    return cols
+
+
+def telemetry_row(fields, f_pwm_Hz):
+    """{column: value} of one frame's fields (unpack_telemetry): SI units, rpm for speeds, the
+    period count as seconds; None for an unknown value (I32_UNKNOWN)."""
+    row = {}
+    for name, col in zip(TELEMETRY_FIELDS, telemetry_columns()):
+        raw = fields[name]
+        if name == "period":
+            row[col] = raw / f_pwm_Hz
+        elif raw == I32_UNKNOWN:
+            row[col] = None
+        else:
+            factor = next((k for suffix, _, k in TELEMETRY_UNITS if name.endswith(suffix)), None)
+            row[col] = raw * factor if factor is not None else raw
+    return row
+
+
+def wire_bytes(payload_len):
+    """Bytes of a frame with this payload on the wire: delimiters, COBS overhead, header, CRC."""
+    raw = HEADER_BYTES + payload_len + CRC_BYTES
+    return 2 + raw + raw // 254 + 1
 
 
 def pack_telemetry(d):
@@ -258,3 +344,39 @@ def unpack_counters(p):
 
 def unpack_error(p):
     return {"request": p[0], "code": p[1], "detail": p[2], "text": ERROR_TEXT.get(p[1], "unknown error %d" % p[1])}
+
+
+def unpack_fault(p):
+    """get_fault reply / fault_event: the latched code now and the last fault's snapshot."""
+    k = ["latched", "code", "state_before", "detail", "n_periods", "i_a_uA", "i_b_uA", "i_c_uA", "v_bus_mV",
+         "omega_mrad_s"]
+    d = dict(zip(k, _FAULT.unpack(p)))
+    d["latched_name"], d["name"] = fault_name(d["latched"]), fault_name(d["code"])
+    d["text"] = FAULT_TEXT[d["code"]] if d["code"] < len(FAULT_TEXT) else d["name"]
+    return d
+
+
+def pack_param_info(index):
+    return struct.pack("<B", index)
+
+
+def pack_param_set(index, value):
+    return _PARAM_SET.pack(index, value)
+
+
+def unpack_param_info(p):
+    """A parameter: value, min, max, default are counts of 10^-decimals unit."""
+    idx, count, flags, dec, value, lo, hi, default, name, unit = _PARAM_INFO.unpack(p)
+    return {"index": idx, "count": count, "flags": flags, "decimals": dec, "value": value, "min": lo, "max": hi,
+            "default": default, "name": name.rstrip(b"\x00").decode("ascii", "replace"),
+            "unit": unit.rstrip(b"\x00").decode("ascii", "replace")}
+
+
+def unpack_param_set(p):
+    idx, value = _PARAM_SET.unpack(p)
+    return {"index": idx, "value": value}
+
+
+def unpack_param_save(p):
+    copy, seq, length = _PARAM_SAVE.unpack(p)
+    return {"copy": copy, "seq": seq, "length": length}

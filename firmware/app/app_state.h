@@ -27,6 +27,10 @@ struct App {
   std::int32_t constant_target_Q16 = 0;
   bool speed_cmd_pending = false;  // a `speed` command waiting for the plan double buffer
   std::int32_t speed_cmd_target_Q16 = 0;
+  // parameter speed_max: |speed| of `speed`/`ref constant`/`ref paper31`, Q15.16 rad/s; power-on:
+  // the board's protection.speed_max_rpm (truncated to 0.1 rad/s, as the parameter holds it)
+  std::int32_t speed_max_Q16 = static_cast<std::int32_t>(static_cast<std::int64_t>(board::speed_max_rpm * 6.283185307179586 / 60.0 * 10.0) * 65536 / 10);
+  std::int32_t deadzone_mV = 0;              // parameter deadzone_comp as set (Config holds it in bus counts)
   bool fault_reported = false;
   std::uint8_t later_reported = 0U;  // entries of Shared::later reported (report_events)
   bool tables_ok = false;  // the boot check of the gain tables passed (init())

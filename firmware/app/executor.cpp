@@ -60,8 +60,12 @@ const char* exec_clear(App& a) {
   return nullptr;
 }
 
+namespace {
+bool over_limit(const App& a, std::int32_t w_Q16) { return w_Q16 > a.speed_max_Q16 || w_Q16 < -a.speed_max_Q16; }
+}  // namespace
+
 ExecStatus exec_speed(App& a, std::int32_t w_Q16) {
-  if (!within_speed_limit(w_Q16)) return ExecStatus::over_speed_limit;
+  if (over_limit(a, w_Q16)) return ExecStatus::over_limit;
   if (published_state(a) == DriveState::run) {
     a.speed_cmd_target_Q16 = w_Q16;
     a.speed_cmd_pending = true;
@@ -88,7 +92,7 @@ ExecStatus exec_ref_paper31(App& a, bool rpm, std::int32_t scale_Q24) {
   const ctl::RefProfile p = drive::slot_profile(a.drive.cfg, slot);
   for (std::uint16_t k = 0U; k < p.count; ++k) {
     const std::int64_t w = (std::int64_t{p.seg[k].omega0_Q16_radps} * scale_Q24) >> 24;
-    if (w > kSpeedMax_Q16 || w < -std::int64_t{kSpeedMax_Q16}) return ExecStatus::over_speed_limit;
+    if (w > a.speed_max_Q16 || w < -std::int64_t{a.speed_max_Q16}) return ExecStatus::over_limit;
   }
   a.drive.cfg.scale_Q24[slot] = scale_Q24;
   a.ref_start_slot = slot;
@@ -97,8 +101,8 @@ ExecStatus exec_ref_paper31(App& a, bool rpm, std::int32_t scale_Q24) {
 }
 
 ExecStatus exec_ref_constant(App& a, std::int32_t w_Q16) {
+  if (over_limit(a, w_Q16)) return ExecStatus::over_limit;
   if (!configurable(a)) return ExecStatus::bad_state;
-  if (!within_speed_limit(w_Q16)) return ExecStatus::over_speed_limit;
   a.constant_ref = true;
   a.constant_target_Q16 = w_Q16;
   return ExecStatus::ok;

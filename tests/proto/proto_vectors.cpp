@@ -5,6 +5,8 @@
 //                          feeds them all, in order, to ONE firmware FrameDecoder and prints one
 //                          line per event: "frame <type> <seq> <payload hex or ->",
 //                          "reject <reason index>", "text <byte hex>", "start".
+#include "config/exit_codes.h"
+#include "drive/state.h"
 #include <cstdio>
 #include <iostream>
 #include <string>
@@ -83,9 +85,20 @@ int main(int argc, char** argv) {
     emit();
   } else if (mode == "decode") {
     decode();
+  } else if (mode == "faults") {  // the firmware's fault table (drive/state.h): "fault <code> <name> <text>"
+    for (std::uint8_t k = 0U; k < hinf::drive::kFaultCodeCount; ++k) {
+      const auto f = static_cast<hinf::drive::FaultCode>(k);
+      std::printf("fault %u %s %s\n", static_cast<unsigned>(k), hinf::drive::fault_name(f), hinf::drive::fault_text(f));
+    }
   } else {
-    std::fprintf(stderr, "usage: proto_vectors emit|decode\n");
-    return 2;
+    const bool help = mode == "--help" || mode == "-h";
+    std::fprintf(help ? stdout : stderr,
+                 "usage: proto_vectors emit|decode|faults\n"
+                 "  emit    print the C++ codec's frames and CRCs for tests/proto/test_hinfproto.py\n"
+                 "  decode  decode hex lines from stdin with the firmware's decoder, one event per line\n"
+                 "  faults  print the firmware's fault table (code, name, text)\n"
+                 "exit status (host_sim/README.md): 0 ok; 2 usage error.\n");
+    return help ? hinf::exit_code::ok : hinf::exit_code::usage;
   }
-  return 0;
+  return hinf::exit_code::ok;
 }

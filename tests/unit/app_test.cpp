@@ -58,22 +58,25 @@ class App : public ::testing::Test {
   }
 };
 
-// Issue 14, hole 7: a speed beyond the board's protection.speed_max_rpm (6000 rpm) is refused with
-// a message and changes nothing (before: 100 000 rpm was accepted and ended as a wrong stall).
+// Issue 14, hole 7: a speed beyond the parameter speed_max, at most and by default the board's
+// protection.speed_max_rpm (6000 rpm = 628.3 rad/s), is refused with a message and changes nothing
+// (before: 100 000 rpm was accepted and ended as a wrong stall).
 TEST_F(App, SpeedCommandsAboveTheBoardLimitAreRefused) {
-  const std::string err = "err speed: |speed| above the board's limit protection.speed_max_rpm = 6000 rpm; refused";
+  const std::string err = "err speed: |speed| above speed_max = 628.3 rad/s ('set speed_max ...')";
   EXPECT_EQ(cmd("speed rpm 100000").at(0), err);
   EXPECT_EQ(cmd("speed rpm -20000").at(0), err);
   EXPECT_EQ(cmd("speed rad_s 700").at(0), err);  // 6685 rpm
-  EXPECT_EQ(cmd("ref constant rpm 6001").at(0), "err ref constant: |speed| above the board's limit protection.speed_max_rpm = 6000 rpm; refused");
-  EXPECT_EQ(cmd("speed rpm 6000").at(0), "ok speed");
-  EXPECT_EQ(cmd("speed rpm -6000").at(0), "ok speed");
+  EXPECT_EQ(cmd("ref constant rpm 6001").at(0), "err ref constant: |speed| above speed_max = 628.3 rad/s ('set speed_max ...')");
+  EXPECT_EQ(cmd("speed rpm 5999").at(0), "ok speed");  // (the parameter holds 0.1 rad/s: 628.3 < 6000 rpm)
+  EXPECT_EQ(cmd("speed rpm -5999").at(0), "ok speed");
   EXPECT_EQ(cmd("ref constant rpm 1000").at(0).rfind("ok ref constant", 0), 0U);
   // the paper's profile (31) peaks at 1500 (rpm, or rad/s = 14 324 rpm): scaled beyond 6000 rpm, refused
   EXPECT_EQ(cmd("ref paper31 rpm 3.9").at(0), "ok ref paper31 rpm");
-  EXPECT_EQ(cmd("ref paper31 rpm -4.5").at(0), "err ref paper31: |speed| above the board's limit protection.speed_max_rpm = 6000 rpm; refused");
+  EXPECT_EQ(cmd("ref paper31 rpm -4.5").at(0), "err ref paper31: |speed| above speed_max = 628.3 rad/s ('set speed_max ...')");
   EXPECT_EQ(cmd("ref paper31 rad_s 0.4").at(0), "ok ref paper31 rad_s");
-  EXPECT_EQ(cmd("ref paper31 rad_s 1").at(0).rfind("err ref paper31: |speed| above", 0), 0U);
+  EXPECT_EQ(cmd("ref paper31 rad_s 1").at(0).rfind("err ref paper31: |speed| above speed_max", 0), 0U);
+  // the parameter cannot raise it above the board's
+  EXPECT_EQ(cmd("set speed_max 700").at(0).rfind("err set", 0), 0U);
 }
 
 // Hole 1: `run` on a board without a hardware overcurrent path is refused unless its file says
@@ -389,7 +392,9 @@ TEST(AppBoot, CorruptedTableRefusesToRun) {
   EXPECT_EQ(static_cast<FaultCode>(app::app().drive.shared.fault.load()), FaultCode::table_check);
   hinf::app::background();
   auto lines = fake_hal::take_lines();
-  ASSERT_GE(lines.size(), 2U);
+  ASSERT_GE(lines.size(), 3U);
+  EXPECT_EQ(lines[0], "params: no valid saved parameters (copy 0 erased, copy 1 erased); defaults in force");
+  lines.erase(lines.begin());
   EXPECT_EQ(lines[0], "ok inject table_bitflip 3 7");
   EXPECT_EQ(lines[1].rfind("fault gain table check failed; code=9 detail=9 (CRC mismatch) snapshot state=idle", 0), 0U) << lines[1];
   EXPECT_EQ(cmd("clear").at(0), "err clear: gain table still fails its check");
