@@ -103,7 +103,7 @@ def main():
         out = ctl(port, "restore", good, "--save")
         if "ok set speed_max 200.0 rad/s" not in out or "ok save (flash copy 0, seq 1)" not in out:
             fail("restore --save: " + out)
-        out = ctl(port, "speed", "3000", expect=1)  # 314 rad/s > speed_max
+        out = ctl(port, "speed", "3000", expect=3)  # 314 rad/s > speed_max: the drive refuses (exit 3)
         if "out_of_range" not in out:
             fail("speed above speed_max: " + out)
         ctl(port, "speed", "1000")
