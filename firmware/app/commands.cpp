@@ -16,6 +16,7 @@
 //   angle true|estimated                 encoder angle, or the law's estimate (pi: true only,
 //                                        robust: estimated only, paper: both)
 //   deadtime_comp on|off                 dead-time compensation (off: an inverter without dead time)
+//   safe_state gates_off|active_short    safe state of a non-current fault (power-on: the board file's; idle only)
 //   deadzone_comp <V>                    input dead-zone inverse, 0 (off) .. 2 V
 //   ref paper31 rpm|rad_s [scale]        the paper's (31), C^2-blended, in the stated unit
 //   ref constant rpm|rad_s <value>       jerk-limited ramp from 0 to value when RUN starts (0.3 s)
@@ -170,6 +171,12 @@ void command(char* line) {
     if (des == Design::robust) cfg.angle = AngleSource::estimated;
     cfg.design = des;
     Out().s("ok design ").s(drive::design_text(des)).s(" angle ").s(cfg.angle == AngleSource::sensor ? "true" : "estimated").send();
+  } else if (eq(c, "safe_state")) {
+    // idle only: the ISR reads it in fault (drive/sequencer.h state_fault)
+    if (nt != 2 || (!eq(tok[1], "gates_off") && !eq(tok[1], "active_short"))) return Out::say("err safe_state: expected gates_off|active_short");
+    if (published_state(a) != DriveState::idle) return Out().s("err safe_state: drive is ").s(drive::state_text(published_state(a))).s("; only while idle").send();
+    cfg.active_short = eq(tok[1], "active_short");
+    Out().s("ok safe_state ").s(cfg.active_short ? "active_short" : "gates_off").send();
   } else if (eq(c, "deadtime_comp")) {
     if (nt != 2 || (!eq(tok[1], "on") && !eq(tok[1], "off"))) return Out::say("err deadtime_comp: expected on|off");
     if (!configurable(a)) return err_busy(c, a);
@@ -214,7 +221,8 @@ void command(char* line) {
       Dec v;
       if (nt >= 4 && (!parse_dec(tok[3], v) || !to_fixed(v, 24U, std::int64_t{127} << 24, scale)))
         return Out().s("err ref: scale '").s(tok[3]).s("' is not a number in [-127, 127]").send();
-      exec_ref_paper31(a, eq(tok[2], "rpm"), static_cast<std::int32_t>(scale));
+      if (exec_ref_paper31(a, eq(tok[2], "rpm"), static_cast<std::int32_t>(scale)) == ExecStatus::over_limit)
+        return err_speed_max("ref paper31", a);
       Out().s("ok ref paper31 ").s(tok[2]).send();
     } else if (eq(tok[1], "constant")) {
       std::int32_t w = 0;
@@ -260,6 +268,9 @@ void command(char* line) {
       return Out().s("err run: drive is ").s(drive::state_text(s)).s(s == DriveState::fault ? " (send 'clear')" : "").send();
     }
     if (st == ExecStatus::plan_failed) return Out::say("err run: cannot plan the reference (limits or range)");
+    if (st == ExecStatus::refused) {
+      return Out().s("err run: ").s(protect_start_refusal(board::hardware_overcurrent, board::run_without_hardware_overcurrent)).send();
+    }
     Out::say("ok run");
   } else if (eq(c, "stop")) {
     exec_stop(a);
@@ -338,7 +349,11 @@ void report_events() {
     frames_fault_event();
   } else if (f == FaultCode::none) {
     a.fault_reported = false;
+    a.later_reported = 0U;
   }
+  // faults found while in fault, in order ("fault later <text>; code=.. v_bus_mV=..")
+  const std::uint8_t n_later = a.drive.shared.n_later.load(std::memory_order_acquire);
+  for (; a.fault_reported && a.later_reported < n_later; ++a.later_reported) protect_report_later_fault(a.drive, a.later_reported);
   if (service_speed_command(a) != ctl::PlanStatus::kOk) Out::say("err speed: cannot plan the move (limits or range)");
   frames_background();  // framed protocol: telemetry frames, status replies
 }

@@ -37,6 +37,7 @@ ctl::PlanStatus service_speed_command(App& a) {
 
 ExecStatus exec_start(App& a) {
   if (published_state(a) != DriveState::idle) return ExecStatus::bad_state;
+  if (protect_start_refusal(board::hardware_overcurrent, board::run_without_hardware_overcurrent) != nullptr) return ExecStatus::refused;
   drive::Shared& sh = a.drive.shared;
   if (a.constant_ref) {
     if (ctl::plan_speed_command(ctl::RefSample{0, 0, 0}, drive::kRunStartPeriod, a.constant_target_Q16, a.limits,
@@ -86,6 +87,13 @@ ExecStatus exec_ref_zero(App& a) {
 ExecStatus exec_ref_paper31(App& a, bool rpm, std::int32_t scale_Q24) {
   if (!configurable(a)) return ExecStatus::bad_state;
   const std::uint8_t slot = rpm ? drive::kSlotPaperRpm : drive::kSlotPaperRad;
+  // the profile is piecewise linear with C^2 blends between its pieces: its extremes are segment
+  // starts; each scaled (Q16 x Q8.24 >> 24, |scale| <= 127: < 2^55, no overflow) within the limit
+  const ctl::RefProfile p = drive::slot_profile(a.drive.cfg, slot);
+  for (std::uint16_t k = 0U; k < p.count; ++k) {
+    const std::int64_t w = (std::int64_t{p.seg[k].omega0_Q16_radps} * scale_Q24) >> 24;
+    if (w > a.speed_max_Q16 || w < -std::int64_t{a.speed_max_Q16}) return ExecStatus::over_limit;
+  }
   a.drive.cfg.scale_Q24[slot] = scale_Q24;
   a.ref_start_slot = slot;
   a.constant_ref = false;

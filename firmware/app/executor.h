@@ -7,6 +7,7 @@
 #include <cstdint>
 
 #include "app/app_state.h"
+#include "board/board_config.h"
 #include "control/reference.h"
 
 namespace hinf::app {
@@ -16,13 +17,16 @@ enum class ExecStatus : std::uint8_t {
   bad_state = 1U,    // not allowed in the drive's current state
   plan_failed = 2U,  // the jerk-limited move cannot be planned (limits or range)
   over_limit = 3U,   // a speed above the parameter speed_max (params.h)
+  refused = 4U,      // `run` on a board without a hardware overcurrent path (protect_start_refusal)
 };
+
 
 // Configuration is accepted only while the drive is idle or in fault (drive/state.h).
 bool configurable(const App& a);
 DriveState published_state(const App& a);
 
-// `run`: from idle only. Arms the selected reference (plans the constant ramp from 0 when a
+// `run`: from idle only, and refused (`refused`) on a board without a hardware overcurrent path
+// unless its file allows it (protect_start_refusal). Arms the selected reference (plans the constant ramp from 0 when a
 // constant reference is selected) and posts the start request.
 ExecStatus exec_start(App& a);
 // `stop` / `clear`: post the request; the ISR acts on it at its next period (always ok).

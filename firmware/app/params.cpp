@@ -37,9 +37,12 @@ constexpr std::int32_t kF = static_cast<std::int32_t>(pu::kPwmPeriodsPerSecond);
 // telemetry: at most one frame per kMinTelemetryDecimation periods (1000.0 Hz at 20 kHz)
 constexpr std::int32_t kMaxRate_dHz = kF * 10 / proto::kMinTelemetryDecimation;
 
+// the board file's protection.speed_max_rpm in 0.1 rad/s: the parameter's power-on value and its maximum
+constexpr std::int32_t kSpeedMaxBoard_drad = static_cast<std::int32_t>(board::speed_max_rpm * 6.283185307179586 / 60.0 * 10.0);
+
 constexpr Def kTable[] = {
-    {kSpeedMax, "speed_max", "rad/s", 1U, 0U, 10, 327670, 327670,
-     "largest |speed| a speed command or constant reference may ask (mechanical)"},
+    {kSpeedMax, "speed_max", "rad/s", 1U, 0U, 10, kSpeedMaxBoard_drad, kSpeedMaxBoard_drad,
+     "largest |speed| a speed command or constant reference may ask (mechanical; at most the board's protection.speed_max_rpm)"},
     {kAccelMax, "accel_max", "rad/s^2", 1U, kIdleOnly, 1, 5242870, 10000, "acceleration limit of speed commands and constant references"},
     {kJerkMax, "jerk_max", "rad/s^3", 0U, kIdleOnly, 1, 8388607, 100000, "jerk limit of speed commands and constant references"},
     {kTelemetryRate, "telemetry_rate", "Hz", 1U, 0U, 0, kMaxRate_dHz, 0,

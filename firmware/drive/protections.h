@@ -1,8 +1,9 @@
 // The ISR's protections: the checks that need one comparison per period (break latch, software
 // overcurrent, bus over- and undervoltage) and the fault the main loop's detectors posted
-// (app/protect.cpp: stall, open phase, keep-alive, loss of synchronism). A fault found here is
+// (app/protect.cpp: stall, open phase, phase sum, overspeed, keep-alive, loss of synchronism). A fault found here is
 // entered at once by enter_fault (drive/sequencer.h): gates off first, then the snapshot, then the
-// code. Thresholds at compile time from the board file; the table of codes, conditions and
+// code. In fault they keep running: a later fault is latched in order (Shared::later) with the
+// bus voltage, so a fault cannot hide the next one. Thresholds at compile time from the board file; the table of codes, conditions and
 // measured latencies is in firmware/README.md ("Protections").
 #pragma once
 
@@ -24,6 +25,19 @@ inline constexpr std::uint16_t kBusOver_counts = pu::bus_counts(board::v_bus_max
 inline constexpr std::uint16_t kBusUnder_counts = pu::bus_counts(board::v_bus_min_V);
 static_assert(kBusUnder_counts > 16U, "undervoltage threshold keeps the modulator's bus reciprocal in range");
 
+// Overspeed: the board's overspeed_rpm in Q15.16 rad/s mechanical (the main loop's detector,
+// app/protect.h, and the checks in fault, drive/sequencer.h).
+inline constexpr std::int32_t kOverspeed_Q16 = static_cast<std::int32_t>(board::overspeed_rpm * 6.283185307179586 / 60.0 * 65536.0 + 0.5);
+static_assert(board::overspeed_rpm * 6.283185307179586 / 60.0 < 32767.0, "overspeed limit fits Q15.16");
+
+// Phase sum (the main loop's check, app/protect.h): at the sample (the counter peak) every leg's
+// low switch conducts, so the three low-side shunts carry the three phase currents and
+// i_a + i_b + i_c = 0. The record says whether that held for its sample
+// (PeriodRecord::Measured::low_sides_on, from IsrState::low_sides_ok).
+// A leg's low switch conducts at the peak when its compare value ends the high pulse two dead
+// times before it (the dead time, then the switch's turn-on and the sample-and-hold).
+inline constexpr std::uint16_t kLowSideMargin_ticks = static_cast<std::uint16_t>(2U * board::dead_time_ticks);
+
 // The offset calibration, alignment, RUN and identification drive current: a bus undervoltage trips there only.
 constexpr bool active(DriveState s) {
   return s == DriveState::offset_cal || s == DriveState::align || s == DriveState::run || s == DriveState::ident;
@@ -31,7 +45,7 @@ constexpr bool active(DriveState s) {
 
 // The period's fault, in this order: the break latch (Power port, drive/drive.h), software
 // overcurrent on any phase, bus overvoltage, bus undervoltage (active states), a fault posted by
-// the main loop; else none.
+// the main loop (stall, open phase, phase sum, overspeed, keep-alive, loss of synchronism); else none.
 // (Before the offset calibration the currents use the board file's nominal zero.)
 // CALLED IN INTERRUPT CONTEXT.
 template <class Power>

@@ -75,10 +75,33 @@ void enter_fault(Drive& d, FaultCode f, Power& pw) {
   d.shared.state_published.store(static_cast<std::uint8_t>(DriveState::fault), std::memory_order_release);
 }
 
-// The ISR's protections (drive/protections.h) in every state but fault. CALLED IN INTERRUPT CONTEXT.
+// A fault the ISR's checks found while in fault: appended to Shared::later (each code once, in
+// order, with the period's bus voltage) unless it is the latched one or the list is full.
+// CALLED IN INTERRUPT CONTEXT (the fault state only).
+void note_later_fault(Drive& d, FaultCode f, std::uint16_t v_bus_counts);
+
+// In fault: every check of isr_check that still means something with the gates off (the break
+// latch, overcurrent, bus overvoltage, overspeed on the encoder), each noted on its own (the
+// first-match order of isr_check would let the latched condition hide the others).
+// CALLED IN INTERRUPT CONTEXT (the fault state only: off the normal path).
+template <class Power>
+[[gnu::noinline, gnu::cold]] void check_in_fault(Drive& d, const Sample& s, Power& pw) {
+  constexpr fx::q31 kI = kSwOvercurrent_pu;
+  const std::uint16_t v = s.v_bus_counts;
+  if (pw.break_latched()) note_later_fault(d, FaultCode::break_input, v);
+  if (s.i_a_pu > kI || s.i_a_pu < -kI || s.i_b_pu > kI || s.i_b_pu < -kI || s.i_c_pu > kI || s.i_c_pu < -kI) {
+    note_later_fault(d, FaultCode::overcurrent, v);
+  }
+  if (v > kBusOver_counts) note_later_fault(d, FaultCode::bus_overvoltage, v);
+  const std::int32_t w = d.isr.omega_drive_Q16_radps;
+  if (w > kOverspeed_Q16 || w < -kOverspeed_Q16) note_later_fault(d, FaultCode::overspeed, v);
+}
+
+// The ISR's protections (drive/protections.h) in every state; in fault a new condition is only
+// noted (the gates are off already). CALLED IN INTERRUPT CONTEXT.
 template <class Power>
 [[gnu::always_inline]] inline void protect(Drive& d, const Sample& s, Power& pw) {
-  if (d.isr.state == DriveState::fault) return;
+  if (d.isr.state == DriveState::fault) return check_in_fault(d, s, pw);
   const FaultCode f = isr_check(s, pw, d.isr.state, d.shared);
   if (f != FaultCode::none) enter_fault(d, f, pw);
 }
@@ -95,7 +118,9 @@ template <class Power>
     enter(d, DriveState::stop);
   }
   if (seq_detail::take(sh.req_clear) && st.state == DriveState::fault) {
+    pw.gates_off();  // the active short ends
     pw.break_clear();
+    sh.n_later.store(0U, std::memory_order_relaxed);
     sh.fault.store(0U, std::memory_order_release);
     enter(d, DriveState::idle);
   }
@@ -236,6 +261,35 @@ template <class Power>
   }
 }
 
+// A fault whose cause is not a current (bus, speed, detectors): the active short may be applied.
+// A current fault (overcurrent, the break, the phase sum: perhaps a phase shorted) keeps every
+// switch off: closing the low switches could feed the short.
+constexpr bool active_short_allowed(FaultCode f) {
+  return f != FaultCode::overcurrent && f != FaultCode::break_input && f != FaultCode::phase_sum && f != FaultCode::gates_refused;
+}
+
+// fault: gates off since enter_fault; with Config::active_short and a fault that allows it, from
+// the next period on the three low switches closed (compare 0, gates on; the power stage refuses
+// once the break has latched: then all off). The motor then brakes on its own short-circuit
+// current instead of rectifying into the bus. Not on the normal path.
+template <class Power>
+[[gnu::always_inline]] inline Actuation state_fault(Drive& d, Power& pw) {
+  if (!d.cfg.active_short) return kZeroVoltage;
+  if (d.isr.k_state == 0U) {  // the period of the fault: gates off
+    d.isr.k_state = 1U;
+    return kZeroVoltage;
+  }
+  const Shared& sh = d.shared;
+  bool ok = active_short_allowed(static_cast<FaultCode>(sh.fault.load(std::memory_order_relaxed)));
+  // an overcurrent or the break while shorting (noted by check_in_fault this period) ends it
+  for (std::uint8_t k = 0U; ok && k < sh.n_later.load(std::memory_order_relaxed); ++k) ok = active_short_allowed(static_cast<FaultCode>(sh.later[k]));
+  if (!ok || !pw.gates_on()) {
+    pw.gates_off();
+    return kZeroVoltage;
+  }
+  return kActiveShort;
+}
+
 // The state of the period. CALLED IN INTERRUPT CONTEXT.
 template <class Power>
 [[gnu::always_inline]] inline Actuation sequence(Drive& d, const Sample& s, Power& pw) {
@@ -245,7 +299,7 @@ template <class Power>
     case DriveState::align: return state_align(d, s);
     case DriveState::run: return state_run(d, s);
     case DriveState::stop: return state_stop(d);
-    case DriveState::fault: return kZeroVoltage;
+    case DriveState::fault: return state_fault(d, pw);
     case DriveState::ident: return state_ident(d, s);
   }
   return kZeroVoltage;

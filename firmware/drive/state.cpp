@@ -24,6 +24,8 @@ constexpr FaultInfo kFaults[kFaultCodeCount] = {
     {FaultCode::watchdog, "watchdog", "watchdog"},
     {FaultCode::command_timeout, "command_timeout", "command timeout"},
     {FaultCode::loss_of_sync, "loss_of_sync", "loss of synchronism (angle estimate inconsistent with the back-EMF)"},
+    {FaultCode::phase_sum, "phase_sum", "phase currents do not sum to zero (a phase shorted to ground, or a current sensor offset or stuck)"},
+    {FaultCode::overspeed, "overspeed", "overspeed"},
 };
 constexpr bool table_in_code_order() {
   for (std::uint8_t k = 0U; k < kFaultCodeCount; ++k) {
@@ -32,7 +34,7 @@ constexpr bool table_in_code_order() {
   return true;
 }
 static_assert(table_in_code_order(), "kFaults[k] describes code k");
-static_assert(static_cast<std::uint8_t>(FaultCode::loss_of_sync) + 1U == kFaultCodeCount, "every code in the table");
+static_assert(static_cast<std::uint8_t>(FaultCode::overspeed) + 1U == kFaultCodeCount, "every code in the table");
 }  // namespace
 
 const char* fault_name(FaultCode f) {
@@ -85,6 +87,21 @@ void latch_fault_snapshot(Drive& d, FaultCode f) {
   s.detail = posted ? d.shared.req_detail : d.isr.fault_detail;
   d.shared.req_fault.store(0U, std::memory_order_relaxed);
   d.isr.fault_detail = 0;
+}
+
+// CALLED IN INTERRUPT CONTEXT (fault state only): see sequencer.h.
+void note_later_fault(Drive& d, FaultCode f, std::uint16_t v_bus_counts) {
+  Shared& sh = d.shared;
+  const auto code = static_cast<std::uint8_t>(f);
+  if (code == sh.fault.load(std::memory_order_relaxed)) return;
+  const std::uint8_t n = sh.n_later.load(std::memory_order_relaxed);
+  for (std::uint8_t k = 0U; k < n; ++k) {
+    if (sh.later[k] == code) return;
+  }
+  if (n >= Shared::kMaxLaterFaults) return;
+  sh.later[n] = code;
+  sh.later_v_bus_counts[n] = v_bus_counts;
+  sh.n_later.store(static_cast<std::uint8_t>(n + 1U), std::memory_order_release);
 }
 
 }  // namespace hinf::drive

@@ -2,7 +2,8 @@
 //
 //   IsrState  written and read by the ISR only (the main loop reads a few words for reports)
 //   Config    written by the main loop only while the drive is idle or in fault, when the ISR
-//             does not read it; the two plan slots have their own protocol (below)
+//             does not read it (active_short, which the ISR reads in fault: idle only); the two
+//             plan slots have their own protocol (below)
 //   Shared    what the two sides exchange: single-byte and word atomics, lock-free on Cortex-M0+/M4
 //
 // Concurrency (single core; the ISR preempts the main loop, never the other way):
@@ -54,6 +55,9 @@ enum class FaultCode : std::uint8_t {
   watchdog = 10U,          // main loop stopped kicking the watchdog (reported by the back end; an MCU resets)
   command_timeout = 11U,   // keep-alive enabled and no command within its time while active
   loss_of_sync = 12U,      // RUN, sensorless: the frame angle no longer consistent with the back-EMF (app/sync.h)
+  phase_sum = 13U,         // ALIGN/RUN: i_a + i_b + i_c != 0 with all low sides conducting: a current path the shunts
+                           // miss (a phase shorted to ground), a current offset drifted, a channel stuck (app/protect.h)
+  overspeed = 14U,         // |speed| > the board's overspeed_rpm for 5 ms (app/protect.h)
 };
 // The control law of the RUN state (command `design`):
 //   pi      current PI + speed PI on the encoder angle (angle `true` only; control/pi_law.h)
@@ -67,7 +71,7 @@ enum class Design : std::uint8_t { pi = 0U, paper = 1U, robust = 2U, paper_witho
 
 // The one table of fault codes (state.cpp): a name (the enumerator's, used by the protocol
 // document, tools/hinfproto.py and the emulator's scenario files) and a description for reports.
-inline constexpr std::uint8_t kFaultCodeCount = 13U;  // none .. loss_of_sync
+inline constexpr std::uint8_t kFaultCodeCount = 15U;  // none .. overspeed
 const char* fault_name(FaultCode f);  // "overcurrent"; "unknown" outside the table
 const char* fault_text(FaultCode f);  // "overcurrent (software)"
 const char* state_text(DriveState s);
@@ -117,6 +121,10 @@ struct Config {
   // Input dead-zone compensation (foc/deadtime.h deadzone_compensate): dz in bus-ADC counts,
   // Q16 (0: off); command `deadzone_comp <V>` (0 .. 2 V).
   std::int32_t deadzone_Q16_counts = 0;
+  // Safe state of a fault that is not a current fault (drive/sequencer.h state_fault): all switches
+  // off, or the active short of the low side; the board file's protection.safe_state, command
+  // `safe_state gates_off|active_short`.
+  bool active_short = board::safe_state_active_short;
   std::int32_t scale_Q24[2] = {1 << 24, 1 << 24};  // scale of the ROM reference slots, Q8.24
   ctl::RefPlan plan[2] = {};                       // plan slots kSlotPlan0, kSlotPlan1 (double buffer)
 };
@@ -136,6 +144,13 @@ struct Shared {
   std::atomic<std::uint8_t> ref_pending{kSlotPaperRpm};
   std::atomic<std::uint8_t> req_fault{0U};  // FaultCode to enter at the next period (main-loop detectors), 0 = none
   std::int32_t req_detail = 0;              // its snapshot detail, written before req_fault (release)
+  // ISR -> main loop: the faults the ISR's checks found while already in fault, in the order they
+  // came (each code once, up to kMaxLaterFaults; the first fault is `fault`), with the bus voltage
+  // of that period: entry k is complete when n_later > k (release store after it). Reset by `clear`.
+  static constexpr std::uint8_t kMaxLaterFaults = 4U;
+  std::atomic<std::uint8_t> n_later{0U};
+  std::uint8_t later[kMaxLaterFaults] = {};                 // FaultCode
+  std::uint16_t later_v_bus_counts[kMaxLaterFaults] = {};  // bus voltage when it was found, counts
 };
 
 // Owned by the ISR.
@@ -159,6 +174,9 @@ struct IsrState {
   foc::DQ v_applied{0, 0};               // the limited voltage of the previous period (applied during this one)
   std::int32_t fault_detail = 0;         // snapshot detail of a fault the ISR detects, set before enter_fault
   bool law_stepped = false;              // the RUN law stepped this period: its commit is due (drive/step.h)
+  // One bit per period for the last two compare sets: every leg's low switch conducts at the
+  // sample they act on (bit 0: the latest; drive/step.h), for the phase-sum check.
+  std::uint8_t low_sides_ok = 0U;
 };
 
 }  // namespace hinf::drive

@@ -85,6 +85,12 @@ void FaultInjector::apply(Live& f, double t) {
     case FaultKind::load_step: extra_load_Nm_ += s.value_Nm; break;
     case FaultKind::adc_stuck: emu_.set_adc_fault(static_cast<int>(s.channel), 1, s.counts); break;
     case FaultKind::adc_offset: emu_.set_adc_fault(static_cast<int>(s.channel), 2, s.counts); break;
+    case FaultKind::phase_short: emu_.set_phase_phase_short(s.phase, s.phase2, s.r_short_ohm); break;
+    case FaultKind::adc_drift: emu_.set_adc_fault(static_cast<int>(s.channel), 2, 0); break;  // ramped in before_period
+    case FaultKind::encoder_glitch:
+      emu_.set_encoder_fault(2, static_cast<std::uint32_t>(static_cast<std::int64_t>(std::llround(s.angle_deg / 360.0 * 4294967296.0))));
+      break;
+    case FaultKind::encoder_loss: emu_.set_encoder_fault(1, 0U); break;
     case FaultKind::table_corrupt:
     case FaultKind::main_loop_hang:
     case FaultKind::command_timeout: break;  // boot commands / runner side
@@ -99,6 +105,7 @@ void FaultInjector::end(Live& f) {
     case FaultKind::bus_surge: emu_.set_source_voltage(v_source0_); break;
     case FaultKind::locked_rotor: emu_.set_locked(false); break;
     case FaultKind::load_step: extra_load_Nm_ -= s.value_Nm; break;
+    case FaultKind::encoder_glitch: emu_.set_encoder_fault(0, 0U); break;
     default: break;
   }
 }
@@ -112,6 +119,9 @@ void FaultInjector::before_period(double t) {
     if ((s.kind == FaultKind::bus_sag || s.kind == FaultKind::bus_surge) && s.ramp_s > 0) {
       const double a = std::min(1.0, (t - f.r.t_inject_s) / s.ramp_s);
       emu_.set_source_voltage(v_source0_ + a * (s.value_V - v_source0_));
+    }
+    if (s.kind == FaultKind::adc_drift) {
+      emu_.set_adc_fault(static_cast<int>(s.channel), 2, static_cast<int>(std::lround(s.counts_per_s * (t - f.r.t_inject_s))));
     }
     if (s.duration_s > 0 && t >= f.r.t_inject_s + s.duration_s - 1e-12) end(f);
   }
@@ -136,6 +146,11 @@ void FaultInjector::after_period(double t, const std::function<void(const std::s
   }
   if (current_ < 0) return;
   Live& f = specs_[static_cast<std::size_t>(current_)];
+  // a load that drives the rotor: the condition is the true speed crossing protection.overspeed_rpm
+  if (f.spec.kind == FaultKind::load_step && std::isnan(f.r.t_condition_s) && emu_.gates_on() &&
+      std::fabs(emu_.state().omega_rad_s) > sc_.board.overspeed_rpm * 6.283185307179586 / 60.0) {
+    f.r.t_condition_s = t;
+  }
   const auto& r = hal::host::regs();
   const bool have_state = r.probe_written_mask & (1U << static_cast<unsigned>(hal::Probe::drive_state));
   if (std::isnan(f.r.t_fault_state_s) && have_state &&
@@ -147,6 +162,10 @@ void FaultInjector::after_period(double t, const std::function<void(const std::s
 void FaultInjector::on_line(const std::string& l, double t) {
   if (current_ < 0 || l.rfind("fault ", 0) != 0) return;
   Live& f = specs_[static_cast<std::size_t>(current_)];
+  if (l.rfind("fault later ", 0) == 0) {
+    f.r.later_lines.push_back(l);
+    return;
+  }
   if (!f.r.fault_line.empty()) return;
   f.r.fault_line = l;
   f.r.t_fault_line_s = t;
@@ -167,7 +186,7 @@ std::vector<FaultResult> FaultInjector::finish() const {
       r.peak_switch_current_A = emu_.peak_switch_since_mark_A();
       if (emu_.t_gates_off_since_mark_s() >= 0) r.t_gates_off_s = emu_.t_gates_off_since_mark_s();
       const FaultKind kd = specs_[k].spec.kind;
-      if (kd == FaultKind::phase_short_to_bus || kd == FaultKind::adc_stuck || kd == FaultKind::adc_offset) {
+      if (kd == FaultKind::phase_short_to_bus || kd == FaultKind::phase_short || kd == FaultKind::adc_stuck || kd == FaultKind::adc_offset) {
         if (emu_.t_cross_since_mark_s() >= 0) r.t_condition_s = emu_.t_cross_since_mark_s();
       }
       r.watchdog = emu_.watchdog_fired();

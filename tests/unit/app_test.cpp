@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "app/app_state.h"
+#include "app/protect.h"
 #include "units/per_unit.h"
 #include "fake_hal.h"
 #include "hal/hal.h"
@@ -56,6 +57,38 @@ class App : public ::testing::Test {
     ASSERT_EQ(state(), DriveState::stop);
   }
 };
+
+// Issue 14, hole 7: a speed beyond the parameter speed_max, at most and by default the board's
+// protection.speed_max_rpm (6000 rpm = 628.3 rad/s), is refused with a message and changes nothing
+// (before: 100 000 rpm was accepted and ended as a wrong stall).
+TEST_F(App, SpeedCommandsAboveTheBoardLimitAreRefused) {
+  const std::string err = "err speed: |speed| above speed_max = 628.3 rad/s ('set speed_max ...')";
+  EXPECT_EQ(cmd("speed rpm 100000").at(0), err);
+  EXPECT_EQ(cmd("speed rpm -20000").at(0), err);
+  EXPECT_EQ(cmd("speed rad_s 700").at(0), err);  // 6685 rpm
+  EXPECT_EQ(cmd("ref constant rpm 6001").at(0), "err ref constant: |speed| above speed_max = 628.3 rad/s ('set speed_max ...')");
+  EXPECT_EQ(cmd("speed rpm 5999").at(0), "ok speed");  // (the parameter holds 0.1 rad/s: 628.3 < 6000 rpm)
+  EXPECT_EQ(cmd("speed rpm -5999").at(0), "ok speed");
+  EXPECT_EQ(cmd("ref constant rpm 1000").at(0).rfind("ok ref constant", 0), 0U);
+  // the paper's profile (31) peaks at 1500 (rpm, or rad/s = 14 324 rpm): scaled beyond 6000 rpm, refused
+  EXPECT_EQ(cmd("ref paper31 rpm 3.9").at(0), "ok ref paper31 rpm");
+  EXPECT_EQ(cmd("ref paper31 rpm -4.5").at(0), "err ref paper31: |speed| above speed_max = 628.3 rad/s ('set speed_max ...')");
+  EXPECT_EQ(cmd("ref paper31 rad_s 0.4").at(0), "ok ref paper31 rad_s");
+  EXPECT_EQ(cmd("ref paper31 rad_s 1").at(0).rfind("err ref paper31: |speed| above speed_max", 0), 0U);
+  // the parameter cannot raise it above the board's
+  EXPECT_EQ(cmd("set speed_max 700").at(0).rfind("err set", 0), 0U);
+}
+
+// Hole 1: `run` on a board without a hardware overcurrent path is refused unless its file says
+// otherwise (the compiled-in boards have one: the rule is tested on its function).
+TEST(StartRefusal, NoHardwareOvercurrentPathRefusesUnlessAllowed) {
+  EXPECT_EQ(app::protect_start_refusal(true, false), nullptr);
+  EXPECT_EQ(app::protect_start_refusal(true, true), nullptr);
+  EXPECT_EQ(app::protect_start_refusal(false, true), nullptr);
+  const char* why = app::protect_start_refusal(false, false);
+  ASSERT_NE(why, nullptr);
+  EXPECT_NE(std::string(why).find("protection.run_without_hardware_overcurrent = true"), std::string::npos) << why;
+}
 
 TEST_F(App, StartSequenceIdleOffsetAlignRun) {
   EXPECT_EQ(state(), DriveState::idle);
