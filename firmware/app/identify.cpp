@@ -523,11 +523,13 @@ bool advance(App& a, Run& r) {
         const Bfp dw2 = bfp_sub(bfp_mul(r.w_b, r.w_b), bfp_mul(r.w_a, r.w_a));
         r.F_rough = bfp_div(bfp_mul(bfp_mul(k15pI, p), dE), dw2);
         // wc: friction torque 50 % of 1.5 p phi I; the ramps' top speed 1.2 wc within 85 % of the
-        // voltage limit (|v| ~ R I + w (phi + L I)) and 2000 rad/s
+        // voltage limit (|v| ~ R I + w (phi + L I)) and the board's speed limit (the overspeed
+        // detector watches the spin as it watches RUN)
         const Bfp Lm = bfp_mul(bfp_add(r.L_dq[0], r.L_dq[1]), KB(0.5));
         const Bfp v_lim = bfp_mul(r.v_bus_V, KB(0.57 * 0.85));
         Bfp w_v = bfp_div(bfp_sub(v_lim, bfp_mul(r.R, I)), bfp_mul(bfp_add(r.phi_rough, bfp_mul(Lm, I)), KB(1.2)));
-        if (fx::bfp_lt(KB(2000.0), w_v)) w_v = KB(2000.0);
+        constexpr double kSpinTopRadps = board::speed_max_rpm * kTwoPi / 60.0 / 1.2;
+        if (fx::bfp_lt(KB(kSpinTopRadps), w_v)) w_v = KB(kSpinTopRadps);
         Bfp w_c = w_v;
         if (bfp_sign(r.F_rough) > 0) {
           const Bfp w_f = bfp_div(bfp_mul(bfp_mul(KB(0.5), bfp_mul(k15pI, r.phi_rough)), p), r.F_rough);
