@@ -215,6 +215,18 @@ set(HINF_FW_APP_SOURCES
   app/protect.cpp
   app/sync.cpp
 )
+# Test-only console commands (fault injection: app/test_commands.h) exist in host and test builds
+# only; the target image links the empty table.
+if(HINF_TARGET STREQUAL "host")
+  option(HINF_TEST_COMMANDS "Link the test-only console commands (inject ...) into the firmware app" ON)
+else()
+  option(HINF_TEST_COMMANDS "Link the test-only console commands (inject ...) into the firmware app" OFF)
+endif()
+if(HINF_TEST_COMMANDS)
+  list(APPEND HINF_FW_APP_SOURCES app/test_commands.cpp)
+else()
+  list(APPEND HINF_FW_APP_SOURCES app/test_commands_off.cpp)
+endif()
 list(TRANSFORM HINF_FW_CONTROL_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 list(TRANSFORM HINF_FW_APP_SOURCES PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)
 function(hinf_add_control_libraries suffix core cpu)
@@ -236,6 +248,7 @@ endfunction()
 if(NOT HINF_TARGET STREQUAL "host")
   # (the board images compile the app again in hal/stm32g4: the property is set there too)
   set(_main_loop_sources app/main_loop.cpp app/commands.cpp app/executor.cpp app/frames.cpp app/protect.cpp app/sync.cpp
+                         app/test_commands.cpp app/test_commands_off.cpp
                          control/gain_table.cpp control/reference_plan.cpp control/gain_interp.cpp control/tables_check.cpp
                          drive/laws.cpp drive/state.cpp util/crc32.cpp proto/proto.cpp)
   list(TRANSFORM _main_loop_sources PREPEND ${CMAKE_CURRENT_SOURCE_DIR}/)

@@ -213,6 +213,9 @@ def main(argv=None):
     sub.add_parser("start", help="start the drive (as the console's `run`)")
     sub.add_parser("stop", help="stop the drive")
     sub.add_parser("clear", help="clear a latched fault")
+    sub.add_parser("estop", help="emergency stop: gates off at the next period (any client may send it)")
+    kp = sub.add_parser("keepalive", help="command keep-alive: fault the drive if no valid frame within <ms> (0 = off)")
+    kp.add_argument("ms", type=int)
     sp = sub.add_parser("speed", help="set the speed: a jerk-limited move while running, else the next start's target")
     sp.add_argument("value", type=float, help="speed in rpm (or rad/s with --rad-s)")
     sp.add_argument("--rad-s", action="store_true", help="the value is in rad/s")
@@ -266,8 +269,10 @@ def run(link, args):
         i = hp.unpack_info(link.request(hp.GET_INFO))
         print("protocol %d, firmware %s, f_pwm %d Hz, pole pairs %d, telemetry every >= %d periods"
               % (i["version"], i["name"], i["f_pwm_Hz"], i["pole_pairs"], i["min_telemetry_decimation"]))
-    elif c in ("start", "stop", "clear"):
-        link.request({"start": hp.START, "stop": hp.STOP, "clear": hp.CLEAR_FAULTS}[c])
+    elif c in ("start", "stop", "clear", "estop"):
+        link.request({"start": hp.START, "stop": hp.STOP, "clear": hp.CLEAR_FAULTS, "estop": hp.EMERGENCY_STOP}[c])
+    elif c == "keepalive":
+        link.request(hp.KEEPALIVE, hp.pack_keepalive(args.ms))
         print("ok " + c)
     elif c == "speed":
         link.request(hp.SET_SPEED, hp.pack_i32(speed_mrad(args)))

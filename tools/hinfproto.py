@@ -28,6 +28,8 @@ GET_STATUS = 0x15
 GET_PARAMS = 0x16
 SET_TELEMETRY = 0x17
 GET_COUNTERS = 0x18
+KEEPALIVE = 0x19       # u16 timeout ms (0 = off, <= 60000); every valid frame refreshes the timer
+EMERGENCY_STOP = 0x1A  # gates off at the next period, a waiting speed command dropped; any client
 TELEMETRY = 0xC0
 ERROR = 0xFF
 RESPONSE_BIT = 0x80
@@ -41,6 +43,7 @@ ERROR_TEXT = {
     4: "out_of_range (a value outside its documented range)",
     5: "bad_state (not allowed in the drive's state)",
     6: "plan_failed (the jerk-limited move cannot be planned: limits or range)",
+    7: "not_controller (another client controls the drive: hil's stream bridge)",
 }
 # decoder rejection reasons (proto.h: Reject), same indices
 REJECT_COBS, REJECT_TRUNCATED, REJECT_OVERSIZED, REJECT_CRC, REJECT_VERSION = range(5)
@@ -147,17 +150,28 @@ class Frame:
         return "Frame(type=0x%02x, seq=%d, payload=%s)" % (self.type, self.seq, self.payload.hex())
 
 
+FRAME_TIMEOUT_US = 10000  # inter-byte timeout of a partial frame (proto.h kFrameTimeout_us)
+
+
+def _is_text(b):
+    return 0x20 <= b <= 0x7E or b in (0x09, 0x0D)
+
+
 class Decoder:
     """Streaming decoder and text/frame demultiplexer (the firmware's FrameDecoder rules).
 
-    feed(bytes) returns a list of events: ("text", byte), ("start",), ("frame", Frame),
-    ("reject", reason, Frame or None). counters: frames_ok and rejected[reason].
+    feed(bytes, now_us=0) returns a list of events: ("text", byte), ("start",), ("frame", Frame),
+    ("reject", reason, Frame or None), ("recovered", bytes): a partial frame that was console
+    text (a newline or the length bound while every byte was text), given back before the byte
+    that ended it (which follows as ("text", byte)). A byte more than FRAME_TIMEOUT_US after the
+    previous one ends a partial frame first. counters: frames_ok and rejected[reason].
     """
 
     def __init__(self):
         self.in_frame = False
         self.buf = bytearray()
-        self.overflow = False
+        self.text_like = True
+        self.last_us = 0
         self.frames_ok = 0
         self.rejected = [0] * len(REJECT_TEXT)
 
@@ -167,8 +181,6 @@ class Decoder:
 
     def _finish(self):
         enc, self.buf = bytes(self.buf), bytearray()
-        if self.overflow:
-            return self._reject(REJECT_OVERSIZED)
         raw = cobs_decode(enc)
         if raw is None:
             return self._reject(REJECT_COBS)
@@ -190,22 +202,45 @@ class Decoder:
         self.frames_ok += 1
         return ("frame", f)
 
-    def feed(self, data):
+    def _recover(self, ev):
+        ev.append(("recovered", bytes(self.buf)))
+        self.buf = bytearray()
+        self.in_frame = False
+
+    def feed(self, data, now_us=0):
         ev = []
         for b in data:
+            gap = (now_us - self.last_us) & 0xFFFFFFFF
+            self.last_us = now_us
+            if self.in_frame and gap > FRAME_TIMEOUT_US:
+                if self.text_like and self.buf and b != 0:
+                    self._recover(ev)
+                    ev.append(("text", b))
+                    continue
+                if self.buf:
+                    self.rejected[REJECT_TRUNCATED] += 1
+                self.buf = bytearray()
+                self.in_frame = False
             if not self.in_frame:
                 if b != 0:
                     ev.append(("text", b))
                 else:
-                    self.in_frame, self.overflow = True, False
+                    self.in_frame, self.text_like = True, True
                     self.buf = bytearray()
                     ev.append(("start",))
             elif b != 0:
-                if len(self.buf) < MAX_ENCODED_BYTES:
-                    self.buf.append(b)
+                # (the first byte may be a COBS code byte 0x0A: a newline ends nothing there)
+                if self.text_like and ((b == 0x0A and self.buf) or len(self.buf) == MAX_ENCODED_BYTES):
+                    self._recover(ev)
+                    ev.append(("text", b))
+                elif len(self.buf) == MAX_ENCODED_BYTES:
+                    self.buf = bytearray()
+                    self.in_frame = False
+                    ev.append(self._reject(REJECT_OVERSIZED))
                 else:
-                    self.overflow = True
-            elif self.buf or self.overflow:
+                    self.text_like = self.text_like and (_is_text(b) or (b == 0x0A and not self.buf))
+                    self.buf.append(b)
+            elif self.buf:
                 self.in_frame = False
                 ev.append(self._finish())
         return ev
@@ -219,6 +254,10 @@ def pack_i32(v):
 
 def pack_select_ref(profile, arg):
     return struct.pack("<Bi", profile, arg)
+
+
+def pack_keepalive(timeout_ms):
+    return struct.pack("<H", timeout_ms)
 
 
 def pack_set_telemetry(decimation):

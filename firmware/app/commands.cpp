@@ -24,7 +24,8 @@
 //   speed rpm|rad_s <value>              while running: a new jerk-limited move from the current
 //                                        reference; otherwise the same as `ref constant`
 //   run | stop | clear | status        clear: only when the fault's cause is gone (app/protect.h)
-//   keepalive <ms> | ping | inject table_bitflip <w> <b>   protections (app/protect.cpp)
+//   keepalive <ms> | ping                protections (app/protect.cpp)
+//   inject table_bitflip <w> <b>         test builds only (app/test_commands.h)
 // Configuration commands (motor, design, angle, deadtime_comp, deadzone_comp, ref, limits) are
 // accepted only while the drive is idle or in fault.
 #include <cstddef>
@@ -34,6 +35,7 @@
 #include "app/executor.h"  // shared with the framed protocol (frames.cpp)
 #include "app/frames.h"
 #include "app/protect.h"
+#include "app/test_commands.h"
 #include "app/text_line.h"
 #include "control/feedforward.h"
 #include "hal/hal.h"
@@ -304,7 +306,9 @@ void command(char* line) {
     const DriveState s = published_state(a);
     Out().s("ok status ").s(drive::state_text(s)).s(" fault ").s(drive::fault_text(static_cast<FaultCode>(a.drive.shared.fault.load()))).send();
   } else if (protect_command(tok, nt)) {
-    // keepalive, ping, inject (protect.cpp)
+    // keepalive, ping (protect.cpp)
+  } else if (test_command(tok, nt)) {
+    // test-only commands: host and test builds only (test_commands.h)
   } else {
     Out().s("err unknown command '").s(c).s("'").send();
   }
@@ -315,6 +319,30 @@ std::size_t g_len = 0;
 bool g_overflow = false;
 bool g_binary = false;  // the line holds a byte that is not console text: dropped, never executed
 
+void line_reset() { g_len = 0, g_overflow = false, g_binary = false; }
+
+// The console's line reader: one text byte.
+void line_feed(char ch) {
+  if (ch != '\n' && ch != '\t' && ch != '\r' && (ch < ' ' || ch > '~')) g_binary = true;
+  if (ch != '\n') {
+    if (g_len + 1 < sizeof g_line) {
+      g_line[g_len++] = ch;
+    } else {
+      g_overflow = true;
+    }
+    return;
+  }
+  g_line[g_len] = '\0';
+  if (g_binary) {
+    frames_count_binary_line();
+  } else if (g_overflow) {
+    Out::say("err line too long (max 127 characters)");
+  } else {
+    command(g_line);
+  }
+  line_reset();
+}
+
 }  // namespace
 
 // MAIN LOOP.
@@ -322,35 +350,22 @@ void poll_commands() {
   std::uint8_t buf[64];
   std::size_t n;
   while ((n = hal::stream_read(buf, sizeof buf)) > 0) {
+    const std::uint32_t now_us = hal::time_us();
     for (std::size_t k = 0; k < n; ++k) {
-      // --- framed protocol: bytes of a frame go to frames.cpp (the demultiplexing rule: proto/proto.h)
-      const StreamByte sb = frames_feed(buf[k]);
-      if (sb != StreamByte::text) {
-        if (sb == StreamByte::line_discarded) g_len = 0, g_overflow = false, g_binary = false;
-        continue;
-      }
-      const char ch = static_cast<char>(buf[k]);
-      if (ch != '\n' && ch != '\t' && ch != '\r' && (ch < ' ' || ch > '~')) g_binary = true;
-      if (ch == '\n' && g_binary) {
-        frames_count_binary_line();
-        g_len = 0, g_overflow = false, g_binary = false;
-        continue;
-      }
-      // --- end framed protocol
-      if (ch == '\n') {
-        g_line[g_len] = '\0';
-        if (g_overflow) {
-          Out::say("err line too long (max 127 characters)");
-        } else {
-          command(g_line);
+      // the demultiplexing rule: proto/proto.h; bytes of a frame go to frames.cpp
+      switch (frames_feed(buf[k], now_us)) {
+        case StreamByte::text: break;
+        case StreamByte::frame: continue;
+        case StreamByte::line_discarded: line_reset(); continue;
+        case StreamByte::binary_tail: g_binary = true; continue;
+        case StreamByte::text_recovered: {
+          std::size_t m = 0;
+          const std::uint8_t* t = frames_recovered(m);
+          for (std::size_t j = 0; j < m; ++j) line_feed(static_cast<char>(t[j]));
+          break;
         }
-        g_len = 0;
-        g_overflow = false;
-      } else if (g_len + 1 < sizeof g_line) {
-        g_line[g_len++] = ch;
-      } else {
-        g_overflow = true;
       }
+      line_feed(static_cast<char>(buf[k]));
     }
   }
 }

@@ -7,6 +7,7 @@
 
 #include "app/app_state.h"
 #include "app/executor.h"
+#include "app/protect.h"
 #include "control/feedforward.h"
 #include "drive/setpoint.h"
 #include "hal/hal.h"
@@ -184,6 +185,7 @@ void handle(const proto::Frame& f) {
     proto::count_sat(c.bad_length);
     return reply_error(f.type, f.seq, ErrorCode::bad_length);
   }
+  protect_note_command();  // every valid request refreshes the keep-alive (app/protect.h)
   switch (static_cast<Msg>(f.type)) {
     case Msg::get_info: return send_info(f.seq);
     case Msg::start: return reply_exec(f, exec_start(a));
@@ -228,11 +230,22 @@ void handle(const proto::Frame& f) {
       return reply_empty(f.type, f.seq);
     }
     case Msg::get_counters: return send_counters(f.seq);
+    case Msg::keepalive: {
+      const std::uint16_t ms = proto::get_u16(f.payload);
+      if (ms > proto::kMaxKeepalive_ms) return out_of_range(f);
+      protect_set_keepalive(ms);
+      return reply_empty(f.type, f.seq);
+    }
+    case Msg::emergency_stop:
+      exec_stop(a);
+      a.speed_cmd_pending = false;  // nothing queued survives an emergency stop
+      return reply_empty(f.type, f.seq);
     case Msg::telemetry:
     case Msg::error: break;  // not requests: request_length() < 0 above
   }
 }
 
+static_assert(proto::kMaxKeepalive_ms == kKeepaliveMax_ms, "framed and console keep-alive ranges agree");
 static_assert(proto::kInfoLen <= proto::kMaxPayload && proto::kStatusLen <= proto::kMaxPayload &&
                   proto::kParamsLen <= proto::kMaxPayload && proto::kCountersLen <= proto::kMaxPayload &&
                   proto::kTelemetryLen <= proto::kMaxPayload,
@@ -240,10 +253,11 @@ static_assert(proto::kInfoLen <= proto::kMaxPayload && proto::kStatusLen <= prot
 
 }  // namespace
 
-StreamByte frames_feed(std::uint8_t byte) {
+StreamByte frames_feed(std::uint8_t byte, std::uint32_t now_us) {
   FramesState& s = fs();
-  switch (s.decoder.feed(byte)) {
+  switch (s.decoder.feed(byte, now_us)) {
     case proto::FrameDecoder::Event::text: return StreamByte::text;
+    case proto::FrameDecoder::Event::text_recovered: return StreamByte::text_recovered;
     case proto::FrameDecoder::Event::frame_start: return StreamByte::line_discarded;
     case proto::FrameDecoder::Event::consumed: return StreamByte::frame;
     case proto::FrameDecoder::Event::frame: handle(s.decoder.frame()); return StreamByte::frame;
@@ -252,9 +266,15 @@ StreamByte frames_feed(std::uint8_t byte) {
         // CRC-valid header with another version: answer in ours, quoting type and seq
         reply_error(s.decoder.frame().type, s.decoder.frame().seq, ErrorCode::bad_version, proto::kVersion);
       }
+      if (byte != 0U) return StreamByte::binary_tail;  // dropped at the length bound (else: at its 0x00)
       return StreamByte::frame;
   }
   return StreamByte::frame;
+}
+
+const std::uint8_t* frames_recovered(std::size_t& n) {
+  n = fs().decoder.recovered_len();
+  return fs().decoder.recovered();
 }
 
 void frames_count_binary_line() { proto::count_sat(fs().counters.binary_lines); }

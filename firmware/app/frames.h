@@ -76,9 +76,15 @@ enum class StreamByte : std::uint8_t {
   text,            // console text: the line reader takes it
   frame,           // consumed by the framed front end
   line_discarded,  // a 0x00 began a frame: the console drops its partial line
+  text_recovered,  // a partial frame was text (proto.h): the line reader takes frames_recovered(),
+                   // then this byte
+  binary_tail,     // an overlong non-text frame was dropped: the rest of its line is not text
 };
-// MAIN LOOP: every received byte, in order. Complete frames are executed here and answered.
-StreamByte frames_feed(std::uint8_t byte);
+// MAIN LOOP: every received byte, in order, with the time it was read (hal::time_us()).
+// Complete frames are executed here and answered.
+StreamByte frames_feed(std::uint8_t byte, std::uint32_t now_us);
+// MAIN LOOP: the bytes of the last text_recovered (valid until the next frames_feed).
+const std::uint8_t* frames_recovered(std::size_t& n);
 // MAIN LOOP: the console dropped a line for non-text bytes (counted).
 void frames_count_binary_line();
 // MAIN LOOP: sends the telemetry frame when a snapshot is ready and telemetry is on.

@@ -203,29 +203,23 @@ void protect_background(drive::Drive& d) {
       Line::say("err keepalive: expected a time in ms, 0 (off) .. 60000");
       return true;
     }
-    g_det.keep_ms = ms;
-    g_det.keep_periods = ms * (pu::kPwmPeriodsPerSecond / 1000U);  // 20 periods per ms at 20 kHz
-    g_det.last_cmd_seq = g_det.seq_seen;
+    protect_set_keepalive(ms);
     Line().s("ok keepalive ").i(ms).s(ms ? " ms" : " (off)").send();
     return true;
   }
-  if (eq(c, "inject")) {
-    // Test hook (fault injection): flip a bit of the RAM copy of the gain-table header that the
-    // boot check verifies. Only in the command batch before the boot check.
-    std::uint32_t w = 0U, b = 0U;
-    if (nt != 4 || !eq(tok[1], "table_bitflip") || !parse_u32(tok[2], 3U, w) || !parse_u32(tok[3], 31U, b)) {
-      Line::say("err inject: expected 'inject table_bitflip <header word 0..3> <bit 0..31>'");
-      return true;
-    }
-    if (g_det.boot_done) {
-      Line::say("err inject: the boot check already ran (send it before the first interrupt)");
-      return true;
-    }
-    g_det.inject = ctl::HeaderBitflip{true, static_cast<std::uint8_t>(w), static_cast<std::uint8_t>(b)};
-    Line().s("ok inject table_bitflip ").i(w).s(" ").i(b).send();
-    return true;
-  }
   return false;
+}
+
+void protect_set_keepalive(std::uint32_t ms) {
+  g_det.keep_ms = ms;
+  g_det.keep_periods = ms * (pu::kPwmPeriodsPerSecond / 1000U);  // 20 periods per ms at 20 kHz
+  g_det.last_cmd_seq = g_det.seq_seen;
+}
+
+bool protect_inject_table_bitflip(std::uint8_t word, std::uint8_t bit) {
+  if (g_det.boot_done) return false;
+  g_det.inject = ctl::HeaderBitflip{true, word, bit};
+  return true;
 }
 
 [[gnu::cold]] const char* protect_clear_refusal(const drive::Drive& d, FaultCode f) {

@@ -82,7 +82,7 @@ struct RecordCopy {
 FaultCode protect_boot_check(std::int32_t& detail);
 // Main-loop step: watchdog kick, new records -> detectors -> posted faults, keep-alive.
 void protect_background(drive::Drive& d);
-// Every received command line (keep-alive timer).
+// Every received command line and valid frame (keep-alive timer).
 void protect_note_command();
 // MAIN LOOP: a consistent copy of the ISR's latest record (Shared::n_published, its sequence
 // number, unchanged across the copy); false if the ISR kept writing during four tries.
@@ -90,8 +90,14 @@ bool protect_read_sample(const drive::Drive& d, RecordCopy& out, std::uint32_t& 
 // MAIN LOOP: posts a fault for the ISR to enter at its next period (gates off first there);
 // the first posting wins until the ISR has taken it. Used by the loss-of-synchronism monitor.
 void protect_post(drive::Drive& d, FaultCode f, std::int32_t detail);
-// Protection commands (keepalive, ping, inject); true if `tok[0]` was one (reply sent).
+// Protection commands (keepalive, ping); true if `tok[0]` was one (reply sent).
 bool protect_command(char* const* tok, int nt);
+// The keep-alive time in ms (0 = off; the caller checks <= kKeepaliveMax_ms); restarts the timer.
+void protect_set_keepalive(std::uint32_t ms);
+// Test hook (fault injection): flips a bit of the RAM copy of the gain-table header that the boot
+// check verifies; false once the boot check has run. Reached only from the test-command build
+// (app/test_commands.cpp), so the target image does not contain it.
+bool protect_inject_table_bitflip(std::uint8_t word, std::uint8_t bit);
 // `clear`: nullptr if the cause of the latched fault is gone, else the reason (for "err clear: ").
 const char* protect_clear_refusal(const drive::Drive& d, FaultCode f);
 // The fault report line: "fault <text>; code=<n> detail=<d> snapshot state=<s> n=<n> i_a_mA=..

@@ -22,6 +22,10 @@ enum class Msg : std::uint8_t {
   get_params = 0x16,      // -> params
   set_telemetry = 0x17,   // u16 decimation (0 = off; else every N PWM periods, >= kMinTelemetryDecimation)
   get_counters = 0x18,    // -> counters (per-reason rejections)
+  keepalive = 0x19,       // u16 timeout_ms (0 = off, <= kMaxKeepalive_ms): as ASCII `keepalive <ms>`
+                          // (every valid frame, this one too, refreshes the keep-alive timer)
+  emergency_stop = 0x1A,  // gates off at the next PWM period (as `stop`) and a waiting speed command
+                          // dropped; accepted in every state and, behind `hil`'s bridge, from any client
   telemetry = 0xC0,       // unsolicited, seq = telemetry frame counter mod 256
   error = 0xFF,           // u8 request type, u8 ErrorCode, u8 detail (drive state for bad_state)
 };
@@ -38,10 +42,12 @@ enum class ErrorCode : std::uint8_t {
   out_of_range = 4U,  // a value outside its documented range
   bad_state = 5U,     // not allowed in the drive's state (detail: DriveState)
   plan_failed = 6U,   // the jerk-limited move cannot be planned (limits or range)
+  not_controller = 7U,  // sent by `hil`'s stream bridge: another client controls the drive
 };
 
 // Payload lengths (requests exactly, responses as sent).
-inline constexpr std::size_t kSetSpeedLen = 4U, kSelectRefLen = 5U, kSetTelemetryLen = 2U;
+inline constexpr std::size_t kSetSpeedLen = 4U, kSelectRefLen = 5U, kSetTelemetryLen = 2U, kKeepaliveLen = 2U;
+inline constexpr std::uint16_t kMaxKeepalive_ms = 60000U;  // as the console's `keepalive`
 inline constexpr std::size_t kErrorLen = 3U;
 inline constexpr std::size_t kInfoLen = 8U + 16U;     // u8 version, u8 pole_pairs, u16 min decimation, u32 f_pwm_Hz, char[16] name
 inline constexpr std::size_t kStatusLen = 28U;
@@ -68,7 +74,9 @@ constexpr int request_length(std::uint8_t type) {
     case Msg::clear_faults:
     case Msg::get_status:
     case Msg::get_params:
-    case Msg::get_counters: return 0;
+    case Msg::get_counters:
+    case Msg::emergency_stop: return 0;
+    case Msg::keepalive: return static_cast<int>(kKeepaliveLen);
     case Msg::set_speed: return static_cast<int>(kSetSpeedLen);
     case Msg::select_ref: return static_cast<int>(kSelectRefLen);
     case Msg::set_telemetry: return static_cast<int>(kSetTelemetryLen);

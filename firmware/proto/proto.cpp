@@ -113,8 +113,9 @@ const char* reject_text(Reject r) {
 
 void FrameDecoder::reset() {
   n_ = 0U;
+  recovered_n_ = 0U;
   in_frame_ = false;
-  overflow_ = false;
+  text_like_ = true;
 }
 
 FrameDecoder::Event FrameDecoder::reject(Reject r) {
@@ -123,23 +124,51 @@ FrameDecoder::Event FrameDecoder::reject(Reject r) {
   return Event::rejected;
 }
 
-FrameDecoder::Event FrameDecoder::feed(std::uint8_t byte) {
+// The collected bytes were console text after all: hand them back, return to text mode.
+FrameDecoder::Event FrameDecoder::recover() {
+  recovered_n_ = n_;
+  n_ = 0U;
+  in_frame_ = false;
+  return Event::text_recovered;
+}
+
+namespace {
+// Console text (the console's line reader accepts these and the newline).
+bool is_text(std::uint8_t b) { return (b >= 0x20U && b <= 0x7EU) || b == '\t' || b == '\r'; }
+}  // namespace
+
+FrameDecoder::Event FrameDecoder::feed(std::uint8_t byte, std::uint32_t now_us) {
+  const std::uint32_t gap_us = now_us - last_us_;  // modulo 2^32: right for gaps < 71 minutes
+  last_us_ = now_us;
+  if (in_frame_ && gap_us > kFrameTimeout_us) {  // the sender of this partial frame stopped
+    if (text_like_ && n_ != 0U && byte != 0U) return recover();
+    if (n_ != 0U) {
+      last_reject_ = Reject::truncated;
+      count_sat(counters_.rejected[static_cast<std::size_t>(Reject::truncated)]);
+    }
+    n_ = 0U;
+    in_frame_ = false;
+  }
   if (!in_frame_) {
     if (byte != 0U) return Event::text;
     in_frame_ = true;
     n_ = 0U;
-    overflow_ = false;
+    text_like_ = true;
     return Event::frame_start;
   }
   if (byte != 0U) {
-    if (n_ < kMaxEncodedBytes) {
-      enc_[n_++] = byte;
-    } else {
-      overflow_ = true;  // keep discarding up to the closing 0x00
+    // (the first byte may be a COBS code byte 0x0A: a newline ends nothing there)
+    if (text_like_ && ((byte == '\n' && n_ != 0U) || n_ == kMaxEncodedBytes)) return recover();
+    if (n_ == kMaxEncodedBytes) {  // longer than any frame: drop it, back to text mode
+      n_ = 0U;
+      in_frame_ = false;
+      return reject(Reject::oversized);
     }
+    text_like_ = text_like_ && (is_text(byte) || (byte == '\n' && n_ == 0U));
+    enc_[n_++] = byte;
     return Event::consumed;
   }
-  if (n_ == 0U && !overflow_) return Event::consumed;  // leading delimiter / empty frame
+  if (n_ == 0U) return Event::consumed;  // leading delimiter / empty frame
   in_frame_ = false;
   return finish();
 }
@@ -147,7 +176,6 @@ FrameDecoder::Event FrameDecoder::feed(std::uint8_t byte) {
 FrameDecoder::Event FrameDecoder::finish() {
   const std::size_t n = n_;
   n_ = 0U;
-  if (overflow_) return reject(Reject::oversized);
   // n <= kMaxEncodedBytes, so the decoded size (<= n - 1) fits kMaxFrameBytes: a decode error
   // is malformed COBS, never a full buffer.
   std::uint8_t raw[kMaxFrameBytes];

@@ -20,9 +20,20 @@
 //   * Frame mode: 0x00 with nothing collected stays in frame mode (leading delimiter, or the
 //     empty frame between two delimiters); non-zero bytes are collected; the next 0x00 ends the
 //     frame, which is decoded and checked, and the decoder returns to text mode.
-//   * A sender therefore writes every frame as 0x00 <cobs> 0x00, and a sender that aborts a
-//     frame half-way writes a 0x00 before any text. A frame longer than kMaxEncodedBytes is
-//     discarded up to its closing 0x00 (counted as oversized).
+//   * A partial frame always ends, so a stray 0x00 cannot make the console deaf:
+//       - text-like input: while every collected byte is console text (printable ASCII, TAB,
+//         CR; the first byte may also be a newline), a newline after the first byte or the
+//         length bound gives the bytes back as text (text_recovered) and returns to text mode.
+//         A valid frame is never text-like past its second byte (the COBS copy of the version
+//         byte 0x01), and its first byte (a COBS code byte) may be 0x0A, so no frame is
+//         mistaken for text;
+//       - length bound: a non-text partial frame longer than kMaxEncodedBytes is dropped
+//         (oversized) and the decoder returns to text mode (the console drops the rest of that
+//         line: it is not text);
+//       - timeout: a byte arriving more than kFrameTimeout_us after the previous one ends the
+//         partial frame first (text-like: given back; else dropped, counted as truncated).
+//   * A sender therefore writes every frame as 0x00 <cobs> 0x00 in one burst, and a sender that
+//     aborts a frame half-way writes a 0x00 before any text (or waits kFrameTimeout_us).
 //   * The console's text reader drops a line that contains a byte outside printable ASCII, TAB
 //     and CR (counted): the remains of a broken frame are never executed as a command.
 #pragma once
@@ -41,6 +52,9 @@ inline constexpr std::size_t kMaxFrameBytes = kHeaderBytes + kMaxPayload + kCrcB
 inline constexpr std::size_t kMaxEncodedBytes = kMaxFrameBytes + kMaxFrameBytes / 254U + 1U;
 // A frame as written: leading 0x00, COBS bytes, trailing 0x00.
 inline constexpr std::size_t kMaxWireBytes = kMaxEncodedBytes + 2U;
+// Inter-byte timeout of a partial frame (microseconds of the caller's clock): a frame is sent in
+// one burst (at 115200 baud a byte takes 87 us), so a 10 ms gap means its sender stopped.
+inline constexpr std::uint32_t kFrameTimeout_us = 10000U;
 static_assert(kMaxPayload <= 255U, "the length field is one byte");
 
 // CRC-16/CCITT-FALSE over n bytes, continuing from crc (0xFFFF to start). Modulo-2 arithmetic,
@@ -73,8 +87,9 @@ std::size_t encode_frame(std::uint8_t type, std::uint8_t seq, const std::uint8_t
 // Why a frame was dropped (index into RxCounters::rejected).
 enum class Reject : std::uint8_t {
   cobs = 0U,       // malformed COBS
-  truncated = 1U,  // fewer bytes than header + crc, or than the length field says
-  oversized = 2U,  // more than kMaxEncodedBytes before the closing 0x00, length field >
+  truncated = 1U,  // fewer bytes than header + crc, or than the length field says, or a
+                   // partial frame ended by the inter-byte timeout
+  oversized = 2U,  // more than kMaxEncodedBytes before the closing 0x00 (not text-like), length field >
                    // kMaxPayload, or more bytes than the length field says
   crc = 3U,        // CRC mismatch
   version = 4U,    // CRC valid, version != kVersion (header available: an error reply is possible)
@@ -101,9 +116,17 @@ class FrameDecoder {
     frame_start,  // a 0x00 in text mode: the caller discards its partial text line
     frame,        // a complete frame passed every check: frame() holds it
     rejected,     // a frame was dropped: last_reject() says why; for Reject::version, frame()
-                  // holds the (CRC-valid) header so an error reply can quote type and seq
+                  // holds the (CRC-valid) header so an error reply can quote type and seq. For
+                  // Reject::oversized the decoder is back in text mode and this byte belongs to the
+                  // dropped frame (the caller drops the rest of its text line)
+    text_recovered,  // the partial frame was console text: the caller's line reader takes
+                     // recovered() first, then this byte as text (a newline or a printable byte)
   };
-  Event feed(std::uint8_t byte);
+  // now_us: the caller's clock in microseconds (wraps modulo 2^32; only differences are used).
+  Event feed(std::uint8_t byte, std::uint32_t now_us);
+  // The bytes given back by the last text_recovered (valid until the next feed()).
+  const std::uint8_t* recovered() const { return enc_; }
+  std::size_t recovered_len() const { return recovered_n_; }
   const Frame& frame() const { return frame_; }
   Reject last_reject() const { return last_reject_; }
   const RxCounters& counters() const { return counters_; }
@@ -113,10 +136,13 @@ class FrameDecoder {
  private:
   Event finish();
   Event reject(Reject r);
+  Event recover();
   std::uint8_t enc_[kMaxEncodedBytes] = {};
   std::size_t n_ = 0U;
+  std::size_t recovered_n_ = 0U;
+  std::uint32_t last_us_ = 0U;  // time of the last byte fed
   bool in_frame_ = false;
-  bool overflow_ = false;
+  bool text_like_ = true;       // every byte collected so far is console text
   Frame frame_{};
   Reject last_reject_ = Reject::cobs;
   RxCounters counters_{};

@@ -146,7 +146,7 @@ class Bridge final : public StreamBridge {
     std::vector<std::uint8_t> out;
     out.reserve(tx.size());
     for (std::uint8_t b : tx) {
-      switch (dec_.feed(b)) {
+      switch (dec_.feed(b, 0U)) {
         case proto::FrameDecoder::Event::text: out.push_back(b); break;
         case proto::FrameDecoder::Event::frame: {
           proto::Frame f = dec_.frame();

@@ -13,7 +13,7 @@ namespace proto = hinf::proto;
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   proto::FrameDecoder d;
   for (std::size_t k = 0; k < size; ++k) {
-    if (d.feed(data[k]) != proto::FrameDecoder::Event::frame) continue;
+    if (d.feed(data[k], 0U) != proto::FrameDecoder::Event::frame) continue;
     const proto::Frame f = d.frame();
     if (f.version != proto::kVersion || f.len > proto::kMaxPayload) __builtin_trap();
     std::uint8_t w[proto::kMaxWireBytes];
@@ -22,7 +22,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     proto::FrameDecoder d2;
     int frames = 0;
     for (std::size_t j = 0; j < n; ++j) {
-      if (d2.feed(w[j]) == proto::FrameDecoder::Event::frame) {
+      if (d2.feed(w[j], 0U) == proto::FrameDecoder::Event::frame) {
         ++frames;
         const proto::Frame& g = d2.frame();
         if (g.type != f.type || g.seq != f.seq || g.len != f.len || std::memcmp(g.payload, f.payload, f.len) != 0) __builtin_trap();

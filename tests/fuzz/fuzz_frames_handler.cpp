@@ -48,7 +48,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (!(mode & 2U)) {
     proto::FrameDecoder d;
     for (std::uint8_t b : fuzz_hal::s().tx) {
-      const auto e = d.feed(b);
+      const auto e = d.feed(b, 0U);
       if (e == proto::FrameDecoder::Event::rejected) __builtin_trap();
       if (e == proto::FrameDecoder::Event::frame) {
         const std::uint8_t t = d.frame().type;

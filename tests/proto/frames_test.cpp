@@ -41,7 +41,7 @@ Rx take() {
   std::string line;
   for (char c : fake_hal::s().tx) {
     const auto b = static_cast<std::uint8_t>(c);
-    const auto e = d.feed(b);
+    const auto e = d.feed(b, 0U);
     if (e == proto::FrameDecoder::Event::frame) r.frames.push_back(d.frame());
     if (e == proto::FrameDecoder::Event::text) {
       if (c == '\n') {
@@ -272,8 +272,8 @@ TEST_F(Frames, CountersCountEveryReason) {
   request(Msg::set_telemetry, 3, u16(1));
   push({0x00, 0x05, 0x01, 0x00});  // malformed COBS
   Bytes huge{0x00};
-  huge.insert(huge.end(), 200, 0x41);
-  huge.push_back(0);
+  huge.insert(huge.end(), 200, 0x01);  // non-text (a text-like run would be given back as text);
+  // dropped at the length bound, the rest of it is a binary line (with the next one: no newline)
   push(huge);  // oversized
   app::background();
   fake_hal::s().rx.push_back('r');

@@ -127,7 +127,7 @@ struct Fed {
 Fed feed(proto::FrameDecoder& d, const Bytes& bytes) {
   Fed f;
   for (auto b : bytes) {
-    const Ev e = d.feed(b);
+    const Ev e = d.feed(b, 0U);
     if (e == Ev::text) f.text.push_back(static_cast<char>(b));
     if (e == Ev::frame) f.frames.push_back(d.frame());
     if (e != Ev::text && e != Ev::consumed) f.events.push_back(e);
@@ -173,9 +173,8 @@ TEST(FrameDecoder, EveryRejectionReasonIsCountedAndNothingIsDelivered) {
   // oversized: length field > max; more bytes than the length says; a frame above the buffer
   Bytes len_big = wire_of_raw({1, 0x15, 2, static_cast<std::uint8_t>(proto::kMaxPayload + 1)});
   Bytes extra = wire_of_raw({1, 0x15, 3, 0, 0xAA, 0xBB, 0xCC});  // len 0 + crc... + trailing bytes
-  Bytes huge{0x00};
-  huge.insert(huge.end(), proto::kMaxEncodedBytes + 10, 0x42);
-  huge.push_back(0x00);
+  Bytes huge{0x00};  // (non-text bytes: a text-like run is given back as text instead)
+  huge.insert(huge.end(), proto::kMaxEncodedBytes + 1, 0x02);
   Bytes crc_bad = wire_of_raw({1, 0x15, 4, 0}, true, true);
   Bytes ver_bad = wire_of_raw({2, 0x15, 9, 0});
   for (const Bytes* b : {&cobs_bad, &trunc, &tiny, &len_big, &extra, &huge, &crc_bad, &ver_bad}) {
@@ -227,13 +226,67 @@ TEST(FrameDecoder, TextAndFramesInterleaveOnOneStream) {
   EXPECT_EQ(g.frames.size(), 1U);
 }
 
+// A partial frame always ends (proto.h): a newline or the length bound while it is text-like gives
+// its bytes back; the length bound drops a non-text one; the inter-byte timeout ends either.
+TEST(FrameDecoder, APartialFrameEndsOnNewlineLengthBoundOrTimeout) {
+  auto collect = [](proto::FrameDecoder& d, const Bytes& b, std::uint32_t t_us, std::string& text) {
+    Ev last = Ev::consumed;
+    for (std::uint8_t x : b) {
+      last = d.feed(x, t_us);
+      if (last == Ev::text_recovered) text.append(reinterpret_cast<const char*>(d.recovered()), d.recovered_len());
+      if (last == Ev::text || last == Ev::text_recovered) text.push_back(static_cast<char>(x));
+    }
+    return last;
+  };
+  proto::FrameDecoder d;
+  std::string text;
+  const std::string stop = std::string(1, '\0') + "stop\n";
+  EXPECT_EQ(collect(d, Bytes(stop.begin(), stop.end()), 0U, text), Ev::text_recovered);
+  EXPECT_EQ(text, "stop\n") << "a stray 0x00 before a line";
+  EXPECT_FALSE(d.in_frame());
+  // a text-like run longer than any frame: given back at the bound, the rest is text
+  text.clear();
+  Bytes long_line{0x00};
+  long_line.insert(long_line.end(), 100, 'x');
+  long_line.push_back('\n');
+  collect(d, long_line, 0U, text);
+  EXPECT_EQ(text, std::string(100, 'x') + "\n");
+  // a non-text partial frame: dropped at the bound (oversized), then text again
+  text.clear();
+  Bytes junk{0x00};
+  junk.insert(junk.end(), proto::kMaxEncodedBytes, 0x01);
+  EXPECT_EQ(collect(d, junk, 0U, text), Ev::consumed);
+  EXPECT_EQ(d.feed(0x01, 0U), Ev::rejected);
+  EXPECT_EQ(d.last_reject(), proto::Reject::oversized);
+  EXPECT_EQ(d.feed('s', 0U), Ev::text);
+  // the timeout: a non-text partial frame is dropped (truncated), the late byte is text
+  const std::uint32_t trunc0 = d.counters().rejected[static_cast<std::size_t>(proto::Reject::truncated)];
+  EXPECT_EQ(collect(d, {0x00, 0x05, 0x01}, 1000U, text), Ev::consumed);
+  EXPECT_EQ(d.feed('s', 1000U + proto::kFrameTimeout_us), Ev::consumed) << "a gap of exactly the timeout keeps it";
+  EXPECT_EQ(d.feed('t', 1001U + 2 * proto::kFrameTimeout_us), Ev::text);
+  EXPECT_EQ(d.counters().rejected[static_cast<std::size_t>(proto::Reject::truncated)], trunc0 + 1U);
+  // ... and a text-like one is given back (a human typing slowly after a stray 0x00)
+  text.clear();
+  collect(d, {0x00, 's', 't'}, 50000U, text);
+  EXPECT_EQ(collect(d, {'o'}, 50000U + proto::kFrameTimeout_us + 1U, text), Ev::text_recovered);
+  EXPECT_EQ(text, "sto");
+  // the clock wraps modulo 2^32
+  EXPECT_EQ(d.feed(0x00, 0xFFFFFFF0U), Ev::frame_start);
+  EXPECT_EQ(d.feed(0x05, 0x00000010U), Ev::consumed) << "32 us across the wrap is no timeout";
+  // a valid frame is never taken for text, whatever its bytes
+  // (9 non-zero bytes before the first zero: the COBS code byte is 0x0A, a newline)
+  const Bytes good = frame_bytes(0x13, 10, {'\n', 'a', '\n'});
+  ASSERT_EQ(good[1], 0x0AU);
+  EXPECT_EQ(feed(d, good).frames.size(), 1U);
+}
+
 TEST(FrameDecoder, RandomGarbageNeverDeliversAFrameWithABadCrc) {
   std::mt19937 rng(11);
   proto::FrameDecoder d;
   std::size_t frames = 0;
   for (int k = 0; k < 200000; ++k) {
     const auto b = static_cast<std::uint8_t>(rng() % 4 == 0 ? 0 : rng());
-    if (d.feed(b) == Ev::frame) {
+    if (d.feed(b, 0U) == Ev::frame) {
       ++frames;
       // every delivered frame re-encodes to a valid frame with the same fields
       const proto::Frame& f = d.frame();

@@ -62,7 +62,7 @@ void decode() {
   std::string line;
   while (std::getline(std::cin, line)) {
     for (std::uint8_t b : unhex(line)) {
-      switch (d.feed(b)) {
+      switch (d.feed(b, 0U)) {
         case proto::FrameDecoder::Event::text: std::printf("text %02x\n", b); break;
         case proto::FrameDecoder::Event::consumed: break;
         case proto::FrameDecoder::Event::frame_start: std::printf("start\n"); break;
@@ -70,6 +70,10 @@ void decode() {
           std::printf("frame %u %u %s\n", d.frame().type, d.frame().seq, hex(d.frame().payload, d.frame().len).c_str());
           break;
         case proto::FrameDecoder::Event::rejected: std::printf("reject %u\n", static_cast<unsigned>(d.last_reject())); break;
+        case proto::FrameDecoder::Event::text_recovered:
+          std::printf("recover %s\n", d.recovered_len() ? hex(d.recovered(), d.recovered_len()).c_str() : "-");
+          std::printf("text %02x\n", b);
+          break;
       }
     }
   }

@@ -50,7 +50,7 @@ def main():
     rng = random.Random(5)
     chunks = []
     for _ in range(3000):
-        kind = rng.randrange(8)
+        kind = rng.randrange(9)
         payload = bytes(rng.randrange(256) for _ in range(rng.randrange(hp.MAX_PAYLOAD + 1)))
         w = bytearray(hp.encode_frame(rng.randrange(256), rng.randrange(256), payload,
                                       version=hp.VERSION if kind != 5 else 2))
@@ -63,8 +63,10 @@ def main():
             w = bytearray(b"speed rpm %d\n" % rng.randrange(-3000, 3000))
         elif kind == 4:  # garbage bytes with zeros
             w = bytearray(rng.choice([0, rng.randrange(256)]) for _ in range(rng.randrange(1, 100)))
-        elif kind == 6:  # oversized run
-            w = bytearray(b"\x00" + bytes([0x41]) * rng.randrange(hp.MAX_ENCODED_BYTES, 300) + b"\x00")
+        elif kind == 6:  # oversized run: non-text (dropped at the length bound) or text (given back)
+            w = bytearray(b"\x00" + bytes([rng.choice([0x01, 0x41])]) * rng.randrange(hp.MAX_ENCODED_BYTES, 300) + b"\x00")
+        elif kind == 8:  # a stray delimiter before a text line: the line is given back
+            w = bytearray(b"\x00speed rpm %d\n" % rng.randrange(-3000, 3000))
         chunks.append(bytes(w))
     stream = b"".join(chunks)
     lines = [stream[i:i + 100].hex() for i in range(0, len(stream), 100)]
@@ -78,6 +80,8 @@ def main():
             py.append("start")
         elif e[0] == "frame":
             py.append("frame %d %d %s" % (e[1].type, e[1].seq, e[1].payload.hex() or "-"))
+        elif e[0] == "recovered":
+            py.append("recover %s" % (e[1].hex() or "-"))
         else:
             py.append("reject %d" % e[1])
     if cpp != py:
@@ -86,7 +90,7 @@ def main():
                 fail("decoders differ at event %d: C++ '%s', Python '%s'" % (k, a, b))
         fail("decoders differ in length: C++ %d events, Python %d" % (len(cpp), len(py)))
     kinds = {e.split()[0] + (" " + e.split()[1] if e.startswith("reject") else "") for e in py}
-    for need in ["frame", "text", "reject 0", "reject 1", "reject 2", "reject 3", "reject 4"]:
+    for need in ["frame", "text", "recover", "reject 0", "reject 1", "reject 2", "reject 3", "reject 4"]:
         if need not in kinds:
             fail("the random stream did not exercise '%s'" % need)
     print("ok: %d C++ vectors encode identically; %d events of a %d-byte mixed stream decode identically"

@@ -326,4 +326,37 @@ TEST(Reference, SpeedCommandRejectsBadLimits) {
   EXPECT_EQ(plan_speed_command(RefSample{0, 0, 0}, 0, 65536, RefLimits{4096, 256}, 0, plan), PlanStatus::kBadLimits);
 }
 
+// Long ramps (a small acceleration limit, a large target): the plan either reaches the target or
+// is refused; no intermediate (durations, period counts, slopes) is truncated to 32 bits.
+TEST(Reference, SpeedCommandLongRampReachesTheTargetOrIsRefused) {
+  int planned = 0, refused = 0;
+  for (std::int32_t a_max : {1, 40, 410, 4096, 1000 * 4096}) {         // 2.4e-4 .. 1000 rad/s^2
+    for (std::int32_t j_max : {1, 256, 100000 * 256}) {                 // 3.9e-3 .. 1e5 rad/s^3
+      for (double target : {51.0, 1000.0, 30000.0, -32000.0}) {
+        for (std::uint32_t n0 : {0U, 4000000000U}) {
+          RefPlan plan{};
+          const std::int32_t t = static_cast<std::int32_t>(std::lround(target * kW));
+          const PlanStatus st = plan_speed_command(RefSample{0, 0, 0}, n0, t, RefLimits{a_max, j_max}, kF, plan);
+          if (st != PlanStatus::kOk) {
+            EXPECT_EQ(st, PlanStatus::kOutOfRange);
+            ++refused;
+            continue;
+          }
+          ++planned;
+          const RefProfile p = plan.profile();
+          for (std::uint16_t i = 1; i < p.count; ++i)
+            ASSERT_GT(p.seg[i].n_start, p.seg[i - 1].n_start) << "period counter wrapped: a_max " << a_max << " j " << j_max;
+          RefCursor c;
+          const RefSample end = ref_eval(p, p.seg[p.count - 1].n_start + 10U, c);
+          EXPECT_LE(std::abs(end.omega_Q16_radps - t), 3 + std::abs(t) / (1 << 30))
+              << "accepted, but holds at " << end.omega_Q16_radps / kW << " rad/s instead of " << target
+              << " (a_max " << a_max / kA << " rad/s^2, j_max " << j_max / kJ << " rad/s^3, n0 " << n0 << ")";
+        }
+      }
+    }
+  }
+  EXPECT_GT(planned, 0);
+  EXPECT_GT(refused, 0) << "some of these cannot fit the 32-bit period counter";
+}
+
 }  // namespace
