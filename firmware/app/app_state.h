@@ -27,6 +27,8 @@ struct App {
   std::int32_t constant_target_Q16 = 0;
   bool speed_cmd_pending = false;  // a `speed` command waiting for the plan double buffer
   std::int32_t speed_cmd_target_Q16 = 0;
+  bool plan_target_valid = false;  // the latest plan handed to the ISR ends at plan_target_Q16
+  std::int32_t plan_target_Q16 = 0;
   bool fault_reported = false;
   bool tables_ok = false;  // the boot check of the gain tables passed (init())
   // framed protocol front end and telemetry snapshot (frames.h: ownership rules there)

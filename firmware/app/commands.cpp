@@ -285,7 +285,7 @@ void command(char* line) {
     if (nt != 3 || !parse_speed(tok[1], tok[2], w)) return Out::say("err speed: expected 'speed rpm|rad_s <value>'");
     const ExecStatus st = exec_speed(a, w);
     if (st == ExecStatus::bad_state) return err_busy(c, a);
-    if (st == ExecStatus::plan_failed) Out::say("err speed: cannot plan the move (limits or range)");
+    if (st == ExecStatus::plan_failed) return Out::say("err speed: cannot plan the move (limits or range)");
     Out::say("ok speed");
   } else if (eq(c, "run")) {
     const ExecStatus st = exec_start(a);

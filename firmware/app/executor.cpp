@@ -24,14 +24,22 @@ ctl::PlanStatus service_speed_command(App& a) {
   if (sh.ref_pending.load(std::memory_order_relaxed) != act) return ctl::PlanStatus::kOk;  // the ISR has not taken the last one yet
   const std::uint8_t slot = act == drive::kSlotPlan0 ? drive::kSlotPlan1 : drive::kSlotPlan0;
   constexpr std::uint32_t kLead = 40U;  // 2 ms: the plan starts in the future, at an exact state
-  const std::uint32_t n_s = sh.n_published.load(std::memory_order_acquire) + kLead;
+  std::uint32_t n_s = sh.n_published.load(std::memory_order_acquire) + kLead;
   ctl::RefCursor c;
-  const ctl::RefSample start = drive::slot_sample(a.drive.cfg, act, n_s, c);
+  ctl::RefSample start = drive::slot_sample(a.drive.cfg, act, n_s, c);
+  // Start where the jerk is zero, at the end of a blend in progress: the new plan begins with
+  // zero jerk, so omega* stays twice continuously differentiable across the switch.
+  const ctl::RefSegment& sg = drive::slot_profile(a.drive.cfg, act).seg[c.index];
+  if (sg.len_periods > 0U && n_s > sg.n_start) {
+    n_s = sg.n_start + sg.len_periods;
+    start = drive::slot_sample(a.drive.cfg, act, n_s, c);
+  }
   const ctl::PlanStatus st = ctl::plan_speed_command(start, n_s, a.speed_cmd_target_Q16, a.limits, pu::kPwmPeriodsPerSecond,
                                                      a.drive.cfg.plan[slot - drive::kSlotPlan0]);
-  a.speed_cmd_pending = false;
   if (st != ctl::PlanStatus::kOk) return st;
   sh.ref_pending.store(slot, std::memory_order_release);
+  a.plan_target_valid = true;
+  a.plan_target_Q16 = a.speed_cmd_target_Q16;
   return ctl::PlanStatus::kOk;
 }
 
@@ -46,6 +54,8 @@ ExecStatus exec_start(App& a) {
   } else {
     sh.ref_pending.store(a.ref_start_slot, std::memory_order_release);
   }
+  a.plan_target_valid = a.constant_ref;
+  a.plan_target_Q16 = a.constant_target_Q16;
   sh.req_start.store(true, std::memory_order_release);
   return ExecStatus::ok;
 }
@@ -61,6 +71,9 @@ const char* exec_clear(App& a) {
 
 ExecStatus exec_speed(App& a, std::int32_t w_Q16) {
   if (published_state(a) == DriveState::run) {
+    // an unchanged target keeps its plan: a client streaming its setpoint never restarts the ramp
+    if (a.speed_cmd_pending ? a.speed_cmd_target_Q16 == w_Q16 : (a.plan_target_valid && a.plan_target_Q16 == w_Q16))
+      return ExecStatus::ok;
     a.speed_cmd_target_Q16 = w_Q16;
     a.speed_cmd_pending = true;
     return service_speed_command(a) == ctl::PlanStatus::kOk ? ExecStatus::ok : ExecStatus::plan_failed;

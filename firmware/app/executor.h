@@ -29,8 +29,10 @@ void exec_stop(App& a);
 // Requests `clear`; returns why it is refused (the cause is still present), or nullptr.
 const char* exec_clear(App& a);
 // `speed`: while running, a jerk-limited move from the current reference (through the plan
-// double buffer, handed over at once or by service_speed_command); while idle or in fault, the
-// constant reference for the next start; otherwise bad_state. w_Q16: Q15.16 rad/s.
+// double buffer, handed over at once or by service_speed_command), unless the target is the one
+// already planned or waiting (then nothing changes: a streamed setpoint keeps its ramp); while
+// idle or in fault, the constant reference for the next start; otherwise bad_state. w_Q16:
+// Q15.16 rad/s.
 ExecStatus exec_speed(App& a, std::int32_t w_Q16);
 // `ref zero`, `ref paper31 <unit> <scale>` (scale Q8.24, rpm: true for the rpm reading),
 // `ref constant <w>` (Q15.16 rad/s). Only while configurable (bad_state otherwise).
@@ -40,7 +42,9 @@ ExecStatus exec_ref_constant(App& a, std::int32_t w_Q16);
 // `limits`: a_max Q19.12 rad/s^2, j_max Q23.8 rad/s^3, both > 0. Only while configurable.
 ExecStatus exec_limits(App& a, ctl::RefLimits limits);
 
-// Hands a pending `speed` command to the ISR when the double buffer is free. Returns kOk when
+// Hands a pending `speed` command to the ISR when the double buffer is free, planned from the
+// present reference 2 ms ahead, or from the end of the blend in progress then (zero jerk there: the
+// speed, acceleration and jerk stay continuous). Returns kOk when
 // nothing was pending, the ISR has not taken the previous plan yet (retried later), or the plan
 // was published; otherwise the planner's status (the command is then dropped).
 ctl::PlanStatus service_speed_command(App& a);

@@ -244,16 +244,27 @@ struct RefLimits {
 
 enum class PlanStatus : std::uint8_t { kOk = 0U, kBadLimits = 1U, kOutOfRange = 2U };
 
+// Range of a plan: it ends (its hold starts) at period <= kPlanLastPeriod (the 32-bit period
+// counter does not wrap inside it), no segment is longer than kPlanMaxSegmentPeriods (ref_eval's
+// k is exact to 2^31 - 1), and the PWM rate is at most kPlanMaxPwmHz (the products stay in int64).
+inline constexpr std::int64_t kPlanLastPeriod = 0xFFFFFFFELL;
+inline constexpr std::int64_t kPlanMaxSegmentPeriods = 0x7FFFFFFELL;
+inline constexpr std::uint32_t kPlanMaxPwmHz = 1000000U;
+
 // Plans a move from `start` (the current profile's sample at period n_start: omega and domega;
-// its jerk is not carried over) to the constant speed target_Q16_radps. Shape: if domega != 0, a
-// blend to zero acceleration (jerk-limited); then a blend up to the peak acceleration, a constant-
+// the caller picks a start where the jerk is zero, so d2omega stays continuous) to the constant
+// speed target_Q16_radps. Shape: when the present acceleration does not overshoot the target, a
+// blend from it straight to the peak acceleration towards the target; otherwise a blend to zero
+// acceleration first and then the move from rest (a blend up to the peak); then a constant-
 // acceleration segment (if a_max is reached), a blend down to zero arriving at the target, and a
 // hold. Blend durations are rounded UP to whole periods and the peak acceleration is recomputed
-// from the rounded durations, so |domega| <= a_max and |d2omega| <= j_max hold exactly (up to
-// the LSB of each format). Every segment starts at the exact integer value the previous one
-// reaches (continuous by construction); the final speed equals the target to within
-// |target| * 2^-31 + 1 LSB (the slope's resolution). Integer math with divisions and one integer
-// square root. MAIN LOOP ONLY (not interrupt context).
+// from the rounded durations, so |domega| <= max(a_max, |domega(start)|) and |d2omega| <= j_max
+// hold (up to the LSB of each format). Every segment starts at the exact integer value the
+// previous one reaches (continuous by construction); the final speed equals the target to within
+// |target| * 2^-30 + 4 LSB (the slope's resolution), else the plan is refused. kOutOfRange also
+// when a duration or a slope leaves its format or the plan would pass kPlanLastPeriod; kBadLimits
+// for a_max <= 0, j_max <= 0 or a PWM rate outside (0, kPlanMaxPwmHz]. Integer math with divisions
+// and one integer square root. MAIN LOOP ONLY (not interrupt context).
 PlanStatus plan_speed_command(RefSample start, std::uint32_t n_start, std::int32_t target_Q16_radps,
                               RefLimits limits, std::uint32_t f_pwm_periods_per_s, RefPlan& out);
 

@@ -20,27 +20,97 @@ std::int32_t omega_after(const RefSegment& s, std::uint32_t k) {
 }  // namespace
 
 // MAIN LOOP ONLY. Integer math (int64/uint64 with divisions, isqrt64); see reference.h.
+// Overflow: every product is bounded in its comment; every period count is checked against the
+// 32-bit period counter (the plan ends before 2^32 - 1) and the evaluator's 2^31 - 1 periods per
+// segment, and the reached speed against the target: anything else is refused (kOutOfRange).
 PlanStatus plan_speed_command(RefSample start, std::uint32_t n_start, std::int32_t target_Q16_radps, RefLimits lim,
                               std::uint32_t f_pwm, RefPlan& out) {
   out.count = 0U;
-  if (lim.a_max_Q12_radps2 <= 0 || lim.j_max_Q8_radps3 <= 0 || f_pwm == 0U) return PlanStatus::kBadLimits;
+  if (lim.a_max_Q12_radps2 <= 0 || lim.j_max_Q8_radps3 <= 0 || f_pwm == 0U || f_pwm > kPlanMaxPwmHz) return PlanStatus::kBadLimits;
   const std::int64_t f = f_pwm;
   const std::int64_t j = lim.j_max_Q8_radps3;
-  // Blend length for an acceleration change |da| (Q12) at jerk <= j (Q8): peak jerk of the
+  // Blend length for an acceleration change |da| (Q12, < 2^32) at jerk <= j (Q8): peak jerk of the
   // smoothstep blend is 1.5 |da| / T_b, so Nb = ceil(1.5 |da| 2^-12 f / (j 2^-8)) = ceil(3 |da| f / (32 j)),
-  // rounded up to at least 2 periods.
+  // rounded up to at least 2 periods (3 |da| f < 2^32 * 3 * 2^20: no overflow).
   auto blend_len = [&](std::int64_t da_abs) -> std::int64_t {
     const std::int64_t num = 3 * da_abs * f, den = 32 * j;
     const std::int64_t nb = (num + den - 1) / den;
     return nb < 2 ? 2 : nb;
   };
   std::uint32_t n = n_start;
+  std::int64_t elapsed = 0;  // periods planned so far (checked against the counter's range)
   std::int32_t w = start.omega_Q16_radps;
   std::int32_t a = start.domega_Q12_radps2;
   auto push = [&](std::uint32_t len, std::int32_t a0, std::int32_t inc, std::int32_t da) {
     out.seg[out.count++] = make_segment(n, len, w, a0, inc, da, f_pwm);
   };
-  // Phase 0: bring the acceleration to zero.
+  // Advances the plan's clock by len periods; false if the plan would pass the 32-bit counter.
+  auto advance = [&](std::int64_t len) {
+    elapsed += len;
+    if (len > kPlanMaxSegmentPeriods || std::int64_t{n_start} + elapsed > kPlanLastPeriod) return false;
+    n = static_cast<std::uint32_t>(std::int64_t{n_start} + elapsed);
+    return true;
+  };
+  bool direct = false;  // planned from the present acceleration straight to the peak
+  const std::int64_t d0 = std::int64_t{target_Q16_radps} - w;
+  const std::int64_t sigma0 = d0 < 0 ? -1 : 1;
+  const std::int64_t a_n = sigma0 * a;  // the present acceleration towards the target (Q12)
+  const auto amax = static_cast<std::uint64_t>(lim.a_max_Q12_radps2);
+  const auto d0_abs = static_cast<std::uint64_t>(d0 < 0 ? -d0 : d0);  // Q16, < 2^32
+  // From the present acceleration straight to the peak towards the target, when that does not
+  // overshoot: a_n <= a_max, and a_n <= 0 or the target lies beyond the stop from a_n (blending
+  // a_n to 0 covers a_n T(a_n) / 2, T(a_n) = blend_len(a_n) / f: in Q16, a_n Nb 16 / (2 f)).
+  if (a != 0 && a_n <= static_cast<std::int64_t>(amax) &&
+      (a_n <= 0 || d0_abs * static_cast<std::uint64_t>(2 * f) >= static_cast<std::uint64_t>(a_n * blend_len(a_n) * 16))) {
+    // Peak (Q12): a_max, or without a constant part D = 0.75 (2 ap^2 - a_n^2) / j, i.e. in the
+    // formats ap^2 = (2/3) D j + a_n^2 / 2 (Q24; D j < 2^63, a_n^2 < 2^62: the sum fits uint64).
+    const std::uint64_t ap2 = d0_abs * static_cast<std::uint64_t>(j) / 3U * 2U + static_cast<std::uint64_t>(a_n * a_n) / 2U;
+    std::uint64_t ap = ap2 >= amax * amax ? amax : fx::isqrt64(ap2);
+    if (ap < 1U) ap = 1U;
+    const auto api = static_cast<std::int64_t>(ap);
+    const std::int64_t n1 = blend_len(api - a_n), n3 = blend_len(api);  // ap >= a_n here
+    if (n1 > 65535 || n3 > 65535) return PlanStatus::kOutOfRange;
+    // The slopes in 2^-32 rad/s per period: inc0 = a_n Ts 2^32 = a_n 2^20 / f; the peak's inc_p
+    // from the rounded durations (the blends cover (inc0 + inc_p) N1 / 2 and inc_p N3 / 2):
+    //   2 D 2^16 = inc0 N1 + inc_p (N1 + 2 Nlin + N3),  Nlin >= 0 the constant part, rounded up.
+    // (a slope is an int32 field: |inc| < 2^31, so every inc N below is < 2^31 2^17 = 2^48)
+    const std::int64_t inc0 = div_round(a_n * 1048576, f);                   // |a_n| < 2^31: < 2^51
+    const std::int64_t inc_ap = div_round(api * 1048576, f);
+    if (inc0 > 2147483647 || inc0 < -2147483647 || inc_ap > 2147483647) return PlanStatus::kOutOfRange;
+    const std::int64_t two_d = 2 * static_cast<std::int64_t>(d0_abs) * 65536;  // < 2^49
+    std::int64_t nlin = 0;
+    if (ap == amax) {  // Nlin = (2 D 2^16 - inc0 N1) / (2 inc_ap) - (N1 + N3) / 2, rounded up
+      const std::int64_t num = two_d - inc0 * n1 - inc_ap * (n1 + n3);
+      if (num > 0) nlin = (num + 2 * inc_ap - 1) / (2 * inc_ap);
+    }
+    if (nlin > kPlanMaxSegmentPeriods) return PlanStatus::kOutOfRange;
+    const std::int64_t inc_p64 = div_round(two_d - inc0 * n1, n1 + 2 * nlin + n3);
+    if (inc_p64 > 2147483647 || inc_p64 < -2147483647) return PlanStatus::kOutOfRange;
+    const auto inc0_s = static_cast<std::int32_t>(sigma0 * inc0);
+    const auto inc_p = static_cast<std::int32_t>(sigma0 * inc_p64);
+    const std::int32_t ap_q12 = sat_i32(div_round(std::int64_t{inc_p} * f, std::int64_t{1} << 20));
+    // Each blend's speed term B (Q16) from the slopes it joins, so the segments chain exactly:
+    // B / 2 = (inc_end - inc_start) N / 2 in 2^-32 rad/s, B = (inc_end - inc_start) N / 2^16.
+    auto exact_b = [&](std::int64_t inc_from, std::int64_t inc_to, std::int64_t nb) {
+      out.seg[out.count - 1U].b_Q16_radps = sat_i32(div_round((inc_to - inc_from) * nb, 65536));
+    };
+    push(static_cast<std::uint32_t>(n1), a, inc0_s, ap_q12 - a);  // present -> peak
+    exact_b(inc0_s, inc_p, n1);
+    w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(n1));
+    if (!advance(n1)) return PlanStatus::kOutOfRange;
+    if (nlin > 0) {
+      push(0U, ap_q12, inc_p, 0);
+      w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(nlin));
+      if (!advance(nlin)) return PlanStatus::kOutOfRange;
+    }
+    push(static_cast<std::uint32_t>(n3), ap_q12, inc_p, -ap_q12);  // peak -> 0 at the target
+    exact_b(inc_p, 0, n3);
+    w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(n3));
+    if (!advance(n3)) return PlanStatus::kOutOfRange;
+    a = 0;
+    direct = true;
+  }
+  // Otherwise: first bring the acceleration to zero (it would overshoot), then the move from rest.
   if (a != 0) {
     const std::int64_t a_abs = a < 0 ? -std::int64_t{a} : a;
     const std::int64_t nb = blend_len(a_abs);
@@ -48,14 +118,13 @@ PlanStatus plan_speed_command(RefSample start, std::uint32_t n_start, std::int32
     const std::int32_t inc = sat_i32(div_round(std::int64_t{a} * 1048576, f));  // a Ts 2^32 = a 2^-12 2^32 / f
     push(static_cast<std::uint32_t>(nb), a, inc, -a);
     w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(nb));
-    n += static_cast<std::uint32_t>(nb);
+    if (!advance(nb)) return PlanStatus::kOutOfRange;
     a = 0;
   }
-  const std::int64_t d = std::int64_t{target_Q16_radps} - w;
+  const std::int64_t d = direct ? 0 : std::int64_t{target_Q16_radps} - w;  // (direct: at the target)
   if (d != 0) {
     const std::int64_t sigma = d < 0 ? -1 : 1;
     const auto d_abs = static_cast<std::uint64_t>(d < 0 ? -d : d);  // Q16, < 2^32
-    const auto amax = static_cast<std::uint64_t>(lim.a_max_Q12_radps2);
     // Peak acceleration: a_max if the move is long enough (D >= 1.5 a_max^2 / j in the formats:
     // D j >= 1.5 a^2), else sqrt(D j / 1.5) (Q12: a^2 in Q24 = D * j / 1.5). uint64 products < 2^64.
     std::uint64_t ap = amax;
@@ -66,11 +135,13 @@ PlanStatus plan_speed_command(RefSample start, std::uint32_t n_start, std::int32
     const std::int64_t n1 = blend_len(static_cast<std::int64_t>(ap));
     if (n1 > 65535) return PlanStatus::kOutOfRange;
     // Linear part: D / ap - 1.5 ap / j seconds, in periods, rounded up (ceil(x) - floor(y) >= x - y).
+    // (D f < 2^32 * 2^20: no overflow)
     const std::int64_t x_ceil = (static_cast<std::int64_t>(d_abs) * f + 16 * static_cast<std::int64_t>(ap) - 1) /
                                 (16 * static_cast<std::int64_t>(ap));
     const std::int64_t y_floor = (3 * static_cast<std::int64_t>(ap) * f) / (32 * j);
     std::int64_t nlin = x_ceil - y_floor;
     if (nlin < 0) nlin = 0;
+    if (nlin > kPlanMaxSegmentPeriods) return PlanStatus::kOutOfRange;
     // Exact slope from the rounded durations: D = inc * (N1 + Nlin) (the two blends contribute
     // ap * T_b / 2 each). inc in 2^-32 rad/s per period must fit int32.
     const std::int64_t m = n1 + nlin;
@@ -80,18 +151,24 @@ PlanStatus plan_speed_command(RefSample start, std::uint32_t n_start, std::int32
     const auto ap_q12 = sat_i32(div_round(std::int64_t{inc} * f, std::int64_t{1} << 20));
     push(static_cast<std::uint32_t>(n1), 0, 0, ap_q12);  // blend up
     w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(n1));
-    n += static_cast<std::uint32_t>(n1);
+    if (!advance(n1)) return PlanStatus::kOutOfRange;
     if (nlin > 0) {
       push(0U, ap_q12, inc, 0);
       w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(nlin));
-      n += static_cast<std::uint32_t>(nlin);
+      if (!advance(nlin)) return PlanStatus::kOutOfRange;
     }
     push(static_cast<std::uint32_t>(n1), ap_q12, inc, -ap_q12);  // blend down
     w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(n1));
-    n += static_cast<std::uint32_t>(n1);
+    if (!advance(n1)) return PlanStatus::kOutOfRange;
   }
   push(0U, 0, 0, 0);  // hold at the reached speed
-  (void)a;
+  // The speed reached is the target (slope resolution: |target| 2^-31 + a few LSB), or refused.
+  const std::int64_t miss = std::int64_t{w} - target_Q16_radps;
+  const std::int64_t tol = 4 + (std::int64_t{target_Q16_radps < 0 ? -target_Q16_radps : target_Q16_radps} >> 30);
+  if (miss > tol || miss < -tol) {
+    out.count = 0U;
+    return PlanStatus::kOutOfRange;
+  }
   return PlanStatus::kOk;
 }
 

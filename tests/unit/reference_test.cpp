@@ -284,7 +284,10 @@ TEST(Reference, SpeedCommandRespectsAccelerationAndJerkLimits) {
       {50, 0, -120, 300, 5e3},      // reverse
       {20, 400, 10, 500, 2e4},      // retarget while accelerating away from the target
       {20, -250, 200, 500, 1e5},    // retarget while decelerating
-      {157.08, 0, 157.08, 500, 2e4} // no move
+      {157.08, 0, 157.08, 500, 2e4},// no move
+      {0, 450, 100, 500, 2e4},      // retarget while accelerating towards it: straight to a_max
+      {30, 400, 31, 500, 2e4},      // ... but it would overshoot: to zero first, then back
+      {10, -20, 10.01, 500, 1e5},   // a tiny move from a small deceleration
   };
   for (const Case& c : cases) {
     RefPlan plan{};
@@ -306,6 +309,25 @@ TEST(Reference, SpeedCommandRespectsAccelerationAndJerkLimits) {
     expect_continuous(plan.profile(), r.n_hold + 10, std::max(c.a_max, std::fabs(c.a0)), c.j_max,
                       2 * c.j_max / kTs /* 6|da|/Tb^2 <= 4 j/Tb, Tb >= 2 Ts */);
   }
+}
+
+// A retarget while accelerating towards the target keeps accelerating: the acceleration never
+// falls back to zero on the way (the planner used to blend to zero first, every time).
+TEST(Reference, SpeedCommandFromThePresentAccelerationDoesNotDip) {
+  RefPlan plan{};
+  const RefLimits lim{1000 * 4096, 100000 * 256};
+  const RefSample start{20 * 65536, 600 * 4096, 0};
+  ASSERT_EQ(plan_speed_command(start, 500, 120 * 65536, lim, kF, plan), PlanStatus::kOk);
+  RefCursor c;
+  const RefProfile p = plan.profile();
+  double a_min = 1e9;
+  RefSample s{};
+  for (std::uint32_t n = 500; n < 500 + 2000; ++n) {  // the first 0.1 s: well before the arrival
+    s = ref_eval(p, n, c);
+    a_min = std::min(a_min, s.domega_Q12_radps2 / kA);
+  }
+  EXPECT_GE(a_min, 600 - 1.0 / kA) << "the acceleration dipped below the present 600 rad/s^2";
+  EXPECT_EQ(ref_eval(p, 500, c).domega_Q12_radps2, start.domega_Q12_radps2) << "starts at the present acceleration";
 }
 
 TEST(Reference, SpeedCommandLongMoveReachesAMax) {
