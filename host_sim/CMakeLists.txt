@@ -57,7 +57,7 @@ set(HINF_SIM_APP hinf_fw_app CACHE STRING "Library that provides hinf::app::{ini
 set_property(CACHE HINF_SIM_APP PROPERTY STRINGS hinf_standin_app hinf_fw_app)  # hinf_fw_app: the real firmware (firmware/app)
 
 # --tcp/--pty stream bridge (app/stream_bridge.*): uses the firmware's frame codec (hinf_fw_proto).
-add_library(hinf_stream_bridge STATIC app/stream_bridge.cpp)
+add_library(hinf_stream_bridge STATIC app/stream_bridge.cpp app/stream_units.cpp)
 target_include_directories(hinf_stream_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/app)
 target_link_libraries(hinf_stream_bridge PUBLIC hinf_sim PRIVATE hinf_fw_proto hinf_host_options)
 

@@ -24,6 +24,7 @@
 #include "hal_host/registers.h"
 #include "proto/messages.h"
 #include "proto/proto.h"
+#include "stream_units.h"
 
 namespace hinf::sim {
 namespace {
@@ -33,40 +34,11 @@ using Clock = std::chrono::steady_clock;
 
 void set_nonblocking(int fd) { fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK); }
 
-// Splits a client's input into whole console lines / frames (the firmware's demux rule).
-struct InputSplitter {
-  std::vector<std::uint8_t> cur;
-  bool in_frame = false, frame_data = false;
-  template <class Sink>
-  void feed(const std::uint8_t* p, std::size_t n, Sink&& sink) {
-    for (std::size_t k = 0; k < n; ++k) {
-      const std::uint8_t b = p[k];
-      cur.push_back(b);
-      bool unit_done = false;
-      if (!in_frame) {
-        if (b == 0) {
-          in_frame = true, frame_data = false;
-        } else if (b == '\n') {
-          unit_done = true;
-        }
-      } else if (b != 0) {
-        frame_data = true;
-      } else if (frame_data) {
-        in_frame = false;
-        unit_done = true;
-      }
-      if (unit_done || cur.size() > 4096) {  // (a unit longer than any valid one goes as is)
-        sink(cur);
-        cur.clear();
-      }
-    }
-  }
-};
-
 struct Client {
   int fd = -1;
+  int id = 0;  // for the arbiter (stream_units.h)
   bool is_pty = false;
-  InputSplitter in;
+  UnitSplitter in;
   std::deque<std::uint8_t> out;
 };
 
@@ -135,6 +107,7 @@ class Bridge final : public StreamBridge {
     set_nonblocking(m);
     Client c;
     c.fd = m;
+    c.id = next_id_++;
     c.is_pty = true;
     clients_.push_back(std::move(c));
     std::fprintf(stderr, "hil: stream on pty:%s\n", path.c_str());
@@ -218,6 +191,8 @@ class Bridge final : public StreamBridge {
         c.fd = -1;
       }
     }
+    for (const Client& c : clients_)
+      if (c.fd < 0) arbiter_.disconnected(c.id);  // control ends with the connection
     clients_.erase(std::remove_if(clients_.begin(), clients_.end(), [](const Client& c) { return c.fd < 0; }), clients_.end());
     // a new client last: it has no entry in this round's fds
     if (listen_fd_ >= 0 && (fds[0].revents & POLLIN)) accept_client();
@@ -233,6 +208,7 @@ class Bridge final : public StreamBridge {
     set_nonblocking(fd);
     Client c;
     c.fd = fd;
+    c.id = next_id_++;
     clients_.push_back(std::move(c));
   }
 
@@ -252,7 +228,22 @@ class Bridge final : public StreamBridge {
       return;
     }
     auto& rx = hal::host::regs().rx;
-    c.in.feed(buf, static_cast<std::size_t>(n), [&rx](const std::vector<std::uint8_t>& unit) { rx.insert(rx.end(), unit.begin(), unit.end()); });
+    const auto now_us =
+        static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(Clock::now() - wall0_).count());
+    c.in.feed(
+        buf, static_cast<std::size_t>(n), now_us,
+        [&](const StreamUnit& u) {
+          if (arbiter_.admit(c.id, u)) {
+            rx.insert(rx.end(), u.bytes.begin(), u.bytes.end());  // whole units only: clients never interleave
+          } else {
+            const std::vector<std::uint8_t> r = refusal(u);  // to its sender only
+            c.out.insert(c.out.end(), r.begin(), r.end());
+          }
+        },
+        [&c]() {
+          static const char kTooLong[] = "err line too long (max 127 characters)\n";
+          c.out.insert(c.out.end(), kTooLong, kTooLong + sizeof kTooLong - 1);
+        });
   }
 
   void write_client(Client& c) {
@@ -283,6 +274,8 @@ class Bridge final : public StreamBridge {
   int listen_fd_ = -1;
   int pty_slave_fd_ = -1;
   std::vector<Client> clients_;
+  Arbiter arbiter_;
+  int next_id_ = 1;
   proto::FrameDecoder dec_;
   std::array<std::uint32_t, kRingPeriods> theta_ring_{};
   std::uint64_t isr_calls_ = 0;

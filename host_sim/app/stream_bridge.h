@@ -6,7 +6,10 @@
 //    emulator's true angle error (theta - theta_hat at the latched ISR, microradians, while the
 //    drive runs) written into their angle_err_urad field (re-encoded, same seq).
 //  * Input: each client's bytes are forwarded to the firmware only in whole units (a console
-//    line up to '\n', or a frame up to its closing 0x00), so two clients never interleave.
+//    line up to '\n', or a frame up to its closing 0x00; stream_units.h), so two clients never
+//    interleave; a line longer than the firmware's is discarded whole and answered to its sender.
+//    One client at a time controls the drive; the others may read and may always stop
+//    (stream_units.h: Arbiter).
 //  * Pacing: emulated time advances at `realtime` x the wall clock (0: as fast as possible);
 //    sockets are serviced every millisecond of emulated time.
 #pragma once

@@ -34,4 +34,9 @@ if(TARGET hil AND HINF_SIM_APP STREQUAL "hinf_fw_app")  # the framed protocol is
     COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --pty --hil $<TARGET_FILE:hil>
             --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
   set_tests_properties(sim.hinfctl_pty PROPERTIES LABELS sim TIMEOUT 120)
+  # two raw TCP clients: whole units, overlong lines discarded whole, one controlling client
+  add_test(NAME sim.stream_bridge_clients
+    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/bridge_test.py --hil $<TARGET_FILE:hil>
+            --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/bridge)
+  set_tests_properties(sim.stream_bridge_clients PROPERTIES LABELS sim TIMEOUT 60)
 endif()
