@@ -37,7 +37,8 @@ struct App {
 
 App& app();
 
-// Main loop: commands (commands.cpp).
+// Main loop: commands (commands.cpp). console_reset: the line reader empty (init()).
+void console_reset();
 void poll_commands();
 void report_events();
 

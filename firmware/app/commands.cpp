@@ -320,6 +320,11 @@ bool g_overflow = false;
 bool g_binary = false;  // the line holds a byte that is not console text: dropped, never executed
 
 void line_reset() { g_len = 0, g_overflow = false, g_binary = false; }
+}  // namespace
+
+void console_reset() { line_reset(); }
+
+namespace {
 
 // The console's line reader: one text byte.
 void line_feed(char ch) {

@@ -25,6 +25,7 @@ void init() {
   hal::pwm_write_compare(hal::PwmCompare{mid.a, mid.b, mid.c});
   protect_reset();
   sync_reset();
+  console_reset();
   poll_commands();
   // Boot check of every shipped gain table (control/tables_check.h: CRC-32, format, grid;
   // paper_20k must carry the tool's discrete-loop flag), after the boot command batch (a test may

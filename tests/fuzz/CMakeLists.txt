@@ -3,13 +3,24 @@
 #   fuzz_frame_decoder   firmware/proto streaming decoder + COBS
 #   fuzz_frames_handler  the framed command handler (firmware/app/frames.cpp), drive idle/running
 #   fuzz_ascii           the ASCII console parser (firmware/app/commands.cpp), drive idle/running
+#   fuzz_stream          text, frames and garbage mixed: a stop after any of it is answered and acts
 #   fuzz_gain_table      gain-table loader/verifier (control/gain_table.h) + interpolation
 # Each has a checked-in seed corpus in corpus/<target>/ (tools: make_corpus.py) and a ctest entry
 # fuzz.<target> (label fuzz) that runs it for HINF_FUZZ_SECONDS; new inputs go to the build tree.
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "HINF_FUZZ needs clang (libFuzzer): use the fuzz preset (cmake --preset fuzz)")
 endif()
-set(HINF_FUZZ_SECONDS 20 CACHE STRING "Seconds each fuzzer runs in ctest (-max_total_time)")
+# 5 targets x 16 s: the 80 s the test command gave 4 x 20 s (each now runs 3-6x more inputs)
+set(HINF_FUZZ_SECONDS 16 CACHE STRING "Seconds each fuzzer runs in ctest (-max_total_time)")
+
+# The command fuzzers' cheap state: init() runs the boot check of every shipped gain table for
+# each input. Its table walk is a fixed cost there, not coverage (fuzz_gain_table fuzzes the
+# verifier itself, compiled in this directory with full instrumentation), so the firmware
+# library's copy goes without comparison tracing (measured: tests/README.md "Fuzzing").
+set_source_files_properties(${PROJECT_SOURCE_DIR}/firmware/control/gain_table.cpp
+                            ${PROJECT_SOURCE_DIR}/firmware/control/tables_check.cpp
+                            ${PROJECT_SOURCE_DIR}/firmware/util/crc32.cpp
+                            TARGET_DIRECTORY hinf_fw_control PROPERTIES COMPILE_OPTIONS "-fno-sanitize-coverage=trace-cmp")
 
 add_custom_target(hinf_fuzzers)
 function(hinf_fuzzer name max_len)
@@ -34,6 +45,9 @@ target_link_libraries(fuzz_frames_handler PRIVATE hinf_fw_app)
 
 hinf_fuzzer(ascii 2048 fuzz_ascii.cpp fuzz_hal.cpp)
 target_link_libraries(fuzz_ascii PRIVATE hinf_fw_app)
+
+hinf_fuzzer(stream 2048 fuzz_stream.cpp fuzz_hal.cpp)
+target_link_libraries(fuzz_stream PRIVATE hinf_fw_app)
 
 # the verifier's sources directly (hinf_fw_tables would also compile the generated tables)
 hinf_fuzzer(gain_table 65536 fuzz_gain_table.cpp ${PROJECT_SOURCE_DIR}/firmware/control/gain_table.cpp

@@ -2,7 +2,9 @@
 #include "fuzz_hal.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cstring>
+#include <type_traits>
 
 #include "app/app_state.h"
 #include "hal/hal.h"
@@ -20,12 +22,43 @@ void feed(const std::uint8_t* p, std::size_t n) {
   while (s().rx_pos < s().rx.size()) hinf::app::background();
 }
 
+void isr_period() {
+  s().now_us += 50U;
+  hinf::app::isr_adc_eoc();
+}
+
+// The RUN state is deterministic (the same commands and ADC samples after init() every time), so
+// it is computed once and copied back. App is trivially destructible and rebuilt in place by
+// init() (main_loop.cpp); its atomics are lock free (plain words), so a byte copy of its storage
+// is a copy of its state. The main loop's other state (protect, sync, console) is what init()
+// left: go_run's own main-loop step only read the two command lines.
 void go_run() {
+  using hinf::app::App;
+  static_assert(std::is_trivially_destructible_v<App>, "App is rebuilt in place (init)");
+  static_assert(std::atomic<std::uint32_t>::is_always_lock_free && std::atomic<std::uint8_t>::is_always_lock_free &&
+                    std::atomic<bool>::is_always_lock_free && std::atomic<std::int32_t>::is_always_lock_free,
+                "the atomics in App are plain words");
+  alignas(App) static unsigned char snap[sizeof(App)];
+  static State hal_snap;
+  static bool have = false;
+  void* const live = &hinf::app::app();
+  if (have) {
+    std::memcpy(live, snap, sizeof(App));
+    s().gates = hal_snap.gates;
+    s().theta_q32 = hal_snap.theta_q32;
+    s().now_us = hal_snap.now_us;
+    return;
+  }
   const char* cmds = "ref zero\nrun\n";
   feed(reinterpret_cast<const std::uint8_t*>(cmds), std::strlen(cmds));
   for (int k = 0; k < 7000 && hinf::app::app().drive.shared.state_published.load() != static_cast<std::uint8_t>(hinf::app::DriveState::run); ++k) {
-    hinf::app::isr_adc_eoc();
+    isr_period();
   }
+  std::memcpy(snap, live, sizeof(App));
+  hal_snap.gates = s().gates;
+  hal_snap.theta_q32 = s().theta_q32;
+  hal_snap.now_us = s().now_us;
+  have = true;
 }
 
 }  // namespace fuzz_hal
@@ -46,7 +79,7 @@ void gates_disable() { fuzz_hal::s().gates = false; }
 bool gates_enabled() { return fuzz_hal::s().gates; }
 bool break_latched() { return fuzz_hal::s().break_latched; }
 void break_clear() { fuzz_hal::s().break_latched = false; }
-std::uint32_t time_us() { return 0; }
+std::uint32_t time_us() { return fuzz_hal::s().now_us; }
 std::uint32_t position_sensor_q32() { return fuzz_hal::s().theta_q32 += 1000000U; }
 std::size_t stream_read(std::uint8_t* dst, std::size_t max) {
   auto& st = fuzz_hal::s();

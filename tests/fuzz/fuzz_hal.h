@@ -18,12 +18,17 @@ struct State {
   std::uint32_t theta_q32 = 0;
   std::uint16_t i_counts[3] = {2048, 2048, 2048};
   std::uint16_t v_bus_counts = 2955;
+  std::uint32_t now_us = 0;  // hal::time_us(); the targets advance it (isr_period)
 };
 State& s();
 void reset();
-// The firmware's state after init(): idle. go_run(): ASCII `ref zero` + `run`, then ISR periods
-// until the drive runs (offset calibration, alignment: 0.3 s of emulated periods).
+// The firmware's state after init(): idle. go_run(): the drive in RUN (ASCII `ref zero` + `run`,
+// then ISR periods through offset calibration and alignment: 0.3 s, about 6000 periods). The first
+// call runs them and keeps a copy of the application's state; later calls restore that copy
+// (what init() + the same commands + the same periods give, without running them again).
 void go_run();
+// One PWM period: the clock advances 50 us, then the ISR.
+void isr_period();
 // Queues bytes for the firmware and runs background() until it has read them all.
 void feed(const std::uint8_t* p, std::size_t n);
 

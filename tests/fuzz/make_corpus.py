@@ -33,12 +33,22 @@ requests = {
     "params": hp.encode_frame(hp.GET_PARAMS, 10),
     "telemetry": hp.encode_frame(hp.SET_TELEMETRY, 11, hp.pack_set_telemetry(20)),
     "counters": hp.encode_frame(hp.GET_COUNTERS, 12),
+    "keepalive": hp.encode_frame(hp.KEEPALIVE, 13, hp.pack_keepalive(20)),
+    "estop": hp.encode_frame(hp.EMERGENCY_STOP, 14),
 }
 for k, v in requests.items():
     write("frame_decoder", k, v)
 write("frame_decoder", "mixed", b"status\n" + requests["speed"] + b"run\n" + requests["stop"][:-3] + b"\x00")
 write("frame_decoder", "bad_version", hp.encode_frame(hp.START, 1, version=2))
 write("frame_decoder", "max_payload", hp.encode_frame(0x42, 77, bytes(range(1, 65))))
+
+# mixed stream: byte 0 mode (bit 0 run first, bit 1 the probe is a frame), byte 1 chunk size
+write("stream", "stray_zero_then_text", b"\x01\x05\x00status\nspeed rad_s 5\n")
+write("stream", "partial_frame", b"\x03\x1f" + requests["speed"][:5])
+write("stream", "endless_frame", b"\x01\x1f\x00" + bytes([0x01]) * 120 + b"run\n")
+write("stream", "text_and_frames", b"\x02\x07ref zero\n" + requests["start"] + b"\x00keepalive 50\n" + requests["status"] +
+      b"sta")
+write("stream", "long_line", b"\x00\x1f" + b"x" * 200 + b"\n" + requests["telemetry"])
 
 # handler: byte 0 mode (bit 0 run first, bit 1 short writes), byte 1 chunk size
 write("frames_handler", "idle_sequence", b"\x00\x07" + requests["speed"] + requests["start"] + requests["status"])
