@@ -3,7 +3,8 @@
 //
 // Protocol (one command per line, replies "ok ..." or "err <command>: <why>"; the emulator's
 // `hil` speaks it). The framed binary protocol (frames.cpp, firmware/proto/README.md) shares the
-// stream: a 0x00 byte starts a frame; a line holding a non-text byte is dropped (counted).
+// stream: a 0x00 byte starts a frame; a line holding a non-text byte is dropped (counted and
+// answered "err line dropped: ...").
 // Numbers are decimals with an optional exponent (parsed to integers: no floating point in the
 // firmware).
 //   id                                   -> ok id hinf-fw <design> ...
@@ -338,8 +339,9 @@ void line_feed(char ch) {
     return;
   }
   g_line[g_len] = '\0';
-  if (g_binary) {
+  if (g_binary) {  // never executed, but answered: no line is dropped without a word
     frames_count_binary_line();
+    Out::say("err line dropped: it holds a byte that is not console text");
   } else if (g_overflow) {
     Out::say("err line too long (max 127 characters)");
   } else {

@@ -280,7 +280,9 @@ TEST_F(Frames, CountersCountEveryReason) {
   fake_hal::s().rx.push_back(0x01);  // a non-text byte: the line is dropped, not executed
   fake_hal::send("un");
   app::background();
-  EXPECT_TRUE(take().lines.empty()) << "a line with a binary byte gets no reply";
+  const Rx dropped = take();
+  ASSERT_EQ(dropped.lines.size(), 1U) << "a line with a binary byte is answered, never executed";
+  EXPECT_EQ(dropped.lines[0], "err line dropped: it holds a byte that is not console text");
   EXPECT_EQ(counter(kUnknown), 1U);
   EXPECT_EQ(counter(kLen), 1U);
   EXPECT_EQ(counter(kRange), 1U);

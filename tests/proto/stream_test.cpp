@@ -128,8 +128,9 @@ TEST_F(Stream, PartialBinaryFrameEndsOnTheLengthBound) {
   push(junk);
   // at once (no time passes): the length bound ends the frame; the remains are one binary line
   const std::vector<std::string> r = cmd("\nstop");
-  ASSERT_EQ(r.size(), 1U) << "an endless frame kept the console deaf";
-  EXPECT_EQ(r[0], "ok stop");
+  ASSERT_EQ(r.size(), 2U) << "an endless frame kept the console deaf";
+  EXPECT_EQ(r[0], "err line dropped: it holds a byte that is not console text") << "the remains, answered";
+  EXPECT_EQ(r[1], "ok stop");
 }
 
 TEST_F(Stream, FramesStillWorkAfterTheRecoveries) {
