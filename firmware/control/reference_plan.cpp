@@ -51,115 +51,87 @@ PlanStatus plan_speed_command(RefSample start, std::uint32_t n_start, std::int32
     n = static_cast<std::uint32_t>(std::int64_t{n_start} + elapsed);
     return true;
   };
-  bool direct = false;  // planned from the present acceleration straight to the peak
-  const std::int64_t d0 = std::int64_t{target_Q16_radps} - w;
-  const std::int64_t sigma0 = d0 < 0 ? -1 : 1;
-  const std::int64_t a_n = sigma0 * a;  // the present acceleration towards the target (Q12)
   const auto amax = static_cast<std::uint64_t>(lim.a_max_Q12_radps2);
-  const auto d0_abs = static_cast<std::uint64_t>(d0 < 0 ? -d0 : d0);  // Q16, < 2^32
-  // From the present acceleration straight to the peak towards the target, when that does not
-  // overshoot: a_n <= a_max, and a_n <= 0 or the target lies beyond the stop from a_n (blending
-  // a_n to 0 covers a_n T(a_n) / 2, T(a_n) = blend_len(a_n) / f: in Q16, a_n Nb 16 / (2 f)).
-  if (a != 0 && a_n <= static_cast<std::int64_t>(amax) &&
-      (a_n <= 0 || d0_abs * static_cast<std::uint64_t>(2 * f) >= static_cast<std::uint64_t>(a_n * blend_len(a_n) * 16))) {
-    // Peak (Q12): a_max, or without a constant part D = 0.75 (2 ap^2 - a_n^2) / j, i.e. in the
-    // formats ap^2 = (2/3) D j + a_n^2 / 2 (Q24; D j < 2^63, a_n^2 < 2^62: the sum fits uint64).
-    const std::uint64_t ap2 = d0_abs * static_cast<std::uint64_t>(j) / 3U * 2U + static_cast<std::uint64_t>(a_n * a_n) / 2U;
-    std::uint64_t ap = ap2 >= amax * amax ? amax : fx::isqrt64(ap2);
+  // From the present acceleration straight to the peak towards the target, unless that
+  // overshoots (a_n > a_max, or a_n > 0 and the stop from a_n lies beyond the target: blending
+  // a_n to 0 covers a_n T(a_n) / 2, T(a_n) = blend_len(a_n) / f, in Q16 a_n Nb 16 / (2 f)); then
+  // first a blend to zero acceleration and the move from rest.
+  {
+    const std::int64_t d0 = std::int64_t{target_Q16_radps} - w;
+    const std::int64_t a_n = (d0 < 0 ? -1 : 1) * std::int64_t{a};  // acceleration towards the target, Q12
+    const std::uint64_t d0_abs = static_cast<std::uint64_t>(d0 < 0 ? -d0 : d0);  // Q16, < 2^32
+    if (a_n > static_cast<std::int64_t>(amax) ||
+        (a_n > 0 && d0_abs * static_cast<std::uint64_t>(2 * f) < static_cast<std::uint64_t>(a_n * blend_len(a_n) * 16))) {
+      const std::int64_t a_abs = a < 0 ? -std::int64_t{a} : a;
+      const std::int64_t nb = blend_len(a_abs);
+      if (nb > 65535) return PlanStatus::kOutOfRange;
+      const std::int32_t inc = sat_i32(div_round(std::int64_t{a} * 1048576, f));  // a Ts 2^32 = a 2^-12 2^32 / f
+      push(static_cast<std::uint32_t>(nb), a, inc, -a);
+      w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(nb));
+      if (!advance(nb)) return PlanStatus::kOutOfRange;
+      a = 0;
+    }
+  }
+  const std::int64_t d = std::int64_t{target_Q16_radps} - w;
+  if (d != 0 || a != 0) {
+    const std::int64_t sigma = d < 0 ? -1 : 1;
+    const auto d_abs = static_cast<std::uint64_t>(d < 0 ? -d : d);  // Q16, < 2^32
+    const std::int64_t a_n = sigma * a;  // here a_n <= a_max, and the target is not overshot
+    // Peak acceleration (Q12): a_max if the move is long enough, else without a constant part.
+    // From rest: D >= 1.5 a_max^2 / j (in the formats D j >= 1.5 a^2), else ap^2 = D j / 1.5 (Q24).
+    // From a_n: D = 0.75 (2 ap^2 - a_n^2) / j, so ap^2 = (2/3) D j + a_n^2 / 2 (D j < 2^63,
+    // a_n^2 < 2^62: the sums fit uint64).
+    std::uint64_t ap = amax;
+    if (a_n == 0) {
+      if (d_abs * static_cast<std::uint64_t>(j) < amax * amax + (amax * amax) / 2U) ap = fx::isqrt64(d_abs * static_cast<std::uint64_t>(j) * 2U / 3U);
+    } else {
+      const std::uint64_t ap2 = d_abs * static_cast<std::uint64_t>(j) / 3U * 2U + static_cast<std::uint64_t>(a_n * a_n) / 2U;
+      if (ap2 < amax * amax) ap = fx::isqrt64(ap2);
+    }
     if (ap < 1U) ap = 1U;
     const auto api = static_cast<std::int64_t>(ap);
-    const std::int64_t n1 = blend_len(api - a_n), n3 = blend_len(api);  // ap >= a_n here
+    const std::int64_t n1 = blend_len(api - a_n), n3 = blend_len(api);  // ap >= a_n >= -a_max
     if (n1 > 65535 || n3 > 65535) return PlanStatus::kOutOfRange;
-    // The slopes in 2^-32 rad/s per period: inc0 = a_n Ts 2^32 = a_n 2^20 / f; the peak's inc_p
-    // from the rounded durations (the blends cover (inc0 + inc_p) N1 / 2 and inc_p N3 / 2):
-    //   2 D 2^16 = inc0 N1 + inc_p (N1 + 2 Nlin + N3),  Nlin >= 0 the constant part, rounded up.
-    // (a slope is an int32 field: |inc| < 2^31, so every inc N below is < 2^31 2^17 = 2^48)
-    const std::int64_t inc0 = div_round(a_n * 1048576, f);                   // |a_n| < 2^31: < 2^51
+    // Slopes in 2^-32 rad/s per period (int32 fields: |inc| < 2^31, so every inc N < 2^48):
+    // inc0 = a_n Ts 2^32 = a_n 2^20 / f; the peak's inc_p from the rounded durations, the blends
+    // covering (inc0 + inc_p) N1 / 2 and inc_p N3 / 2:
+    //   2 D 2^16 = inc0 N1 + inc_p (N1 + 2 Nlin + N3), Nlin >= 0 the constant part, rounded up.
+    // From rest (inc0 = 0, N3 = N1) in the form D = inc (N1 + Nlin).
+    const std::int64_t inc0 = div_round(a_n * 1048576, f);
     const std::int64_t inc_ap = div_round(api * 1048576, f);
-    if (inc0 > 2147483647 || inc0 < -2147483647 || inc_ap > 2147483647) return PlanStatus::kOutOfRange;
-    const std::int64_t two_d = 2 * static_cast<std::int64_t>(d0_abs) * 65536;  // < 2^49
+    if (a_n != 0 && (inc0 > 2147483647 || inc0 < -2147483647 || inc_ap > 2147483647)) return PlanStatus::kOutOfRange;
+    const std::int64_t two_d = 2 * static_cast<std::int64_t>(d_abs) * 65536;  // < 2^49
     std::int64_t nlin = 0;
-    if (ap == amax) {  // Nlin = (2 D 2^16 - inc0 N1) / (2 inc_ap) - (N1 + N3) / 2, rounded up
+    if (a_n == 0) {  // D / ap - 1.5 ap / j seconds in periods, rounded up (ceil(x) - floor(y) >= x - y)
+      nlin = (static_cast<std::int64_t>(d_abs) * f + 16 * api - 1) / (16 * api) - (3 * api * f) / (32 * j);
+    } else if (ap == amax) {  // (2 D 2^16 - inc0 N1) / (2 inc_ap) - (N1 + N3) / 2, rounded up
       const std::int64_t num = two_d - inc0 * n1 - inc_ap * (n1 + n3);
       if (num > 0) nlin = (num + 2 * inc_ap - 1) / (2 * inc_ap);
     }
-    if (nlin > kPlanMaxSegmentPeriods) return PlanStatus::kOutOfRange;
-    const std::int64_t inc_p64 = div_round(two_d - inc0 * n1, n1 + 2 * nlin + n3);
-    if (inc_p64 > 2147483647 || inc_p64 < -2147483647) return PlanStatus::kOutOfRange;
-    const auto inc0_s = static_cast<std::int32_t>(sigma0 * inc0);
-    const auto inc_p = static_cast<std::int32_t>(sigma0 * inc_p64);
-    const std::int32_t ap_q12 = sat_i32(div_round(std::int64_t{inc_p} * f, std::int64_t{1} << 20));
-    // Each blend's speed term B (Q16) from the slopes it joins, so the segments chain exactly:
-    // B / 2 = (inc_end - inc_start) N / 2 in 2^-32 rad/s, B = (inc_end - inc_start) N / 2^16.
-    auto exact_b = [&](std::int64_t inc_from, std::int64_t inc_to, std::int64_t nb) {
-      out.seg[out.count - 1U].b_Q16_radps = sat_i32(div_round((inc_to - inc_from) * nb, 65536));
-    };
-    push(static_cast<std::uint32_t>(n1), a, inc0_s, ap_q12 - a);  // present -> peak
-    exact_b(inc0_s, inc_p, n1);
-    w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(n1));
-    if (!advance(n1)) return PlanStatus::kOutOfRange;
-    if (nlin > 0) {
-      push(0U, ap_q12, inc_p, 0);
-      w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(nlin));
-      if (!advance(nlin)) return PlanStatus::kOutOfRange;
-    }
-    push(static_cast<std::uint32_t>(n3), ap_q12, inc_p, -ap_q12);  // peak -> 0 at the target
-    exact_b(inc_p, 0, n3);
-    w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(n3));
-    if (!advance(n3)) return PlanStatus::kOutOfRange;
-    a = 0;
-    direct = true;
-  }
-  // Otherwise: first bring the acceleration to zero (it would overshoot), then the move from rest.
-  if (a != 0) {
-    const std::int64_t a_abs = a < 0 ? -std::int64_t{a} : a;
-    const std::int64_t nb = blend_len(a_abs);
-    if (nb > 65535) return PlanStatus::kOutOfRange;
-    const std::int32_t inc = sat_i32(div_round(std::int64_t{a} * 1048576, f));  // a Ts 2^32 = a 2^-12 2^32 / f
-    push(static_cast<std::uint32_t>(nb), a, inc, -a);
-    w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(nb));
-    if (!advance(nb)) return PlanStatus::kOutOfRange;
-    a = 0;
-  }
-  const std::int64_t d = direct ? 0 : std::int64_t{target_Q16_radps} - w;  // (direct: at the target)
-  if (d != 0) {
-    const std::int64_t sigma = d < 0 ? -1 : 1;
-    const auto d_abs = static_cast<std::uint64_t>(d < 0 ? -d : d);  // Q16, < 2^32
-    // Peak acceleration: a_max if the move is long enough (D >= 1.5 a_max^2 / j in the formats:
-    // D j >= 1.5 a^2), else sqrt(D j / 1.5) (Q12: a^2 in Q24 = D * j / 1.5). uint64 products < 2^64.
-    std::uint64_t ap = amax;
-    if (d_abs * static_cast<std::uint64_t>(j) < amax * amax + (amax * amax) / 2U) {
-      ap = fx::isqrt64(d_abs * static_cast<std::uint64_t>(j) * 2U / 3U);
-      if (ap < 1U) ap = 1U;
-    }
-    const std::int64_t n1 = blend_len(static_cast<std::int64_t>(ap));
-    if (n1 > 65535) return PlanStatus::kOutOfRange;
-    // Linear part: D / ap - 1.5 ap / j seconds, in periods, rounded up (ceil(x) - floor(y) >= x - y).
-    // (D f < 2^32 * 2^20: no overflow)
-    const std::int64_t x_ceil = (static_cast<std::int64_t>(d_abs) * f + 16 * static_cast<std::int64_t>(ap) - 1) /
-                                (16 * static_cast<std::int64_t>(ap));
-    const std::int64_t y_floor = (3 * static_cast<std::int64_t>(ap) * f) / (32 * j);
-    std::int64_t nlin = x_ceil - y_floor;
     if (nlin < 0) nlin = 0;
     if (nlin > kPlanMaxSegmentPeriods) return PlanStatus::kOutOfRange;
-    // Exact slope from the rounded durations: D = inc * (N1 + Nlin) (the two blends contribute
-    // ap * T_b / 2 each). inc in 2^-32 rad/s per period must fit int32.
-    const std::int64_t m = n1 + nlin;
-    const std::int64_t inc64 = div_round(static_cast<std::int64_t>(d_abs) * 65536, m);
-    if (inc64 > 2147483647) return PlanStatus::kOutOfRange;
+    const std::int64_t inc64 =
+        a_n == 0 ? div_round(static_cast<std::int64_t>(d_abs) * 65536, n1 + nlin) : div_round(two_d - inc0 * n1, n1 + 2 * nlin + n3);
+    if (inc64 > 2147483647 || inc64 < -2147483647) return PlanStatus::kOutOfRange;
     const auto inc = static_cast<std::int32_t>(sigma * inc64);
+    const auto inc0_s = static_cast<std::int32_t>(sigma * inc0);
     const auto ap_q12 = sat_i32(div_round(std::int64_t{inc} * f, std::int64_t{1} << 20));
-    push(static_cast<std::uint32_t>(n1), 0, 0, ap_q12);  // blend up
-    w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(n1));
-    if (!advance(n1)) return PlanStatus::kOutOfRange;
+    // From a_n != 0 the two blends differ, so each blend's speed term B (Q16) comes from the slopes
+    // it joins (B / 2 = (inc_to - inc_from) N / 2 in 2^-32 rad/s) and the segments chain exactly;
+    // from rest the two blends' rounding cancels (the form of make_segment is kept).
+    auto blend = [&](std::int64_t len, std::int32_t a0, std::int32_t inc_from, std::int32_t inc_to, std::int32_t da) {
+      push(static_cast<std::uint32_t>(len), a0, inc_from, da);
+      if (a_n != 0) out.seg[out.count - 1U].b_Q16_radps = sat_i32(div_round((std::int64_t{inc_to} - inc_from) * len, 65536));
+      w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(len));
+      return advance(len);
+    };
+    if (!blend(n1, a, inc0_s, inc, ap_q12 - a)) return PlanStatus::kOutOfRange;  // present -> peak
     if (nlin > 0) {
       push(0U, ap_q12, inc, 0);
       w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(nlin));
       if (!advance(nlin)) return PlanStatus::kOutOfRange;
     }
-    push(static_cast<std::uint32_t>(n1), ap_q12, inc, -ap_q12);  // blend down
-    w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(n1));
-    if (!advance(n1)) return PlanStatus::kOutOfRange;
+    if (!blend(n3, ap_q12, inc, 0, -ap_q12)) return PlanStatus::kOutOfRange;  // peak -> 0 at the target
   }
   push(0U, 0, 0, 0);  // hold at the reached speed
   // The speed reached is the target (slope resolution: |target| 2^-31 + a few LSB), or refused.
