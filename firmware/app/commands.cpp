@@ -356,6 +356,12 @@ void line_feed(char ch) {
 void poll_commands() {
   std::uint8_t buf[64];
   std::size_t n;
+  // a partial frame whose sender went silent ends now, not at the next byte (proto/proto.h)
+  if (const StreamByte e = frames_expire(hal::time_us()); e == StreamByte::text_recovered) {
+    std::size_t m = 0;
+    const std::uint8_t* t = frames_recovered(m);
+    for (std::size_t j = 0; j < m; ++j) line_feed(static_cast<char>(t[j]));
+  }
   while ((n = hal::stream_read(buf, sizeof buf)) > 0) {
     const std::uint32_t now_us = hal::time_us();
     for (std::size_t k = 0; k < n; ++k) {

@@ -8,6 +8,7 @@
 #include "app/app_state.h"
 #include "app/executor.h"
 #include "app/protect.h"
+#include "app/text_line.h"
 #include "control/feedforward.h"
 #include "drive/setpoint.h"
 #include "hal/hal.h"
@@ -270,6 +271,16 @@ StreamByte frames_feed(std::uint8_t byte, std::uint32_t now_us) {
       return StreamByte::frame;
   }
   return StreamByte::frame;
+}
+
+StreamByte frames_expire(std::uint32_t now_us) {
+  switch (fs().decoder.expire(now_us)) {
+    case proto::FrameDecoder::Event::text_recovered: return StreamByte::text_recovered;
+    case proto::FrameDecoder::Event::rejected:
+      TextLine::say("err frame dropped: incomplete, no byte for 10 ms");
+      return StreamByte::line_discarded;
+    default: return StreamByte::frame;
+  }
 }
 
 const std::uint8_t* frames_recovered(std::size_t& n) {

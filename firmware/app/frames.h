@@ -83,6 +83,11 @@ enum class StreamByte : std::uint8_t {
 // MAIN LOOP: every received byte, in order, with the time it was read (hal::time_us()).
 // Complete frames are executed here and answered.
 StreamByte frames_feed(std::uint8_t byte, std::uint32_t now_us);
+// MAIN LOOP: the frame timeout while no byte comes (FrameDecoder::expire): text_recovered (the
+// line reader takes frames_recovered()), line_discarded (a partial frame was dropped: answered
+// "err frame dropped: ...", so a command line swallowed by it does not vanish silently), or frame
+// (nothing to do).
+StreamByte frames_expire(std::uint32_t now_us);
 // MAIN LOOP: the bytes of the last text_recovered (valid until the next frames_feed).
 const std::uint8_t* frames_recovered(std::size_t& n);
 // MAIN LOOP: the console dropped a line for non-text bytes (counted).

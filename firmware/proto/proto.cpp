@@ -137,6 +137,18 @@ namespace {
 bool is_text(std::uint8_t b) { return (b >= 0x20U && b <= 0x7EU) || b == '\t' || b == '\r'; }
 }  // namespace
 
+FrameDecoder::Event FrameDecoder::expire(std::uint32_t now_us) {
+  if (!in_frame_ || now_us - last_us_ <= kFrameTimeout_us) return Event::consumed;
+  if (n_ == 0U) {  // a lone delimiter: back to text mode, nothing to report
+    in_frame_ = false;
+    return Event::consumed;
+  }
+  if (text_like_) return recover();
+  n_ = 0U;
+  in_frame_ = false;
+  return reject(Reject::truncated);
+}
+
 FrameDecoder::Event FrameDecoder::feed(std::uint8_t byte, std::uint32_t now_us) {
   const std::uint32_t gap_us = now_us - last_us_;  // modulo 2^32: right for gaps < 71 minutes
   last_us_ = now_us;

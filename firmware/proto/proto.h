@@ -124,6 +124,10 @@ class FrameDecoder {
   };
   // now_us: the caller's clock in microseconds (wraps modulo 2^32; only differences are used).
   Event feed(std::uint8_t byte, std::uint32_t now_us);
+  // The timeout without a byte: a partial frame whose last byte is more than kFrameTimeout_us old
+  // ends now (text_recovered: the caller's line reader takes recovered(), no byte follows;
+  // rejected: dropped, Reject::truncated); consumed when nothing is pending or not yet due.
+  Event expire(std::uint32_t now_us);
   // The bytes given back by the last text_recovered (valid until the next feed()).
   const std::uint8_t* recovered() const { return enc_; }
   std::size_t recovered_len() const { return recovered_n_; }

@@ -270,6 +270,16 @@ TEST(FrameDecoder, APartialFrameEndsOnNewlineLengthBoundOrTimeout) {
   collect(d, {0x00, 's', 't'}, 50000U, text);
   EXPECT_EQ(collect(d, {'o'}, 50000U + proto::kFrameTimeout_us + 1U, text), Ev::text_recovered);
   EXPECT_EQ(text, "sto");
+  // expire(): the same timeout without a byte
+  EXPECT_EQ(collect(d, {0x00, 0x05, 0x01}, 60000U, text), Ev::consumed);
+  EXPECT_EQ(d.expire(60000U + proto::kFrameTimeout_us), Ev::consumed) << "not yet";
+  EXPECT_EQ(d.expire(60001U + proto::kFrameTimeout_us), Ev::rejected);
+  EXPECT_EQ(d.last_reject(), proto::Reject::truncated);
+  EXPECT_FALSE(d.in_frame());
+  EXPECT_EQ(collect(d, {0x00, 'a'}, 70000U, text), Ev::consumed);
+  EXPECT_EQ(d.expire(70001U + proto::kFrameTimeout_us), Ev::text_recovered);
+  EXPECT_EQ(d.recovered_len(), 1U);
+  EXPECT_EQ(d.expire(90000U + proto::kFrameTimeout_us), Ev::consumed) << "nothing pending";
   // the clock wraps modulo 2^32
   EXPECT_EQ(d.feed(0x00, 0xFFFFFFF0U), Ev::frame_start);
   EXPECT_EQ(d.feed(0x05, 0x00000010U), Ev::consumed) << "32 us across the wrap is no timeout";

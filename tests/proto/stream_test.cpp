@@ -115,10 +115,21 @@ TEST_F(Stream, PartialBinaryFrameEndsOnTheInterByteTimeout) {
   to_run();
   push({0x00, 0x05, 0x01, 0x11});  // the start of a frame whose sender stopped
   app::background();
-  period(static_cast<int>(proto::kFrameTimeout_us / 50U) + 1);
+  lines();
+  period(static_cast<int>(proto::kFrameTimeout_us / 50U));
+  EXPECT_TRUE(lines().empty()) << "not before the timeout";
+  period(2);
+  const std::vector<std::string> dropped = lines();
+  ASSERT_EQ(dropped.size(), 1U) << "the main loop ends it when the timeout passes, and says so";
+  EXPECT_EQ(dropped[0], "err frame dropped: incomplete, no byte for 10 ms");
   const std::vector<std::string> r = cmd("stop");
   ASSERT_EQ(r.size(), 1U) << "a partial frame kept the console deaf past the timeout";
   EXPECT_EQ(r[0], "ok stop");
+  // a text-like one is given back to the console at the timeout: its line goes on
+  push({0x00, 's', 't'});
+  app::background();
+  period(static_cast<int>(proto::kFrameTimeout_us / 50U) + 2);
+  EXPECT_EQ(cmd("atus").at(0).rfind("ok status", 0), 0U);
 }
 
 TEST_F(Stream, PartialBinaryFrameEndsOnTheLengthBound) {
