@@ -240,10 +240,7 @@ class Bridge final : public StreamBridge {
             c.out.insert(c.out.end(), r.begin(), r.end());
           }
         },
-        [&c]() {
-          static const char kTooLong[] = "err line too long (max 127 characters)\n";
-          c.out.insert(c.out.end(), kTooLong, kTooLong + sizeof kTooLong - 1);
-        });
+        [&c](const char* answer) { c.out.insert(c.out.end(), answer, answer + std::strlen(answer)); });
   }
 
   void write_client(Client& c) {

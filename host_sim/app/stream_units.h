@@ -28,16 +28,19 @@ class UnitSplitter {
   static constexpr std::size_t kMaxLineChars = 127;  // the firmware console's line buffer
 
   // Feeds bytes received at now_us (a steady clock); calls unit(const StreamUnit&) for every
-  // complete unit and overlong() for every line discarded as too long, in order.
-  template <class UnitSink, class OverlongSink>
-  void feed(const std::uint8_t* p, std::size_t n, std::uint64_t now_us, UnitSink&& unit, OverlongSink&& overlong) {
-    for (std::size_t k = 0; k < n; ++k) step(p[k], now_us, unit, overlong);
+  // complete unit and answer(const char* line) for every unit it drops (a line too long, a partial
+  // frame timed out: the firmware's answers), in order.
+  template <class UnitSink, class AnswerSink>
+  void feed(const std::uint8_t* p, std::size_t n, std::uint64_t now_us, UnitSink&& unit, AnswerSink&& answer) {
+    for (std::size_t k = 0; k < n; ++k) step(p[k], now_us, unit, answer);
   }
+  static constexpr const char* kTooLong = "err line too long (max 127 characters)\n";
+  static constexpr const char* kFrameDropped = "err frame dropped: incomplete, no byte for 10 ms\n";
 
  private:
   enum class Mode { text, frame, discard_line, binary_tail };
-  template <class UnitSink, class OverlongSink>
-  void step(std::uint8_t b, std::uint64_t now_us, UnitSink& unit, OverlongSink& overlong);
+  template <class UnitSink, class AnswerSink>
+  void step(std::uint8_t b, std::uint64_t now_us, UnitSink& unit, AnswerSink& answer);
   static bool is_text(std::uint8_t b) { return (b >= 0x20 && b <= 0x7E) || b == '\t' || b == '\r'; }
   void to_line_from_frame() {  // a text-like partial frame: it is the start of a line
     line_.assign(frame_.begin(), frame_.end());
@@ -78,8 +81,8 @@ class Arbiter {
 };
 
 // ---- UnitSplitter::step -----------------------------------------------------------------------
-template <class UnitSink, class OverlongSink>
-void UnitSplitter::step(std::uint8_t b, std::uint64_t now_us, UnitSink& unit, OverlongSink& overlong) {
+template <class UnitSink, class AnswerSink>
+void UnitSplitter::step(std::uint8_t b, std::uint64_t now_us, UnitSink& unit, AnswerSink& answer) {
   constexpr std::uint64_t kFrameTimeout_us = 10000;  // firmware/proto/proto.h kFrameTimeout_us
   constexpr std::size_t kMaxEncoded = 71;            // firmware/proto/proto.h kMaxEncodedBytes
   const std::uint64_t gap = now_us - last_us_;
@@ -88,6 +91,7 @@ void UnitSplitter::step(std::uint8_t b, std::uint64_t now_us, UnitSink& unit, Ov
     if (text_like_ && !frame_.empty() && b != 0) {
       to_line_from_frame();
     } else {
+      if (!frame_.empty()) answer(kFrameDropped);
       frame_.clear();
       mode_ = Mode::text;
     }
@@ -96,12 +100,12 @@ void UnitSplitter::step(std::uint8_t b, std::uint64_t now_us, UnitSink& unit, Ov
     case Mode::discard_line:
     case Mode::binary_tail:
       if (b == '\n') {
-        if (mode_ == Mode::discard_line) overlong();
+        if (mode_ == Mode::discard_line) answer(kTooLong);
         mode_ = Mode::text;
       } else if (b == 0 && mode_ == Mode::binary_tail) {
         mode_ = Mode::frame, frame_.clear(), text_like_ = true;
       } else if (b == 0) {  // the firmware would discard the partial line here too
-        overlong();
+        answer(kTooLong);
         mode_ = Mode::frame, frame_.clear(), text_like_ = true;
       }
       return;
@@ -133,7 +137,7 @@ void UnitSplitter::step(std::uint8_t b, std::uint64_t now_us, UnitSink& unit, Ov
       }
       if (text_like_ && ((b == '\n' && !frame_.empty()) || frame_.size() == kMaxEncoded)) {
         to_line_from_frame();
-        return step(b, now_us, unit, overlong);  // (now text mode; no second timeout: gap 0)
+        return step(b, now_us, unit, answer);  // (now text mode; no second timeout: gap 0)
       }
       if (frame_.size() == kMaxEncoded) {  // the firmware drops it; the rest of its line is not text
         frame_.clear();
