@@ -8,6 +8,10 @@
 namespace hinf::ctl {
 namespace {
 
+// div_round (reference.h) out of line: called a dozen times here, one copy of the 64-bit
+// division sequence instead of one per call (main loop only; same result).
+[[gnu::noinline]] std::int64_t divr(std::int64_t num, std::int64_t den) { return div_round(num, den); }
+
 // Exact end state of a segment at k = len (blend) or k = len_linear (linear), as the evaluator
 // would produce it in the limit: omega0 + inc k / 2^16 + B / 2 (the blend polynomial is 1/2 at
 // s = 1). Rounds to nearest. Main loop only.
@@ -65,7 +69,7 @@ PlanStatus plan_speed_command(RefSample start, std::uint32_t n_start, std::int32
       const std::int64_t a_abs = a < 0 ? -std::int64_t{a} : a;
       const std::int64_t nb = blend_len(a_abs);
       if (nb > 65535) return PlanStatus::kOutOfRange;
-      const std::int32_t inc = sat_i32(div_round(std::int64_t{a} * 1048576, f));  // a Ts 2^32 = a 2^-12 2^32 / f
+      const std::int32_t inc = sat_i32(divr(std::int64_t{a} * 1048576, f));  // a Ts 2^32 = a 2^-12 2^32 / f
       push(static_cast<std::uint32_t>(nb), a, inc, -a);
       w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(nb));
       if (!advance(nb)) return PlanStatus::kOutOfRange;
@@ -97,8 +101,8 @@ PlanStatus plan_speed_command(RefSample start, std::uint32_t n_start, std::int32
     // covering (inc0 + inc_p) N1 / 2 and inc_p N3 / 2:
     //   2 D 2^16 = inc0 N1 + inc_p (N1 + 2 Nlin + N3), Nlin >= 0 the constant part, rounded up.
     // From rest (inc0 = 0, N3 = N1) in the form D = inc (N1 + Nlin).
-    const std::int64_t inc0 = div_round(a_n * 1048576, f);
-    const std::int64_t inc_ap = div_round(api * 1048576, f);
+    const std::int64_t inc0 = divr(a_n * 1048576, f);
+    const std::int64_t inc_ap = divr(api * 1048576, f);
     if (a_n != 0 && (inc0 > 2147483647 || inc0 < -2147483647 || inc_ap > 2147483647)) return PlanStatus::kOutOfRange;
     const std::int64_t two_d = 2 * static_cast<std::int64_t>(d_abs) * 65536;  // < 2^49
     std::int64_t nlin = 0;
@@ -111,17 +115,17 @@ PlanStatus plan_speed_command(RefSample start, std::uint32_t n_start, std::int32
     if (nlin < 0) nlin = 0;
     if (nlin > kPlanMaxSegmentPeriods) return PlanStatus::kOutOfRange;
     const std::int64_t inc64 =
-        a_n == 0 ? div_round(static_cast<std::int64_t>(d_abs) * 65536, n1 + nlin) : div_round(two_d - inc0 * n1, n1 + 2 * nlin + n3);
+        a_n == 0 ? divr(static_cast<std::int64_t>(d_abs) * 65536, n1 + nlin) : divr(two_d - inc0 * n1, n1 + 2 * nlin + n3);
     if (inc64 > 2147483647 || inc64 < -2147483647) return PlanStatus::kOutOfRange;
     const auto inc = static_cast<std::int32_t>(sigma * inc64);
     const auto inc0_s = static_cast<std::int32_t>(sigma * inc0);
-    const auto ap_q12 = sat_i32(div_round(std::int64_t{inc} * f, std::int64_t{1} << 20));
+    const auto ap_q12 = sat_i32(divr(std::int64_t{inc} * f, std::int64_t{1} << 20));
     // From a_n != 0 the two blends differ, so each blend's speed term B (Q16) comes from the slopes
     // it joins (B / 2 = (inc_to - inc_from) N / 2 in 2^-32 rad/s) and the segments chain exactly;
     // from rest the two blends' rounding cancels (the form of make_segment is kept).
     auto blend = [&](std::int64_t len, std::int32_t a0, std::int32_t inc_from, std::int32_t inc_to, std::int32_t da) {
       push(static_cast<std::uint32_t>(len), a0, inc_from, da);
-      if (a_n != 0) out.seg[out.count - 1U].b_Q16_radps = sat_i32(div_round((std::int64_t{inc_to} - inc_from) * len, 65536));
+      if (a_n != 0) out.seg[out.count - 1U].b_Q16_radps = sat_i32(divr((std::int64_t{inc_to} - inc_from) * len, 65536));
       w = omega_after(out.seg[out.count - 1U], static_cast<std::uint32_t>(len));
       return advance(len);
     };
