@@ -10,7 +10,6 @@
 #include <filesystem>
 #include <fstream>
 #include <optional>
-#include <sstream>
 
 #include "firmware_console.h"
 #include "period_signals.h"
@@ -39,7 +38,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
 
   Emulator emu(emulator_config(sc));  // resets the HAL registers
   ScenarioInputs inputs(sc, emu.Ts_s());
-  emu.inputs = [&inputs](double t) { return inputs(t); };
+  emu.inputs = [&inputs, &emu](double t) { return inputs(t, emu.state().omega_rad_s); };
   // ISR wrapper: the true angle at the ISR instant, next to the firmware's estimate
   std::uint32_t theta_isr_q32 = 0;
   std::uint64_t isr_calls = 0;
@@ -58,6 +57,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
   app.background();
   console.read_replies(0, mt, inj);
   console.end_setup();
+  SpeedCommands speed_cmds(sc, emu.Ts_s());  // a segments reference's ramps (none otherwise)
 
   std::optional<TraceWriter> trace;
   if (!opt.out_dir.empty()) trace.emplace(opt.out_dir, plan.decimation, sc.motor);
@@ -77,6 +77,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     const double t = emu.t_s();
     if (!faults || inj.background_allowed(t)) app.background();
     if (faults) inj.after_period(t, [&console](const std::string& c) { console.send(c); });
+    speed_cmds.after_period(k, t, console);
     if (console.has_output()) console.read_replies(t, mt, inj);
     if (opt.bridge) {
       opt.bridge->period(t, isr_calls, theta_isr_q32, bridge_tx);
@@ -107,9 +108,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     js << metrics_json(mt);
     js.close();
     if (opt.plot && !mt.interrupted) {
-      std::ostringstream title;
-      title << sc.name << " (" << mt.controller << ", design " << mt.design << ", angle " << mt.angle_source << ")";
-      mt.plot_written = write_plot(opt.python, opt.plot_script, opt.out_dir, title.str());
+      mt.plot_written = write_plot(opt.python, opt.plot_script, opt.out_dir, plot_arguments(sc, mt.design, mt.angle_source));
     }
   }
   return mt;

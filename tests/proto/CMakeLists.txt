@@ -1,6 +1,7 @@
 # The framed protocol (label unit): firmware/proto codec and decoder, the app's framed front end
 # on the fake HAL of tests/unit, the Python codec (tools/hinfproto.py) against the C++ one, and
-# (label sim) the end-to-end test: tools/hinfctl.py driving `hil run --tcp`.
+# (label sim) the end-to-end tests: tools/hinfctl.py driving `hil run --tcp` (commands, telemetry,
+# the headless live plot) and `--pty` (the serial-port path).
 add_executable(proto_tests proto_test.cpp)
 target_link_libraries(proto_tests PRIVATE hinf_fw_proto hinf_host_options GTest::gtest_main)
 gtest_discover_tests(proto_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
@@ -19,9 +20,16 @@ gtest_discover_tests(stream_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 # C++ <-> Python codec agreement (both directions).
 add_executable(proto_vectors proto_vectors.cpp)
 target_link_libraries(proto_vectors PRIVATE hinf_fw_proto hinf_host_options)
+target_include_directories(proto_vectors PRIVATE ${PROJECT_SOURCE_DIR}/tools/config/include)  # config/exit_codes.h
 add_test(NAME proto.python_codec_matches_cpp
   COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfproto.py $<TARGET_FILE:proto_vectors>)
 set_tests_properties(proto.python_codec_matches_cpp PROPERTIES LABELS unit TIMEOUT 60)
+# hinfctl without a drive: telemetry by field name, the link's capacity warning, usage errors
+# (Python only: not repeated under the sanitizers).
+if(NOT HINF_SANITIZE)
+  add_test(NAME proto.hinfctl_offline COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/test_hinfctl.py)
+  set_tests_properties(proto.hinfctl_offline PROPERTIES LABELS unit TIMEOUT 60)
+endif()
 
 # End to end: hil (the emulator with the real firmware app) exposes the stream on a loopback
 # TCP port; hinfctl stops, sets a speed, starts, records telemetry and changes the speed.
@@ -39,4 +47,10 @@ if(TARGET hil AND HINF_SIM_APP STREQUAL "hinf_fw_app")  # the framed protocol is
     COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/bridge_test.py --hil $<TARGET_FILE:hil>
             --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/bridge)
   set_tests_properties(sim.stream_bridge_clients PROPERTIES LABELS sim TIMEOUT 60)
+  if(NOT HINF_SANITIZE)  # the plot is Python and matplotlib; hil's bridge is checked by the two above
+    add_test(NAME sim.hinfctl_plot
+      COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --plot --hil $<TARGET_FILE:hil>
+              --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
+    set_tests_properties(sim.hinfctl_plot PROPERTIES LABELS sim TIMEOUT 120)
+  endif()
 endif()
