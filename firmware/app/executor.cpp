@@ -36,6 +36,7 @@ ctl::PlanStatus service_speed_command(App& a) {
   }
   const ctl::PlanStatus st = ctl::plan_speed_command(start, n_s, a.speed_cmd_target_Q16, a.limits, pu::kPwmPeriodsPerSecond,
                                                      a.drive.cfg.plan[slot - drive::kSlotPlan0]);
+  a.speed_cmd_pending = false;
   if (st != ctl::PlanStatus::kOk) return st;
   sh.ref_pending.store(slot, std::memory_order_release);
   a.plan_target_valid = true;
