@@ -31,6 +31,8 @@ struct App {
   // the board's protection.speed_max_rpm (truncated to 0.1 rad/s, as the parameter holds it)
   std::int32_t speed_max_Q16 = static_cast<std::int32_t>(static_cast<std::int64_t>(board::speed_max_rpm * 6.283185307179586 / 60.0 * 10.0) * 65536 / 10);
   std::int32_t deadzone_mV = 0;              // parameter deadzone_comp as set (Config holds it in bus counts)
+  bool plan_target_valid = false;  // the latest plan handed to the ISR ends at plan_target_Q16
+  std::int32_t plan_target_Q16 = 0;
   bool fault_reported = false;
   std::uint8_t later_reported = 0U;  // entries of Shared::later reported (report_events)
   bool tables_ok = false;  // the boot check of the gain tables passed (init())
@@ -40,7 +42,8 @@ struct App {
 
 App& app();
 
-// Main loop: commands (commands.cpp).
+// Main loop: commands (commands.cpp). console_reset: the line reader empty (init()).
+void console_reset();
 void poll_commands();
 void report_events();
 

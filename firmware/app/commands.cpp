@@ -3,7 +3,8 @@
 //
 // Protocol (one command per line, replies "ok ..." or "err <command>: <why>"; the emulator's
 // `hil` speaks it). The framed binary protocol (frames.cpp, firmware/proto/README.md) shares the
-// stream: a 0x00 byte starts a frame; a line holding a non-text byte is dropped (counted).
+// stream: a 0x00 byte starts a frame; a line holding a non-text byte is dropped (counted and
+// answered "err line dropped: ...").
 // Numbers are decimals with an optional exponent (parsed to integers: no floating point in the
 // firmware).
 //   id                                   -> ok id hinf-fw <design> ...
@@ -28,7 +29,8 @@
 //                                        only; app/identify.h): progress `identify: ...`, results
 //                                        `identify result <key> <value> +- <u>`, `ok identify done`
 //   run | stop | clear | status        clear: only when the fault's cause is gone (app/protect.h)
-//   keepalive <ms> | ping | inject table_bitflip <w> <b>   protections (app/protect.cpp)
+//   keepalive <ms> | ping                protections (app/protect.cpp)
+//   inject table_bitflip <w> <b>         test builds only (app/test_commands.h)
 //   params | get NAME | set NAME VALUE | save   named parameters in SI units, saved to flash
 //                                        (app/params.h; save: idle only)
 //   info | help                          what is on the board; the commands (app/info.h)
@@ -45,6 +47,7 @@
 #include "app/params.h"
 #include "app/identify.h"
 #include "app/protect.h"
+#include "app/test_commands.h"
 #include "app/text_line.h"
 #include "control/feedforward.h"
 #include "hal/hal.h"
@@ -287,7 +290,9 @@ void command(char* line) {
   } else if (info_command(a, tok, nt)) {
     // info, help (info.cpp)
   } else if (protect_command(tok, nt)) {
-    // keepalive, ping, inject (protect.cpp)
+    // keepalive, ping (protect.cpp)
+  } else if (test_command(tok, nt)) {
+    // test-only commands: host and test builds only (test_commands.h)
   } else {
     Out().s("err unknown command '").s(c).s("'").send();
   }
@@ -298,42 +303,65 @@ std::size_t g_len = 0;
 bool g_overflow = false;
 bool g_binary = false;  // the line holds a byte that is not console text: dropped, never executed
 
+void line_reset() { g_len = 0, g_overflow = false, g_binary = false; }
+}  // namespace
+
+void console_reset() { line_reset(); }
+
+namespace {
+
+// The console's line reader: one text byte.
+void line_feed(char ch) {
+  if (ch != '\n' && ch != '\t' && ch != '\r' && (ch < ' ' || ch > '~')) g_binary = true;
+  if (ch != '\n') {
+    if (g_len + 1 < sizeof g_line) {
+      g_line[g_len++] = ch;
+    } else {
+      g_overflow = true;
+    }
+    return;
+  }
+  g_line[g_len] = '\0';
+  if (g_binary) {  // never executed, but answered: no line is dropped without a word
+    frames_count_binary_line();
+    Out::say("err line dropped: it holds a byte that is not console text");
+  } else if (g_overflow) {
+    Out::say("err line too long (max 127 characters)");
+  } else {
+    command(g_line);
+  }
+  line_reset();
+}
+
 }  // namespace
 
 // MAIN LOOP.
 void poll_commands() {
   std::uint8_t buf[64];
   std::size_t n;
+  // a partial frame whose sender went silent ends now, not at the next byte (proto/proto.h)
+  if (const StreamByte e = frames_expire(hal::time_us()); e == StreamByte::text_recovered) {
+    std::size_t m = 0;
+    const std::uint8_t* t = frames_recovered(m);
+    for (std::size_t j = 0; j < m; ++j) line_feed(static_cast<char>(t[j]));
+  }
   while ((n = hal::stream_read(buf, sizeof buf)) > 0) {
+    const std::uint32_t now_us = hal::time_us();
     for (std::size_t k = 0; k < n; ++k) {
-      // --- framed protocol: bytes of a frame go to frames.cpp (the demultiplexing rule: proto/proto.h)
-      const StreamByte sb = frames_feed(buf[k]);
-      if (sb != StreamByte::text) {
-        if (sb == StreamByte::line_discarded) g_len = 0, g_overflow = false, g_binary = false;
-        continue;
-      }
-      const char ch = static_cast<char>(buf[k]);
-      if (ch != '\n' && ch != '\t' && ch != '\r' && (ch < ' ' || ch > '~')) g_binary = true;
-      if (ch == '\n' && g_binary) {
-        frames_count_binary_line();
-        g_len = 0, g_overflow = false, g_binary = false;
-        continue;
-      }
-      // --- end framed protocol
-      if (ch == '\n') {
-        g_line[g_len] = '\0';
-        if (g_overflow) {
-          Out::say("err line too long (max 127 characters)");
-        } else {
-          command(g_line);
+      // the demultiplexing rule: proto/proto.h; bytes of a frame go to frames.cpp
+      switch (frames_feed(buf[k], now_us)) {
+        case StreamByte::text: break;
+        case StreamByte::frame: continue;
+        case StreamByte::line_discarded: line_reset(); continue;
+        case StreamByte::binary_tail: g_binary = true; continue;
+        case StreamByte::text_recovered: {
+          std::size_t m = 0;
+          const std::uint8_t* t = frames_recovered(m);
+          for (std::size_t j = 0; j < m; ++j) line_feed(static_cast<char>(t[j]));
+          break;
         }
-        g_len = 0;
-        g_overflow = false;
-      } else if (g_len + 1 < sizeof g_line) {
-        g_line[g_len++] = ch;
-      } else {
-        g_overflow = true;
       }
+      line_feed(static_cast<char>(buf[k]));
     }
   }
 }

@@ -27,6 +27,7 @@ void init() {
   hal::pwm_write_compare(hal::PwmCompare{mid.a, mid.b, mid.c});
   protect_reset();
   sync_reset();
+  console_reset();
   params::load_at_boot(a);  // before the boot command batch: a command overrides a saved value
   poll_commands();
   // Boot check of every shipped gain table (control/tables_check.h: CRC-32, format, grid;

@@ -28,6 +28,10 @@ enum class Msg : std::uint8_t {
   param_save = 0x22,      // -> u8 copy, u32 seq, u32 length: the parameters saved to flash (idle only)
   identify = 0x1A,        // u8 pole_pairs (1..50): as ASCII `identify <p>` (idle only)
   get_identify = 0x1B,    // -> identify: progress and the last result (app/identify.h)
+  keepalive = 0x1C,       // u16 timeout_ms (0 = off, <= kMaxKeepalive_ms): as ASCII `keepalive <ms>`
+                          // (every valid frame, this one too, refreshes the keep-alive timer)
+  emergency_stop = 0x1D,  // gates off at the next PWM period (as `stop`) and a waiting speed command
+                          // dropped; accepted in every state and, behind `hil`'s bridge, from any client
   telemetry = 0xC0,       // unsolicited, seq = telemetry frame counter mod 256
   fault_event = 0xC1,     // unsolicited, the fault payload, when a fault latches (to a framed client)
   error = 0xFF,           // u8 request type, u8 ErrorCode, u8 detail (drive state for bad_state)
@@ -47,10 +51,13 @@ enum class ErrorCode : std::uint8_t {
   plan_failed = 6U,   // the jerk-limited move cannot be planned (limits or range)
   read_only = 7U,     // param_set of a parameter fixed by the build
   flash_failed = 8U,  // param_save: the flash write failed (detail: app/record_store.h Status); the old record stands
+  not_controller = 9U,  // sent by `hil`'s stream bridge: another client controls the drive
 };
 
 // Payload lengths (requests exactly, responses as sent).
-inline constexpr std::size_t kSetSpeedLen = 4U, kSelectRefLen = 5U, kSetTelemetryLen = 2U, kIdentifyLen = 1U;
+inline constexpr std::size_t kSetSpeedLen = 4U, kSelectRefLen = 5U, kSetTelemetryLen = 2U, kIdentifyLen = 1U,
+                             kKeepaliveLen = 2U;
+inline constexpr std::uint16_t kMaxKeepalive_ms = 60000U;  // as the console's `keepalive`
 inline constexpr std::size_t kIdentifyReplyLen = 8U + 14U * 4U;  // firmware/proto/README.md
 inline constexpr std::size_t kErrorLen = 3U;
 inline constexpr std::size_t kInfoLen = 8U + 16U;     // u8 version, u8 pole_pairs, u16 min decimation, u32 f_pwm_Hz, char[16] name
@@ -91,6 +98,8 @@ constexpr int request_length(std::uint8_t type) {
     case Msg::param_set: return static_cast<int>(kParamSetReqLen);
     case Msg::get_identify: return 0;
     case Msg::identify: return static_cast<int>(kIdentifyLen);
+    case Msg::emergency_stop: return 0;
+    case Msg::keepalive: return static_cast<int>(kKeepaliveLen);
     case Msg::set_speed: return static_cast<int>(kSetSpeedLen);
     case Msg::select_ref: return static_cast<int>(kSelectRefLen);
     case Msg::set_telemetry: return static_cast<int>(kSetTelemetryLen);

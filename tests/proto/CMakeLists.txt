@@ -11,6 +11,12 @@ target_include_directories(frames_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit
 target_link_libraries(frames_tests PRIVATE hinf_fw_app hinf_hal_host_nv hinf_host_options GTest::gtest_main)
 gtest_discover_tests(frames_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
+# The command stream cannot go deaf; streamed keep-alive and speed commands (issue 14).
+add_executable(stream_tests stream_test.cpp ${PROJECT_SOURCE_DIR}/tests/unit/fake_hal.cpp)
+target_include_directories(stream_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)
+target_link_libraries(stream_tests PRIVATE hinf_fw_app hinf_host_options GTest::gtest_main)
+gtest_discover_tests(stream_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
+
 # C++ <-> Python codec agreement (both directions).
 add_executable(proto_vectors proto_vectors.cpp)
 target_link_libraries(proto_vectors PRIVATE hinf_fw_proto hinf_fw_app hinf_host_options)  # (drive/state.cpp: the fault table)
@@ -36,6 +42,11 @@ if(TARGET hil AND HINF_SIM_APP STREQUAL "hinf_fw_app")  # the framed protocol is
     COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --pty --hil $<TARGET_FILE:hil>
             --hinfctl ${PROJECT_SOURCE_DIR}/tools/hinfctl.py --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/e2e)
   set_tests_properties(sim.hinfctl_pty PROPERTIES LABELS sim TIMEOUT 120)
+  # two raw TCP clients: whole units, overlong lines discarded whole, one controlling client
+  add_test(NAME sim.stream_bridge_clients
+    COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/bridge_test.py --hil $<TARGET_FILE:hil>
+            --src ${PROJECT_SOURCE_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/bridge)
+  set_tests_properties(sim.stream_bridge_clients PROPERTIES LABELS sim TIMEOUT 60)
   if(NOT HINF_SANITIZE)  # the plot is Python and matplotlib; hil's bridge is checked by the two above
     add_test(NAME sim.hinfctl_plot
       COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/e2e_test.py --plot --hil $<TARGET_FILE:hil>

@@ -43,7 +43,7 @@ Rx take() {
   std::string line;
   for (char c : fake_hal::s().tx) {
     const auto b = static_cast<std::uint8_t>(c);
-    const auto e = d.feed(b);
+    const auto e = d.feed(b, 0U);
     if (e == proto::FrameDecoder::Event::frame) r.frames.push_back(d.frame());
     if (e == proto::FrameDecoder::Event::text) {
       if (c == '\n') {
@@ -274,15 +274,17 @@ TEST_F(Frames, CountersCountEveryReason) {
   request(Msg::set_telemetry, 3, u16(1));
   push({0x00, 0x05, 0x01, 0x00});  // malformed COBS
   Bytes huge{0x00};
-  huge.insert(huge.end(), 200, 0x41);
-  huge.push_back(0);
+  huge.insert(huge.end(), 200, 0x01);  // non-text (a text-like run would be given back as text);
+  // dropped at the length bound, the rest of it is a binary line (with the next one: no newline)
   push(huge);  // oversized
   app::background();
   fake_hal::s().rx.push_back('r');
   fake_hal::s().rx.push_back(0x01);  // a non-text byte: the line is dropped, not executed
   fake_hal::send("un");
   app::background();
-  EXPECT_TRUE(take().lines.empty()) << "a line with a binary byte gets no reply";
+  const Rx dropped = take();
+  ASSERT_EQ(dropped.lines.size(), 1U) << "a line with a binary byte is answered, never executed";
+  EXPECT_EQ(dropped.lines[0], "err line dropped: it holds a byte that is not console text");
   EXPECT_EQ(counter(kUnknown), 1U);
   EXPECT_EQ(counter(kLen), 1U);
   EXPECT_EQ(counter(kRange), 1U);

@@ -284,7 +284,10 @@ TEST(Reference, SpeedCommandRespectsAccelerationAndJerkLimits) {
       {50, 0, -120, 300, 5e3},      // reverse
       {20, 400, 10, 500, 2e4},      // retarget while accelerating away from the target
       {20, -250, 200, 500, 1e5},    // retarget while decelerating
-      {157.08, 0, 157.08, 500, 2e4} // no move
+      {157.08, 0, 157.08, 500, 2e4},// no move
+      {0, 450, 100, 500, 2e4},      // retarget while accelerating towards it: straight to a_max
+      {30, 400, 31, 500, 2e4},      // ... but it would overshoot: to zero first, then back
+      {10, -20, 10.01, 500, 1e5},   // a tiny move from a small deceleration
   };
   for (const Case& c : cases) {
     RefPlan plan{};
@@ -308,6 +311,25 @@ TEST(Reference, SpeedCommandRespectsAccelerationAndJerkLimits) {
   }
 }
 
+// A retarget while accelerating towards the target keeps accelerating: the acceleration never
+// falls back to zero on the way (the planner used to blend to zero first, every time).
+TEST(Reference, SpeedCommandFromThePresentAccelerationDoesNotDip) {
+  RefPlan plan{};
+  const RefLimits lim{1000 * 4096, 100000 * 256};
+  const RefSample start{20 * 65536, 600 * 4096, 0};
+  ASSERT_EQ(plan_speed_command(start, 500, 120 * 65536, lim, kF, plan), PlanStatus::kOk);
+  RefCursor c;
+  const RefProfile p = plan.profile();
+  double a_min = 1e9;
+  RefSample s{};
+  for (std::uint32_t n = 500; n < 500 + 2000; ++n) {  // the first 0.1 s: well before the arrival
+    s = ref_eval(p, n, c);
+    a_min = std::min(a_min, s.domega_Q12_radps2 / kA);
+  }
+  EXPECT_GE(a_min, 600 - 1.0 / kA) << "the acceleration dipped below the present 600 rad/s^2";
+  EXPECT_EQ(ref_eval(p, 500, c).domega_Q12_radps2, start.domega_Q12_radps2) << "starts at the present acceleration";
+}
+
 TEST(Reference, SpeedCommandLongMoveReachesAMax) {
   RefPlan plan{};
   const RefLimits lim{500 * 4096, 20000 * 256};
@@ -324,6 +346,39 @@ TEST(Reference, SpeedCommandRejectsBadLimits) {
   EXPECT_EQ(plan_speed_command(RefSample{0, 0, 0}, 0, 65536, RefLimits{0, 256}, kF, plan), PlanStatus::kBadLimits);
   EXPECT_EQ(plan_speed_command(RefSample{0, 0, 0}, 0, 65536, RefLimits{4096, -1}, kF, plan), PlanStatus::kBadLimits);
   EXPECT_EQ(plan_speed_command(RefSample{0, 0, 0}, 0, 65536, RefLimits{4096, 256}, 0, plan), PlanStatus::kBadLimits);
+}
+
+// Long ramps (a small acceleration limit, a large target): the plan either reaches the target or
+// is refused; no intermediate (durations, period counts, slopes) is truncated to 32 bits.
+TEST(Reference, SpeedCommandLongRampReachesTheTargetOrIsRefused) {
+  int planned = 0, refused = 0;
+  for (std::int32_t a_max : {1, 40, 410, 4096, 1000 * 4096}) {         // 2.4e-4 .. 1000 rad/s^2
+    for (std::int32_t j_max : {1, 256, 100000 * 256}) {                 // 3.9e-3 .. 1e5 rad/s^3
+      for (double target : {51.0, 1000.0, 30000.0, -32000.0}) {
+        for (std::uint32_t n0 : {0U, 4000000000U}) {
+          RefPlan plan{};
+          const std::int32_t t = static_cast<std::int32_t>(std::lround(target * kW));
+          const PlanStatus st = plan_speed_command(RefSample{0, 0, 0}, n0, t, RefLimits{a_max, j_max}, kF, plan);
+          if (st != PlanStatus::kOk) {
+            EXPECT_EQ(st, PlanStatus::kOutOfRange);
+            ++refused;
+            continue;
+          }
+          ++planned;
+          const RefProfile p = plan.profile();
+          for (std::uint16_t i = 1; i < p.count; ++i)
+            ASSERT_GT(p.seg[i].n_start, p.seg[i - 1].n_start) << "period counter wrapped: a_max " << a_max << " j " << j_max;
+          RefCursor c;
+          const RefSample end = ref_eval(p, p.seg[p.count - 1].n_start + 10U, c);
+          EXPECT_LE(std::abs(end.omega_Q16_radps - t), 3 + std::abs(t) / (1 << 30))
+              << "accepted, but holds at " << end.omega_Q16_radps / kW << " rad/s instead of " << target
+              << " (a_max " << a_max / kA << " rad/s^2, j_max " << j_max / kJ << " rad/s^3, n0 " << n0 << ")";
+        }
+      }
+    }
+  }
+  EXPECT_GT(planned, 0);
+  EXPECT_GT(refused, 0) << "some of these cannot fit the 32-bit period counter";
 }
 
 }  // namespace
