@@ -14,7 +14,7 @@ gtest_discover_tests(frames_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 # The command stream cannot go deaf; streamed keep-alive and speed commands (issue 14).
 add_executable(stream_tests stream_test.cpp ${PROJECT_SOURCE_DIR}/tests/unit/fake_hal.cpp)
 target_include_directories(stream_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests/unit)
-target_link_libraries(stream_tests PRIVATE hinf_fw_app hinf_host_options GTest::gtest_main)
+target_link_libraries(stream_tests PRIVATE hinf_fw_app hinf_hal_host_nv hinf_host_options GTest::gtest_main)
 gtest_discover_tests(stream_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 
 # C++ <-> Python codec agreement (both directions).
