@@ -92,7 +92,8 @@ endif()
 #   target.isr_replay           every ISR output and stream byte bit-identical to the host
 #   target.isr_replay_corrupt   one flipped expected bit -> exit 1 naming the period
 #   target.isr_icount           instructions per isr_adc_eoc call (icount.py isr); fails above
-#                               HINF_ISR_ICOUNT_MAX to the compare write or HINF_ISR_TOTAL_MAX in all
+#                               HINF_ISR_ICOUNT_MAX to the compare write or HINF_ISR_TOTAL_MAX in all,
+#                               or above HINF_ISR_CYCLES_MAX estimated STM32G431 cycles in all
 #   isr_icount (target)         the same measurement as a report: build/.../isr_icount/isr_icount.md
 # Built only when HINF_BOARD is the board the vectors were recorded with.
 set(HINF_ISR_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/replay/isr_vectors.h)
@@ -103,6 +104,10 @@ set(HINF_ISR_ICOUNT_MAX 1500 CACHE STRING
 # The whole ISR also carries the laws' state update after the compare write: gated for CPU time,
 # 2000 instructions ~ 3000 cycles with flash/CCM wait states ~ 18 us of the 50 us period at 170 MHz.
 set(HINF_ISR_TOTAL_MAX 2000 CACHE STRING "CI gate: maximum Cortex-M4 instructions per whole ISR call")
+# The same call in cycles on the STM32G431 at 170 MHz (icount.py's CycleModel, every flash access
+# missing the ART caches, with the interrupt entry, return and handler): at most 40 % of the 50 us
+# period (3400 cycles = 20 us), the rest is the main loop's.
+set(HINF_ISR_CYCLES_MAX 3400 CACHE STRING "CI gate: maximum estimated STM32G431 cycles per whole ISR call (art_miss)")
 block()
   file(STRINGS ${HINF_ISR_VECTORS} _rec_board REGEX "^inline constexpr char kBoardName\\[\\] = ")
   string(REGEX REPLACE ".*= \"([^\"]*)\".*" "\\1" _rec_board "${_rec_board}")
@@ -129,15 +134,19 @@ block()
               -P ${CMAKE_CURRENT_SOURCE_DIR}/run_qemu.cmake)
     set_tests_properties(target.isr_replay_corrupt PROPERTIES LABELS target TIMEOUT 120)
     if(HINF_PYTHON)
+      # the flashable image of the same board places each function in CCM SRAM or flash (cycle estimate)
+      get_filename_component(_placement ${HINF_BOARD} NAME_WE)
+      set(_placement hinf_${_placement})
       set(_isr_icount ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/icount.py isr --qemu ${HINF_QEMU_ARM}
           --nm ${HINF_ARM_NM} --image $<TARGET_FILE:hinf_isr_replay> --workdir ${CMAKE_CURRENT_BINARY_DIR}/isr_icount
-          --max ${HINF_ISR_ICOUNT_MAX} --total-max ${HINF_ISR_TOTAL_MAX})
+          --max ${HINF_ISR_ICOUNT_MAX} --total-max ${HINF_ISR_TOTAL_MAX}
+          --objdump ${HINF_ARM_OBJDUMP} --placement $<TARGET_FILE:${_placement}> --cycles-max ${HINF_ISR_CYCLES_MAX})
       add_test(NAME target.isr_icount COMMAND ${_isr_icount})
       set_tests_properties(target.isr_icount PROPERTIES LABELS target TIMEOUT 900)
       add_custom_target(isr_icount
         COMMAND ${_isr_icount} --no-fail --report ${CMAKE_CURRENT_BINARY_DIR}/isr_icount/isr_icount.md
-        DEPENDS hinf_isr_replay
-        COMMENT "Cortex-M4 instructions per ISR call on the recorded replay (QEMU trace)"
+        DEPENDS hinf_isr_replay ${_placement}
+        COMMENT "Cortex-M4 instructions and estimated STM32G431 cycles per ISR call on the recorded replay (QEMU trace)"
         USES_TERMINAL VERBATIM)
     endif()
   endif()

@@ -33,11 +33,16 @@ Modes:
             HAL's leaf functions (hinf::hal::*); per recording (design); for the longest call
             the instructions per function. Two gates (--max, --total-max). The replay must be
             bit-identical (the image's exit status 0), or the measurement fails.
+            With --placement (the flashable STM32G431 image, linked with the same firmware
+            libraries) and --objdump, every call also gets a cycle estimate for the STM32G431 at
+            170 MHz (CycleModel below; its assumptions are in tests/target/README.md, "Cycle
+            estimate") and a third gate (--cycles-max).
 
 Usage:
   icount.py routines --qemu Q --nm NM --image ELF --workdir DIR [--caps icount_caps.toml]
                      [--report out.md] [--no-fail] [--keep-trace] [--singlestep]
   icount.py isr      --qemu Q --nm NM --image ELF --workdir DIR --max N --total-max N
+                     [--objdump OD --placement STM32.elf --cycles-max N]
                      [--report out.md] [--no-fail] [--keep-trace] [--singlestep]
 Exit status: 0 ok; 1 a cap or gate exceeded (unless --no-fail); 2 bad input or a failed
 measurement (named in the message).
@@ -111,12 +116,296 @@ def function_table(nm, image):
     return funcs
 
 
+# ---- cycle estimate (isr mode with --placement): STM32G431, Cortex-M4 at 170 MHz ----
+
+FLASH_WS = 4         # RM0440 Table 29: 4 wait states at HCLK 170 MHz (range 1 boost), as the HAL sets
+FLASH_LINE = 8       # bytes per flash read (64-bit wide flash, RM0440 3.3.2)
+REFILL = 2           # P: cycles of pipeline refill after a taken branch (Cortex-M4 TRM: 1 to 3)
+EXC_ENTRY_EXIT = 22  # exception entry 12 + return 10 cycles (Cortex-M4 TRM 5.5.1, no FP context)
+CLOCK_MHZ = 170
+PERIOD_US = 50       # 20 kHz PWM
+CONDS = {"eq", "ne", "cs", "hs", "cc", "lo", "mi", "pl", "vs", "vc", "hi", "ls", "ge", "lt", "gt", "le", "al"}
+SINGLE_LS = {"ldr", "ldrb", "ldrh", "ldrsb", "ldrsh", "ldrex", "ldrexb", "ldrexh", "ldrt", "ldrbt", "ldrht",
+             "str", "strb", "strh", "strex", "strexb", "strexh", "strt", "strbt", "strht"}
+LOADS = {m for m in SINGLE_LS if m.startswith("ldr")} | {"ldrd", "ldm", "ldmia", "ldmfd", "ldmdb", "ldmea", "pop"}
+MULTI_LS = {"ldm", "ldmia", "ldmfd", "ldmdb", "ldmea", "stm", "stmia", "stmea", "stmdb", "stmfd", "push", "pop"}
+NO_DEST = {"str", "strb", "strh", "strd", "strt", "strbt", "strht", "stm", "stmia", "stmea", "stmdb", "stmfd", "push",
+           "cmp", "cmn", "tst", "teq", "b", "bx", "cbz", "cbnz", "nop", "dmb", "dsb", "isb", "bkpt", "msr", "cpsid",
+           "cpsie", "svc", "wfi", "wfe", "sev", "tbb", "tbh", "pld", "it"}
+KNOWN = SINGLE_LS | MULTI_LS | NO_DEST | {"ldrd", "udiv", "sdiv", "bl", "blx", "mov", "movw", "movt", "add", "addw",
+                                          "sub", "subw", "smull", "umull", "smlal", "umlal", "umaal"}
+REG_ALIAS = {"ip": "r12", "fp": "r11", "sl": "r10", "sb": "r9"}
+OBJDUMP_LINE = re.compile(r"^\s*([0-9a-f]+):\t([0-9a-f]{4}(?: [0-9a-f]{4})?|[0-9a-f]{8}) *\t(\S+)\s*([^@]*?)\s*(?:@ (.*))?$")
+
+
+def base_mnemonic(m):
+    """The operation of a Thumb-2 mnemonic: width qualifier, flag-setting `s` and condition removed."""
+    m = m.split(".")[0]
+    if m.startswith("it"):
+        return "it"
+    if m in KNOWN:
+        return m
+    if m[-2:] in CONDS and m[:-2] in KNOWN:
+        return m[:-2]
+    if m.endswith("s") and m[:-1] in KNOWN:
+        return m[:-1]
+    return m
+
+
+def split_operands(ops):
+    out, depth, cur = [], 0, ""
+    for ch in ops:
+        if ch in "[{":
+            depth += 1
+        elif ch in "]}":
+            depth -= 1
+        if ch == "," and depth == 0:
+            out.append(cur.strip())
+            cur = ""
+        else:
+            cur += ch
+    if cur.strip():
+        out.append(cur.strip())
+    return out
+
+
+def reg(tok):
+    t = tok.strip().rstrip("!").strip()
+    t = REG_ALIAS.get(t, t)
+    return t if re.fullmatch(r"r\d+|sp|lr|pc", t) else None
+
+
+def reg_list(tok):
+    regs = []
+    for part in tok.strip("{} ").split(","):
+        part = part.strip()
+        if "-" in part:
+            lo, hi = (int(reg(x)[1:]) for x in part.split("-"))
+            regs += [f"r{i}" for i in range(lo, hi + 1)]
+        elif reg(part):
+            regs.append(reg(part))
+    return regs
+
+
+class Insn:
+    __slots__ = ("size", "op", "cycles", "ls_single", "mem")
+
+    def __init__(self, size, op, cycles, ls_single):
+        self.size, self.op, self.cycles, self.ls_single = size, op, cycles, ls_single
+        self.mem = None  # for loads: "flash" (constant data or a flash literal), "ram", "unknown"
+
+
+class CycleModel:
+    """Cycle estimate of the traced instructions as they would run on the STM32G431 at 170 MHz.
+
+    Per instruction the Cortex-M4's cycles (ARM DDI 0439 Table 3-1, zero wait states): 1, a single
+    load or store 2 (1 when it follows another one: their address and data phases pipeline),
+    LDRD/STRD 3, LDM/STM/PUSH/POP 1 + registers, UDIV/SDIV 12 (their worst case; 2..12 by the
+    operands), every multiply including SMULL/UMULL/SMLAL 1; P = REFILL more at every non-sequential
+    next instruction (taken branch, call, return). Memory, by where the flashable image (--placement)
+    links the function: CCM SRAM and SRAM are zero-wait; flash has FLASH_WS wait states behind the
+    ART accelerator. Two bounds: `art_miss` (every flash access misses the ART caches: a block from
+    flash takes at least (FLASH_WS + 1) cycles per 8-byte line it spans, FLASH_WS more when entered
+    non-sequentially, FLASH_WS more per load from flash (literal pool, or a constant table reached
+    through a register that holds a constant's address)); `art_hit` (flash as fast as SRAM). A
+    load whose address the per-function scan cannot resolve (through a pointer argument) counts as
+    SRAM; their number is reported."""
+
+    def __init__(self, objdump, image, placement, nm, funcs):
+        self.insns, words = self._disassemble(objdump, image)
+        self.words = words
+        self.funcs = funcs
+        self.place = {}  # function name -> "ccm" | "flash" in the flashable image
+        for lo, hi, name in function_table(nm, placement):
+            region = "ccm" if 0x10000000 <= lo < 0x10010000 else ("flash" if 0x08000000 <= lo < 0x08100000 else "ram")
+            if self.place.get(name) != "flash":
+                self.place[name] = region
+        self.unplaced = set()
+        self._order = None
+        self._starts = [f[0] for f in funcs]
+        self.wrapper = self._handler_cycles(objdump, placement, "ADC1_2_IRQHandler")
+
+    @staticmethod
+    def _objdump_lines(objdump, image):
+        out = subprocess.run([objdump, "-d", image], check=False, capture_output=True, text=True)
+        if out.returncode != 0:
+            fail(f"'{objdump} -d {image}' failed: {out.stderr.strip()}")
+        return out.stdout.splitlines()
+
+    def _disassemble(self, objdump, image):
+        insns, words = {}, {}
+        for line in self._objdump_lines(objdump, image):
+            m = OBJDUMP_LINE.match(line)
+            if not m:
+                continue
+            addr, raw, mnem, ops = int(m.group(1), 16), m.group(2), m.group(3), m.group(4)
+            if mnem == ".word":
+                words[addr] = int(ops.split()[0], 16) if ops else int(raw, 16)
+                continue
+            if mnem.startswith("."):
+                continue
+            size = 2 if len(raw) == 4 else 4
+            insns[addr] = (size, mnem, ops, m.group(5) or "")
+        return insns, words
+
+    def _handler_cycles(self, objdump, placement, name):
+        """The interrupt handler around isr_adc_eoc in the flashable image: its own instructions
+        (straight-line, the call counted as 1: its refill is the traced call's first transition)
+        with the exception entry and return."""
+        lines, inside, cyc, prev_ls = self._objdump_lines(objdump, placement), False, 0, False
+        for line in lines:
+            if line.endswith(f"<{name}>:"):
+                inside = True
+                continue
+            if inside:
+                m = OBJDUMP_LINE.match(line)
+                if not m:
+                    if not line.strip():
+                        break
+                    continue
+                if m.group(3).startswith("."):
+                    continue
+                op = base_mnemonic(m.group(3))
+                c, ls = self._base_cycles(op, m.group(4))
+                cyc += 1 if (ls and prev_ls) else c
+                prev_ls = ls
+                if op in MULTI_LS and "pc" in reg_list(split_operands(m.group(4))[-1]):
+                    cyc += REFILL
+        if not inside:
+            fail(f"{placement}: no function {name} (the ADC interrupt handler) in its disassembly")
+        return cyc + EXC_ENTRY_EXIT
+
+    @staticmethod
+    def _base_cycles(op, ops):
+        if op in SINGLE_LS:
+            return 2, True
+        if op in ("ldrd", "strd"):
+            return 3, False
+        if op in MULTI_LS:
+            return 1 + len(reg_list(split_operands(ops)[-1])), False
+        if op in ("udiv", "sdiv"):
+            return 12, False
+        if op in ("tbb", "tbh"):
+            return 2, False
+        return 1, False
+
+    def _scan(self, lo, hi):
+        if self._order is None:
+            self._order = sorted(self.insns)
+        """Cycles per instruction and the memory of each load of the function [lo, hi): a linear
+        scan that follows registers holding a known address (a literal-pool word, MOVW/MOVT,
+        a copy or a constant offset of one); any other write forgets it, and so does a call."""
+        known = {}
+        order = self._order
+        for addr in order[bisect.bisect_left(order, lo):bisect.bisect_left(order, hi)]:
+            size, mnem, ops, comment = self.insns[addr]
+            op = base_mnemonic(mnem)
+            c, ls = self._base_cycles(op, ops)
+            ins = Insn(size, op, c, ls)
+            o = split_operands(ops)
+            if op in LOADS:
+                if op in ("pop",):
+                    base = "sp"
+                elif op in MULTI_LS:
+                    base = reg(o[0])
+                else:
+                    mem_op = next((t for t in o if t.startswith("[")), None)
+                    base = reg(mem_op.strip("[]").split(",")[0]) if mem_op else None
+                if base == "pc":
+                    ins.mem = "flash_literal"
+                elif base == "sp":
+                    ins.mem = "ram"
+                elif base in known:
+                    ins.mem = "flash" if known[base] < 0x20000000 else "ram"
+                else:
+                    ins.mem = "unknown"
+            self.insns[addr] = ins
+            # registers written by this instruction
+            if op in ("bl", "blx"):
+                for r in ("r0", "r1", "r2", "r3", "r12", "lr"):
+                    known.pop(r, None)
+                continue
+            if op in NO_DEST or not o:
+                continue
+            if op in ("ldm", "ldmia", "ldmfd", "ldmdb", "ldmea", "pop"):
+                for r in reg_list(o[-1]):
+                    known.pop(r, None)
+                continue
+            d = reg(o[0])
+            if d is None:
+                continue
+            val = None
+            if op == "ldr" and o[1:] and o[1].startswith("[pc"):
+                m = re.search(r"\(([0-9a-f]+) <", comment)
+                val = self.words.get(int(m.group(1), 16)) if m else None
+            elif op == "movw" and len(o) == 2 and o[1].startswith("#"):
+                val = int(o[1][1:], 0) & 0xFFFF
+            elif op == "movt" and len(o) == 2 and o[1].startswith("#") and d in known:
+                val = (known[d] & 0xFFFF) | ((int(o[1][1:], 0) & 0xFFFF) << 16)
+            elif op == "mov" and len(o) == 2 and reg(o[1]) in known:
+                val = known[reg(o[1])]
+            elif op in ("add", "addw", "sub", "subw") and o[-1].startswith("#"):
+                src = reg(o[1]) if len(o) == 3 else d
+                if src in known:
+                    k = int(o[-1][1:], 0)
+                    val = known[src] + (k if op.startswith("add") else -k)
+            if op in ("ldrd", "smull", "umull", "smlal", "umlal", "umaal") and len(o) > 1 and reg(o[1]):
+                known.pop(reg(o[1]), None)
+            if val is None:
+                known.pop(d, None)
+            else:
+                known[d] = val
+
+    def size_of(self, addr):
+        ins = self.insns.get(addr)
+        if ins is None:
+            fail(f"instruction at 0x{addr:08x} executed but not in the image's disassembly")
+        return ins.size if isinstance(ins, Insn) else ins[0]
+
+    def _insn(self, addr):
+        ins = self.insns.get(addr)
+        if ins is None:
+            fail(f"instruction at 0x{addr:08x} executed but not in the image's disassembly")
+        if not isinstance(ins, Insn):
+            i = bisect.bisect_right(self._starts, addr) - 1
+            lo, hi = (self.funcs[i][0], self.funcs[i][1]) if i >= 0 and addr < self.funcs[i][1] else (addr, addr + 4)
+            self._scan(lo, hi)
+            ins = self.insns[addr]
+        return ins
+
+    def block_costs(self, tb, func_of):
+        """(art_miss cycles, art_hit cycles, in flash, loads of unknown address) of one execution of
+        the block without its entry transition."""
+        fn = func_of(tb.pc)
+        region = self.place.get(fn)
+        if region is None:
+            self.unplaced.add(fn)
+            region = "flash"
+        flash = region == "flash"
+        exec_c = miss_data = unknown = 0
+        prev_ls = False
+        lines = set()
+        for a in tb.addrs:
+            ins = self._insn(a)
+            exec_c += 1 if (ins.ls_single and prev_ls) else ins.cycles
+            prev_ls = ins.ls_single
+            if ins.mem == "flash" or (ins.mem == "flash_literal" and flash):
+                miss_data += FLASH_WS
+            elif ins.mem == "unknown":
+                unknown += 1
+            lines.add(a // FLASH_LINE)
+            lines.add((a + ins.size - 1) // FLASH_LINE)
+        miss = (max(exec_c, len(lines) * (FLASH_WS + 1)) if flash else exec_c) + miss_data
+        return miss, exec_c, flash, unknown
+
+
 class TB:
     """One translation block QEMU executes: its first PC and the addresses of its instructions."""
-    __slots__ = ("pc", "addrs", "info")
+    __slots__ = ("pc", "addrs", "info", "end", "cyc")
 
     def __init__(self, pc, addrs):
         self.pc, self.addrs, self.info = pc, addrs, None
+        self.end, self.cyc = -2, None  # with a CycleModel: the address after it, its cycle costs
 
 
 class TraceReader:
@@ -201,14 +490,18 @@ class Counter:
 
     harnesses: {harness name: ((lo, hi), entry)}. With `funcs` (function_table), every call also
     gets the instructions in hinf::hal::* and the count up to the return of its first
-    hinf::hal::pwm_write_compare, and the longest call the instructions per function. Works on
+    hinf::hal::pwm_write_compare, and the longest call the instructions per function; with `model`
+    (CycleModel) its cycle estimates (art_miss whole and to the compare write's return, art_hit)
+    and its loads of unknown address. Works on
     translation blocks: a block lies inside one function (it ends at every branch), so a call
     starts and ends at block boundaries exactly as with one instruction per block; a block that
     would straddle a harness or pwm_write_compare boundary stops the measurement."""
 
-    def __init__(self, harnesses, funcs=None):
+    def __init__(self, harnesses, funcs=None, model=None):
         self.harnesses = harnesses
         self.funcs = funcs
+        self.model = model     # CycleModel or None
+        self.cycles, self.cycles_hit, self.cycles_cmp, self.unknown_loads = [], [], [], []
         self.starts = [f[0] for f in funcs] if funcs else []
         self.calls = {h: [] for h in harnesses}
         self.hal, self.to_cmp = [], []
@@ -245,21 +538,31 @@ class Counter:
                 pwc.add(fn.startswith("hinf::hal::pwm_write_compare"))
             if len(pwc) != 1:
                 fail(f"the block at 0x{tb.pc:08x} runs into or out of pwm_write_compare: count with --singlestep")
+        if self.model:
+            tb.end = tb.addrs[-1] + self.model.size_of(tb.addrs[-1])
         tb.info = (inside.pop(), entry_of, len(tb.addrs), n_hal, pwc == {True})
         return tb.info
 
+    def _cyc(self, tb):
+        tb.cyc = self.model.block_costs(tb, self._func_of)
+        return tb.cyc
+
     def run(self, blocks):
         breakdown = self.funcs is not None
+        model = self.model is not None
         calls = self.calls
         current = None   # harness we are in (or called out of)
         in_call = False
         n = n_hal = 0
         cur = {}         # executions per block of the current call (per function only for the longest)
         in_pwc, n_cmp = False, None  # inside hinf::hal::pwm_write_compare; instructions up to its return
+        c_miss = c_hit = c_cmp = unknown = 0  # the call's cycle estimates (CycleModel)
+        prev_end = -1    # the address after the last executed block: equal to a block's pc = sequential
         lines = 0
         for block in blocks:
             for tb in block:
                 inside, entry_of, k, k_hal, is_pwc = tb.info or self._info(tb)
+                seq, prev_end = tb.pc == prev_end, tb.end
                 lines += k
                 if inside is not None:
                     if in_call and inside == current:
@@ -269,6 +572,11 @@ class Counter:
                             self.to_cmp.append(n_cmp if n_cmp is not None else n)
                             if n > self.worst[0]:
                                 self.worst = (n, cur)
+                        if model:  # the return's refill
+                            self.cycles.append(c_miss + REFILL)
+                            self.cycles_hit.append(c_hit + REFILL)
+                            self.cycles_cmp.append(c_cmp if n_cmp is not None else c_miss + REFILL)
+                            self.unknown_loads.append(unknown)
                     in_call = False
                     current = inside
                     continue
@@ -278,6 +586,7 @@ class Counter:
                     if current in entry_of:
                         in_call, n = True, k
                         n_hal, cur, in_pwc, n_cmp = 0, {}, False, None
+                        c_miss = c_hit = c_cmp = unknown = 0
                     else:
                         current = None  # the harness returned
                         continue
@@ -292,6 +601,16 @@ class Counter:
                             in_pwc = True
                         elif in_pwc:
                             n_cmp = n - k
+                            c_cmp = c_miss + REFILL  # with the compare write's return
+                if model:
+                    b_miss, b_hit, b_flash, b_unknown = tb.cyc or self._cyc(tb)
+                    if seq:
+                        c_miss += b_miss
+                        c_hit += b_hit
+                    else:
+                        c_miss += b_miss + REFILL + (FLASH_WS if b_flash else 0)
+                        c_hit += b_hit + REFILL
+                    unknown += b_unknown
         self.lines = lines
         if breakdown:
             per_func = {}
@@ -451,12 +770,53 @@ def list_routines(a):
 
 # ---- isr: per call of hinf::app::isr_adc_eoc on the recorded ISR replay ----
 
+def cycle_report(a, counter, model, per_design, k_worst):
+    """The cycle estimates per design (CycleModel), with the interrupt handler, entry and return."""
+    w = model.wrapper
+    cyc, hit, cmp_, unk = counter.cycles, counter.cycles_hit, counter.cycles_cmp, counter.unknown_loads
+    us = lambda x: x / CLOCK_MHZ
+    pct = lambda x: 100.0 * us(x) / PERIOD_US
+    rows, k0 = [], 0
+    for d, ang, part, _ in per_design:
+        n = len(part)
+        for label, vals, gate in (("ADC -> compare values, art_miss", cmp_[k0:k0 + n], "-"),
+                                  ("whole call, art_miss", cyc[k0:k0 + n], a.cycles_max),
+                                  ("whole call, art_hit", hit[k0:k0 + n], "-")):
+            v = [x + w for x in vals]
+            hi = max(v)
+            rows.append(f"| {d}: {label} | {min(v)} | {statistics.median(v):g} | {hi} | {us(hi):.2f} | {pct(hi):.1f} % | {gate} |\n")
+        k0 += n
+    kc = cyc.index(max(cyc))
+    unplaced = sorted(model.unplaced)
+    return (f"\nCycle estimate, STM32G431 at {CLOCK_MHZ} MHz (tests/target/README.md, \"Cycle estimate\"): flash "
+            f"{FLASH_WS} wait states behind the ART accelerator, the functions where {os.path.basename(a.placement)} links "
+            f"them (CCM SRAM or flash), branch refill {REFILL}, UDIV/SDIV {12}; every call with the interrupt handler, "
+            f"entry and return ({w} cycles). art_miss: every flash access misses the ART caches; art_hit: flash "
+            f"as fast as SRAM.\n\n"
+            "| design: part | min | median | max | max us | of the 50 us period | gate |\n"
+            "|---|---:|---:|---:|---:|---:|---:|\n" + "".join(rows)
+            + f"\nMost cycles (art_miss): ISR call {kc}, {max(cyc) + w} cycles, {counter.calls[ISR_HARNESS][kc]} instructions; "
+            f"the longest in instructions (call {k_worst}): {cyc[k_worst] + w} cycles. Loads whose address the scan "
+            f"could not resolve (counted as SRAM): {unk[kc]} in call {kc} (all from flash: {FLASH_WS * unk[kc]} cycles more), "
+            f"at most {max(unk)} per call."
+            + (f" Functions not in {os.path.basename(a.placement)} (counted as flash): {', '.join(unplaced)}." if unplaced else "")
+            + "\n")
+
+
 def mode_isr(a):
     ranges = harness_ranges(a.nm, a.image)
     if ISR_HARNESS not in ranges:
         fail(f"harness {ISR_HARNESS} not found by nm in {a.image}")
     entry = symbol_address(a.nm, a.image, ISR_SYMBOL)
-    counter = Counter({ISR_HARNESS: (ranges[ISR_HARNESS], entry)}, function_table(a.nm, a.image))
+    funcs = function_table(a.nm, a.image)
+    model = None
+    if a.placement:
+        if not a.objdump or a.cycles_max is None:
+            fail("--placement needs --objdump and --cycles-max")
+        if a.singlestep:
+            fail("the cycle estimate (--placement) works on the block trace: drop --singlestep")
+        model = CycleModel(a.objdump, a.image, a.placement, a.nm, funcs)
+    counter = Counter({ISR_HARNESS: (ranges[ISR_HARNESS], entry)}, funcs, model)
     text, rc, cmd, qemu_trace = run_traced(a, counter, 900)
     calls_made = None
     for name, _, e, calls in icount_lines(text):
@@ -491,8 +851,7 @@ def mode_isr(a):
         f"| {d} (angle {ang}): whole ISR (with the state update after the compare write) | {len(part)} | {min(part)} | "
         f"{statistics.median(part):g} | {max(part)} | {a.total_max} |\n"
         for d, ang, part, p2 in per_design)
-    write_report(a.report,
-                 "Cortex-M4 instructions per hinf::app::isr_adc_eoc call on the recorded ISR replay (QEMU "
+    text = ("Cortex-M4 instructions per hinf::app::isr_adc_eoc call on the recorded ISR replay (QEMU "
                  + " ".join(qemu_trace) + f", {counter.lines} traced instructions)\n\n"
                  + "\n".join(replay_lines) + "\n\n"
                  + "| routine | calls | min | median | max | gate |\n|---|---:|---:|---:|---:|---:|\n"
@@ -504,7 +863,14 @@ def mode_isr(a):
                  + f"\nLongest call: ISR call {k_worst} (0-based period of the recording), {hi} instructions; per function:\n\n"
                  + "| function | instructions |\n|---|---:|\n"
                  + "".join(f"| {name} | {cnt} |\n" for name, cnt in top))
+    if model:
+        text += cycle_report(a, counter, model, per_design, k_worst)
+    write_report(a.report, text)
     bad = False
+    if model and max(counter.cycles) + model.wrapper > a.cycles_max:
+        print(f"icount.py: GATE EXCEEDED: whole ISR max {max(counter.cycles) + model.wrapper} > {a.cycles_max} cycles "
+              "(art_miss estimate, with the interrupt entry, return and handler)", file=sys.stderr)
+        bad = True
     if max(c2) > a.max:
         print(f"icount.py: GATE EXCEEDED: ADC -> compare values max {max(c2)} > {a.max} instructions", file=sys.stderr)
         bad = True
@@ -533,6 +899,10 @@ def main():
     i.add_argument("--max", type=int, required=True,
                    help="gate: maximum instructions from ISR entry to the return of the first compare write")
     i.add_argument("--total-max", type=int, required=True, help="gate: maximum instructions per whole ISR call")
+    i.add_argument("--objdump", help="arm-none-eabi-objdump (with --placement)")
+    i.add_argument("--placement", help="the flashable STM32G431 image whose link places each function in CCM SRAM or "
+                                       "flash: adds the cycle estimate")
+    i.add_argument("--cycles-max", type=int, help="gate: maximum estimated cycles per whole ISR call (art_miss)")
     a = ap.parse_args()
     return mode_routines(a) if a.mode == "routines" else mode_isr(a)
 
