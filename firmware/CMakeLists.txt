@@ -47,8 +47,13 @@ set(HINF_BOARD "${PROJECT_SOURCE_DIR}/config/boards/nucleo_g431rb_ihm07m1.toml"
     CACHE FILEPATH "Board file (config/boards/*.toml) compiled into the firmware")
 # The generator `hinf_config`: a target of the host tree; in the cross build, tools/config built
 # for the host with ExternalProject_Add (a standalone CMake project too, small: the firmware
-# waits for it, not for the gain tool).
-if(NOT HINF_TARGET STREQUAL "host")
+# waits for it, not for the gain tool), or an already built one (HINF_CONFIG_TOOL: the test
+# command passes the host build's).
+set(HINF_CONFIG_TOOL "" CACHE FILEPATH "Prebuilt hinf_config executable for the cross build's headers (empty: build it)")
+if(HINF_CONFIG_TOOL AND NOT EXISTS ${HINF_CONFIG_TOOL})
+  message(FATAL_ERROR "HINF_CONFIG_TOOL=${HINF_CONFIG_TOOL} does not exist (build the host preset's hinf_config first)")
+endif()
+if(NOT HINF_TARGET STREQUAL "host" AND NOT HINF_CONFIG_TOOL)
   include(ExternalProject)
   ExternalProject_Add(hinf_config_host
     SOURCE_DIR ${PROJECT_SOURCE_DIR}/tools/config
@@ -70,6 +75,9 @@ function(hinf_config_header kind toml)
   if(HINF_TARGET STREQUAL "host")
     set(tool $<TARGET_FILE:hinf_config>)
     set(deps hinf_config)
+  elseif(HINF_CONFIG_TOOL)
+    set(tool ${HINF_CONFIG_TOOL})
+    set(deps ${HINF_CONFIG_TOOL})
   else()
     set(tool ${CMAKE_BINARY_DIR}/hinf_config_host/hinf_config)
     set(deps hinf_config_host ${tool})
@@ -102,7 +110,8 @@ endforeach()
 # is built for the host with ExternalProject_Add (tools/hinf_gains is a standalone CMake project).
 set(HINF_TABLES_DIR ${CMAKE_BINARY_DIR}/generated/tables)
 # HINF_GAIN_TOOL: an already built hinf_gains (the fuzz preset uses the host build's, so the
-# clang/sanitizer tree does not compile the Eigen tool again). Empty: build the tool here.
+# clang/sanitizer tree does not compile the Eigen tool again; the test command passes it to the
+# cross build too). Empty: build the tool here.
 set(HINF_GAIN_TOOL "" CACHE FILEPATH "Prebuilt hinf_gains executable for the gain tables (empty: build it)")
 if(HINF_GAIN_TOOL)
   if(NOT EXISTS ${HINF_GAIN_TOOL})

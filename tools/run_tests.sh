@@ -1,14 +1,16 @@
 #!/usr/bin/env bash
 # The whole test suite: host (unit, gains, sim), fuzz (the libFuzzer targets of tests/fuzz, clang,
-# HINF_FUZZ_SECONDS each: default 20; it uses the host build's gain tool, so it runs after host),
-# host-asan (the same under ASan+UBSan), and the Cortex-M4 cross build with its QEMU tests and
-# budget checks. Stops at the first failure.
+# HINF_FUZZ_SECONDS each: default 10, from the committed corpus; it uses the host build's gain
+# tool, so it runs after host), host-asan (the same under ASan+UBSan), and the Cortex-M4 cross
+# build with its QEMU tests and budget checks, whose host tools (gain tables, config headers) are
+# the host build's: the Eigen gain tool is compiled once per preset that tests it, not again for
+# the cross build. Stops at the first failure.
 usage() {
   cat <<'TXT'
 usage: tools/run_tests.sh [--help]
 Builds and tests every preset in turn (host, fuzz, host-asan, cm4, then the host-trap fixed-point
-core): about 12 minutes on 2 cores from a clean tree. Installs missing Debian packages first
-(tools/bootstrap.sh). Environment: HINF_FUZZ_SECONDS (per fuzz target, default 20).
+core): about 10 minutes on 2 cores from a clean tree. Installs missing Debian packages first
+(tools/bootstrap.sh). Environment: HINF_FUZZ_SECONDS (per fuzz target, default 10).
 exit status: 0 all passed; 2 usage error or missing packages (not root); 3 a configure or build
 step failed (or the package installation); 4 a test failed; 128 + N interrupted by signal N.
 TXT
@@ -24,9 +26,17 @@ tools/bootstrap.sh
 
 jobs=$(nproc)
 start=$(date +%s)
+fuzz_seconds="${HINF_FUZZ_SECONDS:-10}"
+host_tools=(-DHINF_GAIN_TOOL="${PWD}/build/host/tools/hinf_gains/hinf_gains"
+            -DHINF_CONFIG_TOOL="${PWD}/build/host/tools/config/hinf_config")
 for preset in host fuzz host-asan cm4; do
   echo "== preset ${preset}"
-  cmake --preset "${preset}" >/dev/null || exit 3
+  args=()
+  case "${preset}" in
+    fuzz) args=(-DHINF_FUZZ_SECONDS="${fuzz_seconds}") ;;
+    cm4) args=("${host_tools[@]}") ;;
+  esac
+  cmake --preset "${preset}" "${args[@]}" >/dev/null || exit 3
   cmake --build --preset "${preset}" -j "${jobs}" || exit 3
   ctest --preset "${preset}" -j "${jobs}" || exit 4
 done

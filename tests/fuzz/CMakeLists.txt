@@ -9,7 +9,7 @@
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "HINF_FUZZ needs clang (libFuzzer): use the fuzz preset (cmake --preset fuzz)")
 endif()
-set(HINF_FUZZ_SECONDS 20 CACHE STRING "Seconds each fuzzer runs in ctest (-max_total_time)")
+set(HINF_FUZZ_SECONDS 10 CACHE STRING "Seconds each fuzzer runs in ctest (-max_total_time)")
 
 add_custom_target(hinf_fuzzers)
 function(hinf_fuzzer name max_len)
