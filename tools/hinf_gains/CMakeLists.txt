@@ -39,6 +39,10 @@ target_include_directories(hinf_gains_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src
 target_link_libraries(hinf_gains_lib PUBLIC Eigen3::Eigen hinf_config_lib hinf_host_options)
 # Eigen's MatrixFunctions trigger a few deprecated-copy warnings in GCC 12.
 target_compile_options(hinf_gains_lib PUBLIC -Wno-deprecated-copy)
+# Line tables only (-g1: backtraces, sanitizer reports and stepping by line keep working) where the
+# build asks for debug information: full -g on the Eigen-heavy sources is about a quarter of their
+# compile time (src/paper.cpp at -O2: 38.5 s CPU with -g, 27.9 s with -g1).
+target_compile_options(hinf_gains_lib PUBLIC $<$<CONFIG:RelWithDebInfo,Debug>:-g1>)
 
 add_executable(hinf_gains src/main.cpp)
 target_link_libraries(hinf_gains PRIVATE hinf_gains_lib)
