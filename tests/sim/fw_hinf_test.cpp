@@ -46,11 +46,11 @@ std::string faults_text(const Metrics& m) {
 
 // Robust, sensorless, Fig. 4 (reference (31) in rpm, load (32), perturbation (33)), from three
 // initial rotor angles: the alignment pulls the rotor to the frame whatever its angle.
-// Measured (10 s): max speed error after 0.5 s 20.9 / 19.2 / 23.5 rpm, max angle error 0.28 rad,
+// Measured (10 s): max speed error after 0.5 s 18.6 / 19.9 / 22.7 rpm, max angle error 0.28 rad,
 // voltage limit active in 0.0 % of RUN periods (with the dead-time compensation fed the predicted
 // current, app.cpp / ctl::predict_current; 38.7 / 35.5 / 38.4 rpm from the sampled current). The
-// issue's target (<= 20 rpm) is met from one of the three angles, NOT from 0 and -2.5 rad (over the
-// eight angles of `tools/run_main.sh`'s report: worst 23.5, median 20.7): the bound is a regression bound
+// issue's target (<= 20 rpm) is met from two of the three angles, NOT from -2.5 rad (over the eight
+// angles of `tools/run_main.sh`'s report: worst 22.7, median 20.7): the bound is a regression bound
 // (the largest measured + 19 %). Angle <= 0.5 rad and <= 5 % saturation are the
 // issue's bounds.
 TEST(FwHinf, RobustFig4HoldsSynchronismFromThreeInitialAngles) {
