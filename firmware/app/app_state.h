@@ -29,7 +29,6 @@ struct App {
   std::int32_t speed_cmd_target_Q16 = 0;
   bool fault_reported = false;
   bool tables_ok = false;  // the boot check of the gain tables passed (init())
-  std::uint32_t gains_n = 0U;  // Shared::n_published at the last gain scheduling (main_loop.cpp)
   // framed protocol front end and telemetry snapshot (frames.h: ownership rules there)
   FramesState frames;
 };

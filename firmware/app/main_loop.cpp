@@ -11,18 +11,8 @@
 #include "drive/modulator.h"
 #include "drive/sequencer.h"
 #include "hal/hal.h"
-#include "units/per_unit.h"
 
 namespace hinf::app {
-namespace {
-
-// While the drive's period counter runs, the gains follow the scheduling variable at most every
-// 0.5 ms (10 periods at 20 kHz): the reference moves omega* and i* over tens of milliseconds, and
-// the interpolation is the main loop's largest cost.
-constexpr std::uint32_t kGainSchedulePeriods = pu::kPwmPeriodsPerSecond / 2000U;
-static_assert(kGainSchedulePeriods >= 1U, "PWM rate of at least 2 kHz");
-
-}  // namespace
 
 void init() {
   hal::gates_disable();
@@ -57,15 +47,7 @@ void background() {
   poll_commands();
   protect_background(d);
   sync_background(d);
-  // Skipped only while fewer than kGainSchedulePeriods periods have passed since the last
-  // scheduling (unsigned difference: a counter restarted at `run` schedules at once); a counter
-  // that stands still (idle, fault) schedules every call, so a design change applies at once.
-  const std::uint32_t n = d.shared.n_published.load(std::memory_order_relaxed);
-  const std::uint32_t since = n - a.gains_n;
-  if (a.tables_ok && (since == 0U || since >= kGainSchedulePeriods)) {
-    drive::schedule_gains(d.gains, d.shared, d.cfg.design);
-    a.gains_n = n;
-  }
+  if (a.tables_ok) drive::schedule_gains(d.gains, d.shared, d.cfg.design);
   report_events();
 }
 

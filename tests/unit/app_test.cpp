@@ -397,26 +397,3 @@ TEST_F(App, KeepaliveTimeoutOnlyWithoutCommands) {
   EXPECT_LE(periods, 100 + 2);
   EXPECT_GT(fake_hal::s().watchdog_kicks, 0) << "the main loop kicks the watchdog";
 }
-
-// The main loop's gain scheduling (main_loop.cpp): while the period counter runs, at most every
-// 10 periods (0.5 ms at 20 kHz) however omega* moves; at once while it stands (idle) or after it
-// restarted.
-TEST_F(App, GainsFollowOmegaAtMostEveryTenPeriodsWhileThePeriodCounterRuns) {
-  hinf::drive::Drive& d = app::app().drive;
-  d.cfg.design = hinf::drive::Design::robust;
-  const auto step = [&](std::uint32_t n, std::int32_t omega_Q16) {
-    d.shared.n_published.store(n);
-    d.shared.omega_ref_published_Q16.store(omega_Q16);
-    const std::uint8_t before = d.gains.robust.ready_index();
-    hinf::app::background();
-    return d.gains.robust.ready_index() != before;  // a new buffer was published
-  };
-  EXPECT_TRUE(step(100U, 10 << 16)) << "100 periods since the last scheduling";
-  for (std::uint32_t k = 1; k < 10; ++k) {
-    EXPECT_FALSE(step(100U + k, (10 + static_cast<std::int32_t>(k)) << 16)) << k << " periods later";
-  }
-  EXPECT_TRUE(step(110U, 30 << 16)) << "10 periods later";
-  EXPECT_FALSE(step(110U, 30 << 16)) << "same period, same omega*: nothing to redo";
-  EXPECT_TRUE(step(110U, 40 << 16)) << "the counter stands (idle): at once";
-  EXPECT_TRUE(step(3U, 50 << 16)) << "the counter restarted (run): at once";
-}
