@@ -10,8 +10,8 @@
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "HINF_FUZZ needs clang (libFuzzer): use the fuzz preset (cmake --preset fuzz)")
 endif()
-# 5 targets x 16 s: the 80 s the test command gave 4 x 20 s (each now runs 3-6x more inputs)
-set(HINF_FUZZ_SECONDS 16 CACHE STRING "Seconds each fuzzer runs in ctest (-max_total_time)")
+# 5 targets x 10 s from the committed corpus (each input runs 3-6x faster than with the old run state)
+set(HINF_FUZZ_SECONDS 10 CACHE STRING "Seconds each fuzzer runs in ctest (-max_total_time)")
 
 # The command fuzzers' cheap state: init() runs the boot check of every shipped gain table for
 # each input. Its table walk is a fixed cost there, not coverage (fuzz_gain_table fuzzes the
