@@ -1,0 +1,118 @@
+// Double-precision reference of the robust law family (host only; the golden model of the
+// fixed-point port). SI units throughout; the frame is the law's own (angle theta_hat).
+//
+// One PWM period (the same order as control/law.h: step before the compare values are written,
+// commit after them):
+//   step(k):   y = (i_d - I0, i_q - i*) in the frame theta_hat_k
+//              r = y - C z_p ; z_f = z_p + Lk r ; U = (nu_d, nu_q, u3) = -K [z_f; nu_prev; x5]
+//              v = v_ff(R_d, L_d) + L_d nu + (R_hat - R_d) i_hat  (+ the current limit, see below)
+//   commit(k): nu_prev <- (v_applied - v_ff - (R_hat - R_d) i_hat) / L_d (what was applied)
+//              z_p <- Az z_f + Bz [nu_prev_old; u3] ; x5 += Ts u3 ; theta_hat += Ts (p w_g + u3)
+//              estimators (R_hat), governor.
+// The table (Az, Bz, Lk, K, I0 per grid point in omega*, the tool's CSV) is designed for the
+// resistance R_d of its design file ([controller] design_R_ohm) and the motor's L.
+#pragma once
+
+#include <array>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace hinf::ref {
+
+// The tool's CSV (first column the grid, then one column per entry name), interpolated linearly.
+class Table {
+ public:
+  // Throws std::runtime_error naming the file and line.
+  void load(const std::string& csv_path);
+  bool has(const std::string& name) const { return col_.count(name) != 0; }
+  int col(const std::string& name) const;  // throws if missing
+  // Linear interpolation at x (held at the ends) into out (one value per column).
+  void interp(double x, std::vector<double>& out) const;
+  std::size_t columns() const { return names_.size(); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  std::vector<std::string> names_;
+  std::map<std::string, int> col_;
+  std::vector<double> grid_;
+  std::vector<std::vector<double>> rows_;
+};
+
+struct Motor {
+  double R_ohm, L_H, phi_Wb, J_kgm2, F_Nms, KT_NmPerA;
+  int p;
+};
+
+// Design options (HINF_REF_OPTS="key=value,..."; every key, its default and meaning in
+// ref_law.cpp, parse_options).
+struct Options {
+  double R_d = -1;          // table's design resistance (ohm); < 0: the motor's nominal R
+  int r_est = 0;            // 0: none, 1: EMF-magnitude Gauss-Newton estimator of R
+  double r_tau_s = 0.05;    // R estimator: time constant of a full-information update
+  double r_filt_s = 0.004;  // R estimator: low-pass of the EMF and current (first order)
+  double r_w_min = 0.0;     // R estimator: frozen below this frame speed (rad/s, electrical)
+  double r_lambda = 0.02;   // R estimator: regularisation of the Gauss-Newton step (A^2 V^2 units)
+  double r_min = 0.5, r_max = 2.5;  // clamps, multiples of the nominal R
+  double i_lim_A = 0;       // current limit inside the law (0: none)
+  int governor = 0;         // 1: reference governor while current/voltage limited
+  double gov_tau_s = 0.005; // governor: time constant toward the estimated speed
+  double gov_acc = 5000;    // governor: largest return acceleration to omega* (rad/s^2)
+  int verbose = 0;
+};
+Options parse_options(const char* text);  // throws std::runtime_error naming the key
+
+struct StepIn {
+  double i_d, i_q;             // measured, frame theta_hat (A)
+  double w_ref, dw_ref, d2w_ref;  // omega* and derivatives (rad/s mechanical)
+  double i_ref, di_ref;        // i* and di*/dt of the app (A, A/s), from the profile
+  double w_sched;              // omega* the main loop scheduled the gains at (rad/s)
+  double v_max;                // voltage-vector limit (V)
+};
+struct StepOut {
+  double v_d, v_q;             // requested voltage, frame theta_hat (V)
+  double theta;                // frame angle at the sample (rad, electrical)
+  double w_frame;              // frame speed p w_g + u3 (rad/s electrical)
+};
+
+class RefLaw {
+ public:
+  void configure(const Motor& m, double Ts, const Table* t, const Options& o);
+  void reset();
+  StepOut step(const StepIn& in);
+  void commit(double v_app_d, double v_app_q, bool limited);
+  double theta() const { return theta_; }
+  double R_hat() const { return R_hat_; }
+
+ private:
+  Motor m_{};
+  double Ts_ = 0;
+  const Table* t_ = nullptr;
+  Options o_{};
+  double R_d_ = 0;
+  // table columns
+  int cAz_ = 0, cBz_ = 0, cLk_ = 0, cK_ = 0, cI0_ = 0;
+  std::vector<double> g_;  // interpolated entries of this period
+  // state
+  std::array<double, 5> zp_{}, zf_{};
+  double nu_d_ = 0, nu_q_ = 0, x5_ = 0, theta_ = 0;
+  double u3_ = 0, w_frame_ = 0, we_g_ = 0;
+  double vff_d_ = 0, vff_q_ = 0, vr_d_ = 0, vr_q_ = 0;  // feedforward, resistive compensation
+  double I0_ = 0, i_ref_ = 0;
+  double i_meas_d_ = 0, i_meas_q_ = 0;
+  bool clipped_ = false;
+  // governor: the law's own reference (rad/s mechanical) and its derivative
+  double w_g_ = 0, dw_g_ = 0;
+  bool gov_on_ = false;
+  // R estimator
+  double R_hat_ = 0;
+  double e_d_f_ = 0, e_q_f_ = 0, i_d_f_ = 0, i_q_f_ = 0, w_f_ = 0;
+  double v_prev_d_ = 0, v_prev_q_ = 0, v_prev2_d_ = 0, v_prev2_q_ = 0;  // applied voltages k-1, k-2
+  double i_prev_d_ = 0, i_prev_q_ = 0, w_frame_prev_ = 0;
+  double w_ref_in_ = 0;
+  bool have_prev_ = false;
+  long n_ = 0;
+};
+
+}  // namespace hinf::ref

@@ -1,0 +1,110 @@
+// Host only: the robust law's API (control/robust_law.h) over the double-precision reference
+// (ref_law.h), linked into `hil_ref` INSTEAD of firmware/control/robust_law.cpp. Everything around
+// the law is the real firmware (start sequence, modulator, dead-time compensation, limits,
+// protections); only RobustLaw::step/commit and the main loop's robust_schedule are replaced.
+// This object defines every external symbol of robust_law.cpp, so the linker never takes that
+// member of the control library.
+//
+// Environment: HINF_REF_TABLE  the tool's CSV (default: this build's generated robust table)
+//              HINF_REF_OPTS   design options, "key=value,..." (ref_law.cpp parse_options)
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <stdexcept>
+
+#include "app/scaling.h"
+#include "control/robust_law.h"
+#include "motor/motor_config.h"
+#include "ref_law.h"
+
+namespace hinf::ctl {
+namespace {
+
+ref::Table g_table;
+ref::RefLaw g_law;
+bool g_ready = false;
+
+void setup() {
+  if (g_ready) return;
+  try {
+    const char* t = std::getenv("HINF_REF_TABLE");
+    g_table.load(t != nullptr && *t != '\0' ? t : HINF_REF_DEFAULT_TABLE);
+    const ref::Options o = ref::parse_options(std::getenv("HINF_REF_OPTS"));
+    const ref::Motor m{motor::R_ohm, motor::L_H, motor::phi_Wb, motor::J_kgm2, motor::F_Nms, motor::KT_NmPerA, motor::pole_pairs};
+    g_law.configure(m, 1.0 / static_cast<double>(app::kPwmPeriodsPerSecond), &g_table, o);
+    static bool said = false;
+    if (!said) {
+      std::fprintf(stderr, "hil_ref: robust law = double-precision reference, table %s, options '%s'\n", g_table.path().c_str(),
+                   std::getenv("HINF_REF_OPTS") ? std::getenv("HINF_REF_OPTS") : "");
+      said = true;
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "hil_ref: %s\n", e.what());
+    std::exit(2);
+  }
+  g_ready = true;
+}
+
+constexpr double kPuI = app::kIBase_A / 2147483648.0;
+constexpr double kPuV = app::kVBase_V / 2147483648.0;
+
+std::int32_t to_q31(double x) {
+  const double r = std::nearbyint(x);
+  return r >= 2147483647.0 ? 2147483647 : (r <= -2147483647.0 ? -2147483647 : static_cast<std::int32_t>(r));
+}
+std::uint64_t theta_bits(double theta_rad) {
+  double turn = theta_rad / (2 * M_PI);
+  turn -= std::floor(turn);
+  return static_cast<std::uint64_t>(std::ldexp(turn, 63)) & 0x7FFFFFFFFFFFFFFFULL;
+}
+
+}  // namespace
+
+// The main loop publishes the scheduling speed itself (word 0, Q16 rad/s); the reference
+// interpolates its own double table at it in the ISR.
+void robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
+  for (std::uint16_t e = 0; e < kRobustWorkWords; ++e) work[e] = 0;
+  work[0] = omega_Q16_radps;
+}
+void robust_work_from_mantissas(const std::int32_t* /*interp*/, std::int32_t* work) {
+  for (std::uint16_t e = 0; e < kRobustWorkWords; ++e) work[e] = 0;
+}
+
+LawOutput RobustLaw::step(const LawInput& in) {
+  setup();
+  if (g_ == nullptr) g_law.reset();  // first step after RobustLaw::reset (entering RUN)
+  const std::int32_t w_e = static_cast<std::int32_t>(std::int64_t{in.ref.omega_Q16_radps} * motor::pole_pairs);
+  if (in.gains == nullptr) {  // as the fixed-point law: feedforward only (never the case after init)
+    g_ = nullptr;
+    w_hat_ = w_e;
+    return LawOutput{foc::DQ{0, 0}, theta_q32(), w_e};
+  }
+  ref::StepIn s;
+  s.i_d = in.i_meas_pu.d * kPuI;
+  s.i_q = in.i_meas_pu.q * kPuI;
+  s.w_ref = in.ref.omega_Q16_radps / 65536.0;
+  s.dw_ref = in.ref.domega_Q12_radps2 / 4096.0;
+  s.d2w_ref = in.ref.d2omega_Q8_radps3 / 256.0;
+  s.i_ref = in.i_ref.i_ref_pu * kPuI;
+  s.di_ref = in.i_ref.di_ref_Q16_Aps / 65536.0;
+  s.w_sched = in.gains[0] / 65536.0;
+  s.v_max = in.v_max_pu * kPuV;
+  const ref::StepOut o = g_law.step(s);
+  g_ = in.gains;
+  w_hat_ = to_q31(o.w_frame * 65536.0);
+  u3_ = to_q31((o.w_frame - motor::pole_pairs * s.w_ref) * 65536.0);
+  v_ff_ = foc::DQ{0, 0};
+  return LawOutput{foc::DQ{to_q31(o.v_d / kPuV), to_q31(o.v_q / kPuV)}, theta_q32(), w_hat_};
+}
+
+void RobustLaw::commit(foc::DQ v_applied_pu, bool limited) {
+  if (g_ == nullptr) {
+    s_.theta += static_cast<std::uint64_t>(std::llround(static_cast<double>(w_hat_) / 65536.0 / app::kPwmPeriodsPerSecond /
+                                                        (2 * M_PI) * 9223372036854775808.0));
+    return;
+  }
+  g_law.commit(v_applied_pu.d * kPuV, v_applied_pu.q * kPuV, limited);
+  s_.theta = theta_bits(g_law.theta());
+}
+
+}  // namespace hinf::ctl
