@@ -297,3 +297,43 @@ TEST_F(BadInput, RefinementKeys) {
   EXPECT_LT(refined.grid.values.size(), 267U);
   EXPECT_TRUE(refined.grid.refined);
 }
+
+TEST_F(BadInput, RobustnessAndDesignResistanceKeys) {
+  // [robustness] and [controller] design_R_ohm: optional, range-checked, named in the message.
+  const std::string base = robust_design_text();
+  const std::string box = "[robustness]\nR_scale = [0.8, 1.4]\nL_scale = [0.8, 1.2]\n\n[firmware]";
+  const std::string with_box = replace(base, "[firmware]", box);
+  write("design.toml", with_box);
+  const Design d = load_design((dir_ / "design.toml").string());
+  EXPECT_TRUE(d.box.present);
+  EXPECT_DOUBLE_EQ(d.box.R_lo, 0.8);
+  EXPECT_DOUBLE_EQ(d.box.L_hi, 1.2);
+  EXPECT_EQ(d.box.check, "report");  // the default: a design fails its box only when it says require
+  EXPECT_DOUBLE_EQ(d.robust.design_R_ohm, d.motor.R_ohm);  // default: the motor's R
+  EXPECT_NE(input_error(replace(with_box, "R_scale = [0.8, 1.4]", "R_scale = [1.2, 1.4]")).find("'robustness.R_scale': needs 0 < low <= 1 <= high"),
+            std::string::npos);
+  EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8]")).find("'robustness.L_scale': needs 2 values"), std::string::npos);
+  EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\nL_hat_band = [1.1, 1.2]"))
+                .find("'robustness.L_hat_band': needs 0 < low <= 1 <= high"),
+            std::string::npos);
+  EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\nR_hat_error = 1.5")).find("'robustness.R_hat_error': must be < 1"),
+            std::string::npos);
+  EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\ncheck = \"maybe\"")).find("'robustness.check'"), std::string::npos);
+  EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\nR_scales = [1, 1]")).find("unknown key 'robustness.R_scales'"),
+            std::string::npos);
+  EXPECT_NE(input_error(replace(base, "run_current_A = 0.2", "design_R_ohm = -1.0\nrun_current_A = 0.2")).find("'controller.design_R_ohm': must be >= 0"),
+            std::string::npos);
+}
+
+TEST_F(BadInput, RequireRefusesADesignOutsideItsDeclaredBox) {
+  // robust.toml tolerates its own resistance and inductance within a few percent only (the report's
+  // "Largest range tolerated"): declaring issue 16's box with check = "require" refuses it, names
+  // the box and writes nothing; with "report" the same design passes with a warning.
+  const std::string box = "[robustness]\nR_scale = [0.8, 1.4]\nL_scale = [0.8, 1.2]\ncheck = \"require\"\n\n[firmware]";
+  const std::string req = replace(robust_design_text(), "[firmware]", box);
+  EXPECT_EQ(run_tool(req), 3) << stderr_;
+  EXPECT_TRUE(out_empty());
+  EXPECT_NE(stderr_.find("UNSTABLE in the declared [robustness] box"), std::string::npos) << stderr_;
+  EXPECT_EQ(run_tool(replace(req, "check = \"require\"", "check = \"report\"")), 0) << stderr_;
+  EXPECT_NE(stderr_.find("ROBUSTNESS CHECK FAILED (reported)"), std::string::npos) << stderr_;
+}

@@ -156,3 +156,39 @@ TEST(RobustDesign, SensitivityAndInterpolationReported) {
   EXPECT_NE(o.report.find("was refined by bisecting"), std::string::npos);
   EXPECT_NE(o.report.find("| from | to | step | intervals |"), std::string::npos);
 }
+
+TEST(RobustDesign, ToleratedRangeAndLoadResponseOnTheRealMotor) {
+  const RunFigures& f = robust_run().fig;
+  // robust.toml (design resistance = the motor's R, r_nu = 1e-9) is marginal at its own design
+  // point: the sampled loop turns unstable just below it in R and within a few percent in L
+  // (issue 16: the cause of the faults at R x 0.8 and L x 0.8 .. 1.2). The bisection brackets
+  // the edge within 2^-12 of its search interval.
+  EXPECT_NEAR(f.box.tol_R_lo, 4.3, 0.01);
+  EXPECT_GT(f.box.tol_R_hi, 1.3 * 4.3);
+  EXPECT_GT(f.box.tol_L_lo, 0.9 * 3.59e-3);
+  EXPECT_LT(f.box.tol_L_lo, 3.59e-3);
+  EXPECT_LT(f.box.tol_L_hi, 1.1 * 3.59e-3);
+  EXPECT_FALSE(f.box.present);
+  // The load response is measured on the real motor (full back-EMF at every speed): (32) gives
+  // about 13.7 rpm near 10 rad/s, where the design model's tapered EMF term gave 5 rpm.
+  const double rpm = 15e-3 * f.load_5Hz_max_radps_per_Nm * 60 / (2 * M_PI);
+  EXPECT_GT(rpm, 10.0);
+  EXPECT_LT(rpm, 20.0);
+}
+
+TEST(RobustDesign, AdaptDesignReportsItsDeclaredBox) {
+  // robust_adapt.toml: design resistance 0.3 R, r_nu = 1e-7, [robustness] with the estimators'
+  // error bands (check = "report"). Its tolerated range starts at its own design resistance and
+  // is wider in L than robust.toml's; the report carries the box verdict and the stuck-estimate line.
+  const RunOutputs o = run_design(load_design(std::string(HINF_SOURCE_DIR) + "/config/designs/robust_adapt.toml"), RunOptions{});
+  EXPECT_TRUE(o.fig.box.present);
+  EXPECT_NEAR(o.fig.box.tol_R_lo, 1.29, 0.01);
+  EXPECT_GT(o.fig.box.tol_L_hi, 1.25 * 3.59e-3);
+  EXPECT_NEAR(o.fig.box.Re_lo, 1.29 - 0.075 * 4.3, 1e-9);
+  EXPECT_NEAR(o.fig.box.L_lo, 3.59e-3 / 1.05, 1e-12);
+  EXPECT_GT(o.fig.box.stuck_rho_max, 1.0);  // a stuck estimate over the plant box is not tolerated
+  EXPECT_NE(o.report.find("## Robustness"), std::string::npos);
+  EXPECT_NE(o.report.find("A stuck estimate"), std::string::npos);
+  EXPECT_EQ(o.fig.box.ok, o.fig.box.rho_max < 1.0);
+  EXPECT_EQ(o.warnings.empty(), o.fig.box.ok);
+}

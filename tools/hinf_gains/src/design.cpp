@@ -308,11 +308,42 @@ Design load_design(const std::string& path, const std::string& motor_override) {
     if (!(r.hold_zero_radps > r.hold_full_radps)) sc.fail(root["controller"]["hold_zero_radps"].node(), "hold_zero_radps", "must be > hold_full_radps");
     r.run_current_A = sc.nonneg("run_current_A", false, 0.0);
     if (!(r.run_current_A <= r.hold_current_A)) sc.fail(root["controller"]["run_current_A"].node(), "run_current_A", "must be <= hold_current_A");
+    r.design_R_ohm = sc.nonneg("design_R_ohm", false, d.motor.R_ohm);
     r.emf_start_radps = sc.nonneg("emf_start_radps");
     r.emf_full_radps = sc.positive("emf_full_radps");
     if (!(r.emf_full_radps > r.emf_start_radps)) sc.fail(root["controller"]["emf_full_radps"].node(), "emf_full_radps", "must be > emf_start_radps");
   }
   sc.finish();
+
+  // Declared uncertainty box.
+  Section sb = top.sub("robustness", false);
+  if (sb.present()) {
+    Robustness& b = d.box;
+    b.present = true;
+    auto range = [&](const char* key, double& lo, double& hi) {
+      const auto v = sb.numbers(key);
+      const toml::node* n = root["robustness"][key].node();
+      if (v.size() != 2) sb.fail(n, key, "needs 2 values [low, high] (multiples of the motor's value)");
+      if (!(v[0] > 0 && v[0] <= 1 && v[1] >= 1 && v[1] <= 10)) sb.fail(n, key, "needs 0 < low <= 1 <= high <= 10");
+      lo = v[0];
+      hi = v[1];
+    };
+    range("R_scale", b.R_lo, b.R_hi);
+    range("L_scale", b.L_lo, b.L_hi);
+    b.R_hat_error = sb.nonneg("R_hat_error", false, 0.0);
+    if (!(b.R_hat_error < 1.0)) sb.fail(root["robustness"]["R_hat_error"].node(), "R_hat_error", "must be < 1 (a fraction of the nominal R)");
+    if (sb.has("L_hat_band")) {
+      const auto v = sb.numbers("L_hat_band");
+      const toml::node* n = root["robustness"]["L_hat_band"].node();
+      if (v.size() != 2) sb.fail(n, "L_hat_band", "needs 2 values [low, high] (L_ctrl / L)");
+      if (!(v[0] > 0 && v[0] <= 1 && v[1] >= 1 && v[1] <= 10)) sb.fail(n, "L_hat_band", "needs 0 < low <= 1 <= high <= 10");
+      b.Lb_lo = v[0];
+      b.Lb_hi = v[1];
+    }
+    b.check = sb.choice("check", {"require", "report"}, false, "report");
+    if (d.family != "robust") throw InputError(path + ": table [robustness] is implemented for family 'robust' only");
+    sb.finish();
+  }
 
   // Scheduling grid.
   Section sg = top.sub("grid", true);

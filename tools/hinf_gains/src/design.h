@@ -66,6 +66,10 @@ struct RobustController {
   double hold_current_A = 1.0, hold_full_radps = 20.0, hold_zero_radps = 45.0;
   double run_current_A = 0.0;  // I0 floor at every speed (optional key; 0 = none)
   double emf_start_radps = 8.0, emf_full_radps = 20.0;
+  // Resistance of the design model (optional key design_R_ohm; default the motor's R). The firmware
+  // compensates the difference to its running estimate R_hat in volts, (R_hat - design_R) i, so
+  // the table sees a plant with the design resistance whatever the motor's.
+  double design_R_ohm = 0.0;
 };
 
 struct Firmware {
@@ -79,6 +83,21 @@ struct TableFormat {
   int headroom_bits = 1;
 };
 
+// Declared uncertainty box ([robustness], optional): the tool checks the sampled closed loop with
+// the plant anywhere in it (grid points and midpoints) and reports the largest box it tolerates.
+// R_scale, L_scale: the plant's R and L as multiples of the motor file's. A design whose firmware
+// tracks them declares the error band its estimates leave: R_hat_error (|R_hat - R| / R_nominal;
+// the table then sees R_design + R - R_hat) and L_hat_band (the law's inductance over the plant's,
+// L_ctrl / L); the check then covers that band for every plant in the box, and a stuck estimate
+// (R_hat, L_ctrl nominal over the box) is reported, not required.
+struct Robustness {
+  bool present = false;
+  double R_lo = 1, R_hi = 1, L_lo = 1, L_hi = 1;
+  double R_hat_error = 0;        // 0: no resistance estimate (R_hat = R_nominal)
+  double Lb_lo = 0, Lb_hi = 0;   // L_hat_band; 0, 0: no inductance estimate (L_ctrl = L_nominal)
+  std::string check = "report";  // "require": a design that fails its box is refused
+};
+
 struct Design {
   std::string file, name, family;  // family: "paper" or "robust"
   Motor motor;
@@ -88,6 +107,7 @@ struct Design {
   RobustController robust;
   Firmware firmware;
   TableFormat table;
+  Robustness box;
   std::vector<std::string> notes;  // things the tool defaulted or derived, for the report
 };
 

@@ -45,13 +45,15 @@ OpPoint op_point(const Design& d, double w0) {
 
 // Continuous model of the estimated states in the controller's frame (design.md), for a plant
 // with resistance R, inductance L, and the controller's assumed inductance L_ctrl (v = L_ctrl nu).
-void continuous_model(const Design& d, const OpPoint& o, double R, double L, double L_ctrl, Mat& A, Mat& B) {
+// full_emf: the back-EMF angle term of the real motor (p w0), not the design model's tapered one.
+void continuous_model(const Design& d, const OpPoint& o, double R, double L, double L_ctrl, Mat& A, Mat& B,
+                      bool full_emf = false) {
   const Motor& m = d.motor;
   const double p = m.pole_pairs, w0e = p * o.w0, k = L_ctrl / L;
   A = Mat::Zero(kNe, kNe);
   B = Mat::Zero(kNe, kNu);
   // a' = -(R/L) a + w0e b + (phi/L) we_emf delta + i0 u3 + nu_d
-  A(0, 0) = -R / L; A(0, 1) = w0e; A(0, 3) = m.phi_Wb / L * o.we_emf;
+  A(0, 0) = -R / L; A(0, 1) = w0e; A(0, 3) = m.phi_Wb / L * (full_emf ? w0e : o.we_emf);
   B(0, 0) = k; B(0, 2) = o.i0;
   // b' = -(R/L) b - w0e a - (phi/L) p x3 - I0 u3 + nu_q
   A(1, 1) = -R / L; A(1, 0) = -w0e; A(1, 2) = -m.phi_Wb / L * p;
@@ -77,9 +79,10 @@ struct RobustPoint {
 };
 
 // Discrete model (exact ZOH) of the estimated states: e+ = Az e + Bz [nu_prev; u3].
-void discrete_model(const Design& d, const OpPoint& o, double R, double L, double L_ctrl, double Ts, Mat& Az, Mat& Bz) {
+void discrete_model(const Design& d, const OpPoint& o, double R, double L, double L_ctrl, double Ts, Mat& Az, Mat& Bz,
+                    bool full_emf = false) {
   Mat A, B;
-  continuous_model(d, o, R, L, L_ctrl, A, B);
+  continuous_model(d, o, R, L, L_ctrl, A, B, full_emf);
   zoh(A, B, Ts, Az, Bz);
 }
 
@@ -128,7 +131,7 @@ Controller design_point(const Design& d, const OpPoint& o, double Ts, bool secon
   const Motor& m = d.motor;
   Controller r{};
   Mat A, B;
-  continuous_model(d, o, m.R_ohm, m.L_H, m.L_H, A, B);
+  continuous_model(d, o, c.design_R_ohm, m.L_H, m.L_H, A, B);
   zoh(A, B, Ts, r.Az, r.Bz);
   // Filter DARE (dual): process noise by Van Loan, measurement noise meas_noise^2 I.
   const Mat W = c.W_process.asDiagonal();
@@ -224,20 +227,25 @@ Controller from_entries(const std::vector<double>& v) {
   return c;
 }
 
+// Spectral radius of the sampled closed loop: the real motor (full back-EMF; resistance R as the
+// table sees it, i.e. after the firmware's (R_hat - R_design) i compensation; inductance L) with
+// the controller c.
 double rho_with_plant(const Design& d, const OpPoint& o, const Controller& c, double R, double L, double Ts) {
   Mat Azt, Bzt;
-  discrete_model(d, o, R, L, d.motor.L_H, Ts, Azt, Bzt);
+  discrete_model(d, o, R, L, d.motor.L_H, Ts, Azt, Bzt, true);
   return spectral_radius(closed_loop(Azt, Bzt, c.Az, c.Bz, c.Lk, c.K, Ts));
 }
 
-// Speed error per N m of load torque entering the true plant's x3' = ... - TL/J (not through
-// the d model): DC gain and gain at 5 Hz (the load (32) is 15e-3 sin(10 pi t) N m).
-void load_rejection(const Design& d, const OpPoint& o, const Controller& c, double Ts, double& dc, double& g5) {
+// Speed error per N m of load torque entering the real motor's x3' = ... - TL/J (not through
+// the d model), plant (R, L) as in rho_with_plant: DC gain and gain at 5 Hz (the load (32) is
+// 15e-3 sin(10 pi t) N m).
+void load_rejection(const Design& d, const OpPoint& o, const Controller& c, double R, double L, double Ts, double& dc,
+                    double& g5) {
   Mat Azt, Bzt;
-  discrete_model(d, o, d.motor.R_ohm, d.motor.L_H, d.motor.L_H, Ts, Azt, Bzt);
+  discrete_model(d, o, R, L, d.motor.L_H, Ts, Azt, Bzt, true);
   const Mat M = closed_loop(Azt, Bzt, c.Az, c.Bz, c.Lk, c.K, Ts);
   Mat A, B;
-  continuous_model(d, o, d.motor.R_ohm, d.motor.L_H, d.motor.L_H, A, B);
+  continuous_model(d, o, R, L, d.motor.L_H, A, B, true);
   Mat Bw = Mat::Zero(kNe, 1);
   Bw(2, 0) = -1.0 / d.motor.J_kgm2;
   Mat Phi, Gw;
@@ -250,6 +258,25 @@ void load_rejection(const Design& d, const OpPoint& o, const Controller& c, doub
   const Eigen::MatrixXcd Mz = z * I.cast<std::complex<double>>() - M.cast<std::complex<double>>();
   g5 = std::abs(Mz.partialPivLu().solve(Bcl.cast<std::complex<double>>())(2, 0));
 }
+
+// The declared uncertainty box ([robustness]) as the table sees it. Resistance: R_design + R - R_hat,
+// with an estimate the error band R_design -+ R_hat_error R_nominal, without one (R_hat =
+// R_nominal) the plant's box R_design + R - R_nominal. Inductance (the tool's controller keeps the
+// nominal L, so the plant's L over the law's is what matters): with an estimate L_nominal / band,
+// without one the plant's box. stuck: the box a stuck estimate gives (R_hat, L_ctrl nominal).
+struct Box {
+  double Re_lo, Re_hi, L_lo, L_hi;  // ohm, H
+};
+Box effective_box(const Design& d, bool stuck) {
+  const Robustness& b = d.box;
+  const double R0 = d.motor.R_ohm, Rd = d.robust.design_R_ohm, L0 = d.motor.L_H;
+  Box x{Rd + R0 * (b.R_lo - 1.0), Rd + R0 * (b.R_hi - 1.0), L0 * b.L_lo, L0 * b.L_hi};
+  if (!stuck && b.R_hat_error > 0) { x.Re_lo = Rd - R0 * b.R_hat_error; x.Re_hi = Rd + R0 * b.R_hat_error; }
+  if (!stuck && b.Lb_hi > 0) { x.L_lo = L0 / b.Lb_hi; x.L_hi = L0 / b.Lb_lo; }
+  return x;
+}
+bool has_estimators(const Design& d) { return d.box.R_hat_error > 0 || d.box.Lb_hi > 0; }
+constexpr int kBoxSteps = 5;  // lattice per axis (corners, edges, centre)
 
 std::string base_name(const std::string& p) { return std::filesystem::path(p).filename().string(); }
 
@@ -301,12 +328,13 @@ RunOutputs run_robust(const Design& d, const RunOptions& opt) {
     const Controller& c = ctl[k];
     p.res_filter = c.res_f; p.res_control = c.res_c; p.agree_filter = c.agree_f; p.agree_control = c.agree_c;
     p.it_filter = c.it_f; p.it_control = c.it_c;
-    p.rho = rho_with_plant(d, p.op, c, m.R_ohm, m.L_H, Ts);
-    p.rho_R_minus = rho_with_plant(d, p.op, c, 0.9 * m.R_ohm, m.L_H, Ts);
-    p.rho_R_plus = rho_with_plant(d, p.op, c, 1.1 * m.R_ohm, m.L_H, Ts);
-    p.rho_L_minus = rho_with_plant(d, p.op, c, m.R_ohm, 0.9 * m.L_H, Ts);
-    p.rho_L_plus = rho_with_plant(d, p.op, c, m.R_ohm, 1.1 * m.L_H, Ts);
-    load_rejection(d, p.op, c, Ts, p.load_dc_radps_per_Nm, p.load_5Hz_radps_per_Nm);
+    const double Rd = d.robust.design_R_ohm;
+    p.rho = rho_with_plant(d, p.op, c, Rd, m.L_H, Ts);
+    p.rho_R_minus = rho_with_plant(d, p.op, c, Rd - 0.1 * m.R_ohm, m.L_H, Ts);
+    p.rho_R_plus = rho_with_plant(d, p.op, c, Rd + 0.1 * m.R_ohm, m.L_H, Ts);
+    p.rho_L_minus = rho_with_plant(d, p.op, c, Rd, 0.9 * m.L_H, Ts);
+    p.rho_L_plus = rho_with_plant(d, p.op, c, Rd, 1.1 * m.L_H, Ts);
+    load_rejection(d, p.op, c, Rd, m.L_H, Ts, p.load_dc_radps_per_Nm, p.load_5Hz_radps_per_Nm);
     t.rows.push_back(entries_of(c, p.op.I0));
     F.max_residual_rel = std::max({F.max_residual_rel, c.res_f, c.res_c});
     F.max_second_method_diff = std::max({F.max_second_method_diff, c.agree_f, c.agree_c});
@@ -321,6 +349,7 @@ RunOutputs run_robust(const Design& d, const RunOptions& opt) {
     for (size_t e = 0; e < ne; ++e) { lo[e] = std::min(lo[e], row[e]); hi[e] = std::max(hi[e], row[e]); amax[e] = std::max(amax[e], std::abs(row[e])); }
   std::vector<double> rho_mid(np > 0 ? np - 1 : 0), mid_err(np > 0 ? np - 1 : 0, 0.0);
   std::vector<std::vector<double>> mid_abs, mid_int;
+  std::vector<Controller> mid_ctl;
   size_t worst_mid = 0;
   for (size_t k = 0; k + 1 < np; ++k) {
     const double wm = 0.5 * (g[k] + g[k + 1]);
@@ -328,7 +357,7 @@ RunOutputs run_robust(const Design& d, const RunOptions& opt) {
     std::vector<double> in(ne);
     for (size_t e = 0; e < ne; ++e) in[e] = 0.5 * (t.rows[k][e] + t.rows[k + 1][e]);
     const Controller ci = from_entries(in);
-    rho_mid[k] = rho_with_plant(d, om, ci, m.R_ohm, m.L_H, Ts);
+    rho_mid[k] = rho_with_plant(d, om, ci, d.robust.design_R_ohm, m.L_H, Ts);
     if (rho_mid[k] > rho_mid[worst_mid]) worst_mid = k;
     const Controller cx = design_point(d, om, Ts, false, fmtv("midpoint omega* = %.6g rad/s", wm));
     const std::vector<double> ex = entries_of(cx, om.I0);
@@ -338,6 +367,7 @@ RunOutputs run_robust(const Design& d, const RunOptions& opt) {
     }
     mid_abs.push_back(ex);
     mid_int.push_back(in);
+    mid_ctl.push_back(ci);
   }
   F.rho_delay_mid_max = rho_mid.empty() ? 0.0 : rho_mid[worst_mid];
   auto range_of = [&](size_t e) { return std::max(hi[e] - lo[e], 1e-6 * amax[e]); };
@@ -371,6 +401,80 @@ RunOutputs run_robust(const Design& d, const RunOptions& opt) {
     if (!onset) interp_outside_emf = std::max(interp_outside_emf, mid_rel[k]);
   }
   F.discrete_ok = F.rho_delay_max < 1.0 && F.rho_delay_mid_max < 1.0;
+  // ---- Robustness: the closed loop over the declared box, and the largest box along each axis
+  // (grid points with their table rows, midpoints with the interpolated rows; real motor with the
+  // full back-EMF).
+  struct CheckPoint {
+    double w0;
+    OpPoint op;
+    const Controller* c;
+  };
+  std::vector<CheckPoint> cps;
+  for (size_t k = 0; k < np; ++k) {
+    cps.push_back({g[k], pts[k].op, &ctl[k]});
+    if (k + 1 < np) cps.push_back({0.5 * (g[k] + g[k + 1]), op_point(d, 0.5 * (g[k] + g[k + 1])), &mid_ctl[k]});
+  }
+  const double R0 = m.R_ohm, Rd = d.robust.design_R_ohm, L0 = m.L_H;
+  auto worst_rho = [&](double R, double L, double* w_at) {
+    double r = 0;
+    for (const CheckPoint& cp : cps) {
+      const double x = rho_with_plant(d, cp.op, *cp.c, R, L, Ts);
+      if (!(x <= r)) { r = x; if (w_at) *w_at = cp.w0; }  // (a NaN counts as the worst)
+    }
+    return r;
+  };
+  // largest stable step along one axis, by bisection between a stable and an unstable end
+  auto edge = [&](auto rho_of, double stable, double far) {
+    if (rho_of(far) < 1.0) return far;
+    double a = stable, b = far;
+    for (int it = 0; it < 12; ++it) {
+      const double c = 0.5 * (a + b);
+      (rho_of(c) < 1.0 ? a : b) = c;
+    }
+    return a;
+  };
+  BoxFigures& B = F.box;
+  B.present = d.box.present;
+  if (F.rho_delay_max < 1.0) {
+    B.tol_R_lo = Rd + R0 * edge([&](double x) { return worst_rho(Rd + R0 * x, L0, nullptr); }, 0.0, -1.0);
+    B.tol_R_hi = Rd + R0 * edge([&](double x) { return worst_rho(Rd + R0 * x, L0, nullptr); }, 0.0, 3.0);
+    B.tol_L_lo = L0 * edge([&](double y) { return worst_rho(Rd, L0 * y, nullptr); }, 1.0, 0.1);
+    B.tol_L_hi = L0 * edge([&](double y) { return worst_rho(Rd, L0 * y, nullptr); }, 1.0, 5.0);
+  }
+  if (d.box.present) {
+    // the worst spectral radius (and, stable points only, the load response) over a box lattice
+    auto scan = [&](const Box& bx, double& rho_max, double& w_worst, double& R_worst, double& L_worst, bool loads) {
+      for (int i = 0; i < kBoxSteps; ++i)
+        for (int j = 0; j < kBoxSteps; ++j) {
+          const double R = bx.Re_lo + (bx.Re_hi - bx.Re_lo) * i / (kBoxSteps - 1);
+          const double L = bx.L_lo + (bx.L_hi - bx.L_lo) * j / (kBoxSteps - 1);
+          for (const CheckPoint& cp : cps) {
+            const double x = rho_with_plant(d, cp.op, *cp.c, R, L, Ts);
+            if (!(x <= rho_max)) { rho_max = x; w_worst = cp.w0; R_worst = R; L_worst = L; }
+            if (!loads || !(x < 1.0)) continue;
+            double dc = 0, g5 = 0;
+            load_rejection(d, cp.op, *cp.c, R, L, Ts, dc, g5);
+            if (g5 > B.load5_max) { B.load5_max = g5; B.load5_w = cp.w0; B.load5_R = R; B.load5_L = L; }
+            B.loaddc_max = std::max(B.loaddc_max, dc);
+          }
+        }
+    };
+    const Box bx = effective_box(d, false);
+    scan(bx, B.rho_max, B.w_worst, B.R_worst, B.L_worst, true);
+    B.ok = B.rho_max < 1.0;
+    B.Re_lo = bx.Re_lo; B.Re_hi = bx.Re_hi; B.L_lo = bx.L_lo; B.L_hi = bx.L_hi;
+    if (has_estimators(d)) {
+      double w = 0, R = 0, L = 0;
+      scan(effective_box(d, true), B.stuck_rho_max, w, R, L, false);
+    }
+    if (!B.ok) {
+      const std::string msg = fmtv("closed loop UNSTABLE in the declared [robustness] box (effective R %.4g..%.4g ohm, "
+                                   "L %.4g..%.4g H): spectral radius %.6f at omega* = %.6g rad/s, R = %.4g ohm, L = %.4g H",
+                                   bx.Re_lo, bx.Re_hi, bx.L_lo, bx.L_hi, B.rho_max, B.w_worst, B.R_worst, B.L_worst);
+      if (d.box.check == "require") throw CheckError(base_name(d.file) + ": " + msg);
+      out.warnings.push_back("ROBUSTNESS CHECK FAILED (reported): " + msg);
+    }
+  }
   const std::string mode = opt.discrete_check.empty() ? d.firmware.discrete_check : opt.discrete_check;
   if (!F.discrete_ok) {
     size_t wk = 0;
@@ -402,6 +506,7 @@ RunOutputs run_robust(const Design& d, const RunOptions& opt) {
     << "| quantity | value |\n|---|---|\n"
     << fmtv("| R, L, phi, p | %.6g ohm, %.6g H, %.6g Wb, %d |\n| F, J, KT | %.6g N m s, %.6g kg m^2, %.6g N m/A%s |\n",
             m.R_ohm, m.L_H, m.phi_Wb, m.pole_pairs, m.F_Nms, m.J_kgm2, m.KT_NmPerA, m.KT_defaulted ? " (defaulted: 1.5 p phi)" : "")
+    << fmtv("| design resistance | %.6g ohm (the firmware compensates (R_hat - design R) i in volts) |\n", c.design_R_ohm)
     << fmtv("| sample rate | %.6g Hz (Ts = %.6g s), one-period computation delay (nu_prev is a state) |\n", d.firmware.f_sample_Hz, Ts)
     << "| grid | omega* (rad/s), " << d.grid.how << fmtv(", [%.6g, %.6g] |\n", g.front(), g.back())
     << fmtv("| process noise W (a, b, x3, delta, d) | %.4g, %.4g, %.4g, %.4g, %.4g (continuous; Van Loan) |\n", c.W_process(0), c.W_process(1), c.W_process(2), c.W_process(3), c.W_process(4))
@@ -442,6 +547,37 @@ RunOutputs run_robust(const Design& d, const RunOptions& opt) {
             F.max_residual_rel, F.max_second_method_diff, F.rho_delay_max, F.rho_delay_mid_max, sens_max,
             sens_max < 1 ? " (stable)" : " (UNSTABLE for some perturbation)", 15e-3 * load5, 15e-3 * load5 * 60 / (2 * M_PI));
   r << "\nResult: " << (F.discrete_ok ? "**stable** at every grid point and midpoint." : "**FAILED**: " + out.discrete_failure + ".") << "\n";
+  {
+    const BoxFigures& B = F.box;
+    r << "\n## Robustness\n\nSampled closed loop of the real motor (full back-EMF at every speed, one-period delay) with the "
+         "table, at every grid point and midpoint (interpolated rows). The resistance is the one the table sees: "
+         "R_design + R - R_hat (the firmware compensates (R_hat - R_design) i in volts; without an estimator R_hat = R_nominal); "
+         "the law's inductance is the motor file's, the plant's is varied.\n\n";
+    r << fmtv("Largest range tolerated along each axis (the other nominal): effective R %.4g .. %.4g ohm (%.3g .. %.3g x the nominal R); "
+              "L %.4g .. %.4g H (x %.3g .. %.3g).\n",
+              B.tol_R_lo, B.tol_R_hi, B.tol_R_lo / m.R_ohm, B.tol_R_hi / m.R_ohm, B.tol_L_lo, B.tol_L_hi, B.tol_L_lo / m.L_H, B.tol_L_hi / m.L_H);
+    if (B.present) {
+      r << fmtv("\nDeclared box ([robustness], check `%s`): plant R x %.3g .. %.3g, L x %.3g .. %.3g", d.box.check.c_str(),
+                d.box.R_lo, d.box.R_hi, d.box.L_lo, d.box.L_hi);
+      if (d.box.R_hat_error > 0) r << fmtv("; resistance estimate within %.3g of the nominal R", d.box.R_hat_error);
+      if (d.box.Lb_hi > 0) r << fmtv("; the law's inductance within %.3g .. %.3g of the plant's", d.box.Lb_lo, d.box.Lb_hi);
+      r << fmtv(". The table sees effective R %.4g .. %.4g ohm, L %.4g .. %.4g H (plant over the law's nominal); %d x %d lattice.\n\n",
+                B.Re_lo, B.Re_hi, B.L_lo, B.L_hi, kBoxSteps, kBoxSteps)
+        << fmtv("Largest spectral radius in the box: %.6f at omega* = %.6g rad/s, R = %.4g ohm, L = %.4g H: %s.\n\n", B.rho_max,
+                B.w_worst, B.R_worst, B.L_worst, B.ok ? "**stable**" : "**UNSTABLE**")
+        << fmtv("Load response across the box: load (32) (15e-3 N m at 5 Hz) gives at most %.4g rpm speed-error amplitude "
+                "(omega* = %.6g rad/s, R = %.4g ohm, L = %.4g H); DC: at most %.4g rpm per 10 mN m.\n",
+                15e-3 * B.load5_max * 60 / (2 * M_PI), B.load5_w, B.load5_R, B.load5_L, 1e-2 * B.loaddc_max * 60 / (2 * M_PI));
+      if (has_estimators(d)) {
+        const Box sb = effective_box(d, true);
+        r << fmtv("\nA stuck estimate (R_hat and the law's L nominal, plant over the box: effective R %.4g .. %.4g ohm, L %.4g .. "
+                  "%.4g H; reported, not required): largest spectral radius %.6f (%s).\n",
+                  sb.Re_lo, sb.Re_hi, sb.L_lo, sb.L_hi, B.stuck_rho_max, B.stuck_rho_max < 1.0 ? "stable" : "UNSTABLE");
+      }
+    } else {
+      r << "\nNo [robustness] box declared.\n";
+    }
+  }
   r << "\n## Interpolation at grid midpoints\n\n"
     << fmtv("Linear interpolation vs an exact solve at each midpoint: max error %.2e of the entry's range (worst entry %s; an "
             "entry constant to round-off is judged against 1e-6 of its magnitude).\n\n", F.max_interp_err_of_range, t.names[worst_interp].c_str())

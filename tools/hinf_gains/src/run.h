@@ -16,6 +16,18 @@ struct RunOptions {
   double dre_rtol = 1e-8;           // DRE tolerance (per entry, relative; see dre.h)
 };
 
+// Robustness of a robust-family table (robust.cpp): largest range tolerated along each axis
+// and, with a declared [robustness] box, the worst spectral radius and load response in it.
+struct BoxFigures {
+  bool present = false, ok = false;
+  double tol_R_lo = 0, tol_R_hi = 0, tol_L_lo = 0, tol_L_hi = 0;  // effective ohm, H
+  double Re_lo = 0, Re_hi = 0, L_lo = 0, L_hi = 0;                // the declared box, effective
+  double rho_max = 0, w_worst = 0, R_worst = 0, L_worst = 0;
+  double load5_max = 0, load5_w = 0, load5_R = 0, load5_L = 0;    // rad/s per N m at 5 Hz
+  double loaddc_max = 0;                                          // rad/s per N m
+  double stuck_rho_max = 0;  // with estimators declared: the box a stuck estimate gives (reported)
+};
+
 // Figures a test or the benchmark may want without parsing the report.
 struct RunFigures {
   double max_residual_rel = 0;      // over every Riccati solution, SI units
@@ -25,6 +37,7 @@ struct RunFigures {
   double interp_err_outside_emf_onset = 0;  // robust: excluding the back-EMF onset intervals
   double sens_rho_max = 0;              // robust: max spectral radius with R or L off by 10 %
   double load_5Hz_max_radps_per_Nm = 0; // robust: frozen-loop speed error per N m at 5 Hz
+  BoxFigures box;                       // robust: robustness over the declared box
   double max_quant_err_over_bound = 0;  // <= 1 by construction
   double rho_delay_max = 0, rho_delay_mid_max = 0;
   double min_rate_delay_Hz = 0, min_rate_nodelay_Hz = 0;
