@@ -14,6 +14,7 @@
 #pragma once
 
 #include <array>
+#include <cstdio>
 #include <map>
 #include <string>
 #include <vector>
@@ -48,20 +49,38 @@ struct Motor {
 // Design options (HINF_REF_OPTS="key=value,..."; every key, its default and meaning in
 // ref_law.cpp, parse_options).
 struct Options {
-  double R_d = -1;          // table's design resistance (ohm); < 0: the motor's nominal R
-  int r_est = 0;            // 0: none, 1: EMF-magnitude Gauss-Newton estimator of R
-  double r_tau_s = 0.05;    // R estimator: time constant of a full-information update
+  double R_d = 1.29;        // table's design resistance (ohm; robust_adapt.toml design_R_ohm); < 0: the motor's R
+  double L_d = -1;          // table's design inductance (H; v = v_ff + L_d nu); < 0: the motor's L
+  int r_est = 2;            // 0: none, 1: EMF magnitude (Gauss-Newton), 2: EMF consistency along the
+                            // observer's angle (normalised LMS), see ref_law.cpp
+  double r_tau_s = 0.1;     // R estimator: time constant of a full-information update
   double r_filt_s = 0.004;  // R estimator: low-pass of the EMF and current (first order)
   double r_w_min = 0.0;     // R estimator: frozen below this frame speed (rad/s, electrical)
-  double r_lambda = 0.02;   // R estimator: regularisation of the Gauss-Newton step (A^2 V^2 units)
+  double r_lambda = 0.0025; // R estimator: regularisation of the normalisation (A^2)
   double r_min = 0.5, r_max = 2.5;  // clamps, multiples of the nominal R
-  double i_lim_A = 0;       // current limit inside the law (0: none)
-  int governor = 0;         // 1: reference governor while current/voltage limited
+  double i_lim_A = 1.6;     // current limit inside the law (0: none; the board's i_max_A)
+  int governor = 1;         // 1: reference governor while current/voltage limited
   double gov_tau_s = 0.005; // governor: time constant toward the estimated speed
   double gov_acc = 5000;    // governor: largest return acceleration to omega* (rad/s^2)
+  double gov_u3 = 300;      // while limited: u3 = p x3 + gov_u3 delta (1/s; 0: the LQR's u3)
+  int l_est = 1;            // 1: inductance estimator (NLMS on the current innovation)
+  double l_tau_s = 0.08;    // its time constant with full excitation
+  double l_eps = 2e-4;      // regularisation of the normalisation (A, the regressor's noise floor)
+  double l_min = 0.33, l_max = 3.0;  // clamps, multiples of the nominal L
+  int l_reg = 2;            // regressor: 0 the whole 1/L part of the predicted change, 1 the command's
+                            // part, 2 a d-axis dither (l_dither_A per period, pseudo-random signs)
+  double l_dither_A = 2e-3;
+  double l_start_s = 0.05, l_tau_start_s = 0.005;  // the first l_start_s of RUN with this time constant
+  double id_s = 0, id_gain = 0.3;  // start-up identification: duration, current-loop gain scale
+  int l_track = 2;          // 1: first-order tracking of 1/L, 2: second order (with the rate)
+  double r_init = 1.0;      // R_hat at the start, multiple of the nominal R
+  double start_id_s = 0.15; // > 0: start-up identification of R and L for this long (standstill)
+  double l_init = 1.0;      // L_hat at the start, multiple of the nominal L
+  double l_margin = 0.97;   // the law's L_ctrl = l_margin L_hat (< 1: the table sees a slower plant)
   int verbose = 0;
 };
 Options parse_options(const char* text);  // throws std::runtime_error naming the key
+Options today_options();                   // today's `robust` law (HINF_REF_OPTS=preset=today)
 
 struct StepIn {
   double i_d, i_q;             // measured, frame theta_hat (A)
@@ -83,6 +102,9 @@ class RefLaw {
   StepOut step(const StepIn& in);
   void commit(double v_app_d, double v_app_q, bool limited);
   double theta() const { return theta_; }
+  bool identifying() const { return n_ < id_n_; }
+  // Internal signals every `decimation` periods into a CSV (HINF_REF_TRACE), for the design notes.
+  void trace_to(std::FILE* f, int decimation) { trace_ = f; trace_dec_ = decimation; }
   double R_hat() const { return R_hat_; }
 
  private:
@@ -90,7 +112,7 @@ class RefLaw {
   double Ts_ = 0;
   const Table* t_ = nullptr;
   Options o_{};
-  double R_d_ = 0;
+  double R_d_ = 0, L_d_ = 0;
   // table columns
   int cAz_ = 0, cBz_ = 0, cLk_ = 0, cK_ = 0, cI0_ = 0;
   std::vector<double> g_;  // interpolated entries of this period
@@ -99,12 +121,17 @@ class RefLaw {
   double nu_d_ = 0, nu_q_ = 0, x5_ = 0, theta_ = 0;
   double u3_ = 0, w_frame_ = 0, we_g_ = 0;
   double vff_d_ = 0, vff_q_ = 0, vr_d_ = 0, vr_q_ = 0;  // feedforward, resistive compensation
+  double M_[4] = {0, 0, 0, 0};                         // v = v_ff + vr + M nu (row-major)
   double I0_ = 0, i_ref_ = 0;
   double i_meas_d_ = 0, i_meas_q_ = 0;
   bool clipped_ = false;
   // governor: the law's own reference (rad/s mechanical) and its derivative
   double w_g_ = 0, dw_g_ = 0;
   bool gov_on_ = false;
+  // L estimator: gam = L_d / L_hat, the regressor of the last prediction
+  double gam_ = 1, gc_prev_ = 1, gdot_ = 0, phi_d_ = 0, phi_q_ = 0;
+  double dith_ = 0;  // nu of the dither computed last step (applied during this interval), then now
+  unsigned lfsr_ = 0x2545F491U;
   // R estimator
   double R_hat_ = 0;
   double e_d_f_ = 0, e_q_f_ = 0, i_d_f_ = 0, i_q_f_ = 0, w_f_ = 0;
@@ -113,6 +140,15 @@ class RefLaw {
   double w_ref_in_ = 0;
   bool have_prev_ = false;
   long n_ = 0;
+  // start-up identification
+  StepOut ident_step(const StepIn& in);
+  void ident_commit(double v_app_d, double v_app_q);
+  long id_n_ = 0, id_done_n_ = 0;
+  double id_ed_ = 0, id_eq_ = 0, id_xd_ = 0, id_xq_ = 0, id_sxy_ = 0, id_sxx_ = 0, id_sv_ = 0, id_si_ = 0;
+  double id_dith_[2] = {0, 0};
+  std::FILE* trace_ = nullptr;
+  int trace_dec_ = 20;
+  long trace_n_ = 0;
 };
 
 }  // namespace hinf::ref

@@ -32,6 +32,12 @@ void setup() {
     const ref::Options o = ref::parse_options(std::getenv("HINF_REF_OPTS"));
     const ref::Motor m{motor::R_ohm, motor::L_H, motor::phi_Wb, motor::J_kgm2, motor::F_Nms, motor::KT_NmPerA, motor::pole_pairs};
     g_law.configure(m, 1.0 / static_cast<double>(app::kPwmPeriodsPerSecond), &g_table, o);
+    if (const char* tr = std::getenv("HINF_REF_TRACE"); tr != nullptr && *tr != '\0') {
+      static std::FILE* f = std::fopen(tr, "w");
+      if (f == nullptr) throw std::runtime_error(std::string("HINF_REF_TRACE: cannot write ") + tr);
+      const char* dec = std::getenv("HINF_REF_TRACE_DEC");
+      g_law.trace_to(f, dec != nullptr ? std::atoi(dec) : 20);
+    }
     static bool said = false;
     if (!said) {
       std::fprintf(stderr, "hil_ref: robust law = double-precision reference, table %s, options '%s'\n", g_table.path().c_str(),
