@@ -17,6 +17,7 @@ add_library(hinf_sim STATIC
   src/firmware_console.cpp
   src/run_metrics.cpp
   src/trace_writer.cpp
+  src/inverter_record.cpp
   src/progress_bar.cpp
   src/plot.cpp
   src/metrics_json.cpp

@@ -1,6 +1,6 @@
 // hil: run emulator scenarios against the linked firmware application.
 //   hil run <scenario.toml> --out <dir> [--design NAME] [--angle true|estimated] [--duration S]
-//           [--decimation N] [--no-plot] [--tcp PORT] [--pty] [--realtime F]
+//           [--decimation N] [--no-plot] [--inverter-record] [--tcp PORT] [--pty] [--realtime F]
 //   hil report [--scenarios DIR] --out <dir> [--designs A,B] [--angle true|estimated] [--duration S]
 //              [--initial-angles A,B,...]
 //   (and --motor FILE for both)
@@ -45,6 +45,8 @@ const char* kUsage =
     "  --duration <s>         emulated time (overrides the scenario)\n"
     "  --decimation <n>       write every n-th PWM period to trace.csv (overrides the scenario)\n"
     "  --no-plot              do not run the plot script\n"
+    "  --inverter-record      run: also write inverter.csv, per compare interval the true leg voltages\n"
+    "                         against the ideal bridge's and the leg currents at the switching edges\n"
     "  --tcp <port>           run: expose the firmware's byte stream (console + frames) on\n"
     "                         127.0.0.1:<port> (0: any free port; the port is printed on stderr)\n"
     "  --pty                  run: expose it on a pseudo-terminal (the path is printed on stderr)\n"
@@ -183,6 +185,8 @@ int main(int argc, char** argv) {
       if (!end || *end || !(f >= 0) || f > 1e6) usage_error("--realtime: expected a factor >= 0 (0 = unpaced), got '" + std::string(v) + "'");
       bridge.realtime = f;
       realtime_given = true;
+    } else if (a == "--inverter-record" && cmd == "run") {
+      opt.inverter_record = true;
     } else if (a == "--no-plot") {
       opt.plot = false;
     } else if (a == "--scenarios" && cmd == "report") {

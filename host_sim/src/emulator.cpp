@@ -344,6 +344,7 @@ void Emulator::enforce_open_legs() {
 void Emulator::set_moe(bool on) {
   if (on == inv_.moe) return;
   inv_.moe = on;
+  ir_.cur.gates_on = false;  // (inverter record: the interval saw both states)
   if (!on) {
     const auto i = i_abc_A();
     for (int k = 0; k < 3; ++k) inv_.diode[k] = i[k] > 1e-12 ? Diode::low : i[k] < -1e-12 ? Diode::high : Diode::open;
@@ -574,6 +575,7 @@ void Emulator::advance(double dt) {
     if (!adc_.sampled && timer_.t_peak > t0 - 1e-9 && timer_.t_peak <= t0 + h + 1e-9) {
       adc_sample_in_step(x0, ce0, se0, v, timer_.t_peak - t0, h);
       adc_.sampled = true;
+      if (ir_.on && !timer_.update_at_peak) ir_.cur.i_mid_A = adc_.i_sample;  // valley mode: the peak is the middle
     }
     if (!adc_.isr_done && timer_.t_isr_ticks > t0 - 1e-9 && timer_.t_isr_ticks <= t0 + h + 1e-9) {
       adc_.isr_done = true;
@@ -596,6 +598,17 @@ void Emulator::advance(double dt) {
     const double Va = (2.0 * v[0] - v[1] - v[2]) * (1.0 / 3.0), Vb = (v[1] - v[2]) * (1.0 / kSqrt3);
     rec_.v_int[0] += Va * h;
     rec_.v_int[1] += Vb * h;
+    if (ir_.on) {
+      // the leg voltages' integral of the inverter record, split at the update instant (peak mode)
+      double h1 = h;
+      if (timer_.update_at_peak && !ir_.started && timer_.t_peak <= t0 + h + 1e-9) {
+        h1 = std::max(timer_.t_peak - t0, 0.0);
+        for (int k = 0; k < 3; ++k) ir_.cur.v_leg_avg_V[k] += v[k] * h1;
+        interval_boundary();
+        h1 = h - h1;
+      }
+      for (int k = 0; k < 3; ++k) ir_.cur.v_leg_avg_V[k] += v[k] * h1;
+    }
     rem -= h;
     timer_.t_in_period += h;
     double* ie = i1;
@@ -867,6 +880,44 @@ void Emulator::Plant::rescale(const PeriodInputs& in, double t0) {
   scales[2] = in.F_scale;
 }
 
+// The inverter record's interval boundary (the update instant): the interval in progress is
+// complete (its integral becomes the average), the next one starts with this period's compare.
+void Emulator::interval_boundary() {
+  const double P = 2.0 * timer_.arr;
+  const double t_now = static_cast<double>(timer_.period) * P + (timer_.update_at_peak ? timer_.t_peak : 0.0);
+  if (ir_.open) {
+    for (int k = 0; k < 3; ++k) ir_.cur.v_leg_avg_V[k] /= P;
+    ir_.done = ir_.cur;
+    ++ir_.n_done;
+  }
+  ir_.started = ir_.open = true;
+  ir_.cur = ActionInterval{};
+  ir_.cur.t_start_s = t_now * timer_.tick_s;
+  ir_.cur.gates_on = inv_.moe;
+  ir_.cur.v_bus_V = plant_.x.v_bus_V;
+  ir_.cur.compare = timer_.ccr_active;
+  ir_.cur.i_off_high_A = ir_.next_off_high;
+  ir_.cur.i_off_low_A = ir_.next_off_low;
+  ir_.cur.i_mid_A.fill(NAN);
+  ir_.next_off_high.fill(NAN);
+  ir_.next_off_low.fill(NAN);
+}
+
+// The inverter record's edge currents: before gate event ev is applied, the current of its leg at
+// ev.t (the plant is there, or the event changes nothing and the current is extrapolated along the
+// pending interval's derivative, as gate_event_changes_nothing judged it).
+void Emulator::interval_edge(const Ev& ev) {
+  if (ev.gate != Gate::off) return;
+  if (!inv_.moe) ir_.cur.gates_on = false;
+  const int k = ev.leg;
+  double i = plant_.x.i_alpha_A * kUx[k][0] + plant_.x.i_beta_A * kUx[k][1];
+  if (pred_.valid) i += (ev.t - timer_.t_in_period) * timer_.tick_s * (pred_.da * kUx[k][0] + pred_.db * kUx[k][1]);
+  const Gate before = inv_.gate_cmd[k];
+  const bool next = timer_.update_at_peak && !ir_.started && ev.t >= timer_.t_peak;
+  if (before == Gate::high) (next ? ir_.next_off_high : ir_.cur.i_off_high_A)[k] = i;
+  if (before == Gate::low) (next ? ir_.next_off_low : ir_.cur.i_off_low_A)[k] = i;
+}
+
 void Emulator::step_period() {
   const double t0 = t_s();
   if (inputs) rec_.in = inputs(t0);
@@ -881,6 +932,14 @@ void Emulator::step_period() {
   set_moe(r.moe);
   if (plant_.mech == EmulatorConfig::Mech::driven) plant_.x.omega_rad_s = plant_.drive_omega_rad_s;
   update_event();
+  if (ir_.on) {
+    ir_.started = false;  // (peak mode: the update instant of this period is still ahead)
+    if (timer_.update_at_peak) {
+      ir_.cur.i_mid_A = i_abc_A();  // the valley: the middle of the interval begun at the last peak
+    } else {
+      interval_boundary();
+    }
+  }
   timer_.build_events();
   timer_.t_in_period = 0;
   adc_.sampled = false;
@@ -893,6 +952,7 @@ void Emulator::step_period() {
     const Ev& ev = timer_.ev[e];
     if (ev.leg >= 0 && gate_event_changes_nothing(ev)) {
       // same leg voltage before and after: apply it without splitting the interval
+      if (ir_.on) interval_edge(ev);
       on_gate(ev.leg, ev.gate);
       continue;
     }
@@ -900,6 +960,7 @@ void Emulator::step_period() {
     if (ev.leg < 0) break;
     timer_.t_in_period = ev.t;
     pred_.valid = false;
+    if (ir_.on) interval_edge(ev);
     on_gate(ev.leg, ev.gate);
   }
   {

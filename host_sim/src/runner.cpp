@@ -15,6 +15,7 @@
 #include "firmware_console.h"
 #include "period_signals.h"
 #include "plot.h"
+#include "inverter_record.h"
 #include "progress_bar.h"
 #include "run_metrics.h"
 #include "run_plan.h"
@@ -61,6 +62,11 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
 
   std::optional<TraceWriter> trace;
   if (!opt.out_dir.empty()) trace.emplace(opt.out_dir, plan.decimation, sc.motor);
+  std::optional<InverterRecord> inverter;
+  if (opt.inverter_record && !opt.out_dir.empty()) {
+    inverter.emplace(opt.out_dir);
+    emu.enable_interval_record(true);
+  }
 
   // the period loop
   const auto n = static_cast<std::uint64_t>(std::llround(plan.duration_s / emu.Ts_s()));
@@ -85,6 +91,7 @@ Metrics run_scenario(const Scenario& sc_in, const RunOptions& opt, const AppHook
     const PeriodSignals s = observe_period(emu, sc, theta_isr_q32, t);
     acc.add(s, emu);
     if (trace) trace->period(k, s, emu);
+    if (inverter) inverter->period(emu);
     progress.update(k + 1, n, t);
   }
   progress.finish();

@@ -251,6 +251,43 @@ TEST(SimTiming, RcBusSagsByTheSourceResistanceDrop) {
   EXPECT_NEAR(sag, cfg.r_source_ohm * idc, 0.03 * sag) << "sag " << sag << " V, R <i_dc> " << cfg.r_source_ohm * idc;
 }
 
+// The inverter record (Emulator::ActionInterval, `hil run --inverter-record`): with DC phase
+// currents far from zero every leg's average differs from the ideal bridge's by exactly one dead
+// time per period: -Vdc Td / (2 ARR) for a current into the motor (the low diode conducts in both
+// dead times: the high pulse is Td short), +Vdc Td / (2 ARR) out of it; the edge currents lie
+// about the interval's middle by the PWM ripple; and recording changes nothing in the trajectory.
+TEST(SimTiming, InverterRecordShowsTheDeadTimeVoltsPerLeg) {
+  EmulatorConfig cfg = base_config();
+  cfg.mech = EmulatorConfig::Mech::locked;
+  Emulator plain(cfg);
+  Emulator emu(cfg);  // (the second constructor resets the registers both share: write them after it)
+  emu.enable_interval_record(true);
+  const std::uint16_t arr = emu.arr();
+  const std::uint16_t ca = compare_for_duty(0.6, arr), cb = compare_for_duty(0.45, arr);
+  for (Emulator* e : {&plain, &emu}) {
+    hal::pwm_write_compare({ca, cb, cb});
+    ASSERT_TRUE(hal::gates_enable());
+    e->run_for(0.02);  // 20 L / R: the currents are at their DC values
+  }
+  ASSERT_GT(emu.interval_records(), 300U);
+  const Emulator::ActionInterval& r = emu.last_interval();
+  ASSERT_TRUE(r.gates_on);
+  const double vdt = r.v_bus_V * std::round(cfg.board.dead_time_ticks()) / (2.0 * arr);
+  const double sign[3] = {1, -1, -1};  // i_a ~ +0.74 A, i_b = i_c ~ -0.37 A
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(r.compare[k], k == 0 ? ca : cb);
+    ASSERT_GT(sign[k] * r.i_mid_A[k], 0.3) << "leg " << k;
+    // tolerance 1e-9 V: the interval average is exact (piecewise constant leg voltages)
+    EXPECT_NEAR(r.v_leg_avg_V[k] - r.v_bus_V * r.compare[k] / arr, -sign[k] * vdt, 1e-9) << "leg " << k;
+    // the edges lie symmetric about the middle to within the current's change over a period
+    // (the fundamental is DC here: only the ripple, < 20 mA at these duties)
+    EXPECT_NEAR(r.i_off_high_A[k] + r.i_off_low_A[k], 2 * r.i_mid_A[k], 1e-4) << "leg " << k;
+    EXPECT_LT(std::fabs(r.i_off_high_A[k] - r.i_mid_A[k]), 0.02) << "leg " << k;
+  }
+  EXPECT_EQ(emu.state().i_alpha_A, plain.state().i_alpha_A);
+  EXPECT_EQ(emu.state().i_beta_A, plain.state().i_beta_A);
+}
+
 TEST(SimTiming, NonFiniteStateStopsWithTimeAndState) {
   EmulatorConfig cfg = base_config();
   Emulator emu(cfg);

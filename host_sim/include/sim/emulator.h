@@ -138,6 +138,30 @@ class Emulator {
   void trigger_break();
   const PeriodInputs& current_inputs() const { return rec_.in; }
 
+  // ---- inverter record (host diagnostic, off unless enabled; `hil run --inverter-record`) ----
+  // The interval one set of compare values acts over (from the update that loads them to the
+  // next: peak to peak with the update at the peak, valley to valley otherwise): the true leg
+  // voltages' average and the leg currents at the switching edges, which is what a dead-time
+  // compensation has to match.
+  struct ActionInterval {
+    double t_start_s = 0;           // absolute time of the interval's start
+    bool gates_on = false;          // main output enabled over the whole interval
+    double v_bus_V = 0;             // bus voltage at its start
+    std::array<double, 3> compare{};  // active compare value per leg (ticks; high while counter < compare)
+    std::array<double, 3> v_leg_avg_V{};  // true leg voltage (to the negative rail), interval average
+    std::array<double, 3> i_off_high_A{};  // leg current when its high switch turns off (reference falls; NaN: no edge)
+    std::array<double, 3> i_off_low_A{};   // leg current when its low switch turns off (reference rises; NaN: no edge)
+    std::array<double, 3> i_mid_A{};       // leg current at the interval's middle (the counter extremum inside it)
+  };
+  void enable_interval_record(bool on) {
+    ir_.on = on;
+    ir_.next_off_high.fill(NAN);
+    ir_.next_off_low.fill(NAN);
+  }
+  // The last completed interval (valid once one has completed: interval_records() > 0).
+  const ActionInterval& last_interval() const { return ir_.done; }
+  std::uint64_t interval_records() const { return ir_.n_done; }
+
   // ---- fault injection (host_sim/src/faults.cpp; README "Fault injection") ----
   // Phase terminal `leg` tied to +bus (rail_plus) or ground through r_ohm: while the leg's
   // switch on that rail or no switch conducts, the terminal sits at the rail (R_short << R); while
@@ -276,6 +300,20 @@ class Emulator {
     double peak_i = 0;
   };
 
+  // Inverter record (ActionInterval): the interval in progress and the last completed one.
+  struct IntervalRecord {
+    bool on = false;
+    ActionInterval cur, done;
+    std::uint64_t n_done = 0;
+    bool open = false;     // cur is an interval in progress
+    bool started = false;  // this period's update instant has passed
+    // edges after the update instant applied before the integration reached it (events that
+    // change nothing): they belong to the next interval
+    std::array<double, 3> next_off_high{}, next_off_low{};
+  };
+  void interval_boundary();   // the update instant: closes the interval, opens the next
+  void interval_edge(const Ev& ev);  // before on_gate(ev): the off edge's current
+
   void advance(double dt_ticks);
   void step_exact(PlantState& x, double h_s, const double v[3], double tl);
   void leg_voltages(double v[3]);
@@ -300,6 +338,7 @@ class Emulator {
   Watchdog wdg_;
   FaultHooks fh_;
   Records rec_;
+  IntervalRecord ir_;
 };
 
 }  // namespace hinf::sim

@@ -39,6 +39,7 @@ struct RunOptions {
   int decimation = 0;       // overrides output.decimation when > 0
   bool progress = false;    // progress bar on stderr
   bool plot = true;
+  bool inverter_record = false;  // run: out_dir/inverter.csv (src/inverter_record.h), a diagnostic of the inverter
   std::string python;       // interpreter for the plot script
   std::string plot_script;  // host_sim/plot/plot_run.py
   StreamBridge* bridge = nullptr;  // hil --tcp/--pty (not owned)
