@@ -67,25 +67,26 @@ foc::DQ g_v_applied{0, 0};  // ISR: the limited voltage of the previous period (
 // (the monitor reads the ISR's sample through the protections' consistent copy, protect.h)
 std::uint32_t g_sync_seen = 0U;  // MAIN LOOP: sequence number of the last sample judged
 
-// Dead-time compensation of the modulator: the board's dead time, 12.5 mA ramp (foc/deadtime.h),
-// applied to the phase currents PREDICTED for the interval the compare values act in
-// (ctl::predict_current below). Ramp width: measured on the robust Fig. 4 scenario from six
-// initial angles with 7.5 / 10 / 12.5 / 15 mA; 12.5 mA gave the smallest largest error (issue 5
-// note). Tried and not kept (issue 5 note, one-off builds): a two-edge model (each leg's turn-on
-// and turn-off edge currents i_c -+ rho from the PWM ripple, rho from the compare values and the
-// motor's steady voltage; it matched the emulator's edge currents to 0.3 mA rms) with a 4 mA
-// ramp: Fig. 4 over 32 initial angles mean 19.2 rpm (this: 19.9) but worst 26.4 (23.5); holding
-// a leg's sign 5..40 periods after a flip: 60..190 rpm; a low-passed current: worse. What is left
-// are limit cycles of the current loop while a phase current crosses zero (about 1.4 kHz,
-// +-25 mA, 2..4 ms): the dead time's step is sharper than the predicted current is known (up to
-// 2.6 mA rms per phase against the emulator's current at the interval centre).
-constexpr foc::DeadtimeComp kDeadtime = foc::make_deadtime_comp(board::dead_time_ticks, 0.0125 / kIBase_A);
-static_assert(kDeadtime.ok, "dead-time compensation coefficients");
+// Dead-time compensation of the modulator (foc/deadtime.h): each leg's two switching edges, their
+// currents from the interval's mean current and the PWM ripple, a ramp per edge as wide as that
+// current is known (measured with `hil run --inverter-record`, tests/ref_law DESIGN_NOTES): 3 mA
+// for a law's own prediction (LawOutput::has_i_dt, an observer's: ~1.7 mA rms near zero), 8 mA
+// for the current predictor below (2.6 mA rms); the sign model itself is exact beyond 5 mA of
+// edge current. The ripple scales with 1/L: the paper design's 359 mH motor has its own
+// coefficients (a hundredth of the ripple).
+constexpr foc::DeadtimeComp dt_comp(double band_A, double L_H) {
+  return foc::make_deadtime_comp(board::dead_time_ticks, band_A / kIBase_A, board::pwm_arr_ticks, board::bus_V_per_count, L_H,
+                                 kIBase_A, board::f_timer_Hz);
+}
+constexpr foc::DeadtimeComp kDeadtimeLaw = dt_comp(0.003, motor::L_H);
+constexpr foc::DeadtimeComp kDeadtime = dt_comp(0.008, motor::L_H);
+constexpr foc::DeadtimeComp kDeadtimePaper = dt_comp(0.008, ctl::kPaper20kDesign.L_H);
+static_assert(kDeadtimeLaw.ok && kDeadtime.ok && kDeadtimePaper.ok, "dead-time compensation coefficients");
 
 // The current predictor of the dead-time compensation (control/feedforward.h predict_current) for
 // the compiled-in motor (pi, robust, alignment). The paper design runs on its own 359 mH motor,
-// whose current moves by at most ~2 mA in the 1.5 periods (Ts V / L at 12 V), well inside the
-// 12.5 mA ramp: it uses the sampled current (no predictor: code and ISR time).
+// whose current moves by at most ~2 mA in the 1.5 periods (Ts V / L at 12 V): it uses the sampled
+// current (no predictor: code and ISR time).
 constexpr ctl::CurrentPredictor kDtMotor = ctl::make_current_predictor(kMotorParams, static_cast<double>(kPwmPeriodsPerSecond));
 static_assert(kDtMotor.ok, "current predictor coefficients fit");
 
@@ -177,9 +178,10 @@ void enter(Drive& d, DriveState s) {
 }
 
 // Voltage (dq, pu) -> compare values, frame at sin/cos sc; i_dt_pu: the current the dead-time
-// compensation assumes (dq, same frame). v_bus_counts >= kBusUnder_counts > 16 (checked before),
-// so the reciprocal 2^31 / counts is in range. CALLED IN INTERRUPT CONTEXT.
-void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, foc::DQ i_dt_pu) {
+// compensation assumes (dq, same frame), dtc its motor's coefficients. v_bus_counts >=
+// kBusUnder_counts > 16 (checked before), so the reciprocal 2^31 / counts is in range. CALLED IN
+// INTERRUPT CONTEXT.
+void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, foc::DQ i_dt_pu, const foc::DeadtimeComp& dtc) {
   const foc::AlphaBeta ab = foc::inv_park(v_pu, sc);
   // v / v_bus = v_pu * 2^bits / counts = (v_pu * (2^31 / counts)) >> (31 - bits). One UDIV.
   // (r < 2^31 / 16 fits int32: 32 x 32 multiplies, pin32 as in foc::park)
@@ -188,7 +190,7 @@ void modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, foc::DQ i
                          fx::acc_to_q31(std::int64_t{fx::pin32(ab.beta)} * r, kAdcToQ31Shift)};
   const std::uint16_t arr = hal::pwm_arr_ticks();
   const foc::SvpwmOut s = foc::svpwm(n, arr);
-  foc::Compare3 c = g_drive.deadtime_comp ? foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtime, arr) : s.compare;
+  foc::Compare3 c = g_drive.deadtime_comp ? foc::deadtime_compensate(s.compare, i_dt_pu, sc, dtc, arr, v_bus_counts) : s.compare;
   if (g_drive.deadzone_Q16_counts != 0) {
     // dz / v_bus * arr in ticks: dz_Q16 * r / 2^15 = dz / counts in Q32 (truncated; dz_Q16 < 2^24
     // (<= 2 V), r < 2^27: < 2^51), times arr (< 2^16) and rounded from Q32; at most 2^13 ticks.
@@ -317,7 +319,8 @@ template <class Law, const ctl::CurrentPredictor* P>
   modulate(lim.v,
            small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
                  : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv))),  // wraps
-           vb, dt_current<P>(i_dq, lim.v, ref.omega_Q16_radps));
+           vb, out.has_i_dt ? out.i_dt_pu : dt_current<P>(i_dq, lim.v, ref.omega_Q16_radps),
+           out.has_i_dt ? kDeadtimeLaw : (P != nullptr ? kDeadtime : kDeadtimePaper));
   // after the compare values are written: the law's state update (off the ADC -> compare path)
   law.commit(lim.v, lim.limited);
   return RunResult{th, i_dq, lim.v, out.omega_e_Q16_radps, lim.limited};
@@ -517,7 +520,7 @@ void isr_adc_eoc() {
       const foc::DQ v_req = g_pi.current_step(foc::DQ{d.id_align_pu, 0}, i_dq, v_ff);
       const foc::VoltageLimitOut lim = foc::limit_voltage(v_req, fx::mul_q31(v_bus_pu, kVmaxPerBus));
       g_pi.current_commit(lim.limited);
-      modulate(lim.v, kAxis, vb, ctl::predict_current<kDtMotor>(i_dq, g_v_applied, lim.v, 0));
+      modulate(lim.v, kAxis, vb, ctl::predict_current<kDtMotor>(i_dq, g_v_applied, lim.v, 0), kDeadtime);
       g_v_applied = lim.v;
       pr = Probes{0U, 0, 0, i_dq.d, i_dq.q, lim.v.d, lim.v.q, d.id_align_pu, d.omega_hat_Q16_radps, lim.limited};
       if (d.n + 1U >= kRunStartPeriod) {

@@ -42,6 +42,10 @@ struct LawOutput {
   foc::DQ v_pu;                        // requested dq voltage (before the limit)
   fx::angle_q32 theta_q32;             // frame angle at the sampling instant
   std::int32_t omega_e_Q16_radps;      // electrical frame speed (for the computation-delay advance)
+  // A law that predicts the mean current of the interval its voltage acts over (frame of the
+  // inverse Park) gives it to the dead-time compensation; otherwise the app predicts it.
+  bool has_i_dt = false;
+  foc::DQ i_dt_pu{0, 0};
 };
 
 }  // namespace hinf::ctl

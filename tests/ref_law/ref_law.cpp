@@ -84,6 +84,7 @@ Options today_options() {
   o.l_reg = 0;
   o.l_track = 1;
   o.start_id_s = 0;
+  o.id_shadow = 0;
   o.l_margin = 1.0;
   return o;
 }
@@ -113,6 +114,10 @@ Options parse_options(const char* text) {
     else if (k == "r_filt_s") o.r_filt_s = x;
     else if (k == "r_w_min") o.r_w_min = x;
     else if (k == "r_lambda") o.r_lambda = x;
+    else if (k == "r_speed") o.r_speed = static_cast<int>(x);
+    else if (k == "r_dlow") o.r_dlow = static_cast<int>(x);
+    else if (k == "r_inj_A") o.r_inj_A = x;
+    else if (k == "r_inj_hz") o.r_inj_hz = x;
     else if (k == "r_min") o.r_min = x;
     else if (k == "r_max") o.r_max = x;
     else if (k == "i_lim_A") o.i_lim_A = x;
@@ -137,6 +142,12 @@ Options parse_options(const char* text) {
     else if (k == "l_margin") o.l_margin = x;
     else if (k == "l_max") o.l_max = x;
     else if (k == "verbose") o.verbose = static_cast<int>(x);
+    else if (k == "w_est") o.w_est = static_cast<int>(x);
+    else if (k == "id_shadow") o.id_shadow = static_cast<int>(x);
+    else if (k == "w_gain") o.w_gain = x;
+    else if (k == "w_band_A") o.w_band_A = x;
+    else if (k == "w_emax_A") o.w_emax_A = x;
+    else if (k == "w_max_A") o.w_max_A = x;
     else throw std::runtime_error("HINF_REF_OPTS: unknown key '" + k + "'");
   }
   return o;
@@ -179,18 +190,25 @@ void RefLaw::reset() {
   dith_ = 0;
   lfsr_ = 0x2545F491U;
   phi_d_ = phi_q_ = 0;
-  e_d_f_ = e_q_f_ = i_d_f_ = i_q_f_ = w_f_ = 0;
+  e_d_f_ = e_q_f_ = i_d_f_ = i_q_f_ = w_f_ = w_r_f_ = w_rot_prev_ = 0;
   v_prev_d_ = v_prev_q_ = v_prev2_d_ = v_prev2_q_ = i_prev_d_ = i_prev_q_ = w_frame_prev_ = w_ref_in_ = 0;
   have_prev_ = false;
   n_ = 0;
+  w_d_ = w_q_ = 0;
+  inj_ph_ = inj_now_ = inj_prev_ = h_f_ = 0;
+  for (auto& r : cph_) r[0] = r[1] = r[2] = 0;
 }
 
 StepOut RefLaw::step(const StepIn& in) {
   const double p = m_.p;
-  if (n_ < id_n_) return ident_step(in);
+  // during the identification: its current loop acts; with id_shadow the observer runs beside it
+  const bool shadow = n_ < id_n_;
+  if (shadow && !o_.id_shadow) return ident_step(in);
   // The law's reference: the profile, or the governor's while it is active (see commit).
   double w = in.w_ref, i_ref = in.i_ref, di_ref = in.di_ref, w_sched = in.w_sched;
-  if (gov_on_) {
+  if (shadow) {  // the identification holds the rotor at standstill whatever the profile does
+    w = i_ref = di_ref = w_sched = 0;
+  } else if (gov_on_) {
     w = w_g_;
     // (no J dw_g / KT term: the governor's acceleration follows the estimated speed, and that term
     // would close an algebraic loop through y_q; the model's d state takes -dw_g as a load)
@@ -212,19 +230,47 @@ StepOut RefLaw::step(const StepIn& in) {
   auto K = [&](int i, int j) { return g[cK_ + 8 * i + j]; };
   const double I0 = g[cI0_];
   I0_ = I0;
+  // d-current injection (R estimator): its value at samples k (the reference of y), k+1, k+2 and
+  // at the middle of the interval the new voltage acts over (feedforward with its derivative)
+  const double wi = 2 * M_PI * o_.r_inj_hz, Ai = shadow ? 0.0 : o_.r_inj_A;
+  const double inj0 = Ai * std::sin(inj_ph_), inj1 = Ai * std::sin(inj_ph_ + wi * Ts_), inj2 = Ai * std::sin(inj_ph_ + 2 * wi * Ts_);
+  const double injm = Ai * std::sin(inj_ph_ + 1.5 * wi * Ts_), dinjm = Ai * wi * std::cos(inj_ph_ + 1.5 * wi * Ts_);
+  inj_now_ = inj0;
   i_ref_ = i_ref;
-  i_meas_d_ = in.i_d;
-  i_meas_q_ = in.i_q;
   const double phi = m_.phi_Wb;
   const double L_hat = L_d_ / gam_;  // the inductance estimate (gam = L_d / L_hat; 1 without the estimator)
   // feedforward at the design resistance (control/feedforward.h robust_voltage_ff), the inductive
   // terms with the estimate
-  vff_d_ = R_d_ * I0 - L_hat * we * i_ref;
-  vff_q_ = R_d_ * i_ref + phi * we + L_hat * we * I0 + L_hat * di_ref;
+  vff_d_ = R_d_ * (I0 + injm) + L_hat * dinjm - L_hat * we * i_ref;
+  vff_q_ = R_d_ * i_ref + phi * we + L_hat * we * (I0 + injm) + L_hat * di_ref;
   // innovation; the inductance estimator (normalised LMS on the current innovation, regressor the
   // part of last period's predicted current change that scales with 1/L)
-  const double r0 = in.i_d - I0 - zp_[0], r1 = in.i_q - i_ref - zp_[1];
-  if (o_.l_est == 1 && n_ > 2) {
+  // measurement offset (w_est 2): the observer and everything downstream see the corrected current
+  const double i_d_m = o_.w_est == 2 ? in.i_d - w_d_ : in.i_d, i_q_m = o_.w_est == 2 ? in.i_q - w_q_ : in.i_q;
+  i_meas_d_ = i_d_m;
+  i_meas_q_ = i_q_m;
+  const double r0 = i_d_m - I0 - inj0 - zp_[0], r1 = i_q_m - i_ref - zp_[1];
+  // Offset estimate from the dead time: where the compensation assumed a phase current near zero,
+  // an offset w shifts the current's true zero crossing, the compensation flips at the wrong time,
+  // and the phase voltage is off by about 2/3 Vdc Td / (Ts/2) in the direction of w's component on
+  // that phase (either crossing direction): the innovation there carries the sign of (w - w_hat).
+  if (o_.w_est != 0 && n_ > id_n_ + 2) {
+    const double band = o_.w_band_A;
+    double gd = 0, gq = 0;
+    for (int j = 0; j < 3; ++j) {
+      const double ph = theta_ - j * (2.0 * M_PI / 3.0);  // phase j's axis at -ph in the law frame
+      const double ux = std::cos(ph), uy = -std::sin(ph);
+      const double g = std::max(0.0, 1.0 - std::fabs(cph_[1][j]) / band);  // computed at k-2: the interval [k-1, k]
+      const double e = std::clamp(r0 * ux + r1 * uy, -o_.w_emax_A, o_.w_emax_A);
+      gd += g * e * ux;
+      gq += g * e * uy;
+    }
+    w_d_ += o_.w_gain * gd;
+    w_q_ += o_.w_gain * gq;
+    const double m = std::hypot(w_d_, w_q_);
+    if (m > o_.w_max_A) { w_d_ *= o_.w_max_A / m; w_q_ *= o_.w_max_A / m; }
+  }
+  if (o_.l_est == 1 && n_ > 2 && !shadow) {
     const double den = phi_d_ * phi_d_ + phi_q_ * phi_q_ + o_.l_eps * o_.l_eps;
     // r ~ (gam - gc_prev) phi: the estimate of gam is gc_prev + r phi / phi^2 (gc_prev: the gain the
     // law's own model used, gam / l_margin)
@@ -257,7 +303,7 @@ StepOut RefLaw::step(const StepIn& in) {
     for (int j = 0; j < 8; ++j) s -= (ident && (j == 5 || j == 6) ? 0.0 : K(i, j)) * z8[j];
     U[i] = ident && i < 2 ? o_.id_gain * s : s;
   }
-  u3_ = U[2];
+  u3_ = shadow ? 0.0 : U[2];  // (the identification holds the frame)
   // prediction z_p(k+1) = Az z_f + Bz [nu_K,prev; u3], the current rows' 1/L part scaled by gc
   // (the rotation of the frame, Az12, Az21, Bz13, Bz23, does not depend on L); the currents at
   // sample k+1 (start of the application interval) and at k+2 without the new command (its
@@ -282,9 +328,9 @@ StepOut RefLaw::step(const StepIn& in) {
       phi_d_ = ka * Ad + Bz(0, 0) * nu_d_ + Bz(0, 1) * nu_q_;
       phi_q_ = ka * Aq + Bz(1, 0) * nu_d_ + Bz(1, 1) * nu_q_;
     }
-    i1_d = I0 + zn[0];
+    i1_d = I0 + inj1 + zn[0];
     i1_q = i_ref + zn[1];
-    i2_d = I0 + Bz(0, 2) * u3;
+    i2_d = I0 + inj2 + Bz(0, 2) * u3;
     i2_q = i_ref + Bz(1, 2) * u3;
     for (int j = 0; j < 5; ++j) { i2_d += Az(0, j) * zn[j]; i2_q += Az(1, j) * zn[j]; }
   };
@@ -295,7 +341,7 @@ StepOut RefLaw::step(const StepIn& in) {
   // d-axis dither for the inductance estimator: +-l_dither_A of current change per period, signs
   // from a 31-bit LFSR (applied during [k+1, k+2]; the regressor of the innovation at k+2)
   double dith_now = 0;
-  if (o_.l_reg == 2 && o_.l_dither_A > 0) {
+  if (o_.l_reg == 2 && o_.l_dither_A > 0 && !shadow) {
     lfsr_ = (lfsr_ >> 1) ^ (-(lfsr_ & 1U) & 0x48000000U);
     dith_now = ((lfsr_ & 1U) ? 1.0 : -1.0) * o_.l_dither_A / (gc * Bz(0, 0));
     nu_d += dith_now;
@@ -318,7 +364,7 @@ StepOut RefLaw::step(const StepIn& in) {
     nu_q = (-G10 * rd + G00 * rq) / det;
     return true;
   };
-  if (o_.i_lim_A > 0) {
+  if (o_.i_lim_A > 0 && !shadow) {
     clipped_ = clip();
     if ((clipped_ || gov_on_) && o_.gov_u3 > 0) {
       u3_ = p * zf_[2] + o_.gov_u3 * zf_[3];
@@ -335,11 +381,29 @@ StepOut RefLaw::step(const StepIn& in) {
   M_[0] = L_d_ + 0.5 * dR * G00; M_[1] = 0.5 * dR * G01; M_[2] = 0.5 * dR * G10; M_[3] = L_d_ + 0.5 * dR * G11;
   w_frame_ = we + u3_;
   StepOut out;
+  // the dead-time compensation's current: the predicted mean of [k+1, k+2], (i1 + i2 + G nu) / 2,
+  // less the offset estimate (w_est 1; with w_est 2 the measurement is corrected already)
+  out.i_dt_d = 0.5 * (i1_d + i2_d + G00 * nu_d + G01 * nu_q) - (o_.w_est == 1 ? w_d_ : 0.0);
+  out.i_dt_q = 0.5 * (i1_q + i2_q + G10 * nu_d + G11 * nu_q) - (o_.w_est == 1 ? w_q_ : 0.0);
+  {
+    // the phase currents the compensation assumes over [k+1, k+2] (frame at its middle)
+    const double th = theta_ + 1.5 * Ts_ * w_frame_;
+    for (int j = 0; j < 3; ++j) { cph_[2][j] = cph_[1][j]; cph_[1][j] = cph_[0][j]; }
+    for (int j = 0; j < 3; ++j) {
+      const double ph = th - j * (2.0 * M_PI / 3.0);
+      cph_[0][j] = out.i_dt_d * std::cos(ph) - out.i_dt_q * std::sin(ph);
+    }
+  }
   out.v_d = vff_d_ + vr_d_ + M_[0] * nu_d + M_[1] * nu_q;
   out.v_q = vff_q_ + vr_q_ + M_[2] * nu_d + M_[3] * nu_q;
   out.theta = theta_;
   out.w_frame = w_frame_;
   for (int i = 0; i < 5; ++i) zp_[i] = zn[i];  // z_p(k+1) (the commit keeps it)
+  if (shadow) {  // the identification's voltage is what is applied (and what commit feeds back)
+    const StepOut id = ident_step(in);
+    out.v_d = id.v_d;
+    out.v_q = id.v_q;
+  }
   return out;
 }
 
@@ -370,6 +434,8 @@ StepOut RefLaw::ident_step(const StepIn& in) {
   out.v_q = L0 * wc * id_eq_ + id_xq_;
   out.theta = theta_;
   out.w_frame = 0;
+  out.i_dt_d = in.i_d;
+  out.i_dt_q = in.i_q;
   w_frame_ = 0;
   return out;
 }
@@ -392,9 +458,11 @@ void RefLaw::ident_commit(double v_app_d, double v_app_q) {
     gam_ = L_d_ / L;
     gc_prev_ = gam_ / o_.l_margin;
     gdot_ = 0;
-    zp_.fill(0);
-    zf_.fill(0);
-    nu_d_ = nu_q_ = x5_ = 0;
+    if (!o_.id_shadow) {
+      zp_.fill(0);
+      zf_.fill(0);
+      nu_d_ = nu_q_ = x5_ = 0;
+    }
     gov_on_ = true;  // the reference returns from 0 to omega* with gov_acc
     w_g_ = dw_g_ = 0;
     have_prev_ = false;
@@ -404,7 +472,7 @@ void RefLaw::ident_commit(double v_app_d, double v_app_q) {
 }
 
 void RefLaw::commit(double v_app_d, double v_app_q, bool limited) {
-  if (n_ < id_n_) {
+  if (n_ < id_n_ && !o_.id_shadow) {
     ident_commit(v_app_d, v_app_q);
     return;
   }
@@ -416,9 +484,14 @@ void RefLaw::commit(double v_app_d, double v_app_q, bool limited) {
     nu_d_ = (M_[3] * ed - M_[1] * eq) / det;
     nu_q_ = (-M_[2] * ed + M_[0] * eq) / det;
   }
+  if (n_ < id_n_) {  // shadow observer: fed the identification's voltage; the frame stays
+    ident_commit(v_app_d, v_app_q);
+    return;
+  }
   theta_ = std::remainder(theta_ + Ts_ * w_frame_, 2 * M_PI);
   x5_ += Ts_ * u3_;
   ++n_;
+  inj_ph_ = std::remainder(inj_ph_ + 2 * M_PI * o_.r_inj_hz * Ts_, 2 * M_PI);
 
   // ---- R estimator: EMF magnitude (|e| = phi |w_e|) by a Gauss-Newton step on filtered values.
   // The interval [k-1, k] between the last two samples carried the voltage computed two periods
@@ -436,14 +509,29 @@ void RefLaw::commit(double v_app_d, double v_app_q, bool limited) {
       i_d_f_ += a * (ib_d - i_d_f_);
       i_q_f_ += a * (ib_q - i_q_f_);
       w_f_ += a * (w - w_f_);
-      if (o_.r_est == 2 && n_ > static_cast<long>(5 * o_.r_filt_s / Ts_)) {
+      w_r_f_ += a * (w_rot_prev_ - w_r_f_);
+      h_f_ += a * (0.5 * (inj_now_ + inj_prev_) - h_f_);  // the injection over [k-1, k], filtered like i_bar
+      const double w_emf = o_.r_speed == 1 ? w_r_f_ : w_f_;
+      if (o_.r_est == 3 && o_.r_inj_A > 0 && n_ > id_n_ + static_cast<long>(5 * o_.r_filt_s / Ts_)) {
+        // injection correlation: the d voltage residual's component at the injection is R - R_hat
+        // times the injected current, whatever the (slow) angle and speed errors are
+        // (less the back-EMF along the observer's angle error, which the injection moves a little
+        // through the torque it makes when delta != 0)
+        const double ed = e_d_f_ - R_hat_ * i_d_f_ + m_.phi_Wb * w_emf * std::sin(zf_[3]);
+        R_hat_ += Ts_ / o_.r_tau_s * ed * h_f_ / (0.5 * o_.r_inj_A * o_.r_inj_A);
+        R_hat_ = std::clamp(R_hat_, o_.r_min * m_.R_ohm, o_.r_max * m_.R_ohm);
+      } else if (o_.r_est == 2 && n_ > static_cast<long>(5 * o_.r_filt_s / Ts_)) {
         // EMF consistency: the voltage equation's EMF against phi w_frame in the direction of the
         // observer's angle error (the frame speed is the rotor's speed on average while
         // synchronous); regressed on the current by normalised LMS.
         const double ed = e_d_f_ - R_hat_ * i_d_f_, eq = e_q_f_ - R_hat_ * i_q_f_;
         const double dl = zf_[3];
-        const double epd = ed + m_.phi_Wb * w_f_ * std::sin(dl), epq = eq - m_.phi_Wb * w_f_ * std::cos(dl);
-        const double dR = (epd * i_d_f_ + epq * i_q_f_) / (i_d_f_ * i_d_f_ + i_q_f_ * i_q_f_ + o_.r_lambda);
+        const double epd = ed + m_.phi_Wb * w_emf * std::sin(dl), epq = eq - m_.phi_Wb * w_emf * std::cos(dl);
+        // below r_w_min (electrical rad/s) the q axis is left out: there the frame's speed differs
+        // from the rotor's by a large fraction (the rotor swings under load), and the q EMF with it
+        const double kq = std::fabs(w_f_) >= o_.r_w_min ? 1.0 : 0.0;
+        const double kd = o_.r_dlow || kq > 0 ? 1.0 : 0.0;
+        const double dR = (kd * epd * i_d_f_ + kq * epq * i_q_f_) / (kd * i_d_f_ * i_d_f_ + kq * i_q_f_ * i_q_f_ + o_.r_lambda);
         R_hat_ += Ts_ / o_.r_tau_s * dR;
         R_hat_ = std::clamp(R_hat_, o_.r_min * m_.R_ohm, o_.r_max * m_.R_ohm);
       } else if (std::fabs(w_f_) >= o_.r_w_min && n_ > static_cast<long>(5 * o_.r_filt_s / Ts_)) {
@@ -464,15 +552,17 @@ void RefLaw::commit(double v_app_d, double v_app_q, bool limited) {
   v_prev_d_ = v_app_d;
   v_prev_q_ = v_app_q;
   w_frame_prev_ = w_frame_;
+  inj_prev_ = inj_now_;
+  w_rot_prev_ = we_g_ + m_.p * zf_[2];
 
   // ---- governor: while the law is current or voltage limited its reference follows the
   // estimated speed (so the deviation model stays valid and x5 does not wind up); afterwards it
   // returns to omega* with a bounded acceleration.
   if (trace_ != nullptr && trace_n_++ % trace_dec_ == 0) {
-    if (trace_n_ == 1) std::fprintf(trace_, "n,L_hat,R_hat,a,b,x3,delta,d,nu_d,nu_q,x5,u3,w_g,gov,clip,lim,e_d,e_q,i_d_f,i_q_f,w_f\n");
-    std::fprintf(trace_, "%ld,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d,%d,%.6g,%.6g,%.6g,%.6g,%.6g\n", n_, L_d_ / gam_, R_hat_,
+    if (trace_n_ == 1) std::fprintf(trace_, "n,L_hat,R_hat,a,b,x3,delta,d,nu_d,nu_q,x5,u3,w_g,gov,clip,lim,e_d,e_q,i_d_f,i_q_f,w_f,w_d,w_q\n");
+    std::fprintf(trace_, "%ld,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%d,%d,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n", n_, L_d_ / gam_, R_hat_,
                  zf_[0], zf_[1], zf_[2], zf_[3], zf_[4], nu_d_, nu_q_, x5_, u3_, w_g_, gov_on_ ? 1 : 0, clipped_ ? 1 : 0,
-                 limited ? 1 : 0, e_d_f_ - R_hat_ * i_d_f_, e_q_f_ - R_hat_ * i_q_f_, i_d_f_, i_q_f_, w_f_);
+                 limited ? 1 : 0, e_d_f_ - R_hat_ * i_d_f_, e_q_f_ - R_hat_ * i_q_f_, i_d_f_, i_q_f_, w_f_, w_d_, w_q_);
   }
   if (o_.governor) {
     const bool lim_now = clipped_ || limited;

@@ -57,6 +57,11 @@ struct Options {
   double r_filt_s = 0.004;  // R estimator: low-pass of the EMF and current (first order)
   double r_w_min = 0.0;     // R estimator: frozen below this frame speed (rad/s, electrical)
   double r_lambda = 0.0025; // R estimator: regularisation of the normalisation (A^2)
+  double r_inj_A = 0;       // d-current injection for the R estimator (amplitude, A; 0 none) ...
+  double r_inj_hz = 20;     // ... at this frequency (sine); r_est 3 correlates the d voltage residual with it
+  int r_dlow = 0;           // below r_w_min: 1 the d axis alone, 0 no update
+  int r_speed = 0;          // R estimator's EMF magnitude: 0 the frame speed, 1 the observer's rotor
+                            // speed p (w_law + x3_hat)
   double r_min = 0.5, r_max = 2.5;  // clamps, multiples of the nominal R
   double i_lim_A = 1.6;     // current limit inside the law (0: none; the board's i_max_A)
   int governor = 1;         // 1: reference governor while current/voltage limited
@@ -75,8 +80,16 @@ struct Options {
   int l_track = 2;          // 1: first-order tracking of 1/L, 2: second order (with the rate)
   double r_init = 1.0;      // R_hat at the start, multiple of the nominal R
   double start_id_s = 0.15; // > 0: start-up identification of R and L for this long (standstill)
+  int id_shadow = 0;        // 1: the observer runs during the identification, fed what the
+                            // identification's current loop applied, and keeps its state at the handover
   double l_init = 1.0;      // L_hat at the start, multiple of the nominal L
   double l_margin = 0.97;   // the law's L_ctrl = l_margin L_hat (< 1: the table sees a slower plant)
+  int w_est = 0;            // measurement offset estimate: 0 none, 1 for the dead-time current only,
+                            // 2 also subtracted from the measurement (see ref_law.cpp)
+  double w_gain = 0.002;    // its gain per period (A per A of gated innovation)
+  double w_band_A = 0.02;   // gate half-width around a phase current's zero
+  double w_emax_A = 0.005;  // innovation clip (A)
+  double w_max_A = 0.05;    // clamp of |w_hat| (A)
   int verbose = 0;
 };
 Options parse_options(const char* text);  // throws std::runtime_error naming the key
@@ -93,6 +106,8 @@ struct StepOut {
   double v_d, v_q;             // requested voltage, frame theta_hat (V)
   double theta;                // frame angle at the sample (rad, electrical)
   double w_frame;              // frame speed p w_g + u3 (rad/s electrical)
+  double i_dt_d, i_dt_q;       // current for the dead-time compensation: the predicted mean of the
+                               // interval the voltage acts over, offset-free (frame theta_hat)
 };
 
 class RefLaw {
@@ -106,6 +121,8 @@ class RefLaw {
   // Internal signals every `decimation` periods into a CSV (HINF_REF_TRACE), for the design notes.
   void trace_to(std::FILE* f, int decimation) { trace_ = f; trace_dec_ = decimation; }
   double R_hat() const { return R_hat_; }
+  double w_hat_d() const { return w_d_; }
+  double w_hat_q() const { return w_q_; }
 
  private:
   Motor m_{};
@@ -134,7 +151,8 @@ class RefLaw {
   unsigned lfsr_ = 0x2545F491U;
   // R estimator
   double R_hat_ = 0;
-  double e_d_f_ = 0, e_q_f_ = 0, i_d_f_ = 0, i_q_f_ = 0, w_f_ = 0;
+  double inj_ph_ = 0, inj_now_ = 0, inj_prev_ = 0, h_f_ = 0;  // injection phase (rad), its value at k, k-1, filtered
+  double e_d_f_ = 0, e_q_f_ = 0, i_d_f_ = 0, i_q_f_ = 0, w_f_ = 0, w_r_f_ = 0, w_rot_prev_ = 0;
   double v_prev_d_ = 0, v_prev_q_ = 0, v_prev2_d_ = 0, v_prev2_q_ = 0;  // applied voltages k-1, k-2
   double i_prev_d_ = 0, i_prev_q_ = 0, w_frame_prev_ = 0;
   double w_ref_in_ = 0;
@@ -146,6 +164,10 @@ class RefLaw {
   long id_n_ = 0, id_done_n_ = 0;
   double id_ed_ = 0, id_eq_ = 0, id_xd_ = 0, id_xq_ = 0, id_sxy_ = 0, id_sxx_ = 0, id_sv_ = 0, id_si_ = 0;
   double id_dith_[2] = {0, 0};
+  // measurement offset estimate (law frame) and the phase currents the dead-time compensation
+  // assumed for the last two intervals ([0]: computed this step, [1]: last step)
+  double w_d_ = 0, w_q_ = 0;
+  double cph_[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
   std::FILE* trace_ = nullptr;
   int trace_dec_ = 20;
   long trace_n_ = 0;

@@ -7,12 +7,16 @@
 //
 // Environment: HINF_REF_TABLE  the tool's CSV (default: this build's generated robust table)
 //              HINF_REF_OPTS   design options, "key=value,..." (ref_law.cpp parse_options)
+//              HINF_REF_VTRACE per RUN period the voltage the law believes it applied, in the stationary
+//                              frame at the middle of its interval (CSV: the ISR's hal::time_us(),
+//                              v_alpha_V, v_beta_V), to set against `hil run --inverter-record`
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <stdexcept>
 
 #include "app/scaling.h"
+#include "hal/hal.h"
 #include "control/robust_law.h"
 #include "motor/motor_config.h"
 #include "ref_law.h"
@@ -23,6 +27,8 @@ namespace {
 ref::Table g_table;
 ref::RefLaw g_law;
 bool g_ready = false;
+std::FILE* g_vtrace = nullptr;
+double g_theta_step = 0, g_w_step = 0, g_id_meas = 0, g_iq_meas = 0, g_idt_d = 0, g_idt_q = 0;  // the frame angle and speed of this period's step
 
 void setup() {
   if (g_ready) return;
@@ -37,6 +43,11 @@ void setup() {
       if (f == nullptr) throw std::runtime_error(std::string("HINF_REF_TRACE: cannot write ") + tr);
       const char* dec = std::getenv("HINF_REF_TRACE_DEC");
       g_law.trace_to(f, dec != nullptr ? std::atoi(dec) : 20);
+    }
+    if (const char* vt = std::getenv("HINF_REF_VTRACE"); vt != nullptr && *vt != '\0') {
+      g_vtrace = std::fopen(vt, "w");
+      if (g_vtrace == nullptr) throw std::runtime_error(std::string("HINF_REF_VTRACE: cannot write ") + vt);
+      std::fprintf(g_vtrace, "t_us,v_alpha_V,v_beta_V,theta,w_frame,i_d,i_q,idt_d,idt_q,v_d,v_q\n");
     }
     static bool said = false;
     if (!said) {
@@ -96,11 +107,22 @@ LawOutput RobustLaw::step(const LawInput& in) {
   s.w_sched = in.gains[0] / 65536.0;
   s.v_max = in.v_max_pu * kPuV;
   const ref::StepOut o = g_law.step(s);
+  g_theta_step = o.theta;
+  g_id_meas = s.i_d;
+  g_idt_d = o.i_dt_d;
+  g_idt_q = o.i_dt_q;
+  g_iq_meas = s.i_q;
+  g_w_step = o.w_frame;
   g_ = in.gains;
   w_hat_ = to_q31(o.w_frame * 65536.0);
   u3_ = to_q31((o.w_frame - motor::pole_pairs * s.w_ref) * 65536.0);
   v_ff_ = foc::DQ{0, 0};
-  return LawOutput{foc::DQ{to_q31(o.v_d / kPuV), to_q31(o.v_q / kPuV)}, theta_q32(), w_hat_};
+  LawOutput out{foc::DQ{to_q31(o.v_d / kPuV), to_q31(o.v_q / kPuV)}, theta_q32(), w_hat_};
+  // the interval's predicted mean current for the dead-time compensation (not while the
+  // identification's current loop acts: the observer's prediction assumes its own command)
+  out.has_i_dt = !g_law.identifying();
+  out.i_dt_pu = foc::DQ{to_q31(o.i_dt_d / kPuI), to_q31(o.i_dt_q / kPuI)};
+  return out;
 }
 
 void RobustLaw::commit(foc::DQ v_applied_pu, bool limited) {
@@ -110,6 +132,14 @@ void RobustLaw::commit(foc::DQ v_applied_pu, bool limited) {
     return;
   }
   g_law.commit(v_applied_pu.d * kPuV, v_applied_pu.q * kPuV, limited);
+  if (g_vtrace != nullptr) {
+    // the modulator's frame: the step's angle advanced to the middle of the interval the compare
+    // values act over (app.cpp kAdvancePeriods: 1.5 periods with the update at the peak)
+    const double th = g_theta_step + 1.5 * g_w_step / app::kPwmPeriodsPerSecond;
+    const double vd = v_applied_pu.d * kPuV, vq = v_applied_pu.q * kPuV;
+    std::fprintf(g_vtrace, "%u,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", static_cast<unsigned>(hal::time_us()), vd * std::cos(th) - vq * std::sin(th),
+                 vd * std::sin(th) + vq * std::cos(th), g_theta_step, g_w_step, g_id_meas, g_iq_meas, g_idt_d, g_idt_q, vd, vq);
+  }
   s_.theta = theta_bits(g_law.theta());
 }
 
