@@ -1,4 +1,4 @@
-# Pick a Python 3 that can import matplotlib (for plots) and tomllib (config files).
+# Pick a Python 3 that can import matplotlib (for plots) and tomllib (tests/target/icount.py).
 # A pyenv Python may come first on PATH without Debian's matplotlib: do not assume `python3`.
 set(HINF_PYTHON "" CACHE FILEPATH "Python interpreter with matplotlib and tomllib")
 if(NOT HINF_PYTHON)
@@ -19,5 +19,5 @@ if(NOT HINF_PYTHON)
   message(WARNING "No Python 3 with matplotlib and tomllib found: plots are disabled "
                   "(tools/bootstrap.sh installs python3-matplotlib)")
 else()
-  message(STATUS "Python for plots and config: ${HINF_PYTHON}")
+  message(STATUS "Python for plots and scripts: ${HINF_PYTHON}")
 endif()

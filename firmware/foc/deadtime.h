@@ -1,4 +1,5 @@
-// Dead-time compensation in the modulator (issue 5, part 4; issue 16, part 4).
+// Dead-time compensation in the modulator (what was measured and tried: firmware/README.md,
+// "Design notes").
 //
 // Why: during the dead time Td both switches of a leg are off and the phase follows the diode
 // that conducts, i.e. the sign of the phase current AT THAT EDGE. With the centre-aligned counter
@@ -23,7 +24,7 @@
 // tick, which the star-connected motor does not see (the integer half of Td did: 3.8 mV).
 //
 // Formats: compare values in timer ticks (uint16, 0..period, ARR <= 2^13); currents Q1.31 pu of
-// the app's current base in, Q2.30 inside; Y int32 (|Y| <= 4 ARR^2 <= 2^28); rho Q2.30 =
+// the firmware's current base (units/per_unit.h) in, Q2.30 inside; Y int32 (|Y| <= 4 ARR^2 <= 2^28); rho Q2.30 =
 // ((Y v_bus_counts) m_rho) >> rho_shift (|Y counts| < 2^40, m_rho < 2^21: < 2^61); each edge
 // term in Q16 ticks = (x g) >> g_shift (|x| < 2^31, g < 2^31), clamped to +-Td/4; the sum rounded
 // half up to ticks. Overflow: none inside the stated ranges; each compare value is clamped to
@@ -80,7 +81,8 @@ constexpr DeadtimeComp make_deadtime_comp(std::uint16_t td_ticks, double w_pu, s
   return c;
 }
 
-// Inline (header): with the app's constexpr coefficients the shifts are compile-time constants.
+// Inline (header): with the drive's constexpr coefficients (drive/modulator.h) the shifts are
+// compile-time constants in the ISR.
 
 // One edge's correction in Q16 ticks: clamp(x Td / (4 w), +-Td/4), x Q2.30. CALLED IN INTERRUPT CONTEXT.
 inline std::int32_t deadtime_edge_q16(std::int32_t x, const DeadtimeComp& k) {
@@ -114,9 +116,11 @@ inline constexpr std::int32_t kHalfSqrt3Q31 = 1859775393;
 inline Compare3 deadtime_compensate(Compare3 c, DQ i_dq, fx::SinCos sc, const DeadtimeComp& k, std::uint16_t period_ticks,
                                     std::uint16_t v_bus_counts) {
   // (the int64 products fit; >> 32 of a signed value: arithmetic on every target (GCC, Clang))
+  // (fx::pin32: each operand multiplied as an int32, SMULL/SMLAL, wherever the caller computed it)
   const auto hi = [](std::int64_t v) { return static_cast<std::int32_t>(v >> 32U); };
-  const std::int32_t alpha = hi(std::int64_t{i_dq.d} * sc.cos - std::int64_t{i_dq.q} * sc.sin);  // Q2.30
-  const std::int32_t beta = hi(std::int64_t{i_dq.d} * sc.sin + std::int64_t{i_dq.q} * sc.cos);
+  const std::int32_t id = fx::pin32(i_dq.d), iq = fx::pin32(i_dq.q), sn = fx::pin32(sc.sin), cs = fx::pin32(sc.cos);
+  const std::int32_t alpha = hi(std::int64_t{id} * cs - std::int64_t{iq} * sn);  // Q2.30
+  const std::int32_t beta = hi(std::int64_t{id} * sn + std::int64_t{iq} * cs);
   const std::int32_t hb = hi(std::int64_t{beta} * detail::kHalfSqrt3Q31 * 2);                    // (sqrt3/2) beta, Q2.30
   const std::int32_t half_alpha = alpha / 2;
   const std::int32_t ca = c.a, cb = c.b, cc = c.c, sum = ca + cb + cc, arr = period_ticks, vb = v_bus_counts;
@@ -130,8 +134,8 @@ inline Compare3 deadtime_compensate(Compare3 c, DQ i_dq, fx::SinCos sc, const De
                   detail::add_clamp(c.c, leg(-hb - half_alpha, cc, ca, cb), period_ticks)};
 }
 
-// Input dead-zone compensation (design.md: "a 0.25 V input dead zone costs ~130 rpm unless
-// compensated"; the emulator's [inverter] dead_zone_V): an inverter that drops dz of each phase
+// Input dead-zone compensation (the emulator's [inverter] dead_zone_V; what it gains:
+// firmware/README.md, "Design notes"): an inverter that drops dz of each phase
 // voltage's differential part is inverted by adding dz sgn(x_k) to each leg, x_k = c_k - mean(c)
 // of the modulator's compare values (their common mode does not reach a star-connected motor).
 // The sign is a ramp as wide as the dead zone: the correction is clamp(x_k, -dz, +dz), so a

@@ -15,7 +15,7 @@
 #include <cstdlib>
 #include <stdexcept>
 
-#include "app/scaling.h"
+#include "units/per_unit.h"
 #include "hal/hal.h"
 #include "control/robust_law.h"
 #include "motor/motor_config.h"
@@ -37,7 +37,7 @@ void setup() {
     g_table.load(t != nullptr && *t != '\0' ? t : HINF_REF_DEFAULT_TABLE);
     const ref::Options o = ref::parse_options(std::getenv("HINF_REF_OPTS"));
     const ref::Motor m{motor::R_ohm, motor::L_H, motor::phi_Wb, motor::J_kgm2, motor::F_Nms, motor::KT_NmPerA, motor::pole_pairs};
-    g_law.configure(m, 1.0 / static_cast<double>(app::kPwmPeriodsPerSecond), &g_table, o);
+    g_law.configure(m, 1.0 / static_cast<double>(pu::kPwmPeriodsPerSecond), &g_table, o);
     if (const char* tr = std::getenv("HINF_REF_TRACE"); tr != nullptr && *tr != '\0') {
       static std::FILE* f = std::fopen(tr, "w");
       if (f == nullptr) throw std::runtime_error(std::string("HINF_REF_TRACE: cannot write ") + tr);
@@ -62,8 +62,8 @@ void setup() {
   g_ready = true;
 }
 
-constexpr double kPuI = app::kIBase_A / 2147483648.0;
-constexpr double kPuV = app::kVBase_V / 2147483648.0;
+constexpr double kPuI = pu::kIBase_A / 2147483648.0;
+constexpr double kPuV = pu::kVBase_V / 2147483648.0;
 
 std::int32_t to_q31(double x) {
   const double r = std::nearbyint(x);
@@ -127,15 +127,15 @@ LawOutput RobustLaw::step(const LawInput& in) {
 
 void RobustLaw::commit(foc::DQ v_applied_pu, bool limited) {
   if (g_ == nullptr) {
-    s_.theta += static_cast<std::uint64_t>(std::llround(static_cast<double>(w_hat_) / 65536.0 / app::kPwmPeriodsPerSecond /
+    s_.theta += static_cast<std::uint64_t>(std::llround(static_cast<double>(w_hat_) / 65536.0 / pu::kPwmPeriodsPerSecond /
                                                         (2 * M_PI) * 9223372036854775808.0));
     return;
   }
   g_law.commit(v_applied_pu.d * kPuV, v_applied_pu.q * kPuV, limited);
   if (g_vtrace != nullptr) {
     // the modulator's frame: the step's angle advanced to the middle of the interval the compare
-    // values act over (app.cpp kAdvancePeriods: 1.5 periods with the update at the peak)
-    const double th = g_theta_step + 1.5 * g_w_step / app::kPwmPeriodsPerSecond;
+    // values act over (drive/law_step.h kAdvancePeriods: 1.5 periods with the update at the peak)
+    const double th = g_theta_step + 1.5 * g_w_step / pu::kPwmPeriodsPerSecond;
     const double vd = v_applied_pu.d * kPuV, vq = v_applied_pu.q * kPuV;
     std::fprintf(g_vtrace, "%u,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", static_cast<unsigned>(hal::time_us()), vd * std::cos(th) - vq * std::sin(th),
                  vd * std::sin(th) + vq * std::cos(th), g_theta_step, g_w_step, g_id_meas, g_iq_meas, g_idt_d, g_idt_q, vd, vq);
