@@ -86,6 +86,9 @@ Options today_options() {
   o.start_id_s = 0;
   o.id_shadow = 0;
   o.l_margin = 1.0;
+  o.r_inj_A = 0;
+  o.r_margin = 0;
+  o.w_est = 0;
   return o;
 }
 
@@ -115,7 +118,7 @@ Options parse_options(const char* text) {
     else if (k == "r_w_min") o.r_w_min = x;
     else if (k == "r_lambda") o.r_lambda = x;
     else if (k == "r_speed") o.r_speed = static_cast<int>(x);
-    else if (k == "r_dlow") o.r_dlow = static_cast<int>(x);
+    else if (k == "r_margin") o.r_margin = x;
     else if (k == "r_inj_A") o.r_inj_A = x;
     else if (k == "r_inj_hz") o.r_inj_hz = x;
     else if (k == "r_min") o.r_min = x;
@@ -148,6 +151,7 @@ Options parse_options(const char* text) {
     else if (k == "w_band_A") o.w_band_A = x;
     else if (k == "w_emax_A") o.w_emax_A = x;
     else if (k == "w_max_A") o.w_max_A = x;
+    else if (k == "w_slope") o.w_slope = static_cast<int>(x);
     else throw std::runtime_error("HINF_REF_OPTS: unknown key '" + k + "'");
   }
   return o;
@@ -195,6 +199,7 @@ void RefLaw::reset() {
   have_prev_ = false;
   n_ = 0;
   w_d_ = w_q_ = 0;
+  for (int j = 0; j < 3; ++j) { wz_s_[j] = wz_bg_[j] = 0; wz_in_[j] = false; }
   inj_ph_ = inj_now_ = inj_prev_ = h_f_ = 0;
   for (auto& r : cph_) r[0] = r[1] = r[2] = 0;
 }
@@ -254,7 +259,7 @@ StepOut RefLaw::step(const StepIn& in) {
   // an offset w shifts the current's true zero crossing, the compensation flips at the wrong time,
   // and the phase voltage is off by about 2/3 Vdc Td / (Ts/2) in the direction of w's component on
   // that phase (either crossing direction): the innovation there carries the sign of (w - w_hat).
-  if (o_.w_est != 0 && n_ > id_n_ + 2) {
+  if ((o_.w_est == 1 || o_.w_est == 2) && n_ > id_n_ + 2) {
     const double band = o_.w_band_A;
     double gd = 0, gq = 0;
     for (int j = 0; j < 3; ++j) {
@@ -265,8 +270,12 @@ StepOut RefLaw::step(const StepIn& in) {
       gd += g * e * ux;
       gq += g * e * uy;
     }
-    w_d_ += o_.w_gain * gd;
-    w_q_ += o_.w_gain * gq;
+    // the kick a given offset error makes lasts (error / slope) of the phase current at its zero:
+    // the gain scales with that slope (|i| |w_e|, A/s) over the one at 0.4 A and 750 rpm
+    const double slope = std::hypot(i_d_m, i_q_m) * std::fabs(w_frame_);
+    const double gs = o_.w_slope ? std::clamp(slope / 31.0, 0.1, 4.0) : 1.0;
+    w_d_ += o_.w_gain * gs * gd;
+    w_q_ += o_.w_gain * gs * gq;
     const double m = std::hypot(w_d_, w_q_);
     if (m > o_.w_max_A) { w_d_ *= o_.w_max_A / m; w_q_ *= o_.w_max_A / m; }
   }
@@ -373,9 +382,9 @@ StepOut RefLaw::step(const StepIn& in) {
     }
   }
   dith_ = dith_now;
-  // resistive compensation (R_hat - R_d) times the mean current of the application interval,
+  // resistive compensation (R_hat - R_d - r_margin R) times the mean current of the application interval,
   // (i1 + i2 + G nu) / 2: v = v_ff + vR0 + M nu, M = L_d I + (R_hat - R_d) G / 2
-  const double dR = R_hat_ - R_d_;
+  const double dR = R_hat_ - R_d_ - o_.r_margin * m_.R_ohm;
   vr_d_ = 0.5 * dR * (i1_d + i2_d);
   vr_q_ = 0.5 * dR * (i1_q + i2_q);
   M_[0] = L_d_ + 0.5 * dR * G00; M_[1] = 0.5 * dR * G01; M_[2] = 0.5 * dR * G10; M_[3] = L_d_ + 0.5 * dR * G11;
@@ -383,8 +392,8 @@ StepOut RefLaw::step(const StepIn& in) {
   StepOut out;
   // the dead-time compensation's current: the predicted mean of [k+1, k+2], (i1 + i2 + G nu) / 2,
   // less the offset estimate (w_est 1; with w_est 2 the measurement is corrected already)
-  out.i_dt_d = 0.5 * (i1_d + i2_d + G00 * nu_d + G01 * nu_q) - (o_.w_est == 1 ? w_d_ : 0.0);
-  out.i_dt_q = 0.5 * (i1_q + i2_q + G10 * nu_d + G11 * nu_q) - (o_.w_est == 1 ? w_q_ : 0.0);
+  out.i_dt_d = 0.5 * (i1_d + i2_d + G00 * nu_d + G01 * nu_q) - (o_.w_est == 1 || o_.w_est == 3 ? w_d_ : 0.0);
+  out.i_dt_q = 0.5 * (i1_q + i2_q + G10 * nu_d + G11 * nu_q) - (o_.w_est == 1 || o_.w_est == 3 ? w_q_ : 0.0);
   {
     // the phase currents the compensation assumes over [k+1, k+2] (frame at its middle)
     const double th = theta_ + 1.5 * Ts_ * w_frame_;
@@ -471,6 +480,49 @@ void RefLaw::ident_commit(double v_app_d, double v_app_q) {
   }
 }
 
+// Offset detector (w_est 3). The voltage equation's residual over [k-1, k] (u - R_hat i: the
+// back-EMF plus every unmodelled voltage), per phase; away from a phase's current zero a slow
+// background follows it (the EMF and its estimation errors are smooth), inside the zero's zone
+// (the compensation's current within w_band_A) the excess over that background is summed: the
+// dead-time compensation flipped at the wrong current by (w - w_hat) along that phase, which is
+// a pulse of about 2/3 Vdc Td / (Ts/2) lasting (w - w_hat)/slope, of the sign of (w - w_hat)
+// either crossing direction. At the zone's exit: w_hat += w_gain S slope / (2/3 Vdc Td 2/Ts) u.
+void RefLaw::offset_detect(double ed, double eq, double i_mag, double w_frame) {
+  const double th = theta_ - 0.5 * Ts_ * w_frame;  // the frame at the middle of [k-1, k]
+  const double a_bg = Ts_ / (0.005 + Ts_);
+  const double pulse_V = 0.32;  // 2/3 of Vdc Td / Ts at 48 V, 500 ns, 20 kHz: one edge's phase voltage
+  for (int j = 0; j < 3; ++j) {
+    const double ph = th - j * (2.0 * M_PI / 3.0);
+    const double ux = std::cos(ph), uy = -std::sin(ph);
+    const double e = ed * ux + eq * uy;
+    // the compensation's current over [k-1, k]: the zone opens inside w_band_A and closes beyond
+    // twice that (the dither and the limit cycles move the current in and out of the band)
+    const double ic = std::fabs(cph_[2][j]);
+    const bool in = wz_in_[j] ? ic < 2.0 * o_.w_band_A : ic < o_.w_band_A;
+    if (in) {
+      wz_s_[j] += (e - wz_bg_[j]) * Ts_;
+      wz_in_[j] = true;
+    } else {
+      if (wz_in_[j]) {
+        // (w_slope 2: a fixed 31 A/s, 0.4 A at 750 rpm, so that the fast crossings, whose pulse is
+        // short against the detector's noise, move the estimate less)
+        const double slope = o_.w_slope == 2 ? 31.0 : std::max(i_mag * std::fabs(w_frame), 0.5);  // A/s
+        // (the residual is the believed voltage less the one that acted: an offset w - w_hat > 0
+        // makes it negative)
+        const double meas = -wz_s_[j] * slope / (2.0 * pulse_V);
+        const double dw = std::clamp(o_.w_gain * meas, -o_.w_emax_A, o_.w_emax_A);
+        w_d_ += dw * ux;
+        w_q_ += dw * uy;
+        const double m = std::hypot(w_d_, w_q_);
+        if (m > o_.w_max_A) { w_d_ *= o_.w_max_A / m; w_q_ *= o_.w_max_A / m; }
+        wz_in_[j] = false;
+        wz_s_[j] = 0;
+      }
+      wz_bg_[j] += a_bg * (e - wz_bg_[j]);
+    }
+  }
+}
+
 void RefLaw::commit(double v_app_d, double v_app_q, bool limited) {
   if (n_ < id_n_ && !o_.id_shadow) {
     ident_commit(v_app_d, v_app_q);
@@ -503,6 +555,11 @@ void RefLaw::commit(double v_app_d, double v_app_q, bool limited) {
       const double w = w_frame_prev_;  // the frame speed over [k-1, k]
       const double u_d = v_prev2_d_ - L * (id - i_prev_d_) / Ts_ + w * L * ib_q;
       const double u_q = v_prev2_q_ - L * (iq - i_prev_q_) / Ts_ - w * L * ib_d;
+      if (o_.w_est == 3 && n_ > id_n_ + 2) {  // (less the back-EMF along the observer's angle)
+        const double dl = zf_[3], we_r = w_rot_prev_;
+        offset_detect(u_d - R_hat_ * ib_d + m_.phi_Wb * we_r * std::sin(dl), u_q - R_hat_ * ib_q - m_.phi_Wb * we_r * std::cos(dl),
+                      std::hypot(ib_d, ib_q), w);
+      }
       const double a = Ts_ / (o_.r_filt_s + Ts_);
       e_d_f_ += a * (u_d - e_d_f_);
       e_q_f_ += a * (u_q - e_q_f_);
@@ -530,8 +587,7 @@ void RefLaw::commit(double v_app_d, double v_app_q, bool limited) {
         // below r_w_min (electrical rad/s) the q axis is left out: there the frame's speed differs
         // from the rotor's by a large fraction (the rotor swings under load), and the q EMF with it
         const double kq = std::fabs(w_f_) >= o_.r_w_min ? 1.0 : 0.0;
-        const double kd = o_.r_dlow || kq > 0 ? 1.0 : 0.0;
-        const double dR = (kd * epd * i_d_f_ + kq * epq * i_q_f_) / (kd * i_d_f_ * i_d_f_ + kq * i_q_f_ * i_q_f_ + o_.r_lambda);
+        const double dR = (epd * i_d_f_ + kq * epq * i_q_f_) / (i_d_f_ * i_d_f_ + kq * i_q_f_ * i_q_f_ + o_.r_lambda);
         R_hat_ += Ts_ / o_.r_tau_s * dR;
         R_hat_ = std::clamp(R_hat_, o_.r_min * m_.R_ohm, o_.r_max * m_.R_ohm);
       } else if (std::fabs(w_f_) >= o_.r_w_min && n_ > static_cast<long>(5 * o_.r_filt_s / Ts_)) {

@@ -51,45 +51,51 @@ struct Motor {
 struct Options {
   double R_d = 1.29;        // table's design resistance (ohm; robust_adapt.toml design_R_ohm); < 0: the motor's R
   double L_d = -1;          // table's design inductance (H; v = v_ff + L_d nu); < 0: the motor's L
-  int r_est = 2;            // 0: none, 1: EMF magnitude (Gauss-Newton), 2: EMF consistency along the
-                            // observer's angle (normalised LMS), see ref_law.cpp
+  int r_est = 3;            // 0: none, 1: EMF magnitude (Gauss-Newton), 2: EMF consistency along the
+                            // observer's angle (normalised LMS), 3: correlation with a d-current
+                            // injection (r_inj_A at r_inj_hz), see ref_law.cpp
   double r_tau_s = 0.1;     // R estimator: time constant of a full-information update
-  double r_filt_s = 0.004;  // R estimator: low-pass of the EMF and current (first order)
+  double r_filt_s = 1e-4;   // R estimator: low-pass of the EMF and current (first order)
   double r_w_min = 0.0;     // R estimator: frozen below this frame speed (rad/s, electrical)
   double r_lambda = 0.0025; // R estimator: regularisation of the normalisation (A^2)
-  double r_inj_A = 0;       // d-current injection for the R estimator (amplitude, A; 0 none) ...
-  double r_inj_hz = 20;     // ... at this frequency (sine); r_est 3 correlates the d voltage residual with it
-  int r_dlow = 0;           // below r_w_min: 1 the d axis alone, 0 no update
-  int r_speed = 0;          // R estimator's EMF magnitude: 0 the frame speed, 1 the observer's rotor
+  double r_inj_A = 0.1;     // d-current injection for the R estimator (amplitude, A; 0 none) ...
+  double r_inj_hz = 400;    // ... at this frequency (sine); r_est 3 correlates the d voltage residual with it
+  int r_speed = 1;          // R estimator's EMF magnitude: 0 the frame speed, 1 the observer's rotor
                             // speed p (w_law + x3_hat)
   double r_min = 0.5, r_max = 2.5;  // clamps, multiples of the nominal R
+  double r_margin = 0;      // left out of the resistive compensation (multiple of the nominal R): the
+                            // table sees R_d + r_margin R + R - R_hat
   double i_lim_A = 1.6;     // current limit inside the law (0: none; the board's i_max_A)
   int governor = 1;         // 1: reference governor while current/voltage limited
   double gov_tau_s = 0.005; // governor: time constant toward the estimated speed
   double gov_acc = 5000;    // governor: largest return acceleration to omega* (rad/s^2)
   double gov_u3 = 300;      // while limited: u3 = p x3 + gov_u3 delta (1/s; 0: the LQR's u3)
   int l_est = 1;            // 1: inductance estimator (NLMS on the current innovation)
-  double l_tau_s = 0.08;    // its time constant with full excitation
+  double l_tau_s = 0.04;    // its time constant with full excitation
   double l_eps = 2e-4;      // regularisation of the normalisation (A, the regressor's noise floor)
   double l_min = 0.33, l_max = 3.0;  // clamps, multiples of the nominal L
   int l_reg = 2;            // regressor: 0 the whole 1/L part of the predicted change, 1 the command's
                             // part, 2 a d-axis dither (l_dither_A per period, pseudo-random signs)
-  double l_dither_A = 2e-3;
+  double l_dither_A = 4e-3;
   double l_start_s = 0.05, l_tau_start_s = 0.005;  // the first l_start_s of RUN with this time constant
   double id_s = 0, id_gain = 0.3;  // start-up identification: duration, current-loop gain scale
   int l_track = 2;          // 1: first-order tracking of 1/L, 2: second order (with the rate)
   double r_init = 1.0;      // R_hat at the start, multiple of the nominal R
-  double start_id_s = 0.15; // > 0: start-up identification of R and L for this long (standstill)
-  int id_shadow = 0;        // 1: the observer runs during the identification, fed what the
+  double start_id_s = 0.1;  // > 0: start-up identification of R and L for this long (standstill)
+  int id_shadow = 1;        // 1: the observer runs during the identification, fed what the
                             // identification's current loop applied, and keeps its state at the handover
   double l_init = 1.0;      // L_hat at the start, multiple of the nominal L
   double l_margin = 0.97;   // the law's L_ctrl = l_margin L_hat (< 1: the table sees a slower plant)
-  int w_est = 0;            // measurement offset estimate: 0 none, 1 for the dead-time current only,
-                            // 2 also subtracted from the measurement (see ref_law.cpp)
-  double w_gain = 0.002;    // its gain per period (A per A of gated innovation)
-  double w_band_A = 0.02;   // gate half-width around a phase current's zero
-  double w_emax_A = 0.005;  // innovation clip (A)
+  int w_est = 0;            // measurement offset estimate (for the dead-time compensation's current):
+                            // 0 none, 1 from the innovation near each phase current's zero (2: also
+                            // subtracted from the measurement), 3 from the voltage residual's excess
+                            // over each zero (offset_detect); see ref_law.cpp
+  double w_gain = 0.3;      // its gain (1: per period, A per A of innovation; 3: per zero)
+  double w_band_A = 0.02;   // the zone around a phase current's zero
+  double w_emax_A = 0.02;   // clip of one update's input (A)
   double w_max_A = 0.05;    // clamp of |w_hat| (A)
+  int w_slope = 0;          // gain scaling: 1 by the phase current's slope at a zero; 3 only: 2 a fixed
+                            // 31 A/s in place of the measured slope
   int verbose = 0;
 };
 Options parse_options(const char* text);  // throws std::runtime_error naming the key
@@ -168,6 +174,10 @@ class RefLaw {
   // assumed for the last two intervals ([0]: computed this step, [1]: last step)
   double w_d_ = 0, w_q_ = 0;
   double cph_[3][3] = {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}};
+  double wz_s_[3] = {0, 0, 0}, wz_bg_[3] = {0, 0, 0};  // offset detector (w_est 3): zone sum, background
+  bool wz_in_[3] = {false, false, false};
+
+  void offset_detect(double ed, double eq, double i_mag, double w_frame);
   std::FILE* trace_ = nullptr;
   int trace_dec_ = 20;
   long trace_n_ = 0;
