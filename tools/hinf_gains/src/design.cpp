@@ -144,6 +144,15 @@ Design load_design(const std::string& path, const std::string& motor_override) {
     if (!(r.emf_full_radps > r.emf_start_radps)) sc.fail("emf_full_radps", "must be > emf_start_radps (" + fmt(r.emf_start_radps) + ")");
   }
 
+  // The adaptive law's tuning (robust family), every key with its default.
+  const Table sa = doc.table("adapt");
+  if (sa.present()) {
+    if (d.family != "robust") sa.fail_table("is implemented for family 'robust' only");
+    d.adapt.present = true;
+    for (const char* k : {"r_inj_A", "r_inj_Hz", "r_tau_s", "r_filt_s", "r_min", "r_max", "l_tau_s", "l_start_s", "l_tau_start_s", "l_dither_A", "l_min", "l_max", "l_margin", "start_id_s", "i_lim_A", "gov_tau_s", "gov_acc_radps2", "gov_u3_per_s"})
+      d.adapt.constants.emplace_back(k, sa.number(k));
+  }
+
   // Declared uncertainty box (robust family).
   const Table sb = doc.table("robustness");
   if (sb.present()) {

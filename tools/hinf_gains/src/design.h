@@ -4,6 +4,7 @@
 #include <Eigen/Dense>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "config/motor.h"
@@ -95,6 +96,13 @@ struct Robustness {
   std::string check = "report";  // "require": a design that fails its box is refused
 };
 
+// [adapt]: the adaptive law's tuning constants (name, value; config/README.md "Design files"),
+// passed through into the generated header for the firmware law's compile-time builders.
+struct Adapt {
+  bool present = false;
+  std::vector<std::pair<std::string, double>> constants;
+};
+
 struct Design {
   std::string file, name, family;  // family: "paper" or "robust"
   Motor motor;
@@ -105,6 +113,7 @@ struct Design {
   Firmware firmware;
   TableFormat table;
   Robustness box;
+  Adapt adapt;
   std::vector<std::string> notes;  // things the tool defaulted or derived, for the report
 };
 

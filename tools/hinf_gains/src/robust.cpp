@@ -320,6 +320,10 @@ RunOutputs run_robust(const Design& d, const RunOptions& opt) {
   t.grid = g;
   t.sample_period_s = Ts;
   t.names = robust_entry_names();
+  if (d.adapt.present) {  // the adaptive law's constants: its design resistance and [adapt]
+    t.constants.emplace_back("DesignR_ohm", d.robust.design_R_ohm);
+    for (const auto& c : d.adapt.constants) t.constants.emplace_back("Adapt_" + c.first, c.second);
+  }
   for (size_t k = 0; k < np; ++k) {
     RobustPoint& p = pts[k];
     p.w0 = g[k];

@@ -129,6 +129,14 @@ std::string write_header(const TableSpec& t, const Quantised& q) {
   o << "inline constexpr std::uint16_t kEntryCount = " << ne << "U;\n";
   o << "inline constexpr std::int8_t kGridShift = " << int(q.grid_shift) << ";\n";
   o << "inline constexpr std::uint32_t kSamplePeriod_ns = " << q.sample_period_ns << "U;\n\n";
+  if (!t.constants.empty()) {
+    o << "// Design constants (the design file's; SI units as named).\n";
+    for (const auto& c : t.constants) {
+      std::snprintf(buf, sizeof buf, "%.17g", c.second);
+      o << "inline constexpr double k" << c.first << " = " << buf << ";\n";
+    }
+    o << "\n";
+  }
   o << "// Entry indices (matrix and index; see the report for units).\n";
   for (size_t e = 0; e < ne; ++e) o << "inline constexpr std::uint16_t kEntry_" << ident(t.names[e]) << " = " << e << "U;\n";
   o << "\ninline constexpr const char* kEntryNames[kEntryCount] = {";

@@ -3,6 +3,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "design.h"
@@ -18,6 +19,9 @@ struct TableSpec {
   std::vector<std::vector<double>> rows;  // [point][entry], SI units
   double sample_period_s = 0;
   std::uint32_t flags = 0;
+  // Named constants written into the header as `inline constexpr double kName = value;` (the
+  // robust family's design resistance and [adapt] tuning: the law's compile-time builders read them)
+  std::vector<std::pair<std::string, double>> constants;
 };
 
 struct Quantised {
