@@ -128,7 +128,7 @@ else()
   set(_hg_deps hinf_gains_host ${_hg_bin}/hinf_gains)
 endif()
 set(_hg_outputs "")
-foreach(_design paper paper_20k paper_fast robust)
+foreach(_design paper paper_20k paper_fast robust robust_adapt)
   set(_toml ${PROJECT_SOURCE_DIR}/config/designs/${_design}.toml)
   if(NOT EXISTS ${_toml})
     message(FATAL_ERROR "gain tables: design file ${_toml} is missing (table '${_design}' is required by the firmware or its tests)")
@@ -200,6 +200,7 @@ set(HINF_FW_CONTROL_SOURCES
   control/reference.cpp
   control/reference_plan.cpp
   control/robust_law.cpp
+  control/adapt_law.cpp
   control/tables_check.cpp
   util/crc32.cpp
 )

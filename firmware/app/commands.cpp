@@ -199,7 +199,7 @@ void command(char* line) {
     }
     Out().s("ok motor (matches the compiled-in motor '").s(motor::kName).s("')").send();
   } else if (eq(c, "design")) {
-    if (nt != 2) return Out::say("err design: expected pi|paper|robust");
+    if (nt != 2) return Out::say("err design: expected pi|paper|robust|robust_adapt");
     if (!configurable(a)) return err_busy(c, a);
     Design des = Design::pi;
     if (eq(tok[1], "pi")) {
@@ -208,12 +208,14 @@ void command(char* line) {
       des = eq(tok[1], "paper") ? Design::paper : Design::paper_without_hinf;
     } else if (eq(tok[1], "robust")) {
       des = Design::robust;
+    } else if (eq(tok[1], "robust_adapt")) {
+      des = Design::robust_adapt;
     } else {
-      return Out().s("err design ").s(tok[1]).s(": unknown design (available: pi, paper, paper_without_hinf, robust)").send();
+      return Out().s("err design ").s(tok[1]).s(": unknown design (available: pi, paper, paper_without_hinf, robust, robust_adapt)").send();
     }
     // the angle source stays valid: pi needs the encoder, robust is sensorless
     if (des == Design::pi) cfg.angle = AngleSource::sensor;
-    if (des == Design::robust) cfg.angle = AngleSource::estimated;
+    if (des == Design::robust || des == Design::robust_adapt) cfg.angle = AngleSource::estimated;
     cfg.design = des;
     Out().s("ok design ").s(drive::design_text(des)).s(" angle ").s(cfg.angle == AngleSource::sensor ? "true" : "estimated").send();
   } else if (eq(c, "deadtime_comp")) {
@@ -234,8 +236,8 @@ void command(char* line) {
     if (nt != 2) return Out::say("err angle: expected true|estimated");
     if (!configurable(a)) return err_busy(c, a);
     if (eq(tok[1], "true")) {
-      if (cfg.design == Design::robust)
-        return Out::say("err angle true: design robust is sensorless (its frame is its own estimate; use paper or pi with the encoder)");
+      if (cfg.design == Design::robust || cfg.design == Design::robust_adapt)
+        return Out::say("err angle true: design robust(_adapt) is sensorless (its frame is its own estimate; use paper or pi with the encoder)");
       cfg.angle = AngleSource::sensor;
       Out::say("ok angle true");
     } else if (eq(tok[1], "estimated")) {

@@ -39,6 +39,7 @@ void init() {
   // the published buffers hold the gains at omega* = 0 / i* = 0 before anything runs
   drive::schedule_gains(d.gains, d.shared, Design::paper);
   drive::schedule_gains(d.gains, d.shared, Design::robust);
+  drive::schedule_gains(d.gains, d.shared, Design::robust_adapt);
 }
 
 void background() {

@@ -46,6 +46,10 @@ struct LawOutput {
   // inverse Park) gives it to the dead-time compensation; otherwise the app predicts it.
   bool has_i_dt = false;
   foc::DQ i_dt_pu{0, 0};
+  // A law that runs on its own reference speed (a governor's, or 0 while it identifies) names the
+  // speed its gains are to be scheduled at (Q15.16 rad/s, mechanical); otherwise omega*.
+  bool has_w_sched = false;
+  std::int32_t w_sched_Q16_radps = 0;
 };
 
 }  // namespace hinf::ctl

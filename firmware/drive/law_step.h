@@ -84,6 +84,8 @@ template <class Law, bool kPredict>
   } else if constexpr (kPredict) {
     i_dt = ctl::predict_current<kDtMotor>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps);
   }
+  // the gains' scheduling speed: the law's own when it names one (drive/laws.h schedule_gains)
+  if (out.has_w_sched) d.shared.omega_ref_published_Q16.store(out.w_sched_Q16_radps, std::memory_order_relaxed);
   // the period's record (finish, drive/step.h, completes it after the compare write)
   PeriodRecord::Control& c = d.record.control;
   c.theta_q32 = th;

@@ -11,6 +11,7 @@ void reset_laws(Laws& l, AngleSource angle) {
   l.paper.reset();
   l.paper.set_angle_source(angle == AngleSource::sensor ? ctl::PaperAngleSource::sensor : ctl::PaperAngleSource::estimated);
   l.robust.reset();
+  l.adapt.reset();
 }
 
 // MAIN LOOP.
@@ -30,6 +31,12 @@ void reset_laws(Laws& l, AngleSource angle) {
     g.robust_at = Gains::RobustPoint{true, w};
     ctl::robust_schedule(w, g.robust.begin_write());
     g.robust.publish();
+  } else if (des == Design::robust_adapt) {
+    const std::int32_t w = sh.omega_ref_published_Q16.load(std::memory_order_relaxed);
+    if (g.adapt_at.valid && g.adapt_at.omega_Q16 == w) return;
+    g.adapt_at = Gains::RobustPoint{true, w};
+    ctl::adapt_schedule(w, g.adapt.begin_write());
+    g.adapt.publish();
   }
 }
 

@@ -9,6 +9,7 @@
 #include "control/paper_designs.h"
 #include "control/paper_law.h"
 #include "control/pi_law.h"
+#include "control/adapt_law.h"
 #include "control/robust_law.h"
 #include "drive/state.h"
 #include "tables/paper_20k_gains.h"
@@ -30,6 +31,7 @@ struct Laws {
   ctl::PiLaw pi;
   PaperLaw paper;
   ctl::RobustLaw robust;
+  ctl::AdaptLaw adapt;
 };
 
 // Back to the initial state of every law, the paper law's frame on `angle` (entering RUN, and at
@@ -41,6 +43,7 @@ void reset_laws(Laws& l, AngleSource angle);
 struct Gains {
   ctl::GainBuffer<ctl::kPaperPreparedEntries> paper;  // paper_prepare_gains's buffer (paper_law.h)
   ctl::GainBuffer<ctl::kRobustWorkWords> robust;       // robust_schedule's working buffer (robust_law.h)
+  ctl::GainBuffer<ctl::kAdaptWorkWords> adapt;         // adapt_schedule's (adapt_law.h)
   // MAIN LOOP: the scheduling point of each published buffer (valid = computed since start-up)
   struct PaperPoint {
     bool valid = false;
@@ -50,7 +53,7 @@ struct Gains {
   struct RobustPoint {
     bool valid = false;
     std::int32_t omega_Q16 = 0;  // omega*, Q15.16 rad/s
-  } robust_at;
+  } robust_at, adapt_at;
 };
 
 // MAIN LOOP: the gains of design `des` at the scheduling variable the ISR published (i* for the

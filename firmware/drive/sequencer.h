@@ -171,7 +171,7 @@ template <class Power>
   d.laws.pi.current_commit(lim.limited);
   const foc::DQ i_dt = ctl::predict_current<kDtMotor>(i_dq, st.v_applied, lim.v, 0);
   st.v_applied = lim.v;
-  d.record.control = PeriodRecord::Control{0U, 0, 0, i_dq, lim.v, st.id_align_pu, st.omega_hat_Q16_radps, lim.limited};
+  d.record.control = PeriodRecord::Control{0U, 0, 0, i_dq, lim.v, st.id_align_pu, st.omega_hat_Q16_radps, lim.limited, 0, 0};
   if (st.n + 1U >= kRunStartPeriod) {
     reset_laws(d.laws, d.cfg.angle);
     st.v_applied = foc::DQ{0, 0};
@@ -213,6 +213,10 @@ template <class Power>
       in.gains = d.gains.robust.latest();
       in.omega_meas_Q16_radps = 0;  // sensorless
       return law_step_body<ctl::RobustLaw, true>(d.laws.robust, in, s, d);
+    case Design::robust_adapt:
+      in.gains = d.gains.adapt.latest();
+      in.omega_meas_Q16_radps = 0;  // sensorless
+      return law_step<ctl::AdaptLaw, true>(d.laws.adapt, in, s, d);
     case Design::pi:
     default:
       in.gains = nullptr;

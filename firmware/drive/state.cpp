@@ -29,6 +29,7 @@ const char* design_text(Design d) {
     case Design::paper: return "paper";
     case Design::robust: return "robust";
     case Design::paper_without_hinf: return "paper_without_hinf";
+    case Design::robust_adapt: return "robust_adapt";
   }
   return "unknown";
 }

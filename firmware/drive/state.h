@@ -59,9 +59,11 @@ enum class FaultCode : std::uint8_t {
 //           L = 359 mH), angle (30) (`estimated`) or the encoder (`true`) (control/paper_law.h)
 //   robust  the sensorless observer-compensator, table robust (angle `estimated` only;
 //           control/robust_law.h)
+//   robust_adapt  the robust observer-compensator with online R and L estimates, table
+//           robust_adapt (angle `estimated` only; control/adapt_law.h)
 //   paper_without_hinf  the paper's Fig. 3: (22)/(23) with u_d = u_q = 0 (the compensator's
 //           output rows zeroed in the prepared gains; its state and the angle (30) still run)
-enum class Design : std::uint8_t { pi = 0U, paper = 1U, robust = 2U, paper_without_hinf = 3U };
+enum class Design : std::uint8_t { pi = 0U, paper = 1U, robust = 2U, paper_without_hinf = 3U, robust_adapt = 4U };
 
 const char* fault_text(FaultCode f);
 const char* state_text(DriveState s);

@@ -13,7 +13,7 @@ namespace fs = std::filesystem;
 std::string design_motor_file(const std::string& design, const Scenario& sc) {
   std::string table;
   if (design == "paper" || design == "paper_without_hinf") table = "paper_20k";
-  else if (design == "robust") table = "robust";
+  else if (design == "robust" || design == "robust_adapt") table = design;
   else return "";
   const fs::path f = fs::path(sc.file).parent_path() / ".." / "designs" / (table + ".toml");
   if (!fs::exists(f)) return "";

@@ -1,0 +1,574 @@
+// The `robust_adapt` control law (see adapt_law.h).
+#include "control/adapt_law.h"
+
+#include "control/feedforward.h"
+#include "control/gain_interp.h"
+#include "control/motor_ff.h"
+#include "motor/motor_config.h"
+#include "tables/robust_adapt_gains.h"
+#include "units/per_unit.h"
+
+namespace hinf::ctl {
+namespace {
+
+namespace T = hinf::tables::robust_adapt;
+
+// ---- table layout (the robust family's: Az 5x5, Bz 5x3, Lk 5x2, K 3x8, I0; row-major) --------
+static_assert(T::kEntryCount == 75U && T::kEntry_Az11 == 0U && T::kEntry_Bz11 == 25U && T::kEntry_Lk11 == 40U &&
+                  T::kEntry_K11 == 50U && T::kEntry_I0 == 74U,
+              "robust_adapt table entry order as adapt_law.cpp assumes (tools/hinf_gains/src/robust.cpp)");
+constexpr std::uint16_t az(int i, int j) { return static_cast<std::uint16_t>(i * 5 + j); }
+constexpr std::uint16_t bz(int i, int j) { return static_cast<std::uint16_t>(25 + i * 3 + j); }
+constexpr std::uint16_t lk(int i, int j) { return static_cast<std::uint16_t>(40 + i * 2 + j); }
+constexpr std::uint16_t kk(int i, int j) { return static_cast<std::uint16_t>(50 + i * 8 + j); }
+constexpr std::uint16_t kpos(int i, int j) { return static_cast<std::uint16_t>(50 + j * 3 + i); }  // -K by columns
+constexpr std::uint16_t work_pos(std::uint16_t e) {
+  return e >= kk(0, 0) && e <= kk(2, 7) ? kpos((e - kk(0, 0)) / 8, (e - kk(0, 0)) % 8) : e;
+}
+constexpr std::uint16_t kI0 = 74U, kDith = 75U;
+
+constexpr double kTwoPi = 6.283185307179586476925286766559;
+constexpr double kTs_s = 1.0 / static_cast<double>(pu::kPwmPeriodsPerSecond);
+static_assert(T::kSamplePeriod_ns == static_cast<std::uint32_t>(1e9 * kTs_s + 0.5), "robust_adapt table discretised for this PWM period");
+
+constexpr double p2(int e) {
+  double r = 1.0;
+  for (int i = 0; i < e; ++i) r *= 2.0;
+  for (int i = 0; i > e; --i) r /= 2.0;
+  return r;
+}
+constexpr double dabs(double x) { return x < 0.0 ? -x : x; }
+#define HINF_ADAPT_COEF(name, value)                  \
+  constexpr CoefBuild name##B = make_coef(value);     \
+  static_assert(name##B.ok, #name " coefficient fits"); \
+  constexpr Coef name = name##B.c
+
+// Scales: raw per SI unit (robust_law.cpp's; L_d = the motor's L, the table's design inductance).
+constexpr double kSA = 2147483648.0 / pu::kIBase_A;
+constexpr double kSV = 2147483648.0 / pu::kVBase_V;
+constexpr double kSX3 = 65536.0, kSDelta = p2(28), kSD = p2(15), kSX5 = p2(24), kSU3 = 65536.0;
+constexpr double kSNu = motor::L_H * kSV;  // A/s, stored as L_d nu
+constexpr double kZScale[5] = {kSA, kSA, kSX3, kSDelta, kSD};
+constexpr double kBIn[3] = {kSNu, kSNu, kSU3};
+constexpr double kKIn[8] = {kSA, kSA, kSX3, kSDelta, kSD, kSNu, kSNu, kSX5};
+constexpr double kKOut[3] = {kSNu, kSNu, kSU3};
+
+// Output groups (one shift each): predict rows 0..4, correct rows 5..9, K rows 10..12.
+constexpr int kGroups = 13;
+struct EntryMap {
+  int group;
+  double factor;
+};
+constexpr EntryMap entry_map(int e) {
+  if (e < 25) return EntryMap{e / 5, kZScale[e / 5] / kZScale[e % 5]};
+  if (e < 40) return EntryMap{(e - 25) / 3, kZScale[(e - 25) / 3] / kBIn[(e - 25) % 3]};
+  if (e < 50) return EntryMap{5 + (e - 40) / 2, kZScale[(e - 40) / 2] / kSA};
+  if (e < 74) return EntryMap{10 + (e - 50) / 8, kKOut[(e - 50) / 8] / kKIn[(e - 50) % 8]};
+  return EntryMap{-1, kSA};
+}
+struct Work {
+  Coef f[75];
+  std::uint8_t shift[kGroups];  // output = round(sum / 2^shift); |working mantissa| <= 2^28
+  bool ok;
+};
+constexpr Work build_work() {
+  Work w{};
+  w.ok = true;
+  double mmax[75] = {};
+  for (std::uint32_t k = 0; k < T::kGridPoints; ++k)
+    for (std::uint32_t e = 0; e < 75U; ++e) {
+      const double m = dabs(static_cast<double>(T::mantissa_at(k * 75U + e)));
+      if (m > mmax[e]) mmax[e] = m;
+    }
+  double gmax[kGroups] = {};
+  for (int e = 0; e < 75; ++e) {
+    const EntryMap m = entry_map(e);
+    if (m.group < 0) continue;
+    const double v = mmax[e] * p2(-T::kEntryShift[e]) * m.factor;
+    if (v > gmax[m.group]) gmax[m.group] = v;
+  }
+  for (int g = 0; g < kGroups; ++g) {
+    int s = 0;
+    if (!(gmax[g] > 0.0)) { w.ok = false; continue; }
+    while (s < 62 && gmax[g] * p2(s + 1) <= p2(28)) ++s;
+    if (s < 1) w.ok = false;
+    w.shift[g] = static_cast<std::uint8_t>(s);
+  }
+  // the current rows share one shift (the 2x2 solve of the clip and G nu use it for both rows)
+  if (w.shift[1] < w.shift[0]) w.shift[0] = w.shift[1];
+  w.shift[1] = w.shift[0];
+  for (int e = 0; e < 75; ++e) {
+    const EntryMap m = entry_map(e);
+    const double f = m.group < 0 ? p2(-T::kEntryShift[e]) * m.factor : p2(static_cast<int>(w.shift[m.group]) - T::kEntryShift[e]) * m.factor;
+    const CoefBuild c = make_coef(f);
+    if (!c.ok) w.ok = false;
+    w.f[e] = c.c;
+  }
+  return w;
+}
+constexpr Work kWork = build_work();
+static_assert(kWork.ok, "robust_adapt table converts to the working format");
+constexpr unsigned kS0 = kWork.shift[0];
+static_assert(kS0 >= 20U && kS0 <= 30U, "current rows' shift: Az11 ~ 1 is 2^kS0 in the working format");
+
+// ---- compile-time constants of the design file ([adapt], design_R_ohm) ----------------------
+constexpr double kRpu = pu::kIBase_A / pu::kVBase_V;  // ohm -> Q1.31 fraction
+constexpr double kR0 = motor::R_ohm, kL0 = motor::L_H;
+static_assert(T::kAdapt_r_max * kR0 * kRpu < 0.99, "R_hat's clamp fits Q1.31 of V_base / I_base");
+constexpr std::int32_t kRhatMin = fx::q31_from_double(T::kAdapt_r_min * kR0 * kRpu);
+constexpr std::int32_t kRhatMax = fx::q31_from_double(T::kAdapt_r_max * kR0 * kRpu);
+constexpr std::int32_t kRd = fx::q31_from_double(T::kDesignR_ohm * kRpu);
+HINF_ADAPT_COEF(kCRd, T::kDesignR_ohm * kRpu);          // v pu per i pu at the design resistance
+HINF_ADAPT_COEF(kCR0, kR0 * kRpu);                      // ... at the motor's (identification)
+constexpr FeedforwardCoeffs kFf = kMotorFeedforward;    // phi, L_d terms (L_d = the motor's L)
+// L_d / Ts in v pu per i pu, and w_e L_d i: v pu per (w_e Q16 * i pu >> 31)
+HINF_ADAPT_COEF(kCLdTs, kL0 / kTs_s * kRpu);
+HINF_ADAPT_COEF(kCWeL, kL0 * kRpu * 2147483648.0 / 65536.0);
+HINF_ADAPT_COEF(kCPhiWe, motor::phi_Wb / pu::kVBase_V * 2147483648.0 / 65536.0);  // v pu per w_e Q16
+// R estimator injection: amplitude (Q1.31 pu), phase step per period, L_d A w_inj (v pu per cos Q31)
+constexpr std::int32_t kInjA = fx::q31_from_double(T::kAdapt_r_inj_A / pu::kIBase_A);
+constexpr double kInjW = kTwoPi * T::kAdapt_r_inj_Hz;
+constexpr fx::angle_q32 kInjStep = fx::angle_from_rad(kInjW * kTs_s);
+HINF_ADAPT_COEF(kCInjL, kL0 * T::kAdapt_r_inj_A * kInjW / pu::kVBase_V);
+// R estimator: filter gain, update gain (pu: Ts / (tau A_pu^2 / 2) per (ed pu * h pu)), start
+HINF_ADAPT_COEF(kCRfilt, kTs_s / (T::kAdapt_r_filt_s + kTs_s));
+HINF_ADAPT_COEF(kCRupd, kTs_s / (T::kAdapt_r_tau_s * 0.5 * (T::kAdapt_r_inj_A / pu::kIBase_A) * (T::kAdapt_r_inj_A / pu::kIBase_A)));
+constexpr std::uint32_t kRStartPeriods = static_cast<std::uint32_t>(5.0 * T::kAdapt_r_filt_s / kTs_s);
+// L tracker: dither amplitude (Q1.31 pu) and its inverse, gains per period (Q16.48 per Q3.29)
+constexpr double kDithA_pu = T::kAdapt_l_dither_A / pu::kIBase_A;
+constexpr std::int32_t kDithA = fx::q31_from_double(kDithA_pu);
+HINF_ADAPT_COEF(kCInvDith, 1.0 / kDithA_pu);
+HINF_ADAPT_COEF(kCK1, 2.0 * kTs_s / T::kAdapt_l_tau_s * p2(19));
+HINF_ADAPT_COEF(kCK2, kTs_s * kTs_s / (T::kAdapt_l_tau_s * T::kAdapt_l_tau_s) * p2(19));
+HINF_ADAPT_COEF(kCK1s, 2.0 * kTs_s / T::kAdapt_l_tau_start_s * p2(19));
+HINF_ADAPT_COEF(kCK2s, kTs_s * kTs_s / (T::kAdapt_l_tau_start_s * T::kAdapt_l_tau_start_s) * p2(19));
+constexpr std::uint32_t kLStartPeriods = static_cast<std::uint32_t>(T::kAdapt_l_start_s / kTs_s + 0.5);
+constexpr std::int64_t kGamMin = static_cast<std::int64_t>(p2(48) / T::kAdapt_l_max);
+constexpr std::int64_t kGamMax = static_cast<std::int64_t>(p2(48) / T::kAdapt_l_min);
+static_assert(T::kAdapt_l_min > 0.26, "gam <= 1 / l_min < 3.9 keeps gam and gc (gam / l_margin) in Q3.29");
+HINF_ADAPT_COEF(kCInvMargin, 1.0 / T::kAdapt_l_margin);
+static_assert(1.0 / (T::kAdapt_l_min * T::kAdapt_l_margin) < 3.99, "gc fits Q3.29");
+// identification: periods, PI gains (v pu per i pu), dither voltage (v pu)
+constexpr std::uint32_t kIdN = static_cast<std::uint32_t>(T::kAdapt_start_id_s / kTs_s + 0.5);
+constexpr double kIdWc = kTwoPi * 200.0;  // its current loop's bandwidth (rad/s), robust to any L in the clamps
+HINF_ADAPT_COEF(kCIdKp, kL0 * kIdWc * kRpu);
+HINF_ADAPT_COEF(kCIdKi, kTs_s * kR0 * kIdWc * kRpu);
+constexpr std::int32_t kIdDithV = fx::q31_from_double(T::kAdapt_l_dither_A * kL0 / kTs_s / pu::kVBase_V);
+// current limit (Q1.31 pu) and its square (Q2.62), 0.9 of it on the d axis
+constexpr std::int32_t kILim = fx::q31_from_double(T::kAdapt_i_lim_A / pu::kIBase_A);
+constexpr std::uint64_t kILim2 = static_cast<std::uint64_t>(std::int64_t{kILim} * kILim);
+constexpr std::int32_t kIdLim = fx::q31_from_double(0.9 * T::kAdapt_i_lim_A / pu::kIBase_A);
+// governor: x3 (Q16) -> dw Q12 = x3 / tau; its Ts step (Q16); Ts acc (Q16 rad/s); dw Q12 per step Q16
+HINF_ADAPT_COEF(kCGovDw, 1.0 / T::kAdapt_gov_tau_s * 4096.0 / 65536.0);
+HINF_ADAPT_COEF(kCGovStep, kTs_s / T::kAdapt_gov_tau_s);
+constexpr std::int32_t kGovAccTs = static_cast<std::int32_t>(T::kAdapt_gov_acc_radps2 * kTs_s * 65536.0 + 0.5);
+HINF_ADAPT_COEF(kCGovStepDw, 1.0 / kTs_s * 4096.0 / 65536.0);
+constexpr bool kGovU3 = T::kAdapt_gov_u3_per_s > 0.0;
+HINF_ADAPT_COEF(kCGovU3, (kGovU3 ? T::kAdapt_gov_u3_per_s : 1.0) * kSU3 / kSDelta);  // u3 Q16 per delta Q28
+// theta and x5 increments (robust_law.cpp's)
+constexpr std::int32_t kThetaInc = static_cast<std::int32_t>(kTs_s / kTwoPi * p2(47) + 0.5);
+HINF_ADAPT_COEF(kCX5, kTs_s * kSX5 / kSU3);
+// delta (Q3.28 rad) -> angle_q32: 2^32 / (2 pi 2^28)
+HINF_ADAPT_COEF(kCDeltaAngle, 16.0 / kTwoPi);
+#undef HINF_ADAPT_COEF
+
+// (sin, cos) of the injection's phase step and of 1.5 steps, Q1.31, for the rotations below
+constexpr double cos_t(double x) {  // Taylor to x^10, |x| <= 0.2: error < 1e-16
+  double t = 1.0, s = 1.0;
+  for (int k = 1; k <= 5; ++k) { t *= -x * x / ((2 * k - 1) * (2 * k)); s += t; }
+  return s;
+}
+constexpr double sin_t(double x) {
+  double t = x, s = x;
+  for (int k = 1; k <= 5; ++k) { t *= -x * x / ((2 * k) * (2 * k + 1)); s += t; }
+  return s;
+}
+static_assert(kInjW * kTs_s < 0.2, "injection phase step < 0.2 rad (the series above)");
+constexpr fx::SinCos kRot1{fx::q31_from_double(sin_t(kInjW * kTs_s)), fx::q31_from_double(cos_t(kInjW * kTs_s))};
+constexpr fx::SinCos kRot15{fx::q31_from_double(sin_t(1.5 * kInjW * kTs_s)), fx::q31_from_double(cos_t(1.5 * kInjW * kTs_s))};
+constexpr fx::SinCos kRot2{fx::q31_from_double(sin_t(2.0 * kInjW * kTs_s)), fx::q31_from_double(cos_t(2.0 * kInjW * kTs_s))};
+// sincos(a + r) from sincos(a). Q1.31; rounds to nearest; saturates. CALLED IN INTERRUPT CONTEXT.
+inline fx::SinCos rot(fx::SinCos a, fx::SinCos r) {
+  return fx::SinCos{fx::sat_q31(fx::rshift_round(std::int64_t{a.sin} * r.cos + std::int64_t{a.cos} * r.sin, 31U)),
+                    fx::sat_q31(fx::rshift_round(std::int64_t{a.cos} * r.cos - std::int64_t{a.sin} * r.sin, 31U))};
+}
+
+// x (Q3.29) * y (any Q) >> 29, rounded, saturated. CALLED IN INTERRUPT CONTEXT.
+inline std::int32_t mul29(std::int32_t x, std::int32_t y) { return fx::sat_q31(fx::rshift_round(std::int64_t{x} * y, 29U)); }
+// x (Q1.31) * y (any Q) >> 31, rounded, saturated. CALLED IN INTERRUPT CONTEXT.
+inline std::int32_t mul31(std::int32_t x, std::int32_t y) { return fx::sat_q31(fx::rshift_round(std::int64_t{x} * y, 31U)); }
+inline std::int32_t sat(std::int64_t v) { return fx::sat_q31(v); }
+
+// 1 / x for x in Q3.29, x in [2^27, 2^31) (0.25 .. 4): a 32-bit division on x's top bits (relative
+// error <= 2^-13), then one Newton step r (2 - x r) (error <= 2^-26 + 2 LSB). Q3.29 out; rounds
+// to nearest in the Newton step. No overflow in the stated range. CALLED IN INTERRUPT CONTEXT.
+inline std::int32_t recip_q29(std::int32_t x) {
+  const auto xs = static_cast<std::uint32_t>(x) >> 13U;                     // Q16, >= 2^14
+  const std::int32_t r0 = static_cast<std::int32_t>((0xFFFFFFFFU / xs) << 13U);  // Q29 (2^16 / x in Q16 -> << 13)
+  const std::int32_t xr = mul29(x, r0);                                     // ~1, Q29
+  return mul29(r0, (std::int32_t{2} << 29) - xr);
+}
+
+}  // namespace
+
+// MAIN LOOP ONLY (cold). See adapt_law.h.
+[[gnu::cold]] void adapt_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
+  const std::int64_t lo = std::int64_t{T::kGridMantissa[0]}, hi = std::int64_t{T::kGridMantissa[T::kGridPoints - 1U]};
+  std::int64_t x = omega_Q16_radps;
+  if constexpr (T::kGridShift >= 16) {
+    x = x * (std::int64_t{1} << (T::kGridShift - 16));
+  } else {
+    x = fx::rshift_round(x, static_cast<unsigned>(16 - T::kGridShift));
+  }
+  x = x < lo ? lo : (x > hi ? hi : x);
+  std::int32_t interp[75];
+  gain_interp(T::kTable, static_cast<std::int32_t>(x), interp);
+  for (std::uint16_t e = 0; e < 75U; ++e) {
+    const std::int32_t v = fx::mul_shift(interp[e], kWork.f[e].m, kWork.f[e].shift);
+    work[work_pos(e)] = e >= kk(0, 0) && e <= kk(2, 7) ? -v : v;
+  }
+  // the dither's nu (L_d nu, Q1.31 V pu) for a current change of l_dither_A through Bz11:
+  // A 2^kS0 / w(Bz11) (times 1 / gc in the law). One int64 division.
+  const std::int64_t b = work[bz(0, 0)];
+  work[kDith] = b > 0 ? sat((std::int64_t{kDithA} << kS0) / b) : 0;
+}
+
+std::uint32_t AdaptLaw::kIdPeriods() { return kIdN; }
+
+void AdaptLaw::reset() {
+  *this = AdaptLaw{};
+  r_hat_ = fx::q31_from_double(kR0 * kRpu);
+  gam_ = std::int64_t{1} << 48;
+  gc_prev_ = apply(std::int32_t{1} << 29, kCInvMargin);
+}
+
+std::int32_t AdaptLaw::l_rel_q29() const { return recip_q29(static_cast<std::int32_t>(gam_ >> 19)); }
+
+// gc (Bz_2x2 x): current Q1.31 pu. Rounds to nearest; saturates. CALLED IN INTERRUPT CONTEXT.
+foc::DQ AdaptLaw::g_times(const std::int32_t* g, std::int32_t gc, std::int32_t xd, std::int32_t xq) const {
+  const std::int64_t h = std::int64_t{1} << (kS0 - 1U);
+  const std::int32_t d = sat((std::int64_t{g[bz(0, 0)]} * xd + std::int64_t{g[bz(0, 1)]} * xq + h) >> kS0);
+  const std::int32_t q = sat((std::int64_t{g[bz(1, 0)]} * xd + std::int64_t{g[bz(1, 1)]} * xq + h) >> kS0);
+  return foc::DQ{mul29(gc, d), mul29(gc, q)};
+}
+
+// z_p(k+1) of the current rows with the 1/L part (Az_ii - 1, Az_i3.., the rotation and u3 terms
+// excluded) scaled by gc, the other rows as the table's; i1 = the current at k+1, i2 at k+2 without
+// the new command. Working formats (one rounding per row). CALLED IN INTERRUPT CONTEXT.
+void AdaptLaw::predict(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q, std::int32_t u3) {
+  const std::int64_t one = std::int64_t{1} << kS0;
+  for (int i = 0; i < 5; ++i) {
+    const unsigned s = kWork.shift[i];
+    const std::int64_t h = std::int64_t{1} << (s - 1U);
+    std::int64_t fixed = std::int64_t{g[bz(i, 0)]} * nk_d + std::int64_t{g[bz(i, 1)]} * nk_q + std::int64_t{g[bz(i, 2)]} * u3;
+    std::int64_t a = 0;
+    for (int j = 0; j < 5; ++j) {
+      const std::int64_t t = std::int64_t{g[az(i, j)]} * zf_[j];
+      if (i < 2 && j != 1 - i) {
+        a += t;  // the 1/L part (with Az_ii - 1 below)
+      } else {
+        fixed += t;
+      }
+    }
+    if (i < 2) {
+      a -= one * zf_[i];  // Az_ii - 1
+      const std::int32_t ad = sat((a + h) >> s);
+      zn_[i] = sat(std::int64_t{zf_[i]} + ((fixed + h) >> s) + mul29(gc, ad));
+    } else {
+      zn_[i] = sat((fixed + a + h) >> s);
+    }
+  }
+  const std::int64_t h0 = std::int64_t{1} << (kS0 - 1U);
+  const std::int32_t i0 = g[kI0];
+  i1_d_ = sat(std::int64_t{i0} + inj_sc1_ + zn_[0]);
+  i1_q_ = sat(std::int64_t{i_ref_} + zn_[1]);
+  std::int64_t sd = std::int64_t{g[bz(0, 2)]} * u3, sq = std::int64_t{g[bz(1, 2)]} * u3;
+  for (int j = 0; j < 5; ++j) {
+    sd += std::int64_t{g[az(0, j)]} * zn_[j];
+    sq += std::int64_t{g[az(1, j)]} * zn_[j];
+  }
+  i2_d_ = sat(std::int64_t{i0} + inj_sc2_ + ((sd + h0) >> kS0));
+  i2_q_ = sat(std::int64_t{i_ref_} + ((sq + h0) >> kS0));
+}
+
+// The current limit (see adapt_law.h): with the command nu (nu units) the predicted current at
+// k+2 is i2 + G nu; beyond i_lim it is clamped (d first, to 0.9 i_lim; q to the rest of the
+// circle, one integer square root) and nu solves G nu = i_clamped - i2 (Cramer, one int64
+// division: on this path only). Returns whether it clipped. Q1.31 pu; rounds toward zero in the
+// division; saturates. CALLED IN INTERRUPT CONTEXT.
+bool AdaptLaw::clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q) const {
+  const foc::DQ gn = g_times(g, gc, nu_d, nu_q);
+  std::int32_t id2 = fx::add_sat(i2_d_, gn.d), iq2 = fx::add_sat(i2_q_, gn.q);
+  const auto sq = [](std::int32_t v) { return static_cast<std::uint64_t>(std::int64_t{v} * v); };
+  if (!(sq(id2) + sq(iq2) > kILim2)) return false;
+  id2 = id2 > kIdLim ? kIdLim : (id2 < -kIdLim ? -kIdLim : id2);
+  const auto ql = static_cast<std::int32_t>(fx::isqrt64(kILim2 - sq(id2)));
+  iq2 = iq2 > ql ? ql : (iq2 < -ql ? -ql : iq2);
+  const std::int64_t rd = std::int64_t{id2} - i2_d_, rq = std::int64_t{iq2} - i2_q_;
+  const std::int64_t w00 = g[bz(0, 0)], w01 = g[bz(0, 1)], w10 = g[bz(1, 0)], w11 = g[bz(1, 1)];
+  const std::int64_t det = (w00 * w11 - w01 * w10) >> kS0;
+  if (det <= 0) return false;  // (never for a table whose Bz11, Bz22 ~ Ts dominate)
+  nu_d = mul29(rgc, sat((w11 * rd - w01 * rq) / det));
+  nu_q = mul29(rgc, sat((w00 * rq - w10 * rd) / det));
+  return true;
+}
+
+// CALLED IN INTERRUPT CONTEXT. See adapt_law.h. Accumulators: <= 8 * 2^28 * 2^31 = 2^62.
+LawOutput AdaptLaw::step(const LawInput& in) {
+  const std::int32_t* g = in.gains;
+  const fx::angle_q32 theta_now = theta_q32();
+  const bool shadow = n_ < kIdN;
+  // the law's reference: the profile, the governor's while active, 0 during the identification
+  std::int32_t w = in.ref.omega_Q16_radps, i_ref = in.i_ref.i_ref_pu, di_ref = in.i_ref.di_ref_Q16_Aps;
+  if (shadow) {
+    w = i_ref = di_ref = 0;
+  } else if (gov_on_) {
+    w = w_g_;
+    i_ref = apply(w_g_, kFf.iref_per_w);
+    di_ref = apply(dw_g_, kFf.di_per_dw);
+  } else {
+    w_g_ = in.ref.omega_Q16_radps;
+    dw_g_ = in.ref.domega_Q12_radps2;
+  }
+  w_ref_in_ = in.ref.omega_Q16_radps;
+  i_ref_ = i_ref;
+  const std::int32_t we = sat(std::int64_t{w} * motor::pole_pairs);
+  we_g_ = we;
+  if (g == nullptr) {  // no gains yet: feedforward only, the frame at omega*
+    g_ = nullptr;
+    w_frame_ = we;
+    return LawOutput{foc::DQ{0, 0}, theta_now, we};
+  }
+  const std::int32_t i0 = g[kI0];
+  // the injection at k, k+1, k+2 and the middle of [k+1, k+2] (value and derivative)
+  const fx::SinCos s0 = fx::sincos(inj_ph_), s1 = rot(s0, kRot1), s2 = rot(s0, kRot2), sm = rot(s0, kRot15);
+  const std::int32_t a_inj = shadow ? 0 : kInjA;
+  const std::int32_t inj0 = mul31(a_inj, s0.sin), injm = mul31(a_inj, sm.sin);
+  inj_sc1_ = mul31(a_inj, s1.sin);
+  inj_sc2_ = mul31(a_inj, s2.sin);
+  inj_now_ = inj0;
+  // feedforward at the design resistance, the inductive terms with L_hat = L_d / gam
+  const std::int32_t rg = recip_q29(static_cast<std::int32_t>(gam_ >> 19));
+  const std::int32_t i0m = fx::add_sat(i0, injm);
+  const std::int32_t dinj = shadow ? 0 : apply(sm.cos, kCInjL);
+  const std::int32_t ld = sat(std::int64_t{dinj} - apply(w_times_i(w, i_ref), kFf.v_per_wi));
+  const std::int32_t lq = sat(std::int64_t{apply(w_times_i(w, i0m), kFf.v_per_wi)} + apply(di_ref, kFf.v_per_di));
+  vff_d_ = fx::add_sat(apply(i0m, kCRd), mul29(rg, ld));
+  vff_q_ = sat(std::int64_t{apply(i_ref, kCRd)} + apply(w, kFf.v_per_w) + mul29(rg, lq));
+  // innovation
+  i_meas_d_ = in.i_meas_pu.d;
+  i_meas_q_ = in.i_meas_pu.q;
+  const std::int32_t r0 = sat(std::int64_t{in.i_meas_pu.d} - i0 - inj0 - zp_[0]);
+  const std::int32_t r1 = sat(std::int64_t{in.i_meas_pu.q} - i_ref - zp_[1]);
+  // L tracker: the innovation's correlation with the dither it carries, r0 ~ (gam - gc') A / gc'
+  // (gc' the gain the law's prediction used): gam_meas = gc' + s r0 gc' / A; second order
+  if (!shadow && n_ > 2U) {
+    const std::int32_t gp = static_cast<std::int32_t>(gam_ >> 19);
+    const std::int32_t m = phi_sgn_ == 0 ? 0 : apply(mul29(phi_gc_, phi_sgn_ > 0 ? r0 : -r0) >> 2, kCInvDith);  // Q29 (r0 Q31 >> 2)
+    const std::int32_t e = sat(std::int64_t{m} + gc_prev_ - gp);
+    const bool start = n_ < kLStartPeriods;
+    const auto q48 = [](std::int32_t x, Coef c) { return fx::rshift_round(std::int64_t{x} * c.m, c.shift); };
+    gam_ += q48(e, start ? kCK1s : kCK1) + gdot_;
+    gdot_ += q48(e, start ? kCK2s : kCK2);
+    gam_ = gam_ < kGamMin ? kGamMin : (gam_ > kGamMax ? kGamMax : gam_);
+  }
+  // correct
+  for (int i = 0; i < 5; ++i) {
+    const unsigned s = kWork.shift[5 + i];
+    zf_[i] = sat(std::int64_t{zp_[i]} + ((std::int64_t{g[lk(i, 0)]} * r0 + std::int64_t{g[lk(i, 1)]} * r1 + (std::int64_t{1} << (s - 1U))) >> s));
+  }
+  const std::int32_t gc = apply(static_cast<std::int32_t>(gam_ >> 19), kCInvMargin);
+  const std::int32_t rgc = recip_q29(gc);
+  gc_prev_ = gc;
+  gc_ = gc;
+  const std::int32_t nk_d = mul29(gc, nu_d_), nk_q = mul29(gc, nu_q_);
+  // U = -K [z_f; nk; x5] (the K block negated, by columns)
+  std::int32_t U[3];
+  for (int i = 0; i < 3; ++i) {
+    const unsigned s = kWork.shift[10 + i];
+    std::int64_t acc = (std::int64_t{1} << (s - 1U)) - 1;
+    for (int j = 0; j < 5; ++j) acc += std::int64_t{g[kpos(i, j)]} * zf_[j];
+    acc += std::int64_t{g[kpos(i, 5)]} * nk_d + std::int64_t{g[kpos(i, 6)]} * nk_q + std::int64_t{g[kpos(i, 7)]} * x5_;
+    U[i] = sat(acc >> s);
+  }
+  u3_ = shadow ? 0 : U[2];
+  predict(g, gc, nk_d, nk_q, u3_);
+  phi_sgn_ = dith_sgn_;  // the dither applied during this interval: the next innovation carries it
+  phi_gc_ = dith_gc_;
+  // the command in the plant's units (nu / gc), the dither on d
+  std::int32_t nu_d = mul29(rgc, U[0]), nu_q = mul29(rgc, U[1]);
+  std::int8_t sgn = 0;
+  if (!shadow) {
+    lfsr_ = (lfsr_ >> 1U) ^ (static_cast<std::uint32_t>(-static_cast<std::int32_t>(lfsr_ & 1U)) & 0x48000000U);
+    sgn = (lfsr_ & 1U) ? 1 : -1;
+    const std::int32_t dv = mul29(rgc, g[kDith]);
+    nu_d = fx::add_sat(nu_d, sgn > 0 ? dv : -dv);
+  }
+  // the current limit; while limited (or governed) the frame follows the rotor
+  clipped_ = false;
+  if (kILim > 0 && !shadow) {
+    clipped_ = clip(g, gc, rgc, nu_d, nu_q);
+    if ((clipped_ || gov_on_) && kGovU3) {
+      u3_ = sat(std::int64_t{zf_[2]} * motor::pole_pairs + apply(zf_[3], kCGovU3));
+      predict(g, gc, nk_d, nk_q, u3_);
+      if (clip(g, gc, rgc, nu_d, nu_q)) clipped_ = true;
+    }
+  }
+  dith_sgn_ = sgn;
+  dith_gc_ = gc;
+  // resistive compensation (R_hat - R_d) times the interval's predicted mean current
+  const foc::DQ gn = g_times(g, gc, nu_d, nu_q);
+  dr_ = fx::sub_sat(r_hat_, kRd);
+  const std::int32_t m_d = sat((std::int64_t{i1_d_} + i2_d_ + gn.d) >> 1), m_q = sat((std::int64_t{i1_q_} + i2_q_ + gn.q) >> 1);
+  vr_d_ = mul31(dr_, sat((std::int64_t{i1_d_} + i2_d_) >> 1));
+  vr_q_ = mul31(dr_, sat((std::int64_t{i1_q_} + i2_q_) >> 1));
+  nu_cmd_d_ = nu_d;
+  nu_cmd_q_ = nu_q;
+  w_frame_ = fx::add_sat(we, u3_);
+  for (int i = 0; i < 5; ++i) zp_[i] = zn_[i];
+  g_ = g;
+  LawOutput out{foc::DQ{sat(std::int64_t{vff_d_} + nu_d + mul31(dr_, m_d)), sat(std::int64_t{vff_q_} + nu_q + mul31(dr_, m_q))},
+                theta_now, w_frame_};
+  out.has_w_sched = true;  // the gains at the law's own reference (0 while identifying, the governor's)
+  out.w_sched_Q16_radps = w;
+  if (shadow) {
+    out.v_pu = ident_step(in);
+  } else {
+    out.has_i_dt = true;
+    out.i_dt_pu = foc::DQ{m_d, m_q};
+  }
+  return out;
+}
+
+// Start-up identification, step (see adapt_law.h): PI current loop to (I0, 0), +-dither on v_d.
+// Q1.31 pu; rounds to nearest per product; saturates. CALLED IN INTERRUPT CONTEXT.
+foc::DQ AdaptLaw::ident_step(const LawInput& in) {
+  const std::int32_t i0 = g_[kI0];
+  id_ed_ = fx::sub_sat(i0, in.i_meas_pu.d);
+  id_eq_ = fx::neg_sat(in.i_meas_pu.q);
+  lfsr_ = (lfsr_ >> 1U) ^ (static_cast<std::uint32_t>(-static_cast<std::int32_t>(lfsr_ & 1U)) & 0x48000000U);
+  const std::int8_t sgn = (lfsr_ & 1U) ? 1 : -1;
+  // the dither acting over [k-1, k] is the one computed two steps ago
+  if (n_ >= 3U) {
+    const std::int64_t di = std::int64_t{in.i_meas_pu.d} - id_ip_;
+    id_sdi_ += id_dith_[1] > 0 ? di : -di;
+    ++id_ndi_;
+  }
+  id_dith_[1] = id_dith_[0];
+  id_dith_[0] = sgn;
+  id_ip_ = in.i_meas_pu.d;
+  w_frame_ = 0;
+  return foc::DQ{sat(std::int64_t{apply(i0, kCR0)} + apply(id_ed_, kCIdKp) + id_xd_ + (sgn > 0 ? kIdDithV : -kIdDithV)),
+                 sat(std::int64_t{apply(id_eq_, kCIdKp)} + id_xq_)};
+}
+
+// Start-up identification, commit: the integrators, the sums, and at the end R_hat = sum v / sum i
+// (the last two thirds) and gam = sum(s di) / (N A) (two int64 divisions, once). Q1.31 pu, gam
+// Q16.48; rounds toward zero in the divisions; clamps. CALLED IN INTERRUPT CONTEXT.
+void AdaptLaw::ident_commit(std::int32_t v_app_d) {
+  id_xd_ = fx::add_sat(id_xd_, apply(id_ed_, kCIdKi));
+  id_xq_ = fx::add_sat(id_xq_, apply(id_eq_, kCIdKi));
+  if (n_ >= kIdN / 3U) {
+    id_sv_ += std::int64_t{v_app_d} - (id_dith_[0] > 0 ? kIdDithV : -kIdDithV);
+    id_si_ += id_ip_;
+  }
+  ++n_;
+  if (n_ != kIdN) return;
+  // R_pu = sv / si in Q1.31: (sv 2^20) / (si 2^-11) (|sv| < 2^43, si < 2^43: no overflow)
+  if ((id_si_ >> 11) > 0) {
+    const std::int64_t r = (id_sv_ * (std::int64_t{1} << 20)) / (id_si_ >> 11);
+    r_hat_ = r < kRhatMin ? kRhatMin : (r > kRhatMax ? kRhatMax : static_cast<std::int32_t>(r));
+  }
+  // gam = L_d / L = sum(s di) / (N A): Q16.48 = (S 2^29 / (N A)) 2^19 (|S| < 2^34)
+  if (id_ndi_ > 0U && id_sdi_ > 0) {
+    const std::int64_t gq29 = (id_sdi_ * (std::int64_t{1} << 29)) / (std::int64_t{id_ndi_} * kDithA);
+    const std::int64_t gq48 = gq29 * (std::int64_t{1} << 19);
+    gam_ = gq48 < kGamMin ? kGamMin : (gq48 > kGamMax ? kGamMax : gq48);
+  }
+  gc_prev_ = apply(static_cast<std::int32_t>(gam_ >> 19), kCInvMargin);
+  gdot_ = 0;
+  gov_on_ = true;  // the reference returns from 0 to omega* at gov_acc
+  w_g_ = dw_g_ = 0;
+  have_prev_ = false;
+}
+
+// CALLED IN INTERRUPT CONTEXT. See adapt_law.h.
+void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
+  if (g_ == nullptr) {
+    theta_ += static_cast<std::uint64_t>(std::int64_t{w_frame_} * kThetaInc);
+    return;
+  }
+  const bool shadow = n_ < kIdN;
+  // the applied nu: the command, or (I + H)^-1 e, e = v - v_ff - v_R, H x = (dR / 2) G x
+  if (!limited && !shadow) {
+    nu_d_ = nu_cmd_d_;
+    nu_q_ = nu_cmd_q_;
+  } else {
+    const std::int32_t ed = sat(std::int64_t{v_applied_pu.d} - vff_d_ - vr_d_), eq = sat(std::int64_t{v_applied_pu.q} - vff_q_ - vr_q_);
+    const auto H = [&](std::int32_t xd, std::int32_t xq) {
+      const foc::DQ gx = g_times(g_, gc_, xd, xq);
+      return foc::DQ{mul31(dr_, gx.d >> 1), mul31(dr_, gx.q >> 1)};
+    };
+    const foc::DQ h1 = H(ed, eq);
+    const foc::DQ h2 = H(h1.d, h1.q);
+    nu_d_ = sat(std::int64_t{ed} - h1.d + h2.d);
+    nu_q_ = sat(std::int64_t{eq} - h1.q + h2.q);
+  }
+  if (shadow) {
+    ident_commit(v_applied_pu.d);
+    return;
+  }
+  theta_ += static_cast<std::uint64_t>(std::int64_t{w_frame_} * kThetaInc);
+  x5_ = fx::add_sat(x5_, apply(u3_, kCX5));
+  ++n_;
+  inj_ph_ += kInjStep;
+  // R estimator: the d voltage residual over [k-1, k] (the voltage computed two periods ago acted
+  // then), u_d = v - L_hat di/dt + w L_hat i_q, filtered with the current and the injection; its
+  // correlation with the injection is (R - R_hat) times the injected current
+  const std::int32_t rg = recip_q29(static_cast<std::int32_t>(gam_ >> 19));  // L_hat / L_d
+  if (have_prev_) {
+    const std::int32_t ib_d = sat((std::int64_t{i_meas_d_} + i_prev_d_) >> 1), ib_q = sat((std::int64_t{i_meas_q_} + i_prev_q_) >> 1);
+    const std::int32_t ldi = apply(fx::sub_sat(i_meas_d_, i_prev_d_), kCLdTs);
+    const std::int32_t lwi = apply(w_times_i(w_frame_prev_, ib_q), kCWeL);
+    const std::int32_t u_d = sat(std::int64_t{v_prev2_d_} + mul29(rg, fx::sub_sat(lwi, ldi)));
+    e_d_f_ = fx::add_sat(e_d_f_, apply(fx::sub_sat(u_d, e_d_f_), kCRfilt));
+    i_d_f_ = fx::add_sat(i_d_f_, apply(fx::sub_sat(ib_d, i_d_f_), kCRfilt));
+    w_r_f_ = fx::add_sat(w_r_f_, apply(fx::sub_sat(w_rot_prev_, w_r_f_), kCRfilt));
+    h_f_ = fx::add_sat(h_f_, apply(sat(((std::int64_t{inj_now_} + inj_prev_) >> 1) - h_f_), kCRfilt));
+    if (n_ > kIdN + kRStartPeriods) {
+      // (less the back-EMF along the observer's angle error: phi w sin(delta))
+      const std::int32_t sn = fx::sincos(static_cast<fx::angle_q32>(static_cast<std::uint32_t>(apply(zf_[3], kCDeltaAngle)))).sin;
+      const std::int32_t emf = mul31(sn, apply(w_r_f_, kCPhiWe));
+      const std::int32_t ed = sat(std::int64_t{e_d_f_} - mul31(r_hat_, i_d_f_) + emf);
+      const std::int32_t dr = apply(mul31(ed, h_f_), kCRupd);
+      const std::int32_t r = fx::add_sat(r_hat_, dr);
+      r_hat_ = r < kRhatMin ? kRhatMin : (r > kRhatMax ? kRhatMax : r);
+    }
+  }
+  i_prev_d_ = i_meas_d_;
+  i_prev_q_ = i_meas_q_;
+  have_prev_ = true;
+  v_prev2_d_ = v_prev_d_;
+  v_prev2_q_ = v_prev_q_;
+  v_prev_d_ = v_applied_pu.d;
+  v_prev_q_ = v_applied_pu.q;
+  w_frame_prev_ = w_frame_;
+  inj_prev_ = inj_now_;
+  w_rot_prev_ = sat(std::int64_t{we_g_} + std::int64_t{zf_[2]} * motor::pole_pairs);
+  // governor: while limited the reference follows the estimated speed; then it returns to omega*
+  // at gov_acc and hands over when it is there
+  const bool lim_now = clipped_ || limited;
+  if (lim_now) {
+    gov_on_ = true;
+    dw_g_ = apply(zf_[2], kCGovDw);
+    w_g_ = fx::add_sat(w_g_, apply(zf_[2], kCGovStep));
+  } else if (gov_on_) {
+    std::int64_t st = std::int64_t{w_ref_in_} - w_g_;
+    st = st > kGovAccTs ? kGovAccTs : (st < -kGovAccTs ? -kGovAccTs : st);
+    dw_g_ = apply(static_cast<std::int32_t>(st), kCGovStepDw);
+    w_g_ = sat(std::int64_t{w_g_} + st);
+    if (w_g_ == w_ref_in_) gov_on_ = false;
+  }
+}
+
+}  // namespace hinf::ctl
