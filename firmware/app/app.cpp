@@ -32,6 +32,8 @@ std::int32_t to_unit(std::int32_t x) {
 constexpr ctl::Coef kPuToMicroamp = ctl::make_coef(pu::kIBase_A * 1e6 / 2147483648.0).c;
 constexpr ctl::Coef kPuToMillivolt = ctl::make_coef(pu::kVBase_V * 1e3 / 2147483648.0).c;
 constexpr ctl::Coef kQ16ToMilli = ctl::make_coef(1000.0 / 65536.0).c;
+constexpr ctl::Coef kPuOhmToMilliohm = ctl::make_coef(pu::kVBase_V / pu::kIBase_A * 1e3 / 2147483648.0).c;
+constexpr ctl::Coef kQ29ToNanohenry = ctl::make_coef(motor::L_H * 1e9 / 536870912.0).c;
 
 // Read ADC: the injected results, the encoder (angle source `true` only: a sensorless run never
 // reads the sensor), the PWM full scale. CALLED IN INTERRUPT CONTEXT.
@@ -68,6 +70,10 @@ void publish_probes(const drive::PeriodRecord::Control& c, DriveState state, std
     default: hal::probe(hal::Probe::user0, to_unit<kPuToMicroamp>(c.i_cmd_pu)); break;  // q current command (align: d), uA
   }
   rr = rr >= 5U ? 0U : static_cast<std::uint8_t>(rr + 1U);
+  if (c.l_rel_q29 != 0) {  // a law with parameter estimates (robust_adapt): every period
+    hal::probe(hal::Probe::r_hat_mohm, to_unit<kPuOhmToMilliohm>(c.r_hat_pu));
+    hal::probe(hal::Probe::l_hat_nH, to_unit<kQ29ToNanohenry>(c.l_rel_q29));
+  }
 }
 
 }  // namespace

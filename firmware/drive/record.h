@@ -31,6 +31,10 @@ struct PeriodRecord {
     fx::q31 i_cmd_pu;           // q current command (pi), i* (paper, robust); ALIGN: the d command
     std::int32_t w_hat_Q16;     // speed of the control frame, mechanical: encoder or estimate
     bool limited;               // the voltage request was limited
+    // the law's parameter estimates (robust_adapt; 0 for the other designs): R_hat, Q1.31 of
+    // V_base / I_base; L_hat / L_motor, Q3.29
+    std::int32_t r_hat_pu;
+    std::int32_t l_rel_q29;
   };
   struct Sync {                 // the loss-of-synchronism monitor's inputs (app/sync.h)
     foc::DQ i_frame_pu;         // currents in the control frame

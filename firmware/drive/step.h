@@ -51,6 +51,11 @@ template <class Power>
       case Design::paper:
       case Design::paper_without_hinf: d.laws.paper.commit(c.v_dq_pu, c.limited); break;
       case Design::robust: d.laws.robust.commit(c.v_dq_pu, c.limited); break;
+      case Design::robust_adapt:
+        d.laws.adapt.commit(c.v_dq_pu, c.limited);
+        c.r_hat_pu = d.laws.adapt.r_hat_pu();
+        c.l_rel_q29 = d.laws.adapt.l_rel_q29();
+        break;
       case Design::pi:
       default:
         d.laws.pi.commit(c.v_dq_pu, c.limited);

@@ -55,7 +55,10 @@ def main():
         print(f"plot_run.py: {run}/trace.csv has no column {', '.join(missing)}", file=sys.stderr)
         sys.exit(2)
     t = cols["t_s"]
-    fig, ax = plt.subplots(5, 1, figsize=(9, 11), sharex=True)
+    # a law with parameter estimates (R_hat_ohm, L_hat_H published): a sixth panel, the estimates
+    # against the emulated motor's R and L, relative to the motor file's
+    est = any(not math.isnan(v) for v in cols.get("R_hat_ohm", []))
+    fig, ax = plt.subplots(6 if est else 5, 1, figsize=(9, 13 if est else 11), sharex=True)
     ax[0].plot(t, cols["omega_ref_rpm"], "k--", lw=1.0, label="reference ω*")
     ax[0].plot(t, cols["omega_rpm"], "b", lw=0.8, label="speed ω")
     ax[0].set_ylabel("speed (rpm)")
@@ -68,7 +71,15 @@ def main():
     ax[3].set_ylabel("i_q − i* (A)")
     ax[4].plot(t, cols["angle_err_rad"], "b", lw=0.6)
     ax[4].set_ylabel(r"$\theta - \hat{\theta}$ (rad)")
-    ax[4].set_xlabel("t (s)")
+    if est:
+        r0, l0 = cols["R_ohm"][0], cols["L_H"][0]
+        ax[5].plot(t, [v / r0 for v in cols["R_ohm"]], "k--", lw=0.8, label="R / R(0)")
+        ax[5].plot(t, [v / r0 for v in cols["R_hat_ohm"]], "r", lw=0.8, label="R_hat / R(0)")
+        ax[5].plot(t, [v / l0 for v in cols["L_H"]], "0.4", ls=":", lw=0.8, label="L / L(0)")
+        ax[5].plot(t, [v / l0 for v in cols["L_hat_H"]], "g", lw=0.8, label="L_hat / L(0)")
+        ax[5].set_ylabel("estimates")
+        ax[5].legend(loc="upper right", fontsize=7, ncol=4)
+    ax[-1].set_xlabel("t (s)")
     settle = metrics.get("settle_time_s")
     for a in ax:
         a.grid(True, lw=0.3)

@@ -25,6 +25,7 @@ struct PeriodSignals {
   double angle_err_rad;  // theta - theta_hat at the ISR instant, wrapped to [-pi, pi); NaN without the probe
   double speed_err_rpm;
   double v_mag2_V2;      // |v_alpha_beta|^2 of the period-average applied voltage
+  double r_hat_ohm, l_hat_H;  // the law's estimates (probes r_hat_mohm, l_hat_nH); NaN when not published
 };
 
 inline bool probe_written(const hal::host::Registers& r, hal::Probe p) {
@@ -52,6 +53,8 @@ inline PeriodSignals observe_period(const Emulator& emu, const Scenario& sc, std
   // the binary-angle difference wraps to [-pi, pi)
   s.angle_err_rad = s.have_theta_hat ? static_cast<std::int32_t>(theta_isr_q32 - th_hat_q32) * (2 * M_PI / 4294967296.0) : NAN;
   s.speed_err_rpm = (x.omega_rad_s - s.ref.omega_rad_s) * kRpmPerRadPerS;
+  s.r_hat_ohm = probe_written(regs, hal::Probe::r_hat_mohm) ? probe_value(regs, hal::Probe::r_hat_mohm) * 1e-3 : NAN;
+  s.l_hat_H = probe_written(regs, hal::Probe::l_hat_nH) ? probe_value(regs, hal::Probe::l_hat_nH) * 1e-9 : NAN;
   s.v_mag2_V2 = emu.v_alpha_avg_V() * emu.v_alpha_avg_V() + emu.v_beta_avg_V() * emu.v_beta_avg_V();
   return s;
 }

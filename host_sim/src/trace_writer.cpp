@@ -54,7 +54,9 @@ void TraceWriter::row(const PeriodSignals& s, const Emulator& emu) {
                         R0_ohm_ * pin.R_scale,
                         L0_H_ * pin.L_scale,
                         F0_Nms_ * pin.F_scale,
-                        hal::host::regs().moe ? 1.0 : 0.0};
+                        hal::host::regs().moe ? 1.0 : 0.0,
+                        s.r_hat_ohm,
+                        s.l_hat_H};
   static_assert(sizeof row / sizeof row[0] == kTraceColumnCount, "one value per trace column");
   // std::to_chars: shortest round-trip text, much faster than iostream formatting
   char buf[64 * kTraceColumnCount];

@@ -15,7 +15,7 @@ inline constexpr const char* kTraceColumns[] = {
     "t_s",       "omega_rpm",     "omega_ref_rpm", "speed_err_rpm", "i_a_A",     "i_b_A",    "i_c_A",   "i_alpha_A",
     "i_beta_A",  "i_d_A",         "i_q_A",         "i_ref_A",       "iq_err_A",  "theta_rad", "theta_hat_rad",
     "angle_err_rad", "v_alpha_V", "v_beta_V",      "v_bus_V",       "load_Nm",   "R_ohm",    "L_H",     "F_Nms",
-    "gates_on",
+    "gates_on",  "R_hat_ohm",     "L_hat_H",
 };
 inline constexpr std::size_t kTraceColumnCount = sizeof kTraceColumns / sizeof kTraceColumns[0];
 

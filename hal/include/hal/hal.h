@@ -108,6 +108,8 @@ enum class Probe : std::uint8_t {
   drive_state,         // firmware state-machine code (firmware-defined)
   user0,               // free for experiments
   user1,
+  r_hat_mohm,          // the law's resistance estimate, milliohm (robust_adapt; not written otherwise)
+  l_hat_nH,            // the law's inductance estimate, nanohenry (robust_adapt; not written otherwise)
   count_               // number of channels (not a channel)
 };
 void probe(Probe channel, std::int32_t value);
