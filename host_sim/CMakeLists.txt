@@ -7,7 +7,7 @@ find_package(tomlplusplus REQUIRED)  # run_plan.cpp (design_motor_file)
 # src/: the emulator (emulator.cpp), the config readers (config.cpp), fault injection (faults.cpp)
 # and the scenario runner: runner.cpp runs one scenario through the parts beside it (run_plan,
 # scenario_inputs, firmware_console, period_signals.h, run_metrics, trace_writer, progress_bar,
-# plot, metrics_json); report.cpp is `hil report`; outcome.cpp the run against its [expect].
+# plot, metrics_json); report.cpp is `hil report` (tolerance_report.cpp its `--suite tolerance`); outcome.cpp the run against its [expect].
 add_library(hinf_sim STATIC
   src/emulator.cpp
   src/config.cpp
@@ -23,6 +23,7 @@ add_library(hinf_sim STATIC
   src/plot.cpp
   src/metrics_json.cpp
   src/report.cpp
+  src/tolerance_report.cpp
   src/outcome.cpp
 )
 # The inner loop (one exponential step per switching edge) is the emulator's cost: optimise it

@@ -3,6 +3,7 @@
 //           [--decimation N] [--no-plot] [--inverter-record] [--tcp PORT] [--pty] [--realtime F]
 //   hil report [--scenarios DIR] --out <dir> [--designs A,B] [--angle true|estimated] [--duration S]
 //              [--initial-angles A,B,...]
+//   hil report --suite tolerance --out <dir> [--angles N] [--design NAME] [--scenarios DIR]
 //   (and --motor FILE for both)
 // Exit status: sim/exit_codes.h (0 ok, 1 internal error, 2 usage or input, 3 run failed,
 // 4 outcome differs from the scenario's [expect], 128 + N interrupted by signal N).
@@ -33,6 +34,11 @@ const char* kUsage =
     "  hil report --out <dir> [--scenarios <dir>] [options]\n"
     "                                                  run every fig*.toml scenario with both angle\n"
     "                                                  sources (or the one of --angle), write report.md\n"
+    "  hil report --suite tolerance --out <dir> [--angles N] [options]\n"
+    "                                                  issue 16's tolerance suite: the scenarios of Figs. 4,\n"
+    "                                                  5, 7, 8, 9 and every <scenarios>/tolerance/*.toml, each\n"
+    "                                                  from N initial rotor angles (default 32); report.md\n"
+    "                                                  with the matrix (largest speed and angle error, outcome)\n"
     "options:\n"
     "  --design <name>        controller design passed to the firmware (overrides the scenario)\n"
     "  --designs <a,b,...>    report: run every scenario with each design (default: robust,paper;\n"
@@ -110,6 +116,8 @@ int main(int argc, char** argv) {
   opt.plot_script = (fs::path(HINF_SOURCE_DIR) / "host_sim" / "plot" / "plot_run.py").string();
   std::vector<std::string> designs = {"robust", "paper"};
   std::vector<double> initial_angles;
+  std::string suite = "paper";
+  int n_angles = 32;
   hinf::sim::BridgeOptions bridge;
   bool realtime_given = false;
   std::string scenario, scen_dir = (fs::path(HINF_SOURCE_DIR) / "config" / "scenarios").string();
@@ -157,6 +165,15 @@ int main(int argc, char** argv) {
         cur.clear();
       }
       if (initial_angles.size() > 32) usage_error("--initial-angles: at most 32 angles, got " + std::to_string(initial_angles.size()));
+    } else if (a == "--suite" && cmd == "report") {
+      suite = value();
+      if (suite != "paper" && suite != "tolerance") usage_error("--suite: expected 'paper' or 'tolerance', got '" + suite + "'");
+    } else if (a == "--angles" && cmd == "report") {
+      const char* v = value();
+      char* end = nullptr;
+      const long n = std::strtol(v, &end, 10);
+      if (!end || *end || n < 1 || n > 256) usage_error("--angles: expected an integer 1..256, got '" + std::string(v) + "'");
+      n_angles = static_cast<int>(n);
     } else if (a == "--motor") {
       opt.motor_file = value();
     } else if (a == "--angle") {
@@ -226,6 +243,23 @@ int main(int argc, char** argv) {
       const hinf::sim::Outcome o = hinf::sim::outcome(sc, m);
       std::fprintf(stderr, "hil: outcome: %s\n", hinf::sim::describe(o).c_str());
       if (!o.as_expected) return exit_code::check_failed;
+    } else if (suite == "tolerance") {
+      if (!initial_angles.empty()) usage_error("--initial-angles: not with --suite tolerance (it sweeps --angles N itself)");
+      std::vector<std::string> files;
+      if (!fs::is_directory(scen_dir)) usage_error("--scenarios: not a directory: " + scen_dir);
+      // the paper figures the issue's targets name, then every case of <scenarios>/tolerance
+      for (const auto& e : fs::directory_iterator(scen_dir)) {
+        const std::string n = e.path().filename().string();
+        for (const char* fig : {"fig4_", "fig5_", "fig7_", "fig8_", "fig9_"})
+          if (n.rfind(fig, 0) == 0 && e.path().extension() == ".toml") files.push_back(e.path().string());
+      }
+      const fs::path tol = fs::path(scen_dir) / "tolerance";
+      if (!fs::is_directory(tol)) usage_error("--suite tolerance: not a directory: " + tol.string());
+      for (const auto& e : fs::directory_iterator(tol))
+        if (e.path().extension() == ".toml") files.push_back(e.path().string());
+      const hinf::sim::ReportResult rr = hinf::sim::run_tolerance_report(files, opt, app, n_angles);
+      std::fprintf(stderr, "hil: wrote %s (%d runs ok, %d stopped)\n", rr.path.c_str(), rr.runs_ok, rr.runs_failed);
+      if (rr.runs_failed > 0) return exit_code::run_failed;
     } else {
       std::vector<std::string> files;
       if (!fs::is_directory(scen_dir)) usage_error("--scenarios: not a directory: " + scen_dir);

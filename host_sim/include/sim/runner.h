@@ -112,6 +112,13 @@ ReportResult run_report(const std::vector<std::string>& scenario_files, const Ru
                         const std::vector<std::string>& angles, const std::vector<std::string>& designs = {},
                         const std::vector<double>& initial_angles = {});
 
+// `hil report --suite tolerance` (src/tolerance_report.cpp): each scenario file from n_angles
+// initial rotor angles (2 pi k / n_angles wrapped to [-pi, pi); metrics only, no per-run files),
+// out_dir/report.md with one row per case: the worst largest speed error (and the median), the
+// worst largest angle error and voltage-limited share, the peak phase current, the outcome.
+ReportResult run_tolerance_report(const std::vector<std::string>& scenario_files, const RunOptions& opt, const AppHooks& app,
+                                  int n_angles);
+
 // The motor file of the gain table a firmware design runs with: config/designs/<table>.toml,
 // [design] motor (table: paper -> paper_20k, the 20 kHz table the firmware uses; robust -> robust),
 // found from the scenario file's folder (../designs). Empty when the design has no table (pi).
