@@ -25,9 +25,11 @@ gtest_discover_tests(drive_tests PROPERTIES LABELS unit DISCOVERY_TIMEOUT 60)
 # registered here so tests/sim/CMakeLists.txt, owned by the emulator, stays untouched).
 if(TARGET hinf_sim)
   add_executable(fw_closed_loop_tests ${PROJECT_SOURCE_DIR}/tests/sim/fw_closed_loop_test.cpp
-                                     ${PROJECT_SOURCE_DIR}/tests/sim/fw_hinf_test.cpp)
+                                     ${PROJECT_SOURCE_DIR}/tests/sim/fw_hinf_test.cpp
+                                     ${PROJECT_SOURCE_DIR}/tests/sim/fw_adapt_test.cpp)
   target_link_libraries(fw_closed_loop_tests PRIVATE hinf_sim hinf_fw_app hinf_host_options GTest::gtest_main)
-  target_compile_definitions(fw_closed_loop_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_compile_definitions(fw_closed_loop_tests PRIVATE HINF_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                                                      HINF_TEST_OUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
   set(_fw_sim_props LABELS sim)
   if(HINF_SANITIZE)  # the long closed-loop runs shortened under the sanitizers (same assertions)
     list(APPEND _fw_sim_props ENVIRONMENT HINF_SIM_SHORT=1)
