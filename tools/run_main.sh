@@ -5,9 +5,11 @@ usage() {
   cat <<'TXT'
 usage: [OUT=dir] tools/run_main.sh [--help]
 Builds the host preset (installing missing Debian packages first: tools/bootstrap.sh), then runs
-`hil report` on every config/scenarios/fig*.toml (designs robust and paper, both angle sources,
-the sensorless rows again from eight initial rotor angles) into OUT (default out/):
-report.md and one directory of trace.csv, metrics.json and plot.png per row.
+`hil report` on every config/scenarios/fig*.toml (designs robust_adapt and paper, both angle
+sources, the sensorless rows again from eight initial rotor angles) into OUT (default out/):
+report.md and one directory of trace.csv, metrics.json and plot.png per row; then the tolerance
+suite (`hil report --suite tolerance`, design robust_adapt, 32 initial angles) into
+OUT/tolerance/report.md.
 exit status: as hil (host_sim/README.md, "Exit status"): 0 ok; 2 usage error or missing
 packages (not root); 3 the build failed or a report row stopped; 128 + N interrupted by signal N.
 TXT
@@ -31,6 +33,8 @@ if [ -x "${bin}/host_sim/hil" ]; then
   # the sensorless rows again from eight initial rotor angles (the issue's three first): their spread
   "${bin}/host_sim/hil" report --out "${out}" --initial-angles 0,2,-2.5,1,3,2.5,-1.5,-3
   echo "== report: ${out}/report.md (plots beside it)"
+  "${bin}/host_sim/hil" report --suite tolerance --out "${out}/tolerance"
+  echo "== tolerance suite: ${out}/tolerance/report.md"
 else
   echo "run_main: the emulator (host_sim/hil) is not built yet; running the unit suite instead" >&2
   ctest --preset host -L unit || exit 4

@@ -37,11 +37,12 @@ const char* kUsage =
     "  hil report --suite tolerance --out <dir> [--angles N] [options]\n"
     "                                                  issue 16's tolerance suite: the scenarios of Figs. 4,\n"
     "                                                  5, 7, 8, 9 and every <scenarios>/tolerance/*.toml, each\n"
-    "                                                  from N initial rotor angles (default 32); report.md\n"
+    "                                                  from N initial rotor angles (default 32), design\n"
+    "                                                  robust_adapt unless --design; report.md\n"
     "                                                  with the matrix (largest speed and angle error, outcome)\n"
     "options:\n"
     "  --design <name>        controller design passed to the firmware (overrides the scenario)\n"
-    "  --designs <a,b,...>    report: run every scenario with each design (default: robust,paper;\n"
+    "  --designs <a,b,...>    report: run every scenario with each design (default: robust_adapt,paper;\n"
     "                         each on the motor of its gain table, config/designs/*.toml)\n"
     "  --initial-angles <a,b,...>  report: repeat every sensorless row that ran without a fault\n"
     "                         from each initial rotor angle (rad, each in [-3.1416, 3.1416], at most\n"
@@ -114,7 +115,7 @@ int main(int argc, char** argv) {
   opt.progress = true;
   opt.python = python_path();
   opt.plot_script = (fs::path(HINF_SOURCE_DIR) / "host_sim" / "plot" / "plot_run.py").string();
-  std::vector<std::string> designs = {"robust", "paper"};
+  std::vector<std::string> designs = {"robust_adapt", "paper"};
   std::vector<double> initial_angles;
   std::string suite = "paper";
   int n_angles = 32;
@@ -257,6 +258,7 @@ int main(int argc, char** argv) {
       if (!fs::is_directory(tol)) usage_error("--suite tolerance: not a directory: " + tol.string());
       for (const auto& e : fs::directory_iterator(tol))
         if (e.path().extension() == ".toml") files.push_back(e.path().string());
+      if (opt.design.empty()) opt.design = "robust_adapt";  // the shipped sensorless design
       const hinf::sim::ReportResult rr = hinf::sim::run_tolerance_report(files, opt, app, n_angles);
       std::fprintf(stderr, "hil: wrote %s (%d runs ok, %d stopped)\n", rr.path.c_str(), rr.runs_ok, rr.runs_failed);
       if (rr.runs_failed > 0) return exit_code::run_failed;
