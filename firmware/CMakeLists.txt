@@ -205,6 +205,7 @@ set(HINF_FW_CONTROL_SOURCES
   util/crc32.cpp
 )
 set(HINF_FW_APP_SOURCES
+  drive/adapt_stage.cpp
   drive/laws.cpp
   drive/setpoint.cpp
   drive/state.cpp

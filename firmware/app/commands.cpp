@@ -35,6 +35,7 @@
 #include "app/frames.h"
 #include "app/protect.h"
 #include "app/text_line.h"
+#include "control/adapt_law.h"
 #include "control/feedforward.h"
 #include "hal/hal.h"
 #include "motor/motor_config.h"
@@ -209,6 +210,8 @@ void command(char* line) {
     } else if (eq(tok[1], "robust")) {
       des = Design::robust;
     } else if (eq(tok[1], "robust_adapt")) {
+      if (!ctl::adapt_law_linked())
+        return Out::say("err design robust_adapt: not in this image (its table does not fit the flash budget beside robust's)");
       des = Design::robust_adapt;
     } else {
       return Out().s("err design ").s(tok[1]).s(": unknown design (available: pi, paper, paper_without_hinf, robust, robust_adapt)").send();
@@ -236,8 +239,10 @@ void command(char* line) {
     if (nt != 2) return Out::say("err angle: expected true|estimated");
     if (!configurable(a)) return err_busy(c, a);
     if (eq(tok[1], "true")) {
-      if (cfg.design == Design::robust || cfg.design == Design::robust_adapt)
-        return Out::say("err angle true: design robust(_adapt) is sensorless (its frame is its own estimate; use paper or pi with the encoder)");
+      if (cfg.design == Design::robust_adapt)
+        return Out::say("err angle true: design robust_adapt is sensorless (its frame is its own estimate; use paper or pi with the encoder)");
+      if (cfg.design == Design::robust)
+        return Out::say("err angle true: design robust is sensorless (its frame is its own estimate; use paper or pi with the encoder)");
       cfg.angle = AngleSource::sensor;
       Out::say("ok angle true");
     } else if (eq(tok[1], "estimated")) {

@@ -216,7 +216,7 @@ template <class Power>
     case Design::robust_adapt:
       in.gains = d.gains.adapt.latest();
       in.omega_meas_Q16_radps = 0;  // sensorless
-      return law_step<ctl::AdaptLaw, true>(d.laws.adapt, in, s, d);
+      return adapt_stage(d, in, s);
     case Design::pi:
     default:
       in.gains = nullptr;

@@ -73,8 +73,10 @@ function(hinf_stm32_image board)
   set(_img hinf_${board})
   # (src/udivmoddi4.cpp: the 64-bit division of libgcc's __aeabi_*divmod, smaller than libgcc's;
   # main-loop code only divides in 64 bits)
-  add_executable(${_img} src/startup.cpp src/main.cpp src/hal_stm32g4.cpp src/udivmoddi4.cpp
-                 $<TARGET_OBJECTS:hinf_board_check_${board}>)
+  # (drive/adapt_absent.cpp first: the libraries' robust_adapt objects and its table are never
+  # taken, the images stay within their budgets; `design robust_adapt` is refused there)
+  add_executable(${_img} ${PROJECT_SOURCE_DIR}/firmware/drive/adapt_absent.cpp src/startup.cpp src/main.cpp
+                 src/hal_stm32g4.cpp src/udivmoddi4.cpp $<TARGET_OBJECTS:hinf_board_check_${board}>)
   # the back end is mostly start-up code (clock tree, peripherals): for size. Its ISR-path leaves
   # (ADC results, compare write, probe ring) are a few loads and stores either way.
   set_source_files_properties(src/startup.cpp src/main.cpp src/hal_stm32g4.cpp src/udivmoddi4.cpp PROPERTIES COMPILE_OPTIONS "-Os")
