@@ -319,16 +319,16 @@ TEST_F(BadInput, RobustnessAndDesignResistanceKeys) {
   EXPECT_DOUBLE_EQ(d.box.L_hi, 1.2);
   EXPECT_EQ(d.box.check, "report");  // the default: a design fails its box only when it says require
   EXPECT_DOUBLE_EQ(d.robust.design_R_ohm, d.motor.R_ohm);  // default: the motor's R
-  EXPECT_NE(input_error(replace(with_box, "R_scale = [0.8, 1.4]", "R_scale = [1.2, 1.4]")).find("'robustness.R_scale': needs 0 < low <= 1 <= high"),
+  EXPECT_NE(input_error(replace(with_box, "R_scale = [0.8, 1.4]", "R_scale = [1.2, 1.4]")).find("'robustness.R_scale': needs low <= 1 <= high"),
             std::string::npos);
   EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8]")).find("'robustness.L_scale': needs 2 values"), std::string::npos);
   EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\nL_hat_band = [1.1, 1.2]"))
-                .find("'robustness.L_hat_band': needs 0 < low <= 1 <= high"),
+                .find("'robustness.L_hat_band': needs low <= 1 <= high"),
             std::string::npos);
-  EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\nR_hat_error = 1.5")).find("'robustness.R_hat_error': must be < 1"),
+  EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\nR_hat_error = 1.5")).find("'robustness.R_hat_error': must be >= 0 and < 1"),
             std::string::npos);
   EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\ncheck = \"maybe\"")).find("'robustness.check'"), std::string::npos);
-  EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\nR_scales = [1, 1]")).find("unknown key 'robustness.R_scales'"),
+  EXPECT_NE(input_error(replace(with_box, "L_scale = [0.8, 1.2]", "L_scale = [0.8, 1.2]\nR_scales = [1, 1]")).find("'robustness.R_scales': unknown key"),
             std::string::npos);
   EXPECT_NE(input_error(replace(base, "run_current_A = 0.2", "design_R_ohm = -1.0\nrun_current_A = 0.2")).find("'controller.design_R_ohm': must be >= 0"),
             std::string::npos);
