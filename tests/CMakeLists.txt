@@ -10,7 +10,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(suite unit gains sim golden proto faults config)
+foreach(suite unit gains sim golden proto faults config ref_law)
   add_subdirectory(${suite})
 endforeach()
 # libFuzzer targets (label fuzz): only in the fuzz preset (clang), see tests/fuzz/CMakeLists.txt.

@@ -46,16 +46,17 @@ inline constexpr fx::q31 kVmaxPerBus = fx::q31_from_double(0.57);
 // The current predictor of the dead-time compensation (control/feedforward.h predict_current)
 // for the compiled-in motor (pi, robust, alignment): the sampled current is 1.5 periods late
 // for the interval the compare values act in. The paper design runs on its own 359 mH motor,
-// whose current moves by at most ~2 mA in those 1.5 periods (Ts V / L at 12 V), well inside the
-// 12.5 mA ramp: it uses the sampled current (no predictor: code and ISR time).
+// whose current moves by at most ~2 mA in those 1.5 periods (Ts V / L at 12 V): it uses the
+// sampled current (no predictor: code and ISR time).
 inline constexpr ctl::CurrentPredictor kDtMotor =
     ctl::make_current_predictor(ctl::kMotorParams, static_cast<double>(pu::kPwmPeriodsPerSecond));
 static_assert(kDtMotor.ok, "current predictor coefficients fit");
 
 // One RUN period (see top). in: the law's input with the reference (ref, i_ref), the gains and
 // the measured speed filled in; this stage adds the frame currents and the voltage limit and
-// fills the record's control and sync parts (finish, drive/step.h, completes them). kPredict:
-// the dead-time compensation assumes kDtMotor's predicted current, else the sample. Returns the
+// fills the record's control and sync parts (finish, drive/step.h, completes them). The dead-time
+// compensation assumes the law's own predicted current when it gives one (LawOutput::has_i_dt),
+// else with kPredict kDtMotor's predicted current, else the sample. Returns the
 // modulator's request. Formats of control/law.h. CALLED IN INTERRUPT CONTEXT.
 template <class Law, bool kPredict>
 [[gnu::always_inline]] inline Actuation law_step_body(Law& law, ctl::LawInput& in, const Sample& s, Drive& d) {
@@ -76,7 +77,15 @@ template <class Law, bool kPredict>
   const fx::SinCos frame = small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
                                  : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv)));  // wraps
   foc::DQ i_dt = in.i_meas_pu;
-  if constexpr (kPredict) i_dt = ctl::predict_current<kDtMotor>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps);
+  const foc::DeadtimeComp* dtc = kPredict ? &kDeadtime : &kDeadtimePaper;
+  if (out.has_i_dt) {
+    i_dt = out.i_dt_pu;
+    dtc = &kDeadtimeLaw;
+  } else if constexpr (kPredict) {
+    i_dt = ctl::predict_current<kDtMotor>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps);
+  }
+  // the gains' scheduling speed: the law's own when it names one (drive/laws.h schedule_gains)
+  if (out.has_w_sched) d.shared.omega_ref_published_Q16.store(out.w_sched_Q16_radps, std::memory_order_relaxed);
   // the period's record (finish, drive/step.h, completes it after the compare write)
   PeriodRecord::Control& c = d.record.control;
   c.theta_q32 = th;
@@ -87,7 +96,7 @@ template <class Law, bool kPredict>
   c.limited = lim.limited;
   d.record.sync.w_frame_Q16 = out.omega_e_Q16_radps;
   st.law_stepped = true;
-  return Actuation{false, lim.v, frame, i_dt};
+  return Actuation{false, lim.v, frame, i_dt, dtc};
 }
 
 // The same, out of line: the pi and paper laws' code runs from flash (the ART accelerator) and
@@ -100,5 +109,9 @@ template <class Law, bool kPredict>
 [[gnu::noinline]] Actuation law_step(Law& law, ctl::LawInput& in, Sample s, Drive& d) {
   return law_step_body<Law, kPredict>(law, in, s, d);
 }
+
+// The robust_adapt design's RUN stage, out of line (drive/adapt_stage.cpp; drive/adapt_absent.cpp
+// in an image without the design). CALLED IN INTERRUPT CONTEXT.
+Actuation adapt_stage(Drive& d, ctl::LawInput& in, const Sample& s);
 
 }  // namespace hinf::drive

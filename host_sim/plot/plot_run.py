@@ -133,8 +133,12 @@ def main(argv=None):
     nan = [math.nan] * len(t)
     col = lambda name: cols.get(name, nan)  # noqa: E731  (a column the trace may lack: not drawn)
 
-    fig, ax = plt.subplots(6, 1, figsize=(12, 13), sharex=True)
-    panel = dict(zip(("speed", "err", "id", "iq", "volt", "angle"), ax))
+    # a law with parameter estimates (R_hat_ohm, L_hat_H published): a seventh panel, the estimates
+    # against the emulated motor's R and L, relative to the motor file's
+    est = any(not math.isnan(v) for v in col("R_hat_ohm"))
+    names = ("speed", "err", "id", "iq", "volt", "angle") + (("est",) if est else ())
+    fig, ax = plt.subplots(len(names), 1, figsize=(12, 15 if est else 13), sharex=True)
+    panel = dict(zip(names, ax))
     p = panel["speed"]
     p.plot(t, cols["omega_ref_rpm"], "k--", lw=1.0, label="reference ω* (scenario)")
     if any(not math.isnan(v) for v in col("omega_ref_fw_rpm")):
@@ -160,7 +164,15 @@ def main(argv=None):
     v.set_ylabel("voltage (V)")
     panel["angle"].plot(t, cols["angle_err_rad"], "b", lw=0.6, label=r"$\theta - \hat\theta$")
     panel["angle"].set_ylabel("angle error (rad)")
-    panel["angle"].set_xlabel("t (s)")
+    if est:
+        q = panel["est"]
+        r0, l0 = cols["R_ohm"][0], cols["L_H"][0]
+        q.plot(t, [x / r0 for x in cols["R_ohm"]], "k--", lw=0.8, label="R / R(0) (plant)")
+        q.plot(t, [x / r0 for x in col("R_hat_ohm")], "r", lw=0.8, label=r"$\hat R$ / R(0)")
+        q.plot(t, [x / l0 for x in cols["L_H"]], "0.4", ls=":", lw=0.8, label="L / L(0) (plant)")
+        q.plot(t, [x / l0 for x in col("L_hat_H")], "g", lw=0.8, label=r"$\hat L$ / L(0)")
+        q.set_ylabel("estimates (ratio)")
+    ax[-1].set_xlabel("t (s)")
 
     settle = metrics.get("settle_time_s") or 0.0
     t_end = t[-1] if t else 1.0

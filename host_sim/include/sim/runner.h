@@ -39,6 +39,7 @@ struct RunOptions {
   int decimation = 0;       // overrides output.decimation when > 0
   bool progress = false;    // progress bar on stderr
   bool plot = true;
+  bool inverter_record = false;  // run: out_dir/inverter.csv (src/inverter_record.h), a diagnostic of the inverter
   std::string python;       // interpreter for the plot script
   std::string plot_script;  // host_sim/plot/plot_run.py
   StreamBridge* bridge = nullptr;  // hil --tcp/--pty (not owned)
@@ -110,6 +111,13 @@ struct ReportResult {
 ReportResult run_report(const std::vector<std::string>& scenario_files, const RunOptions& opt, const AppHooks& app,
                         const std::vector<std::string>& angles, const std::vector<std::string>& designs = {},
                         const std::vector<double>& initial_angles = {});
+
+// `hil report --suite tolerance` (src/tolerance_report.cpp): each scenario file from n_angles
+// initial rotor angles (2 pi k / n_angles wrapped to [-pi, pi); metrics only, no per-run files),
+// out_dir/report.md with one row per case: the worst largest speed error (and the median), the
+// worst largest angle error and voltage-limited share, the peak phase current, the outcome.
+ReportResult run_tolerance_report(const std::vector<std::string>& scenario_files, const RunOptions& opt, const AppHooks& app,
+                                  int n_angles);
 
 // The motor file of the gain table a firmware design runs with: config/designs/<table>.toml,
 // [design] motor (table: paper -> paper_20k, the 20 kHz table the firmware uses; robust -> robust),

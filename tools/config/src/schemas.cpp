@@ -106,6 +106,7 @@ Schema make_design() {
       number("hold_full_radps", "rad/s", within(0, 1e4), "I0 is full up to this speed"),
       number("hold_zero_radps", "rad/s", gt(0).le(1e4), "I0 has tapered (raised cosine) to run_current_A at this speed (> hold_full_radps)"),
       number("run_current_A", "A", within(0, 1e3), "d-axis current floor at every speed (<= hold_current_A)").or_default(0),
+      number("design_R_ohm", "ohm", within(0, 1e3), "the model's resistance (the law compensates (R_hat - design_R_ohm) i in volts with its estimate R_hat)").optional("the motor's R_ohm"),
       number("emf_start_radps", "rad/s", within(0, 1e4), "the back-EMF angle term enters above this speed"),
       number("emf_full_radps", "rad/s", gt(0).le(1e4), "... and is full from this speed (> emf_start_radps)"),
   }};
@@ -142,6 +143,33 @@ Schema make_design() {
       {"table", "the fixed-point table format", false, false, {
           integer("mantissa_bits", "", within(8, 32), "mantissa bits per entry, sign included").or_default(32),
           integer("headroom_bits", "", within(0, 8), "headroom bits above each entry's largest magnitude").or_default(1),
+      }, "", {}},
+      {"adapt", "the adaptive law's tuning (robust family; the firmware's robust_adapt law, control/adapt_law.h): written into the generated header", false, false, {
+          number("r_inj_A", "A", gt(0).le(10), "R estimator: amplitude of the d-current injection").or_default(0.1),
+          number("r_inj_Hz", "Hz", gt(0).le(5000), "R estimator: frequency of the injection").or_default(400),
+          number("r_tau_s", "s", gt(0).le(100), "R estimator: time constant of its update").or_default(0.1),
+          number("r_filt_s", "s", gt(0).le(1), "R estimator: first-order low-pass of the voltage residual and the current").or_default(0.0001),
+          number("r_min", "", gt(0).le(1), "R_hat clamp, low, a multiple of the motor's R").or_default(0.5),
+          number("r_max", "", ge(1).le(10), "R_hat clamp, high, a multiple of the motor's R").or_default(2.5),
+          number("l_tau_s", "s", gt(0).le(100), "L tracker: time constant (second order, critically damped)").or_default(0.04),
+          number("l_start_s", "s", within(0, 10), "L tracker: the first l_start_s of RUN use l_tau_start_s").or_default(0.05),
+          number("l_tau_start_s", "s", gt(0).le(100), "L tracker: its time constant at the start").or_default(0.005),
+          number("l_dither_A", "A", gt(0).le(1), "L tracker: the d-axis dither, current change per period (pseudo-random signs)").or_default(0.004),
+          number("l_min", "", gt(0).le(1), "L_hat clamp, low, a multiple of the motor's L").or_default(0.33),
+          number("l_max", "", ge(1).le(10), "L_hat clamp, high, a multiple of the motor's L").or_default(3.0),
+          number("l_margin", "", gt(0).le(2), "the law's inductance L_ctrl = l_margin L_hat").or_default(0.97),
+          number("start_id_s", "s", within(0, 10), "start-up identification of R and L at standstill (0: none)").or_default(0.1),
+          number("i_lim_A", "A", within(0, 1000), "current limit on the predicted current (0: none)").or_default(1.6),
+          number("gov_tau_s", "s", gt(0).le(10), "reference governor: time constant toward the estimated speed while limited").or_default(0.005),
+          number("gov_acc_radps2", "rad/s^2", gt(0).le(1e7), "reference governor: largest return acceleration to omega*").or_default(5000),
+          number("gov_u3_per_s", "1/s", within(0, 1e6), "while limited: u3 = p x3 + gov_u3_per_s delta (0: the LQR's u3)").or_default(300),
+      }, "", {}},
+      {"robustness", "the declared uncertainty box (robust family; tools/hinf_gains/README.md \"Robustness\")", false, false, {
+          numbers("R_scale", "", gt(0).le(10), "the plant's R as multiples of the motor's [low, high], low <= 1 <= high"),
+          numbers("L_scale", "", gt(0).le(10), "the plant's L as multiples of the motor's [low, high], low <= 1 <= high"),
+          number("R_hat_error", "", within(0, 1).lt(1), "the R estimate's error band |R_hat - R| / R (0: no estimator)").or_default(0),
+          numbers("L_hat_band", "", gt(0).le(10), "the law's inductance over the plant's [low, high] when it estimates L").optional("no L estimator"),
+          choice("check", {"require", "report"}, "a box not tolerated: an error (require) or reported").or_text("report"),
       }, "", {}},
   }};
 }

@@ -138,9 +138,39 @@ Design load_design(const std::string& path, const std::string& motor_override) {
     if (!(r.hold_zero_radps > r.hold_full_radps)) sc.fail("hold_zero_radps", "must be > hold_full_radps (" + fmt(r.hold_full_radps) + ")");
     r.run_current_A = sc.number("run_current_A");
     if (!(r.run_current_A <= r.hold_current_A)) sc.fail("run_current_A", "must be <= hold_current_A (" + fmt(r.hold_current_A) + ")");
+    r.design_R_ohm = sc.has("design_R_ohm") ? sc.number("design_R_ohm") : d.motor.R_ohm;
     r.emf_start_radps = sc.number("emf_start_radps");
     r.emf_full_radps = sc.number("emf_full_radps");
     if (!(r.emf_full_radps > r.emf_start_radps)) sc.fail("emf_full_radps", "must be > emf_start_radps (" + fmt(r.emf_start_radps) + ")");
+  }
+
+  // The adaptive law's tuning (robust family), every key with its default.
+  const Table sa = doc.table("adapt");
+  if (sa.present()) {
+    if (d.family != "robust") sa.fail_table("is implemented for family 'robust' only");
+    d.adapt.present = true;
+    for (const char* k : {"r_inj_A", "r_inj_Hz", "r_tau_s", "r_filt_s", "r_min", "r_max", "l_tau_s", "l_start_s", "l_tau_start_s", "l_dither_A", "l_min", "l_max", "l_margin", "start_id_s", "i_lim_A", "gov_tau_s", "gov_acc_radps2", "gov_u3_per_s"})
+      d.adapt.constants.emplace_back(k, sa.number(k));
+  }
+
+  // Declared uncertainty box (robust family).
+  const Table sb = doc.table("robustness");
+  if (sb.present()) {
+    if (d.family != "robust") sb.fail_table("is implemented for family 'robust' only");
+    Robustness& b = d.box;
+    b.present = true;
+    auto range = [&](const char* key, double& lo, double& hi) {
+      const auto v = sb.numbers(key);
+      if (v.size() != 2) sb.fail(key, "needs 2 values [low, high], got " + std::to_string(v.size()));
+      if (!(v[0] <= 1 && v[1] >= 1)) sb.fail(key, "needs low <= 1 <= high");
+      lo = v[0];
+      hi = v[1];
+    };
+    range("R_scale", b.R_lo, b.R_hi);
+    range("L_scale", b.L_lo, b.L_hi);
+    b.R_hat_error = sb.number("R_hat_error");
+    if (sb.has("L_hat_band")) range("L_hat_band", b.Lb_lo, b.Lb_hi);
+    b.check = sb.text("check");
   }
 
   // Scheduling grid: one of three ways to give it.
