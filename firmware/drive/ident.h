@@ -136,8 +136,8 @@ namespace ident_detail {
       id.done_seq.store(w.seq, std::memory_order_release);
     }
   }
-  d.record.control = PeriodRecord::Control{static_cast<fx::angle_q32>(w.theta_Q16 >> 16U), 0, c.i_ref_pu, i_dq, v_req, 0, 0, false};
-  return Actuation{false, v_req, sc_act, i_dq};
+  d.record.control = PeriodRecord::Control{static_cast<fx::angle_q32>(w.theta_Q16 >> 16U), 0, c.i_ref_pu, i_dq, v_req, 0, 0, false, 0, 0};
+  return Actuation{false, v_req, sc_act, i_dq, &kDeadtime, false};
 }
 }  // namespace ident_detail
 

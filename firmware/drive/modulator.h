@@ -24,8 +24,8 @@ struct Actuation {
   foc::DQ v_pu;       // the limited voltage request, Q1.31 pu
   fx::SinCos frame;   // sin/cos of the frame it acts in (advanced for the delay)
   foc::DQ i_dt_pu;    // the current the dead-time compensation assumes, same frame
-  bool all_low = false;  // with zero: every compare value 0 (the three low switches on: the active short)
   const foc::DeadtimeComp* dtc;  // its coefficients (one of the three below: how well that current is known)
+  bool all_low = false;  // with zero: every compare value 0 (the three low switches on: the active short)
 };
 
 // Dead-time compensation (foc/deadtime.h): each leg's two switching edges, their currents from
@@ -43,7 +43,8 @@ inline constexpr foc::DeadtimeComp kDeadtimeLaw = dt_comp(0.003, motor::L_H);
 inline constexpr foc::DeadtimeComp kDeadtime = dt_comp(0.008, motor::L_H);
 inline constexpr foc::DeadtimeComp kDeadtimePaper = dt_comp(0.008, ctl::kPaper20kDesign.L_H);
 static_assert(kDeadtimeLaw.ok && kDeadtime.ok && kDeadtimePaper.ok, "dead-time compensation coefficients");
-inline constexpr Actuation kZeroVoltage{true, {0, 0}, {0, 0}, {0, 0}, &kDeadtime};
+inline constexpr Actuation kZeroVoltage{true, {0, 0}, {0, 0}, {0, 0}, &kDeadtime, false};
+inline constexpr Actuation kActiveShort{true, {0, 0}, {0, 0}, {0, 0}, &kDeadtime, true};
 
 // Every leg at 50 % duty. CALLED IN INTERRUPT CONTEXT.
 [[gnu::always_inline]] inline foc::Compare3 zero_vector(std::uint16_t arr) {

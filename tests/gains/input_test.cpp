@@ -342,7 +342,7 @@ TEST_F(BadInput, RequireRefusesADesignOutsideItsDeclaredBox) {
   // the box and writes nothing; with "report" the same design passes with a warning.
   const std::string box = "[robustness]\nR_scale = [0.8, 1.4]\nL_scale = [0.8, 1.2]\ncheck = \"require\"\n\n[firmware]";
   const std::string req = replace(robust_design_text(), "[firmware]", box);
-  EXPECT_EQ(run_tool(req), 3) << stderr_;
+  EXPECT_EQ(run_tool(req), 4) << stderr_;  // check failed
   EXPECT_TRUE(out_empty());
   EXPECT_NE(stderr_.find("UNSTABLE in the declared [robustness] box"), std::string::npos) << stderr_;
   EXPECT_EQ(run_tool(replace(req, "check = \"require\"", "check = \"report\"")), 0) << stderr_;
