@@ -2,14 +2,14 @@
 """Size report and budget check of an STM32G431 image (the image budgets of README.md, Performance).
 
 Usage: size_check.py --size arm-none-eabi-size --elf image.elf --report image.size.md
-                     [--code-max 57344] [--image-max 122880] [--ram-max 8192]
+                     [--code-max 61440] [--image-max 122880] [--ram-max 8192]
 
 Classes (sections of stm32g431xb.ld):
   code    .isr_vector, .text, .ccmram_text (ISR code run from CCM SRAM), .ARM.exidx, .init_array
   tables  .rodata (constants: gain tables, sin table, reference profiles, strings)
   image   everything stored in flash: code + tables + .data load image
   RAM     static RAM: .data + .bss + .ccmram_data + .ccmram_bss (the stack, 4 KiB, is reported apart)
-Budgets: code <= 56 KiB (tables not included), image <= 120 KiB, static RAM <= 8 KiB. (32 and 96 KiB
+Budgets: code <= 60 KiB (tables not included), image <= 120 KiB, static RAM <= 8 KiB. (32 and 96 KiB
 before the named parameters, the flash record store and the motor identification; the G431's flash
 is 128 KiB, its top 4 KiB the parameters' record.)
 Exit status: 0 within budget, 1 a budget exceeded (named), 2 bad input.
@@ -30,7 +30,7 @@ def main():
     ap.add_argument("--size", required=True)
     ap.add_argument("--elf", required=True)
     ap.add_argument("--report", required=True)
-    ap.add_argument("--code-max", type=int, default=56 * 1024)
+    ap.add_argument("--code-max", type=int, default=60 * 1024)
     ap.add_argument("--image-max", type=int, default=120 * 1024)
     ap.add_argument("--ram-max", type=int, default=8 * 1024)
     ap.add_argument("--stack", type=int, default=4096)

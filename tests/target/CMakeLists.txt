@@ -98,16 +98,19 @@ endif()
 # Built only when HINF_BOARD is the board the vectors were recorded with.
 set(HINF_ISR_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/replay/isr_vectors.h)
 # The project's budget for the latency from the ADC sample to the compare values (README.md,
-# Performance): 1500 instructions, about 9 us at 170 MHz with the ISR in CCM SRAM (backend.h).
-set(HINF_ISR_ICOUNT_MAX 1500 CACHE STRING
+# Performance): 1750 instructions, about 10 us at 170 MHz with the ISR in CCM SRAM (backend.h).
+# (It was 1500 until the two-edge dead-time compensation, ~+350 on every design's worst call; the
+# issue "Speed" asks for 900 and is open.)
+set(HINF_ISR_ICOUNT_MAX 1750 CACHE STRING
     "CI gate: maximum Cortex-M4 instructions from ISR entry to the return of the compare write (ADC -> compare values)")
 # The whole ISR also carries the laws' state update after the compare write: gated for CPU time,
 # 2000 instructions ~ 3000 cycles with flash/CCM wait states ~ 18 us of the 50 us period at 170 MHz.
 set(HINF_ISR_TOTAL_MAX 2000 CACHE STRING "CI gate: maximum Cortex-M4 instructions per whole ISR call")
 # The same call in cycles on the STM32G431 at 170 MHz (icount.py's CycleModel, every flash access
-# missing the ART caches, with the interrupt entry, return and handler): at most 40 % of the 50 us
-# period (3400 cycles = 20 us), the rest is the main loop's.
-set(HINF_ISR_CYCLES_MAX 3400 CACHE STRING "CI gate: maximum estimated STM32G431 cycles per whole ISR call (art_miss)")
+# missing the ART caches, with the interrupt entry, return and handler): at most 47 % of the 50 us
+# period (4000 cycles = 23.5 us), the rest is the main loop's (3400 before the two-edge dead-time
+# compensation).
+set(HINF_ISR_CYCLES_MAX 4000 CACHE STRING "CI gate: maximum estimated STM32G431 cycles per whole ISR call (art_miss)")
 block()
   file(STRINGS ${HINF_ISR_VECTORS} _rec_board REGEX "^inline constexpr char kBoardName\\[\\] = ")
   string(REGEX REPLACE ".*= \"([^\"]*)\".*" "\\1" _rec_board "${_rec_board}")
