@@ -53,7 +53,9 @@ class Shape : public ::testing::Test {
                         {"e", "entries", false, true, {integer("n", "", within(0, 3), "index")}, "", {}}};
   }
   std::string error_of(const std::string& text) {
-    const fs::path p = fs::temp_directory_path() / "hinf_config_shape.toml";
+    // one file per test case: ctest runs the cases as parallel processes
+    const fs::path p = fs::temp_directory_path() /
+                       (std::string("hinf_config_shape_") + ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".toml");
     std::ofstream(p) << text;
     path_ = p.string();
     try {
