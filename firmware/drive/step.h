@@ -35,7 +35,7 @@ template <class Power>
   const foc::Compare3 c = modulate(a, s, d.cfg, in.arr_ticks);
   // the phase-sum check's validity (drive/protections.h): these compare values leave every low switch on at their sample
   const std::uint16_t c_max = c.a > c.b ? (c.a > c.c ? c.a : c.c) : (c.b > c.c ? c.b : c.c);
-  d.isr.low_sides_ok = static_cast<std::uint8_t>(((d.isr.low_sides_ok << 1U) | (c_max + kLowSideMargin_ticks < in.arr_ticks ? 1U : 0U)) & 3U);
+  d.isr.low_sides_ok = static_cast<std::uint8_t>(((static_cast<std::uint32_t>(d.isr.low_sides_ok) << 1U) | (c_max + kLowSideMargin_ticks < in.arr_ticks ? 1U : 0U)) & 3U);
   return c;
 }
 
