@@ -63,7 +63,6 @@ using Out = TextLine;
 
 constexpr double kTwoPi = 6.283185307179586476925286766559;
 constexpr double kTs = 1.0 / board::f_pwm_Hz;
-constexpr std::uint32_t kFs = pu::kPwmPeriodsPerSecond;
 // Conversions of the ISR's raw values (compile time).
 constexpr Bfp kAPerRaw = bfp_const(pu::kIBase_A / 2147483648.0);            // Q1.31 pu -> A
 constexpr Bfp kVPerRaw = bfp_const(pu::kVBase_V / 2147483648.0);            // Q1.31 pu -> V
