@@ -47,7 +47,7 @@ hinf_fuzzer(ascii 2048 fuzz_ascii.cpp fuzz_hal.cpp)
 target_link_libraries(fuzz_ascii PRIVATE hinf_fw_app hinf_hal_host_nv)
 
 hinf_fuzzer(stream 2048 fuzz_stream.cpp fuzz_hal.cpp)
-target_link_libraries(fuzz_stream PRIVATE hinf_fw_app)
+target_link_libraries(fuzz_stream PRIVATE hinf_fw_app hinf_hal_host_nv)
 
 # the verifier's sources directly (hinf_fw_tables would also compile the generated tables)
 hinf_fuzzer(gain_table 65536 fuzz_gain_table.cpp ${PROJECT_SOURCE_DIR}/firmware/control/gain_table.cpp
