@@ -10,9 +10,16 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(suite unit gains sim golden proto faults config ref_law)
+foreach(suite unit sim golden proto faults config ref_law)
   add_subdirectory(${suite})
 endforeach()
+# The gain tool's own tests need the tool built in this tree; a tree given a prebuilt one
+# (HINF_GAIN_TOOL) tests the firmware, the emulator and the config readers only.
+if(TARGET hinf_gains_lib)
+  add_subdirectory(gains)
+else()
+  message(STATUS "tests/gains: not built (HINF_GAIN_TOOL=${HINF_GAIN_TOOL} is prebuilt; its tests run in the tree that builds it)")
+endif()
 # libFuzzer targets (label fuzz): only in the fuzz preset (clang), see tests/fuzz/CMakeLists.txt.
 option(HINF_FUZZ "Build the libFuzzer targets of tests/fuzz (clang; the fuzz preset sets it)" OFF)
 if(HINF_FUZZ)
@@ -23,7 +30,7 @@ add_subdirectory(target/replay_host)
 # Every host program and script answers --help without doing its job; cmake --install into a
 # prefix in the build tree and the programs answer from there (label unit). Python and install
 # rules only: not repeated under the sanitizers (the same code paths, and seconds of the suite).
-if(NOT HINF_SANITIZE)
+if(NOT HINF_SANITIZE AND TARGET hinf_gains)
   set(_help_programs $<TARGET_FILE:hinf_gains> $<TARGET_FILE:hinf_config> $<TARGET_FILE:golden_gen> $<TARGET_FILE:proto_vectors>)
   foreach(_t hil hil_bench isr_record)
     if(TARGET ${_t})

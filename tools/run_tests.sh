@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # The whole test suite: host (unit, gains, sim), fuzz (the libFuzzer targets of tests/fuzz, clang,
 # HINF_FUZZ_SECONDS each: default 10, from the committed corpus; it uses the host build's gain
-# tool, so it runs after host), host-asan (the same under ASan+UBSan), and the Cortex-M4 cross
-# build with its QEMU tests and budget checks, whose host tools (gain tables, config headers) are
-# the host build's: the Eigen gain tool is compiled once per preset that tests it, not again for
-# the cross build. Stops at the first failure.
+# tool, so it runs after host), host-asan (the same under ASan+UBSan, except the gain tool's own
+# tests), and the Cortex-M4 cross build with its QEMU tests and budget checks. host-asan and cm4
+# take their host tools (gain tables, config headers) from the host build: the Eigen gain tool is
+# compiled and tested once, in the host tree. Stops at the first failure.
 usage() {
   cat <<'TXT'
 usage: tools/run_tests.sh [--help]
@@ -35,11 +35,14 @@ for preset in host fuzz host-asan cm4; do
   args=()
   case "${preset}" in
     fuzz) args=(-DHINF_FUZZ_SECONDS="${fuzz_seconds}") ;;
-    cm4) args=("${host_tools[@]}") ;;
+    host-asan | cm4) args=("${host_tools[@]}") ;;
   esac
+  t0=$(date +%s)
   cmake --preset "${preset}" "${args[@]}" >/dev/null || exit 3
   cmake --build --preset "${preset}" -j "${jobs}" || exit 3
+  t1=$(date +%s)
   ctest --preset "${preset}" -j "${jobs}" || exit 4
+  echo "== preset ${preset}: build $(( t1 - t0 )) s, tests $(( $(date +%s) - t1 )) s"
 done
 # Trapping overflow debug mode (preset host-trap): the fixed-point core's unit tests and the
 # trap death tests only (about 20 s from scratch on 2 cores). The whole unit label under

@@ -14,8 +14,8 @@ set(_ref_dir ${CMAKE_BINARY_DIR}/generated/ref_tables)
 set(_ref_toml ${PROJECT_SOURCE_DIR}/config/designs/robust_adapt.toml)
 add_custom_command(
   OUTPUT ${_ref_dir}/robust_adapt_gains.csv ${_ref_dir}/robust_adapt_report.md
-  COMMAND $<TARGET_FILE:hinf_gains> ${_ref_toml} --out-dir ${_ref_dir} --quiet
-  DEPENDS ${_ref_toml} ${PROJECT_SOURCE_DIR}/config/motors/table1_L3m59.toml hinf_gains
+  COMMAND ${HINF_GAINS_EXE} ${_ref_toml} --out-dir ${_ref_dir} --quiet
+  DEPENDS ${_ref_toml} ${PROJECT_SOURCE_DIR}/config/motors/table1_L3m59.toml ${HINF_GAINS_DEPS}
   COMMENT "hinf_gains: config/designs/robust_adapt.toml -> generated/ref_tables (hil_ref's default)"
   VERBATIM)
 add_custom_target(hinf_ref_tables DEPENDS ${_ref_dir}/robust_adapt_gains.csv)

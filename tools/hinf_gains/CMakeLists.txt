@@ -22,8 +22,28 @@ if(NOT TARGET hinf_config_lib)  # standalone: the config library is built here t
 endif()
 
 set(_fw ${CMAKE_CURRENT_SOURCE_DIR}/../../firmware)
-add_library(hinf_gains_lib STATIC
+# The design-file loader alone: what the config tests need of this tool, and all a tree builds of
+# it when it is given a prebuilt tool (HINF_GAIN_TOOL, as the sanitizer preset of the test command
+# is: the Eigen solvers are then tested once, in the tree that builds them).
+add_library(hinf_gains_design STATIC
   src/design.cpp
+  # The firmware's own table format and CRC, so the tool serialises exactly what firmware checks.
+  ${_fw}/control/gain_table.cpp
+  ${_fw}/util/crc32.cpp
+)
+target_include_directories(hinf_gains_design PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${_fw})
+target_link_libraries(hinf_gains_design PUBLIC Eigen3::Eigen hinf_config_lib hinf_host_options)
+# Eigen's MatrixFunctions trigger a few deprecated-copy warnings in GCC 12.
+target_compile_options(hinf_gains_design PUBLIC -Wno-deprecated-copy)
+# Line tables only (-g1: backtraces, sanitizer reports and stepping by line keep working) where the
+# build asks for debug information: full -g on the Eigen-heavy sources is about a quarter of their
+# compile time (src/paper.cpp at -O2: 38.5 s CPU with -g, 27.9 s with -g1).
+target_compile_options(hinf_gains_design PUBLIC $<$<CONFIG:RelWithDebInfo,Debug>:-g1>)
+if(HINF_GAIN_TOOL AND NOT CMAKE_SOURCE_DIR STREQUAL CMAKE_CURRENT_SOURCE_DIR)
+  return()
+endif()
+
+add_library(hinf_gains_lib STATIC
   src/riccati.cpp
   src/paper.cpp
   src/dre.cpp
@@ -32,18 +52,8 @@ add_library(hinf_gains_lib STATIC
   src/run.cpp
   src/refine.cpp
   src/image.cpp
-  # The firmware's own table format and CRC, so the tool serialises exactly what firmware checks.
-  ${_fw}/control/gain_table.cpp
-  ${_fw}/util/crc32.cpp
 )
-target_include_directories(hinf_gains_lib PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src ${_fw})
-target_link_libraries(hinf_gains_lib PUBLIC Eigen3::Eigen hinf_config_lib hinf_host_options)
-# Eigen's MatrixFunctions trigger a few deprecated-copy warnings in GCC 12.
-target_compile_options(hinf_gains_lib PUBLIC -Wno-deprecated-copy)
-# Line tables only (-g1: backtraces, sanitizer reports and stepping by line keep working) where the
-# build asks for debug information: full -g on the Eigen-heavy sources is about a quarter of their
-# compile time (src/paper.cpp at -O2: 38.5 s CPU with -g, 27.9 s with -g1).
-target_compile_options(hinf_gains_lib PUBLIC $<$<CONFIG:RelWithDebInfo,Debug>:-g1>)
+target_link_libraries(hinf_gains_lib PUBLIC hinf_gains_design)
 
 add_executable(hinf_gains src/main.cpp)
 target_link_libraries(hinf_gains PRIVATE hinf_gains_lib)
