@@ -31,9 +31,20 @@ void gain_interp(const GainTable& tab, std::int32_t x, std::int32_t* out) {
   const std::int64_t span = std::int64_t{g[hi]} - g[lo];
   const std::int64_t t = ((std::int64_t{x} - g[lo]) * 2147483648LL + span / 2) / span;
   const std::uint32_t a = static_cast<std::uint32_t>(lo) * ne, b = a + ne;
+  if (tab.mantissa != nullptr) {
+    for (std::uint16_t e = 0; e < ne; ++e) {
+      const std::int32_t ma = tab.mantissa[a + e];
+      const std::int64_t d = std::int64_t{tab.mantissa[b + e]} - ma;  // |d| < 2^32
+      out[e] = static_cast<std::int32_t>(ma + fx::rshift_round(d * t, 31U));
+    }
+    return;
+  }
+  // int16 offsets from a per-entry base: the base cancels in the difference (|d| < 2^16).
+  const std::int16_t* ra = tab.mantissa16 + a;
+  const std::int16_t* rb = tab.mantissa16 + b;
   for (std::uint16_t e = 0; e < ne; ++e) {
-    const std::int32_t ma = gain_mantissa(tab, a + e), mb = gain_mantissa(tab, b + e);
-    const std::int64_t d = std::int64_t{mb} - ma;  // |d| < 2^32
+    const std::int32_t ma = tab.mantissa_base[e] + std::int32_t{ra[e]};
+    const std::int64_t d = std::int32_t{rb[e]} - std::int32_t{ra[e]};
     out[e] = static_cast<std::int32_t>(ma + fx::rshift_round(d * t, 31U));
   }
 }
