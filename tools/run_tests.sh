@@ -30,6 +30,17 @@ start=$(date +%s)
 fuzz_seconds="${HINF_FUZZ_SECONDS:-10}"
 host_tools=(-DHINF_GAIN_TOOL="${PWD}/build/host/tools/hinf_gains/hinf_gains"
             -DHINF_CONFIG_TOOL="${PWD}/build/host/tools/config/hinf_config")
+# Trapping overflow debug mode (preset host-trap): the fixed-point core's unit tests and the
+# trap death tests only (about 50 s of CPU). The whole unit label under host-trap also builds the
+# gain tool (about 7 minutes): run it on request with
+#   cmake --preset host-trap && cmake --build --preset host-trap && ctest --preset host-trap -L unit
+host_trap() {
+  cmake --preset host-trap >/dev/null || return 3
+  cmake --build --preset host-trap -j "${jobs}" --target unit_tests trap_tests || return 3
+  build/host-trap/tests/unit/unit_tests || return 4
+  build/host-trap/tests/unit/trap_tests || return 4
+}
+trap_pid=""
 for preset in host fuzz host-asan cm4; do
   echo "== preset ${preset}"
   args=()
@@ -41,16 +52,22 @@ for preset in host fuzz host-asan cm4; do
   cmake --preset "${preset}" "${args[@]}" >/dev/null || exit 3
   cmake --build --preset "${preset}" -j "${jobs}" || exit 3
   t1=$(date +%s)
-  ctest --preset "${preset}" -j "${jobs}" || exit 4
+  if [[ "${preset}" == cm4 ]]; then
+    # host-trap builds and runs beside the cm4 tests, whose longest (the ISR trace) holds one core.
+    mkdir -p build
+    host_trap > build/host-trap.log 2>&1 &
+    trap_pid=$!
+  fi
+  ctest --preset "${preset}" -j "${jobs}" || { [[ -n "${trap_pid}" ]] && kill "${trap_pid}" 2>/dev/null; exit 4; }
   echo "== preset ${preset}: build $(( t1 - t0 )) s, tests $(( $(date +%s) - t1 )) s"
 done
-# Trapping overflow debug mode (preset host-trap): the fixed-point core's unit tests and the
-# trap death tests only (about 20 s from scratch on 2 cores). The whole unit label under
-# host-trap also builds the gain tool (about 7 minutes): run it on request with
-#   cmake --preset host-trap && cmake --build --preset host-trap && ctest --preset host-trap -L unit
-echo "== preset host-trap (fixed-point core + trap death tests)"
-cmake --preset host-trap >/dev/null || exit 3
-cmake --build --preset host-trap -j "${jobs}" --target unit_tests trap_tests || exit 3
-build/host-trap/tests/unit/unit_tests || exit 4
-build/host-trap/tests/unit/trap_tests || exit 4
+echo "== preset host-trap (fixed-point core + trap death tests; built beside the cm4 tests; log build/host-trap.log)"
+trap_rc=0
+wait "${trap_pid}" || trap_rc=$?
+tail -n 5 build/host-trap.log
+if (( trap_rc != 0 )); then
+  echo "== preset host-trap failed (exit ${trap_rc}): build/host-trap.log" >&2
+  cat build/host-trap.log >&2
+  exit "${trap_rc}"
+fi
 echo "== all presets passed in $(( $(date +%s) - start )) s"
