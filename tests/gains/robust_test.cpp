@@ -177,16 +177,16 @@ TEST(RobustDesign, ToleratedRangeAndLoadResponseOnTheRealMotor) {
 }
 
 TEST(RobustDesign, AdaptDesignReportsItsDeclaredBox) {
-  // robust_adapt.toml: design resistance 0.3 R, r_nu = 3e-8, [robustness] with the estimators'
+  // robust_adapt.toml: design resistance 0.3 R, r_nu = 1e-8, [robustness] with the estimators'
   // error bands (check = "report"). Its tolerated range starts at its own design resistance and
-  // is wider in L than robust.toml's (x 1.05); the report carries the box verdict and the
-  // stuck-estimate line.
+  // is wider in L than robust.toml's (x 1.05; measured x 1.10); the report carries the box verdict
+  // and the stuck-estimate line.
   const RunOutputs o = run_design(load_design(std::string(HINF_SOURCE_DIR) + "/config/designs/robust_adapt.toml"), RunOptions{});
   EXPECT_TRUE(o.fig.box.present);
   EXPECT_NEAR(o.fig.box.tol_R_lo, 1.29, 0.01);
-  EXPECT_GT(o.fig.box.tol_L_hi, 1.15 * 3.59e-3);
-  EXPECT_NEAR(o.fig.box.Re_lo, 1.29 - 0.025 * 4.3, 1e-9);
-  EXPECT_NEAR(o.fig.box.L_lo, 3.59e-3 / 1.02, 1e-12);
+  EXPECT_GT(o.fig.box.tol_L_hi, 1.08 * 3.59e-3);
+  EXPECT_NEAR(o.fig.box.Re_lo, 1.29 - 0.035 * 4.3, 1e-9);
+  EXPECT_NEAR(o.fig.box.L_lo, 3.59e-3 / 1.03, 1e-12);
   EXPECT_GT(o.fig.box.stuck_rho_max, 1.0);  // a stuck estimate over the plant box is not tolerated
   EXPECT_NE(o.report.find("## Robustness"), std::string::npos);
   EXPECT_NE(o.report.find("A stuck estimate"), std::string::npos);

@@ -58,8 +58,8 @@ struct Options {
   double r_filt_s = 1e-4;   // R estimator: low-pass of the EMF and current (first order)
   double r_w_min = 0.0;     // R estimator: frozen below this frame speed (rad/s, electrical)
   double r_lambda = 0.0025; // R estimator: regularisation of the normalisation (A^2)
-  double r_inj_A = 0.1;     // d-current injection for the R estimator (amplitude, A; 0 none) ...
-  double r_inj_hz = 400;    // ... at this frequency (sine); r_est 3 correlates the d voltage residual with it
+  double r_inj_A = 0.05;    // d-current injection for the R estimator (amplitude, A; 0 none) ...
+  double r_inj_hz = 200;    // ... at this frequency (sine); r_est 3 correlates the d voltage residual with it
   int r_speed = 1;          // R estimator's EMF magnitude: 0 the frame speed, 1 the observer's rotor
                             // speed p (w_law + x3_hat)
   double r_min = 0.5, r_max = 2.5;  // clamps, multiples of the nominal R

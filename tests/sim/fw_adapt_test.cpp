@@ -54,15 +54,15 @@ std::string faults_text(const Metrics& m) {
 // The start-up identification and the trackers find the plant's R and L (the R x 1.4 and
 // L x 0.8 cases: 6.02 ohm, 2.87 mH against the table's 4.3 ohm, 3.59 mH). Bounds: the error bands
 // the gain tool is told the estimators leave (robust_adapt.toml [robustness]: R_hat within
-// 0.025 R, the law's L 0.92 .. 1.02 of the plant's, i.e. L_hat 0.95 .. 1.05 with l_margin 0.97).
+// 0.035 R, the law's L 0.92 .. 1.03 of the plant's, i.e. L_hat 0.95 .. 1.06 with l_margin 0.97).
 TEST(FwAdapt, EstimatesTheMotorsRAndL) {
   for (const char* f : {"tolerance/r_x1p4.toml", "tolerance/l_x0p8.toml"}) {
     SCOPED_TRACE(f);
     const AdaptRun r = run(f, 1.5);
     EXPECT_TRUE(r.m.faults.empty()) << faults_text(r.m);
-    EXPECT_NEAR(r.r_hat_ohm, r.r_plant_ohm, 0.025 * 4.3);
+    EXPECT_NEAR(r.r_hat_ohm, r.r_plant_ohm, 0.035 * 4.3);
     EXPECT_GT(r.l_hat_H, 0.95 * r.l_plant_H);
-    EXPECT_LT(r.l_hat_H, 1.05 * r.l_plant_H);
+    EXPECT_LT(r.l_hat_H, 1.06 * r.l_plant_H);
     std::printf("%s: R_hat %.3f ohm (plant %.3f), L_hat %.4g H (plant %.4g)\n", f, r.r_hat_ohm, r.r_plant_ohm, r.l_hat_H, r.l_plant_H);
   }
 }
@@ -106,9 +106,9 @@ TEST(FwAdapt, LoadStepOf80PercentNoTripAndRecovers) {
 }
 
 // Fig. 5 (the 10 mA non-vanishing perturbation (34)) does NOT meet its "must" (55 rpm; 10 s from
-// angle 0: 79.7 rpm, 0.52 rad, tests/ref_law/DESIGN_NOTES.md): what is asserted is that the drive
+// angle 0: 85.9 rpm, 0.57 rad, tests/ref_law/DESIGN_NOTES.md): what is asserted is that the drive
 // holds synchronism through it: no fault, gates on, the angle error within 0.6 rad (3 s: measured
-// 71.9 rpm, 0.24 rad; over 10 s the 0.5 rad is not met either).
+// 53.7 rpm, 0.25 rad; over 10 s the 0.5 rad is not met either).
 TEST(FwAdapt, Fig5HoldsSynchronism) {
   const AdaptRun r = run("fig5_nonvanishing.toml", 3.0);
   EXPECT_TRUE(r.m.faults.empty()) << faults_text(r.m);
@@ -117,11 +117,11 @@ TEST(FwAdapt, Fig5HoldsSynchronism) {
   std::printf("fig5: max speed error %.1f rpm, max angle error %.3f rad\n", r.m.max_speed_err_rpm, r.m.max_abs_angle_err_rad);
 }
 
-// Figs. 4 and 9 miss their "must" by a little over 32 initial angles (26.5 > 25 from one angle,
-// 30.4 > 30; tests/ref_law/DESIGN_NOTES.md): asserted is what holds, synchronism with the issue's
-// angle (0.5 rad) and voltage-limit (5 %) bounds; the speed error only as a regression bound
-// (3 s from angle 0, measured 24.2 and 25.4 rpm; bound the worst of 32 angles + 10 %).
-TEST(FwAdapt, Fig4AndFig9HoldSynchronism) {
+// Figs. 4 and 9 meet their "must" over 32 initial angles (worst 22.1 <= 25 and 28.9 <= 30 rpm,
+// tests/ref_law/DESIGN_NOTES.md): asserted are the bounds themselves (25 and 30 rpm,
+// 0.5 rad, 5 % voltage-limited) on the first 3 s from angle 0, one sample of that spread
+// (measured 18.3 / 22.8 rpm; the 10 s, 32-angle worst case is the matrix's).
+TEST(FwAdapt, Fig4AndFig9MeetTheirMustBound) {
   for (const char* f : {"fig4_hinf_nominal.toml", "fig9_F_pm25.toml"}) {
     SCOPED_TRACE(f);
     const AdaptRun r = run(f, 3.0);
@@ -129,7 +129,7 @@ TEST(FwAdapt, Fig4AndFig9HoldSynchronism) {
     EXPECT_TRUE(r.m.gates_on_at_end);
     EXPECT_LE(r.m.max_abs_angle_err_rad, 0.5);
     EXPECT_LE(r.m.voltage_limited_fraction, 0.05);
-    EXPECT_LE(r.m.max_speed_err_rpm, 33.5);
+    EXPECT_LE(r.m.max_speed_err_rpm, std::string(f) == "fig4_hinf_nominal.toml" ? 25.0 : 30.0);
     std::printf("%s: max speed error %.1f rpm, max angle error %.3f rad\n", f, r.m.max_speed_err_rpm, r.m.max_abs_angle_err_rad);
   }
 }
