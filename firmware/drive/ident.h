@@ -137,7 +137,7 @@ namespace ident_detail {
     }
   }
   d.record.control = PeriodRecord::Control{static_cast<fx::angle_q32>(w.theta_Q16 >> 16U), 0, c.i_ref_pu, i_dq, v_req, 0, 0, false, 0, 0};
-  return Actuation{false, v_req, sc_act, i_dq, &kDeadtime, false};
+  return Actuation{false, v_req, sc_act, i_dq, DtComp::predictor, false};
 }
 }  // namespace ident_detail
 

@@ -77,10 +77,10 @@ template <class Law, bool kPredict>
   const fx::SinCos frame = small ? fx::rotate_small(sc_park, static_cast<std::int32_t>(adv))
                                  : fx::sincos(th + static_cast<std::uint32_t>(static_cast<std::uint64_t>(adv)));  // wraps
   foc::DQ i_dt = in.i_meas_pu;
-  const foc::DeadtimeComp* dtc = kPredict ? &kDeadtime : &kDeadtimePaper;
+  DtComp dtc = kPredict ? DtComp::predictor : DtComp::paper;
   if (out.has_i_dt) {
     i_dt = out.i_dt_pu;
-    dtc = &kDeadtimeLaw;
+    dtc = DtComp::law;
   } else if constexpr (kPredict) {
     i_dt = ctl::predict_current<kDtMotor>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps);
   }

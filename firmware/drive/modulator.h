@@ -18,13 +18,19 @@
 
 namespace hinf::drive {
 
+// Which coefficients of the dead-time compensation (below) a period uses: how well its current is
+// known. The modulator applies each set as a compile-time constant (constant shifts and factors,
+// one inlined copy per set: ~100 instructions a period fewer than coefficients read through a
+// pointer; out-of-line copies for the two rarer sets cost every design ~35 more, isr_icount).
+enum class DtComp : std::uint8_t { predictor, law, paper };
+
 // What a state asks of the modulator this period.
 struct Actuation {
   bool zero;          // every leg at 50 % duty (no voltage: gates off, calibration)
   foc::DQ v_pu;       // the limited voltage request, Q1.31 pu
   fx::SinCos frame;   // sin/cos of the frame it acts in (advanced for the delay)
   foc::DQ i_dt_pu;    // the current the dead-time compensation assumes, same frame
-  const foc::DeadtimeComp* dtc;  // its coefficients (one of the three below: how well that current is known)
+  DtComp dtc;         // its coefficients (one of the three below: how well that current is known)
   bool all_low = false;  // with zero: every compare value 0 (the three low switches on: the active short)
 };
 
@@ -43,8 +49,8 @@ inline constexpr foc::DeadtimeComp kDeadtimeLaw = dt_comp(0.003, motor::L_H);
 inline constexpr foc::DeadtimeComp kDeadtime = dt_comp(0.008, motor::L_H);
 inline constexpr foc::DeadtimeComp kDeadtimePaper = dt_comp(0.008, ctl::kPaper20kDesign.L_H);
 static_assert(kDeadtimeLaw.ok && kDeadtime.ok && kDeadtimePaper.ok, "dead-time compensation coefficients");
-inline constexpr Actuation kZeroVoltage{true, {0, 0}, {0, 0}, {0, 0}, &kDeadtime, false};
-inline constexpr Actuation kActiveShort{true, {0, 0}, {0, 0}, {0, 0}, &kDeadtime, true};
+inline constexpr Actuation kZeroVoltage{true, {0, 0}, {0, 0}, {0, 0}, DtComp::predictor, false};
+inline constexpr Actuation kActiveShort{true, {0, 0}, {0, 0}, {0, 0}, DtComp::predictor, true};
 
 // Every leg at 50 % duty. CALLED IN INTERRUPT CONTEXT.
 [[gnu::always_inline]] inline foc::Compare3 zero_vector(std::uint16_t arr) {
@@ -56,7 +62,7 @@ inline constexpr Actuation kActiveShort{true, {0, 0}, {0, 0}, {0, 0}, &kDeadtime
 // > 16 (drive/protections.h: the drive is not active below it), so the reciprocal 2^31 / counts
 // is in range. CALLED IN INTERRUPT CONTEXT.
 [[gnu::always_inline]] inline foc::Compare3 modulate(foc::DQ v_pu, fx::SinCos sc, std::uint16_t v_bus_counts, foc::DQ i_dt_pu,
-                                                    const foc::DeadtimeComp& dtc, const Config& cfg, std::uint16_t arr) {
+                                                    DtComp dtc, const Config& cfg, std::uint16_t arr) {
   const foc::AlphaBeta ab = foc::inv_park(v_pu, sc);
   // v / v_bus = v_pu * 2^bits / counts = (v_pu * (2^31 / counts)) >> (31 - bits). One UDIV.
   // (r < 2^31 / 16 fits int32: 32 x 32 multiplies, pin32 as in foc::park)
@@ -64,7 +70,15 @@ inline constexpr Actuation kActiveShort{true, {0, 0}, {0, 0}, {0, 0}, &kDeadtime
   const foc::AlphaBeta n{fx::acc_to_q31(std::int64_t{fx::pin32(ab.alpha)} * r, pu::kAdcToQ31Shift),
                          fx::acc_to_q31(std::int64_t{fx::pin32(ab.beta)} * r, pu::kAdcToQ31Shift)};
   const foc::SvpwmOut s = foc::svpwm(n, arr);
-  foc::Compare3 c = cfg.deadtime_comp ? foc::deadtime_compensate(s.compare, i_dt_pu, sc, dtc, arr, v_bus_counts) : s.compare;
+  foc::Compare3 c = s.compare;
+  if (cfg.deadtime_comp) {
+    switch (dtc) {
+      case DtComp::law: c = foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtimeLaw, arr, v_bus_counts); break;
+      case DtComp::paper: c = foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtimePaper, arr, v_bus_counts); break;
+      case DtComp::predictor:
+      default: c = foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtime, arr, v_bus_counts); break;
+    }
+  }
   if (cfg.deadzone_Q16_counts != 0) {
     // dz / v_bus * arr in ticks: dz_Q16 * r / 2^15 = dz / counts in Q32 (truncated; dz_Q16 < 2^24
     // (<= 2 V), r < 2^27: < 2^51), times arr (< 2^16) and rounded from Q32; at most 2^13 ticks.
@@ -78,7 +92,7 @@ inline constexpr Actuation kActiveShort{true, {0, 0}, {0, 0}, {0, 0}, &kDeadtime
 // The stage: the state's request, the zero vector or the active short. CALLED IN INTERRUPT CONTEXT.
 [[gnu::always_inline]] inline foc::Compare3 modulate(const Actuation& a, const Sample& s, const Config& cfg, std::uint16_t arr) {
   if (a.zero) return a.all_low ? foc::Compare3{0U, 0U, 0U} : zero_vector(arr);
-  return modulate(a.v_pu, a.frame, s.v_bus_counts, a.i_dt_pu, *a.dtc, cfg, arr);
+  return modulate(a.v_pu, a.frame, s.v_bus_counts, a.i_dt_pu, a.dtc, cfg, arr);
 }
 
 }  // namespace hinf::drive

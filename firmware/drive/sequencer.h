@@ -218,7 +218,7 @@ template <class Power>
       --st.n;  // the reference's time base waits with the rotor (finish() counts this period again)
     }
   }
-  return Actuation{false, lim.v, kAxis, i_dt, &kDeadtime};
+  return Actuation{false, lim.v, kAxis, i_dt, DtComp::predictor};
 }
 
 // run: the reference of the period (switching to a published plan once its first period has

@@ -85,13 +85,18 @@ constexpr DeadtimeComp make_deadtime_comp(std::uint16_t td_ticks, double w_pu, s
 // compile-time constants in the ISR.
 
 // One edge's correction in Q16 ticks: clamp(x Td / (4 w), +-Td/4), x Q2.30. CALLED IN INTERRUPT CONTEXT.
-inline std::int32_t deadtime_edge_q16(std::int32_t x, const DeadtimeComp& k) {
+[[gnu::always_inline]] inline std::int32_t deadtime_edge_q16(std::int32_t x, const DeadtimeComp& k) {
   const std::int64_t t = (std::int64_t{x} * k.g) >> k.g_shift;  // arithmetic shift (floor)
+  if (k.g_shift >= 31U) {
+    // 0 < g < 2^31: |x g| < 2^62, so t fits int32 and the clamp compares one word (the same value)
+    const auto t32 = static_cast<std::int32_t>(t);
+    return t32 > k.clamp_q16 ? k.clamp_q16 : (t32 < -k.clamp_q16 ? -k.clamp_q16 : t32);
+  }
   return t > k.clamp_q16 ? k.clamp_q16 : (t < -k.clamp_q16 ? -k.clamp_q16 : static_cast<std::int32_t>(t));
 }
 
 // The ripple of leg c against the others (Q2.30 pu, see top). CALLED IN INTERRUPT CONTEXT.
-inline std::int32_t deadtime_ripple(std::int32_t c, std::int32_t o1, std::int32_t o2, std::int32_t sum, std::int32_t arr,
+[[gnu::always_inline]] inline std::int32_t deadtime_ripple(std::int32_t c, std::int32_t o1, std::int32_t o2, std::int32_t sum, std::int32_t arr,
                                     std::int32_t v_bus_counts, const DeadtimeComp& k) {
   const std::int32_t y = arr * (2 * c - (o1 < c ? o1 : c) - (o2 < c ? o2 : c)) - c * (3 * c - sum);
   return static_cast<std::int32_t>((std::int64_t{y} * v_bus_counts * k.m_rho) >> k.rho_shift);
@@ -113,7 +118,7 @@ inline constexpr std::int32_t kHalfSqrt3Q31 = 1859775393;
 // b, c = -alpha/2 +- (sqrt3/2) beta are formed at half scale (Q2.30, truncated: 2^-30 pu steps;
 // |i| <= 1 pu keeps every product and phase in int32; the ripple adds < 0.2 pu). CALLED IN
 // INTERRUPT CONTEXT.
-inline Compare3 deadtime_compensate(Compare3 c, DQ i_dq, fx::SinCos sc, const DeadtimeComp& k, std::uint16_t period_ticks,
+[[gnu::always_inline]] inline Compare3 deadtime_compensate(Compare3 c, DQ i_dq, fx::SinCos sc, const DeadtimeComp& k, std::uint16_t period_ticks,
                                     std::uint16_t v_bus_counts) {
   // (the int64 products fit; >> 32 of a signed value: arithmetic on every target (GCC, Clang))
   // (fx::pin32: each operand multiplied as an int32, SMULL/SMLAL, wherever the caller computed it)
