@@ -22,7 +22,7 @@ void init() {
   static_assert(std::is_trivially_destructible_v<App>, "init() rebuilds App over the old one");
   App& a = *new (&app()) App{};
   drive::Drive& d = a.drive;
-  drive::reset_laws(d.laws, d.cfg.angle);
+  drive::reset_laws(d.laws, d.cfg.design, d.cfg.angle);
   const foc::Compare3 mid = drive::zero_vector(hal::pwm_arr_ticks());
   hal::pwm_write_compare(hal::PwmCompare{mid.a, mid.b, mid.c});
   protect_reset();

@@ -6,12 +6,18 @@
 namespace hinf::drive {
 
 // CALLED IN INTERRUPT CONTEXT (once per start) and from init.
-void reset_laws(Laws& l, AngleSource angle) {
-  l.pi.reset();
-  l.paper.reset();
-  l.paper.set_angle_source(angle == AngleSource::sensor ? ctl::PaperAngleSource::sensor : ctl::PaperAngleSource::estimated);
-  l.robust.reset();
-  l.adapt.reset();
+void reset_laws(Laws& l, Design des, AngleSource angle) {
+  switch (des) {
+    case Design::paper:
+    case Design::paper_without_hinf:
+      l.paper.reset();
+      l.paper.set_angle_source(angle == AngleSource::sensor ? ctl::PaperAngleSource::sensor : ctl::PaperAngleSource::estimated);
+      break;
+    case Design::robust: l.robust.reset(); break;
+    case Design::robust_adapt: l.adapt.reset(); break;
+    case Design::pi:
+    default: l.pi.reset(); break;
+  }
 }
 
 // MAIN LOOP.

@@ -34,9 +34,12 @@ struct Laws {
   ctl::AdaptLaw adapt;
 };
 
-// Back to the initial state of every law, the paper law's frame on `angle` (entering RUN, and at
-// start-up). Once per start: out of line. CALLED IN INTERRUPT CONTEXT (and from init).
-void reset_laws(Laws& l, AngleSource angle);
+// Back to the initial state of the law of design `des`, the paper law's frame on `angle` (entering
+// RUN, and at start-up). Only that law runs until the next start (the design changes only while
+// idle; the PI current loops of the alignment are reset when it begins), so the others are left
+// as they are: the start's period is not charged with resetting four laws. Once per start: out of
+// line. CALLED IN INTERRUPT CONTEXT (and from init).
+void reset_laws(Laws& l, Design des, AngleSource angle);
 
 // The scheduled gains of the table designs: the main loop writes the buffer the ISR is not
 // reading and publishes it (control/gain_interp.h GainBuffer); the ISR reads the latest.

@@ -210,7 +210,7 @@ template <class Power>
   d.record.control = PeriodRecord::Control{0U, 0, 0, i_dq, lim.v, st.id_align_pu, st.omega_hat_Q16_radps, lim.limited, 0, 0};
   if (st.n + 1U >= kRunStartPeriod) {
     if (kRunStartPeriod + st.align_extra >= kAlignEndPeriod) {
-      reset_laws(d.laws, d.cfg.angle);
+      reset_laws(d.laws, d.cfg.design, d.cfg.angle);
       st.v_applied = foc::DQ{0, 0};
       enter(d, DriveState::run);
     } else {
