@@ -51,9 +51,11 @@ SECTIONS
     *libhinf_fw_app*.a:app.cpp.obj(.text._ZN4hinf3app11isr_adc_eocEv .text._ZN4hinf3app12_GLOBAL__N_1*)
     *libhinf_fw_app*.a:*(.text._ZN4hinf5drive11enter_fault*)
     *libhinf_fw_app*.a:setpoint.cpp.obj(.text._ZN4hinf5drive12slot_profile*)
-    /* The control laws' own code (their RUN step, drive::law_step, and the robust law's step and
-     * commit) runs from flash (ART accelerator, 4 wait states): CCM is 10 KiB. To move a law into
-     * CCM add its section here, e.g. *libhinf_fw_control*.a:robust_law.cpp.obj(.text*). */
+    /* the robust law's state update (after the compare write), the shipped design's */
+    *libhinf_fw_control*.a:robust_law.cpp.obj(.text._ZN4hinf3ctl9RobustLaw6commit*)
+    /* The other laws' own code (their RUN step, drive::law_step, and the robust law's step: 1.9 KiB,
+     * more than CCM has left) runs from flash (ART accelerator, 4 wait states): CCM is 10 KiB. To
+     * move a function into CCM add its section here. */
     . = ALIGN(4);
   } > CCM AT > FLASH
 
