@@ -12,6 +12,7 @@
 #include "drive/laws.h"
 #include "drive/modulator.h"
 #include "drive/sequencer.h"
+#include "drive/setpoint.h"
 #include "hal/hal.h"
 
 namespace hinf::app {
@@ -55,6 +56,7 @@ void background() {
   identify_background(a);
   if (a.tables_ok) drive::schedule_gains(d.gains, d.shared, d.cfg.design);
   report_events();
+  drive::ref_ahead(d);  // last: after every command of this pass (drive/setpoint.h)
 }
 
 }  // namespace hinf::app

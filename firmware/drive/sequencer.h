@@ -237,11 +237,22 @@ template <class Power>
     st.cursor = ctl::RefCursor{};
     st.profile = slot_profile(d.cfg, act);
   }
-  // the law's input: the reference, i* (21), the gains; the law stage adds currents and limit
+  // the law's input: the reference, i* (21), the gains; the law stage adds currents and limit.
+  // The reference as the main loop computed it ahead for this call when it did (setpoint.h
+  // ref_ahead: the same values), else here.
   ctl::LawInput in;
-  in.ref = ctl::ref_eval(st.profile, st.n, st.cursor);
-  scale(d.cfg, act, in.ref);
-  in.i_ref = ctl::current_reference(in.ref, ctl::kMotorFeedforward);
+  const Shared::RefAhead& ah = sh.ref_ahead;
+  const std::uint32_t tag = ah.tag.load(std::memory_order_relaxed);
+  std::atomic_signal_fence(std::memory_order_acquire);
+  if (tag == sh.isr_calls.load(std::memory_order_relaxed) && ah.n == st.n && ah.slot == act) {
+    in.ref = ah.ref;
+    in.i_ref = ah.i_ref;
+    st.cursor.index = ah.cursor;
+  } else {
+    in.ref = ctl::ref_eval(st.profile, st.n, st.cursor);
+    scale(d.cfg, act, in.ref);
+    in.i_ref = ctl::current_reference(in.ref, ctl::kMotorFeedforward);
+  }
   in.omega_meas_Q16_radps = st.omega_hat_Q16_radps;
   sh.omega_ref_published_Q16.store(in.ref.omega_Q16_radps, std::memory_order_relaxed);
   sh.i_ref_published_pu.store(in.i_ref.i_ref_pu, std::memory_order_relaxed);

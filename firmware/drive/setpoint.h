@@ -6,6 +6,7 @@
 #include <cstdint>
 
 #include "control/reference.h"
+#include "drive/drive.h"
 #include "drive/state.h"
 
 namespace hinf::drive {
@@ -15,6 +16,12 @@ ctl::RefProfile slot_profile(const Config& cfg, std::uint8_t slot);
 // Sample of a slot at period n with the slot's scale; the caller's cursor. MAIN LOOP (the ISR
 // evaluates its own slot in the RUN state).
 ctl::RefSample slot_sample(const Config& cfg, std::uint8_t slot, std::uint32_t n, ctl::RefCursor& cursor);
+
+// The reference of the period the ISR runs next (Shared::RefAhead): the sample of the active slot
+// at n_published and i* (21), what state_run would compute (drive/sequencer.h), so the ISR's RUN
+// period skips ref_eval, the scale and i* when no ISR call came in between. MAIN LOOP (at the end
+// of each pass).
+void ref_ahead(Drive& d);
 
 // The slot's scale applied to a sample of a ROM slot, in place (scale 1.0: exact, skipped); plan
 // slots are planned in their final units. CALLED IN INTERRUPT CONTEXT.

@@ -22,6 +22,7 @@
 #include <cstdint>
 
 #include "board/board_config.h"
+#include "control/feedforward.h"
 #include "control/reference.h"
 #include "fixed/angle.h"
 #include "fixed/q.h"
@@ -153,6 +154,23 @@ struct Shared {
   std::atomic<std::uint8_t> n_later{0U};
   std::uint8_t later[kMaxLaterFaults] = {};                 // FaultCode
   std::uint16_t later_v_bus_counts[kMaxLaterFaults] = {};  // bus voltage when it was found, counts
+  // ISR -> main loop: ISR calls completed, every state (stored with n_published; wraps after 2^32
+  // periods, 2.5 days at 20 kHz).
+  std::atomic<std::uint32_t> isr_calls{0U};
+  // main loop -> ISR: the reference of the next period, computed ahead by the main loop
+  // (drive/setpoint.h ref_ahead): the sample of slot `slot` at period `n` with its scale, and i*
+  // (21). Valid for the ISR call that finds isr_calls == tag: no ISR call came between the main
+  // loop's reads (isr_calls, n_published, ref_active, the slot, Config) and that call, so the
+  // sample is what the ISR would compute for (n, slot); the ISR uses it when they are its own.
+  struct RefAhead {
+    std::atomic<std::uint32_t> tag{0xFFFFFFFFU};
+    std::uint32_t n = 0U;
+    std::uint8_t slot = 0U;
+    std::uint16_t cursor = 0U;  // the main loop's cursor after the sample (the ISR's from then on)
+    ctl::RefSample ref{0, 0, 0};
+    ctl::CurrentRef i_ref{0, 0};
+  };
+  RefAhead ref_ahead;
 };
 
 // Owned by the ISR.

@@ -77,6 +77,7 @@ template <class Power>
   // the record is complete: its sequence number last (the main loop copies, then re-checks it)
   std::atomic_signal_fence(std::memory_order_release);
   d.shared.n_published.store(st.n, std::memory_order_relaxed);
+  d.shared.isr_calls.store(d.shared.isr_calls.load(std::memory_order_relaxed) + 1U, std::memory_order_relaxed);
 }
 
 }  // namespace hinf::drive
