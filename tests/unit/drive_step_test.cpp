@@ -12,6 +12,7 @@
 #include "drive/laws.h"
 #include "drive/modulator.h"
 #include "drive/protections.h"
+#include "drive/setpoint.h"
 #include "drive/step.h"
 #include "units/per_unit.h"
 
@@ -253,6 +254,44 @@ TEST(DriveStep, IsAFunctionOfItsDriveAndInputsOnly) {
   }
   // and the two designs did differ (the comparison above can fail)
   EXPECT_FALSE(same(alone[0][kPeriods - 1U], alone[1][kPeriods - 1U]));
+}
+
+TEST(DriveStep, TheReferenceComputedAheadIsTheIsrsOwnAndAStaleOneIsNotUsed) {
+  const auto setup = [](drv::Drive& d) {
+    d.cfg.design = drv::Design::robust;
+    d.cfg.angle = drv::AngleSource::estimated;
+    drv::schedule_gains(d.gains, d.shared, drv::Design::robust);
+    start(d);
+  };
+  drv::Drive own{}, ahead{};
+  FakePower p0{&own}, p1{&ahead};
+  setup(own);
+  setup(ahead);
+  // into RUN and past the reference's first change (0.5 s): the main loop's pass after every period
+  std::uint32_t hits = 0U;
+  for (std::uint32_t k = 0; k < drv::kRunStartPeriod + 6000U; ++k) {
+    drv::ref_ahead(ahead);
+    if (ahead.isr.state == DriveState::run && ahead.shared.ref_ahead.tag.load() == ahead.shared.isr_calls.load()) ++hits;
+    ASSERT_TRUE(same(period(own, nominal(), p0), period(ahead, nominal(), p1))) << "period " << k;
+    ASSERT_EQ(own.record.control.w_ref_Q16, ahead.record.control.w_ref_Q16) << "period " << k;
+    ASSERT_EQ(own.record.control.i_ref_pu, ahead.record.control.i_ref_pu) << "period " << k;
+  }
+  EXPECT_EQ(hits, 6000U) << "every RUN period found a valid sample";
+  EXPECT_NE(ahead.record.control.w_ref_Q16, 0) << "the reference moved";
+  // a valid sample is what the ISR uses (so the comparison above can fail) ...
+  drv::ref_ahead(ahead);
+  ahead.shared.ref_ahead.ref.omega_Q16_radps += 1000;
+  const std::int32_t marked = ahead.shared.ref_ahead.ref.omega_Q16_radps;
+  period(ahead, nominal(), p1);
+  EXPECT_EQ(ahead.record.control.w_ref_Q16, marked);
+  // ... and one computed before another ISR call is not: the ISR's own value
+  drv::ref_ahead(ahead);
+  ahead.shared.ref_ahead.ref.omega_Q16_radps += 1000;
+  ahead.shared.isr_calls.store(ahead.shared.isr_calls.load() + 1U);  // an ISR call came in between
+  period(ahead, nominal(), p1);
+  period(own, nominal(), p0);
+  period(own, nominal(), p0);
+  EXPECT_EQ(ahead.record.control.w_ref_Q16, own.record.control.w_ref_Q16);
 }
 
 }  // namespace
