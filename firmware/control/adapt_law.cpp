@@ -259,11 +259,15 @@ foc::DQ AdaptLaw::g_times(const std::int32_t* g, std::int32_t gc, std::int32_t x
 // the new command. Working formats (one rounding per row). CALLED IN INTERRUPT CONTEXT.
 void AdaptLaw::predict(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q, std::int32_t u3) {
   const std::int64_t one = std::int64_t{1} << kS0;
+  // (the loops fully unrolled: each row's shift and its 1/L split are compile-time constants,
+  // ~110 instructions a prediction fewer on Cortex-M4, isr_icount)
+#pragma GCC unroll 5
   for (int i = 0; i < 5; ++i) {
     const unsigned s = kWork.shift[i];
     const std::int64_t h = std::int64_t{1} << (s - 1U);
     std::int64_t fixed = std::int64_t{g[bz(i, 0)]} * nk_d + std::int64_t{g[bz(i, 1)]} * nk_q + std::int64_t{g[bz(i, 2)]} * u3;
     std::int64_t a = 0;
+#pragma GCC unroll 5
     for (int j = 0; j < 5; ++j) {
       const std::int64_t t = std::int64_t{g[az(i, j)]} * zf_[j];
       if (i < 2 && j != 1 - i) {
@@ -285,6 +289,7 @@ void AdaptLaw::predict(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d
   i1_d_ = sat(std::int64_t{i0} + inj_sc1_ + zn_[0]);
   i1_q_ = sat(std::int64_t{i_ref_} + zn_[1]);
   std::int64_t sd = std::int64_t{g[bz(0, 2)]} * u3, sq = std::int64_t{g[bz(1, 2)]} * u3;
+#pragma GCC unroll 5
   for (int j = 0; j < 5; ++j) {
     sd += std::int64_t{g[az(0, j)]} * zn_[j];
     sq += std::int64_t{g[az(1, j)]} * zn_[j];
