@@ -31,7 +31,8 @@ Modes:
             through hinf::app::isr_adc_eoc. Per call: the whole call, the part up to the return
             of its first compare write (ADC -> compare values), the instructions in the replay
             HAL's leaf functions (hinf::hal::*); per recording (design); for the longest call
-            the instructions per function. Two gates (--max, --total-max). The replay must be
+            the instructions per function. Two gates (--max, --total-max). Every call's figures
+            also go to <workdir>/isr_calls.csv (call index, whole, ADC -> compare, cycles). The replay must be
             bit-identical (the image's exit status 0), or the measurement fails.
             With --placement (the flashable STM32G431 image, linked with the same firmware
             libraries) and --objdump, every call also gets a cycle estimate for the STM32G431 at
@@ -866,6 +867,11 @@ def mode_isr(a):
     if model:
         text += cycle_report(a, counter, model, per_design, k_worst)
     write_report(a.report, text)
+    # every call's figures, for finding which periods are long (0-based call index over all recordings)
+    with open(os.path.join(a.workdir, "isr_calls.csv"), "w", encoding="utf-8") as f:
+        f.write("call,whole,adc_to_compare" + (",cycles_art_miss" if model else "") + "\n")
+        for k, (w, t) in enumerate(zip(c, c2)):
+            f.write(f"{k},{w},{t}" + (f",{counter.cycles[k] + model.wrapper}" if model else "") + "\n")
     bad = False
     if model and max(counter.cycles) + model.wrapper > a.cycles_max:
         print(f"icount.py: GATE EXCEEDED: whole ISR max {max(counter.cycles) + model.wrapper} > {a.cycles_max} cycles "
