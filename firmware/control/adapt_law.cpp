@@ -256,16 +256,20 @@ foc::DQ AdaptLaw::g_times(const std::int32_t* g, std::int32_t gc, std::int32_t x
 
 // z_p(k+1) of the current rows with the 1/L part (Az_ii - 1, Az_i3.., the rotation and u3 terms
 // excluded) scaled by gc, the other rows as the table's; i1 = the current at k+1, i2 at k+2 without
-// the new command. Working formats (one rounding per row). CALLED IN INTERRUPT CONTEXT.
-void AdaptLaw::predict(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q, std::int32_t u3) {
+// the new command. Working formats (one rounding per row). In two parts: the sums that do not
+// depend on u3 (exact int64, each row's u3 term added to them before its rounding gives the same
+// value), then the rows with u3, so the current limit's second prediction (another u3) reuses the
+// first. CALLED IN INTERRUPT CONTEXT.
+AdaptLaw::PredictSums AdaptLaw::predict_sums(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q) const {
   const std::int64_t one = std::int64_t{1} << kS0;
+  PredictSums p{};
   // (the loops fully unrolled: each row's shift and its 1/L split are compile-time constants,
   // ~110 instructions a prediction fewer on Cortex-M4, isr_icount)
 #pragma GCC unroll 5
   for (int i = 0; i < 5; ++i) {
     const unsigned s = kWork.shift[i];
     const std::int64_t h = std::int64_t{1} << (s - 1U);
-    std::int64_t fixed = std::int64_t{g[bz(i, 0)]} * nk_d + std::int64_t{g[bz(i, 1)]} * nk_q + std::int64_t{g[bz(i, 2)]} * u3;
+    std::int64_t fixed = std::int64_t{g[bz(i, 0)]} * nk_d + std::int64_t{g[bz(i, 1)]} * nk_q;
     std::int64_t a = 0;
 #pragma GCC unroll 5
     for (int j = 0; j < 5; ++j) {
@@ -279,9 +283,25 @@ void AdaptLaw::predict(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d
     if (i < 2) {
       a -= one * zf_[i];  // Az_ii - 1
       const std::int32_t ad = sat((a + h) >> s);
-      zn_[i] = sat(std::int64_t{zf_[i]} + ((fixed + h) >> s) + mul29(gc, ad));
+      p.m[i] = mul29(gc, ad);
+      p.f[i] = fixed;
     } else {
-      zn_[i] = sat((fixed + a + h) >> s);
+      p.f[i] = fixed + a;
+    }
+  }
+  return p;
+}
+
+void AdaptLaw::predict(const std::int32_t* g, const PredictSums& p, std::int32_t u3) {
+#pragma GCC unroll 5
+  for (int i = 0; i < 5; ++i) {
+    const unsigned s = kWork.shift[i];
+    const std::int64_t h = std::int64_t{1} << (s - 1U);
+    const std::int64_t fixed = p.f[i] + std::int64_t{g[bz(i, 2)]} * u3;
+    if (i < 2) {
+      zn_[i] = sat(std::int64_t{zf_[i]} + ((fixed + h) >> s) + p.m[i]);
+    } else {
+      zn_[i] = sat((fixed + h) >> s);
     }
   }
   const std::int64_t h0 = std::int64_t{1} << (kS0 - 1U);
@@ -399,7 +419,8 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     U[i] = sat(acc >> s);
   }
   u3_ = shadow ? 0 : U[2];
-  predict(g, gc, nk_d, nk_q, u3_);
+  const PredictSums ps = predict_sums(g, gc, nk_d, nk_q);
+  predict(g, ps, u3_);
   phi_sgn_ = dith_sgn_;  // the dither applied during this interval: the next innovation carries it
   phi_gc_ = dith_gc_;
   // the command in the plant's units (nu / gc), the dither on d
@@ -417,7 +438,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     clipped_ = clip(g, gc, rgc, nu_d, nu_q);
     if ((clipped_ || gov_on_) && kGovU3) {
       u3_ = sat(std::int64_t{zf_[2]} * motor::pole_pairs + apply(zf_[3], kCGovU3));
-      predict(g, gc, nk_d, nk_q, u3_);
+      predict(g, ps, u3_);
       if (clip(g, gc, rgc, nu_d, nu_q)) clipped_ = true;
     }
   }

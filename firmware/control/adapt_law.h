@@ -83,8 +83,14 @@ class AdaptLaw {
   static std::uint32_t kIdPeriods();
   foc::DQ ident_step(const LawInput& in);
   void ident_commit(std::int32_t v_app_d);
-  // predicted state and currents for frame correction u3 (writes zn_, i1_, i2_)
-  void predict(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q, std::int32_t u3);
+  // predicted state and currents for frame correction u3 (writes zn_, i1_, i2_): the sums without
+  // u3 first (per row: the int64 sum, and the current rows' scaled 1/L part), then the rows with u3
+  struct PredictSums {
+    std::int64_t f[5];
+    std::int32_t m[2];
+  };
+  PredictSums predict_sums(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q) const;
+  void predict(const std::int32_t* g, const PredictSums& p, std::int32_t u3);
   bool clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q) const;
   // gc (Bz_2x2 x), x in nu units: current, Q1.31 pu
   foc::DQ g_times(const std::int32_t* g, std::int32_t gc, std::int32_t xd, std::int32_t xq) const;
