@@ -12,6 +12,7 @@
 #include "drive/laws.h"
 #include "drive/modulator.h"
 #include "drive/sequencer.h"
+#include "drive/setpoint.h"
 #include "hal/hal.h"
 
 namespace hinf::app {
@@ -22,7 +23,7 @@ void init() {
   static_assert(std::is_trivially_destructible_v<App>, "init() rebuilds App over the old one");
   App& a = *new (&app()) App{};
   drive::Drive& d = a.drive;
-  drive::reset_laws(d.laws, d.cfg.angle);
+  drive::reset_laws(d.laws, d.cfg.design, d.cfg.angle);
   const foc::Compare3 mid = drive::zero_vector(hal::pwm_arr_ticks());
   hal::pwm_write_compare(hal::PwmCompare{mid.a, mid.b, mid.c});
   protect_reset();
@@ -55,6 +56,7 @@ void background() {
   identify_background(a);
   if (a.tables_ok) drive::schedule_gains(d.gains, d.shared, d.cfg.design);
   report_events();
+  drive::ref_ahead(d);  // last: after every command of this pass (drive/setpoint.h)
 }
 
 }  // namespace hinf::app
