@@ -213,16 +213,8 @@ inline std::int32_t recip_q29(std::int32_t x) {
 
 // MAIN LOOP ONLY (cold). See adapt_law.h.
 [[gnu::cold]] void adapt_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
-  const std::int64_t lo = std::int64_t{T::kGridMantissa[0]}, hi = std::int64_t{T::kGridMantissa[T::kGridPoints - 1U]};
-  std::int64_t x = omega_Q16_radps;
-  if constexpr (T::kGridShift >= 16) {
-    x = x * (std::int64_t{1} << (T::kGridShift - 16));
-  } else {
-    x = fx::rshift_round(x, static_cast<unsigned>(16 - T::kGridShift));
-  }
-  x = x < lo ? lo : (x > hi ? hi : x);
   std::int32_t interp[75];
-  gain_interp(T::kTable, static_cast<std::int32_t>(x), interp);
+  gain_interp(T::kTable, omega_to_grid<T::kGridShift>(omega_Q16_radps, T::kGridMantissa[0], T::kGridMantissa[T::kGridPoints - 1U]), interp);
   for (std::uint16_t e = 0; e < 75U; ++e) {
     const std::int32_t v = fx::mul_shift(interp[e], kWork.f[e].m, kWork.f[e].shift);
     work[work_pos(e)] = e >= kk(0, 0) && e <= kk(2, 7) ? -v : v;

@@ -28,6 +28,7 @@
 #include <cstdint>
 
 #include "control/gain_table.h"
+#include "fixed/q.h"
 
 namespace hinf::ctl {
 
@@ -36,6 +37,21 @@ namespace hinf::ctl {
 // Rounds to nearest (ties up); the interpolated mantissa lies between its two grid values, so it
 // cannot overflow. MAIN LOOP ONLY (one division, a binary search over the grid).
 void gain_interp(const GainTable& table, std::int32_t x_grid, std::int32_t* out);
+
+// A speed in Q16 rad/s -> a table's grid units (2^-GridShift rad/s), clamped to [lo, hi] (the
+// grid's ends: gain_interp holds the end point outside the grid anyway; the clamp keeps the result
+// in int32). Exact for GridShift >= 16 (the int64 product of a Q16 value and 2^(GridShift-16) is
+// bounded by the clamp's int32 ends), else rounds to nearest (ties up). MAIN LOOP.
+template <int GridShift>
+constexpr std::int32_t omega_to_grid(std::int32_t omega_Q16_radps, std::int32_t lo, std::int32_t hi) {
+  std::int64_t x = omega_Q16_radps;
+  if constexpr (GridShift >= 16) {
+    x = x * (std::int64_t{1} << (GridShift - 16));
+  } else {
+    x = fx::rshift_round(x, static_cast<unsigned>(16 - GridShift));
+  }
+  return static_cast<std::int32_t>(x < lo ? lo : (x > hi ? hi : x));
+}
 
 template <std::uint16_t MaxEntries>
 class GainBuffer {

@@ -287,18 +287,8 @@ void robust_work_from_mantissas(const std::int32_t* interp, std::int32_t* work) 
 
 // MAIN LOOP ONLY (cold: compiled for size). See robust_law.h.
 [[gnu::cold]] void robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
-  // omega (Q16 rad/s) -> grid units (2^-kGridShift rad/s), clamped to the grid's ends
-  // (gain_interp holds the end point outside the grid anyway; the clamp keeps the shift in range).
-  const std::int64_t lo = std::int64_t{T::kGridMantissa[0]}, hi = std::int64_t{T::kGridMantissa[T::kGridPoints - 1U]};
-  std::int64_t x = omega_Q16_radps;
-  if constexpr (T::kGridShift >= 16) {
-    x = x * (std::int64_t{1} << (T::kGridShift - 16));
-  } else {
-    x = fx::rshift_round(x, static_cast<unsigned>(16 - T::kGridShift));
-  }
-  x = x < lo ? lo : (x > hi ? hi : x);
   std::int32_t interp[kRobustWorkWords];
-  gain_interp(T::kTable, static_cast<std::int32_t>(x), interp);
+  gain_interp(T::kTable, omega_to_grid<T::kGridShift>(omega_Q16_radps, T::kGridMantissa[0], T::kGridMantissa[T::kGridPoints - 1U]), interp);
   robust_work_from_mantissas(interp, work);
 }
 
