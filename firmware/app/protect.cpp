@@ -24,6 +24,9 @@ struct Detect {
   // phase sum (CUSUM, Q3.29 pu) and overspeed
   std::int32_t sum_cusum = 0;
   std::uint32_t overspeed_periods = 0U;
+  // bus channel: reading changes seen during the offset calibration (capped), periods unchanged since
+  std::uint32_t bus_moves = 0U;
+  std::uint32_t bus_same = 0U;
   // open phase window
   std::uint64_t sum[3] = {0U, 0U, 0U};  // sum of |i| >> 8 (Q1.23 pu each)
   std::uint32_t count = 0U;
@@ -86,8 +89,16 @@ void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool h
   } else {
     g_det.overspeed_periods = 0U;
   }
-  // ---- phase sum ----
+  // ---- bus channel stuck: a channel that showed its noise in the calibration, then holds one value ----
   const drive::PeriodRecord::Measured& ms = s.rec.measured;
+  if (have_prev && ms.v_bus_counts != prev.rec.measured.v_bus_counts) {
+    if (st == DriveState::offset_cal && g_det.bus_moves < kBusAliveMoves) ++g_det.bus_moves;
+    g_det.bus_same = 0U;
+  } else if (have_prev && g_det.bus_moves >= kBusAliveMoves && (st == DriveState::align || st == DriveState::run)) {
+    g_det.bus_same += dn;
+    if (g_det.bus_same >= kBusStuckPeriods) post(d, FaultCode::bus_sensor_stuck, ms.v_bus_counts);
+  }
+  // ---- phase sum ----
   if (st != DriveState::align && st != DriveState::run) {
     g_det.sum_cusum = 0;
   } else if (ms.low_sides_on) {
@@ -193,6 +204,8 @@ void protect_background(drive::Drive& d) {
       g_det.stall_periods = 0U;
       g_det.sum_cusum = 0;
       g_det.overspeed_periods = 0U;
+      g_det.bus_moves = 0U;
+      g_det.bus_same = 0U;
       reset_window(0U);
       g_det.have_sample = false;
       g_det.seq_seen = seq - 1U;

@@ -1,5 +1,5 @@
 // Protections of the firmware application, main-loop side: the detectors that need more than
-// one comparison per period (stall, open phase, phase sum, overspeed, command keep-alive), the boot check of the gain
+// one comparison per period (stall, open phase, phase sum, overspeed, bus channel stuck, command keep-alive), the boot check of the gain
 // tables, the watchdog kick, the fault report and the conditions under which `clear` is accepted.
 // The per-period threshold checks (break, software overcurrent, bus over/under-voltage), the
 // fault entry (gates off first) and the snapshot latch are the ISR's (drive/protections.h,
@@ -81,6 +81,16 @@ static_assert(kPhaseSumLimit < (1 << 30), "CUSUM + one residual (< 3 * 2^29) sta
 // frame speed's excursions at the start of RUN (measured up to ~2 ms); a rotor driven by its
 // load gains ~5 % of speed in that time.
 inline constexpr std::uint32_t kOverspeedPeriods = pu::kPwmPeriodsPerSecond / 200U;
+
+// Bus channel stuck: a live bus channel moves with its ADC noise (about 1 count rms on a power
+// board; the emulator's [measurement] bus_noise_V_rms): one that changed in at least 16 of the
+// 256 calibration periods (gates off, the bus steady: noise alone moves it; ~180 with 1 count rms)
+// and then holds one value for 200 periods (10 ms) of ALIGN/RUN has stopped converting (a value
+// that noise of >= 0.5 count rms holds that long has a probability below 0.6^200). A channel quiet
+// in the calibration (no noise: the emulator's default, or a stuck-from-boot channel) leaves the
+// check disarmed for that run. Detail: the stuck reading, counts.
+inline constexpr std::uint32_t kBusAliveMoves = 16U;
+inline constexpr std::uint32_t kBusStuckPeriods = pu::kPwmPeriodsPerSecond / 100U;  // 10 ms
 
 // Command keep-alive: `keepalive <ms>` (1..60000, 0 = off) while the drive is active.
 inline constexpr std::uint32_t kKeepaliveMax_ms = 60000U;

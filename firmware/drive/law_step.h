@@ -14,6 +14,7 @@
 #include "drive/drive.h"
 #include "drive/measure.h"
 #include "drive/modulator.h"
+#include "drive/regen.h"
 #include "fixed/angle.h"
 #include "fixed/q.h"
 #include "foc/transforms.h"
@@ -65,7 +66,10 @@ template <class Law, bool kPredict>
   const fx::SinCos sc_park = fx::sincos(th);
   in.i_meas_pu = foc::park(foc::clarke3(s.i_a_pu, s.i_b_pu, s.i_c_pu), sc_park);
   in.v_max_pu = fx::mul_q31(s.v_bus_pu, kVmaxPerBus);
-  const ctl::LawOutput out = law.step(in);
+  ctl::LawOutput out = law.step(in);
+  // the regenerative current limit (drive/regen.h) before the voltage limit: `limited` for the law
+  const bool regen = regen_active(s.v_bus_counts, st.regen_x) &&
+                     regen_limit(st.regen_x, s.v_bus_counts, in.i_meas_pu.q, out.omega_e_Q16_radps, out.v_pu);
   const foc::VoltageLimitOut lim = foc::limit_voltage(out.v_pu, in.v_max_pu);
   // The compare values apply from the next update event: the frame is advanced by
   // kAdvancePeriods of the frame speed, plus the law's own frame correction (zero for a law whose
@@ -93,7 +97,7 @@ template <class Law, bool kPredict>
   c.i_ref_pu = in.i_ref.i_ref_pu;
   c.i_dq_pu = in.i_meas_pu;
   c.v_dq_pu = lim.v;
-  c.limited = lim.limited;
+  c.limited = lim.limited || regen;
   d.record.sync.w_frame_Q16 = out.omega_e_Q16_radps;
   st.law_stepped = true;
   return Actuation{false, lim.v, frame, i_dt, dtc};

@@ -212,6 +212,7 @@ template <class Power>
     if (kRunStartPeriod + st.align_extra >= kAlignEndPeriod) {
       reset_laws(d.laws, d.cfg.angle);
       st.v_applied = foc::DQ{0, 0};
+      st.regen_x = 0;
       enter(d, DriveState::run);
     } else {
       ++st.align_extra;

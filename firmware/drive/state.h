@@ -58,6 +58,7 @@ enum class FaultCode : std::uint8_t {
   phase_sum = 13U,         // ALIGN/RUN: i_a + i_b + i_c != 0 with all low sides conducting: a current path the shunts
                            // miss (a phase shorted to ground), a current offset drifted, a channel stuck (app/protect.h)
   overspeed = 14U,         // |speed| > the board's overspeed_rpm for 5 ms (app/protect.h)
+  bus_sensor_stuck = 15U,  // ALIGN/RUN: the bus reading, live in the offset calibration, unchanged for 10 ms (app/protect.h)
 };
 // The control law of the RUN state (command `design`):
 //   pi      current PI + speed PI on the encoder angle (angle `true` only; control/pi_law.h)
@@ -73,7 +74,7 @@ enum class Design : std::uint8_t { pi = 0U, paper = 1U, robust = 2U, paper_witho
 
 // The one table of fault codes (state.cpp): a name (the enumerator's, used by the protocol
 // document, tools/hinfproto.py and the emulator's scenario files) and a description for reports.
-inline constexpr std::uint8_t kFaultCodeCount = 15U;  // none .. overspeed
+inline constexpr std::uint8_t kFaultCodeCount = 16U;  // none .. bus_sensor_stuck
 const char* fault_name(FaultCode f);  // "overcurrent"; "unknown" outside the table
 const char* fault_text(FaultCode f);  // "overcurrent (software)"
 const char* state_text(DriveState s);
@@ -179,6 +180,8 @@ struct IsrState {
   // One bit per period for the last two compare sets: every leg's low switch conducts at the
   // sample they act on (bit 0: the latest; drive/step.h), for the phase-sum check.
   std::uint8_t low_sides_ok = 0U;
+  // The regenerative current limit's integrator (drive/regen.h), Q1.47 V pu in [0, 1 pu]; 0 on entering RUN.
+  std::int64_t regen_x = 0;
 };
 
 }  // namespace hinf::drive

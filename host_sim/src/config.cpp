@@ -158,6 +158,8 @@ void check_board_matches_firmware(const Board& b) {
   cmp("protection.speed_max_rpm", b.speed_max_rpm, fw::speed_max_rpm);
   cmp("protection.overspeed_rpm", b.overspeed_rpm, fw::overspeed_rpm);
   cmp_flag("protection.safe_state (active_short)", b.safe_state_active_short, fw::safe_state_active_short);
+  cmp("protection.regen_limit_start_V", b.regen_limit_start_V, fw::regen_limit_start_V);
+  cmp("protection.regen_limit_full_V", b.regen_limit_full_V, fw::regen_limit_full_V);
   if (!os.str().empty()) {
     throw ConfigError(b.file + ": board file differs from the board compiled into the firmware (rebuild with -DHINF_BOARD=" +
                       b.file + "):" + os.str());
@@ -256,6 +258,7 @@ Scenario load_scenario(const std::string& path) {
   }
   sc.offset_A = m.number("offset_A");
   sc.gain_error = m.number("gain_error");
+  sc.bus_noise_V_rms = m.number("bus_noise_V_rms");
 
   const Table inv = doc.table("inverter");
   sc.dead_zone_V = inv.number("dead_zone_V");
@@ -273,8 +276,9 @@ Scenario load_scenario(const std::string& path) {
     }
     sc.r_source_ohm = b.number("r_source_ohm");
     sc.c_bus_F = b.number("c_bus_F");
+    sc.source_sinks = b.boolean("source_sinks");
   } else {
-    for (const char* k : {"r_source_ohm", "c_bus_F"}) {
+    for (const char* k : {"r_source_ohm", "c_bus_F", "source_sinks"}) {
       if (b.has(k)) b.fail(k, "only for model = 'rc'");
     }
   }

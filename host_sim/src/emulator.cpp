@@ -90,6 +90,7 @@ Emulator::Emulator(const EmulatorConfig& cfg) {
   bus_.v_source_V = cfg.v_source_V;
   bus_.r_source_ohm = cfg.r_source_ohm;
   bus_.c_bus_F = cfg.c_bus_F;
+  bus_.source_sinks = cfg.source_sinks;
 
   inv_.gate_cmd.fill(Gate::low);
   inv_.diode.fill(Diode::open);
@@ -109,6 +110,7 @@ Emulator::Emulator(const EmulatorConfig& cfg) {
   ad.noise_A_rms = cfg.adc_noise_A_rms;
   ad.offset_A = cfg.adc_offset_A;
   ad.gain_error = cfg.adc_gain_error;
+  ad.bus_noise_V_rms = cfg.adc_bus_noise_V_rms;
   hal::host::reset(tm.arr);
 }
 
@@ -231,7 +233,9 @@ double Emulator::kinetic_energy_J() const { return 0.5 * plant_.p.J_kgm2 * plant
       if (v[k] >= x.v_bus_V) idc += 0.5 * (i0a[k] + i1a[k]);  // leg on the positive rail
     }
     const double vs = bus_.v_source_V - bus_.r_source_ohm * idc;
-    x.v_bus_V = vs + (x.v_bus_V - vs) * std::exp(-h / (bus_.r_source_ohm * bus_.c_bus_F));
+    const double v_rc = vs + (x.v_bus_V - vs) * std::exp(-h / (bus_.r_source_ohm * bus_.c_bus_F));
+    // a source that cannot sink: above it (its diode blocked) the capacitor alone takes the current
+    x.v_bus_V = bus_.source_sinks || x.v_bus_V < bus_.v_source_V ? v_rc : x.v_bus_V - idc * h / bus_.c_bus_F;
   }
   x.i_alpha_A = i1r;
   x.i_beta_A = i1i;
@@ -833,7 +837,8 @@ void Emulator::adc_sample_in_step(const PlantState& x0, double ce0, double se0, 
     if (adc_.noise_A_rms > 0) im += adc_.noise_A_rms * adc_.next_gauss();
     adc_.jdr_pending[static_cast<std::size_t>(k)] = adc_.quantise(adc_.amp_offset_V + adc_.amp_V_per_A * im);  // gain * shunt * im
   }
-  adc_.jdr_pending[3] = adc_.quantise(x0.v_bus_V * adc_.bus_divider);
+  const double v_bus_meas = adc_.bus_noise_V_rms > 0 ? x0.v_bus_V + adc_.bus_noise_V_rms * adc_.next_gauss() : x0.v_bus_V;
+  adc_.jdr_pending[3] = adc_.quantise(v_bus_meas * adc_.bus_divider);
   for (int ch = 0; ch < 4; ++ch) {  // injected ADC faults
     if (fh_.adc_mode[ch] == 1) {
       adc_.jdr_pending[ch] = static_cast<std::uint16_t>(fh_.adc_counts[ch]);

@@ -56,6 +56,8 @@ EmulatorConfig emulator_config(const Scenario& sc) {
   cfg.v_source_V = sc.v_source_V;
   cfg.r_source_ohm = sc.r_source_ohm;
   cfg.c_bus_F = sc.c_bus_F;
+  cfg.source_sinks = sc.source_sinks;
+  cfg.adc_bus_noise_V_rms = sc.bus_noise_V_rms;
   cfg.adc_noise_A_rms = sc.noise_A_rms;
   cfg.adc_offset_A = sc.offset_A;
   cfg.adc_gain_error = sc.gain_error;

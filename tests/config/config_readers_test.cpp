@@ -63,6 +63,8 @@ i_max_A = 1.6
 hardware_overcurrent = true
 speed_max_rpm = 6000
 overspeed_rpm = 7500
+regen_limit_start_V = 49.5
+regen_limit_full_V = 51.5
 )";
 
 const char* kDesign = R"([design]
@@ -226,7 +228,11 @@ TEST_F(Readers, Board) {
           "{FILE}:7: key 'timer.update_event': unknown value 'valey' (expected 'peak' or 'valley')"},
          {"dead_time_ns = 500", "dead_time_ns = 5000", "{FILE}:6: key 'timer.dead_time_ns': must be < 5 % of the PWM period (2500 ns)"},
          {"i_trip_A = 1.9", "i_trip_A = 2.5", "{FILE}:22: key 'limits.i_trip_A': must be below the measurable range 2 A"},
-         {"overspeed_rpm = 7500", "overspeed_rpm = 5000", "{FILE}:27: key 'protection.overspeed_rpm': must be above speed_max_rpm (6000 rpm)"}},
+         {"overspeed_rpm = 7500", "overspeed_rpm = 5000", "{FILE}:27: key 'protection.overspeed_rpm': must be above speed_max_rpm (6000 rpm)"},
+         {"regen_limit_full_V = 51.5", "regen_limit_full_V = 53",
+          "{FILE}:29: key 'protection.regen_limit_full_V': must satisfy regen_limit_start_V < full < limits.v_bus_max_V (52 V)"},
+         {"regen_limit_start_V = 49.5", "regen_limit_start_V = 47",
+          "{FILE}:28: key 'protection.regen_limit_start_V': must be above limits.v_bus_nominal_V (48 V)"}},
         board_readers());
 }
 

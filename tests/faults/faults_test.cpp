@@ -16,6 +16,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstdio>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -318,6 +319,62 @@ TEST(Faults, RegenerationIntoASoftBusReportedWhileInFault) {
   // (no peak bound here: with the gates off the load keeps driving the rotor, and the diodes carry
   // what it rectifies, ~3.5 A at 24 000 rpm; the table prints it)
   EXPECT_NE(r.snapshot.find("state=run"), std::string::npos) << r.fault_line;
+}
+// Hole 8, the regenerative current limit (firmware/drive/regen.h): at 3300 rpm a load of
+// -0.11 N m drives the rotor while the source cannot take current back (a 1000 uF bus capacitor
+// alone takes what the drive regenerates). Without the limit the bus reaches the 52 V trip ~20 ms
+// after the load (bus_overvoltage); with it the braking current falls to zero as the bus crosses
+// 49.5 .. 51.5 V, the bus stays below the trip and the drive keeps running: the load wins, the
+// rotor speeds up until friction holds it (0.11 N m / F = 700 rad/s, 6690 rpm, below the 7500 rpm
+// overspeed limit).
+TEST(Faults, RegenerationLimitedAsTheBusRisesNoOvervoltage) {
+  const Scenario sc = load_scenario(scenario("regen_limit_diode_bus"));
+  RunOptions o;
+  o.plot = false;
+  o.decimation = 1;
+  o.out_dir = ::testing::TempDir() + "regen_limit_diode_bus";
+  const Metrics m = run_scenario(sc, o, kApp);
+  EXPECT_TRUE(outcome(sc, m).as_expected) << describe(outcome(sc, m));
+  EXPECT_TRUE(m.faults.empty()) << m.faults.front().kind;
+  EXPECT_TRUE(m.gates_on_at_end);
+  std::FILE* f = std::fopen((o.out_dir + "/trace.csv").c_str(), "r");
+  ASSERT_NE(f, nullptr);
+  char line[4096];
+  ASSERT_NE(std::fgets(line, sizeof line, f), nullptr);
+  // columns by name (host_sim/README.md, trace.csv)
+  std::vector<std::string> cols;
+  for (char* t = std::strtok(line, ",\n"); t; t = std::strtok(nullptr, ",\n")) cols.emplace_back(t);
+  auto col = [&](const char* n) { return static_cast<std::size_t>(std::find(cols.begin(), cols.end(), n) - cols.begin()); };
+  const std::size_t kt = col("t_s"), kv = col("v_bus_V"), kw = col("omega_rpm"), kq = col("i_q_A");
+  ASSERT_LT(std::max({kt, kv, kw, kq}), cols.size());
+  double v_peak = 0, w_end = 0, iq_end = 0;
+  while (std::fgets(line, sizeof line, f)) {
+    std::vector<double> x;
+    for (char* t = std::strtok(line, ",\n"); t; t = std::strtok(nullptr, ",\n")) x.push_back(std::atof(t));
+    if (x.size() < cols.size()) continue;
+    if (x[kt] >= 0.7) v_peak = std::max(v_peak, x[kv]);
+    w_end = x[kw];
+    iq_end = x[kq];
+  }
+  std::fclose(f);
+  std::printf("[ faults ] | regen_limit_diode_bus | none | bus peak %.3f V | end: %.0f rpm, i_q %.4f A |\n", v_peak, w_end, iq_end);
+  EXPECT_GT(v_peak, sc.board.regen_limit_start_V) << "the bus entered the band: the limit acted";
+  EXPECT_LT(v_peak, sc.board.v_bus_max_V) << "below the overvoltage trip";
+  EXPECT_GT(w_end, 6000.0) << "the load wins over the limited braking";
+  EXPECT_LT(w_end, 0.95 * sc.board.overspeed_rpm) << "friction holds the rotor below the overspeed limit";
+  EXPECT_LT(std::fabs(iq_end), 0.05) << "no braking current left (0.05 A: noise and the loop's dither about zero)";
+}
+// Hole 9, a bus channel stuck at nominal hiding a real surge to 60 V (the bus sample carries
+// 1 count rms of noise, so the channel is live in the calibration): the surge never shows on the
+// stuck channel (no bus_overvoltage); the stuck check (app/protect.h: 10 ms unchanged) turns the
+// gates off within 50 ms of the channel sticking (on the code before, the drive ran to the end).
+TEST(Faults, StuckBusChannelHidingASurgeDetectedWithin50ms) {
+  const FaultResult r = run("bus_stuck_surge");
+  EXPECT_EQ(r.fault_code, code(FaultCode::bus_sensor_stuck)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.05 / kTs);
+  EXPECT_GE(r.latency_periods, 200.0) << "not before the 10 ms of the check";
+  EXPECT_EQ(field(r, "detail"), 3097) << "the stuck reading";
+  expect_common(r);
 }
 // Hole 8, the safe states at speed: the bus fault with the active short (scenario safe_state):
 // gates off in the fault's period, then the three low switches closed (compare 0, gates on) to the

@@ -146,6 +146,7 @@ struct Scenario {
   double snr_dB = 0, signal_rms_A = 0;  // noise std = signal_rms_A / 10^(snr_dB/20) when snr_dB set
   bool snr_set = false;
   double noise_A_rms = 0, offset_A = 0, gain_error = 0;
+  double bus_noise_V_rms = 0;  // noise of the bus-voltage sample (0: none, no draw from the generator)
   // inverter
   double dead_zone_V = 0;
   DeadZoneKind dead_zone_kind = DeadZoneKind::dead_zone;
@@ -154,6 +155,7 @@ struct Scenario {
   // bus
   BusModel bus = BusModel::ideal;
   double v_source_V = 0, r_source_ohm = 0, c_bus_F = 0;
+  bool source_sinks = true;  // rc: false = the source cannot take current back (regeneration charges c_bus_F only)
   // initial state
   double theta0_rad = 0, omega0_rad_s = 0;
   // variations

@@ -69,8 +69,10 @@ struct EmulatorConfig {
   // bus
   BusModel bus = BusModel::ideal;
   double v_source_V = 48, r_source_ohm = 0, c_bus_F = 0;
+  bool source_sinks = true;  // rc: false = the source cannot take current back
   // ADC errors
   double adc_noise_A_rms = 0, adc_offset_A = 0, adc_gain_error = 0;
+  double adc_bus_noise_V_rms = 0;  // noise of the bus sample, bus volts
   std::uint64_t seed = 1;
   // input dead zone on the phase voltages (Fig. 6)
   double dead_zone_V = 0;
@@ -266,7 +268,7 @@ class Emulator {
   // the period, the end of conversion (the ISR instant and the encoder angle there).
   struct Adc {
     double fs = 4095, vref_V = 0, counts_per_V = 0, amp_V_per_A = 0, amp_offset_V = 0, bus_divider = 0, shunt_ohm = 0;
-    double noise_A_rms = 0, offset_A = 0, gain_error = 0;
+    double noise_A_rms = 0, offset_A = 0, gain_error = 0, bus_noise_V_rms = 0;
     std::mt19937_64 rng;
     std::normal_distribution<double> gauss{0.0, 1.0};
     static constexpr int kGaussBatch = 64;
@@ -284,6 +286,7 @@ class Emulator {
   struct Bus {
     BusModel model = BusModel::ideal;
     double v_source_V = 48, r_source_ohm = 0, c_bus_F = 0;
+    bool source_sinks = true;
   };
   // Emulated IWDG (the registers are hal/host's): when it expired.
   struct Watchdog {

@@ -71,6 +71,14 @@ Board load_board(const std::string& path) {
   b.speed_max_rpm = pr.number("speed_max_rpm");
   b.overspeed_rpm = pr.number("overspeed_rpm");
   b.safe_state_active_short = pr.text("safe_state") == "active_short";
+  b.regen_limit_start_V = pr.number("regen_limit_start_V");
+  b.regen_limit_full_V = pr.number("regen_limit_full_V");
+  if (!(b.regen_limit_start_V > b.v_bus_nominal_V)) {
+    pr.fail("regen_limit_start_V", "must be above limits.v_bus_nominal_V (" + fmt(b.v_bus_nominal_V) + " V)");
+  }
+  if (!(b.regen_limit_full_V > b.regen_limit_start_V && b.regen_limit_full_V < b.v_bus_max_V)) {
+    pr.fail("regen_limit_full_V", "must satisfy regen_limit_start_V < full < limits.v_bus_max_V (" + fmt(b.v_bus_max_V) + " V)");
+  }
   if (!(b.overspeed_rpm > b.speed_max_rpm)) pr.fail("overspeed_rpm", "must be above speed_max_rpm (" + fmt(b.speed_max_rpm) + " rpm)");
   return b;
 }

@@ -126,6 +126,8 @@ std::string board_header(const Board& b) {
   o += d("speed_max_rpm", b.speed_max_rpm);
   o += d("overspeed_rpm", b.overspeed_rpm);
   o += flag("safe_state_active_short", b.safe_state_active_short);
+  o += d("regen_limit_start_V", b.regen_limit_start_V);
+  o += d("regen_limit_full_V", b.regen_limit_full_V);
   o += "\nstatic_assert(dead_time_ticks < pwm_arr_ticks / 10U, \"dead time vs PWM period\");\n"
        "static_assert(adc_conversion_delay_ticks < pwm_arr_ticks, \"ADC conversion must end before the valley\");\n";
   o += "\n}  // namespace hinf::board\n";

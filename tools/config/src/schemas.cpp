@@ -73,6 +73,11 @@ Schema make_board() {
                   "accept `run` on a board without the hardware overcurrent path (the software checks only)").or_bool(false),
           number("speed_max_rpm", "rpm", gt(0).le(1e6), "largest speed command accepted (either direction)"),
           number("overspeed_rpm", "rpm", gt(0).le(1e6), "overspeed fault above this speed (> speed_max_rpm)"),
+          number("regen_limit_start_V", "V", gt(0).le(1e3),
+                 "bus voltage above which the regenerative (braking) current is limited: from i_max_A here down to zero at "
+                 "regen_limit_full_V (v_bus_nominal_V < start)"),
+          number("regen_limit_full_V", "V", gt(0).le(1e3),
+                 "bus voltage of no regenerative current (start < full < v_bus_max_V)"),
           choice("safe_state", {"gates_off", "active_short"},
                  "state of the bridge in a fault that is not an overcurrent: all switches off, or the three low-side "
                  "switches on (active short: the motor brakes on its short-circuit current instead of rectifying into the "
@@ -259,6 +264,8 @@ Schema make_scenario() {
           number("noise_A_rms", "A", within(0, 1e3), "Gaussian noise std (not with snr_dB)").or_default(0),
           number("offset_A", "A", within(-1e3, 1e3), "offset of every current sensor").or_default(0),
           number("gain_error", "", gt(-0.5).lt(0.5), "relative gain error of every current sensor").or_default(0),
+          number("bus_noise_V_rms", "V", within(0, 10), "Gaussian noise std of the bus-voltage sample (bus volts; ~1 ADC count "
+                                                          "= 0.3 V on the default board)").or_default(0),
       }, "", {}},
       {"inverter", "the inverter model", false, false, {
           number("dead_zone_V", "V", within(0, 1e3), "input dead zone on the phase voltages").or_default(0),
@@ -271,6 +278,8 @@ Schema make_scenario() {
           number("v_source_V", "V", gt(0).le(1e3), "source voltage (<= the board's v_bus_max_V)").derived("the board's v_bus_nominal_V"),
           number("r_source_ohm", "ohm", gt(0).le(1e3), "series resistance").optional(rc),
           number("c_bus_F", "F", gt(0).le(10), "bus capacitor").optional(rc),
+          boolean("source_sinks", "rc: the source takes current back (false: a supply that cannot sink, e.g. behind a diode: "
+                                  "regeneration charges only c_bus_F)").or_bool(true),
       }, "", {}},
       {"initial", "the plant's initial state", false, false, {
           number("theta_rad", "rad", any(), "rotor angle (mechanical)").or_default(0),

@@ -22,6 +22,7 @@ struct Board {
   bool run_without_hardware_overcurrent = false;  // `run` accepted without it
   double speed_max_rpm = 0, overspeed_rpm = 0;
   bool safe_state_active_short = false;           // safe_state = "active_short" (else "gates_off")
+  double regen_limit_start_V = 0, regen_limit_full_V = 0;  // the regenerative current limit's band
   // derived
   std::uint16_t arr_ticks() const;  // f_timer / (2 f_pwm): the centre-aligned auto-reload value
   double dead_time_ticks() const;
