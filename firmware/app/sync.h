@@ -11,8 +11,12 @@
 //     sign(w_e) e_q < phi |w_e| / 4      (|delta| > 75 deg, or the rotor stands while the frame
 //                                         turns: no EMF where one is expected), or
 //     |e_d| > sign(w_e) e_q               (|delta| > 45 deg).
-// kSyncTripPeriods consecutive inconsistent periods (20 ms) trip the drive (FaultCode::
-// loss_of_sync; gates off first). Worst-case detection: filter rise (~3 tau) + 20 ms < 50 ms.
+// An up/down count of inconsistent (+1) and consistent (-1, down to 0) periods reaching
+// kSyncTripPeriods (20 ms of net inconsistency) trips the drive (FaultCode::loss_of_sync; gates
+// off first); below kSyncMinSpeed the count holds. So a frame that wanders (passing through zero
+// speed, briefly consistent by chance) still trips, while a healthy frame, consistent nearly every
+// period, stays at zero. Detection: filter rise (~3 tau) + 20 ms for a steady error; a frame
+// inconsistent in 3 of 4 periods takes 40 ms of net count.
 // It runs in the MAIN LOOP on the ISR's latest record (sync.cpp: sync_background, a sequence-
 // checked copy): one filter step per record seen, the trip counter advanced by the periods the
 // record stands for (a slower main loop judges fewer records, over the same time).
@@ -70,16 +74,14 @@ class SyncMonitor {
     ed_ = fx::sat_q31(ed_ + ((fx::sat_q31(ed) - std::int64_t{ed_}) >> kSyncFilterLog2));
     eq_ = fx::sat_q31(eq_ + ((fx::sat_q31(eq) - std::int64_t{eq_}) >> kSyncFilterLog2));
     const bool fast = w_e_Q16 >= c.w_min_Q16 || w_e_Q16 <= -c.w_min_Q16;
-    if (!fast) {
-      bad_ = 0U;
-      return false;
-    }
+    if (!fast) return false;  // no judgement: the count holds (a frame wandering through zero keeps its evidence)
     const std::int64_t eq_s = w_e_Q16 >= 0 ? std::int64_t{eq_} : -std::int64_t{eq_};
     const std::int32_t emf = ctl::apply(w_e_Q16 >= 0 ? w_e_Q16 : -w_e_Q16, c.emf_per_w);
     const std::int64_t ed_abs = ed_ >= 0 ? std::int64_t{ed_} : -std::int64_t{ed_};
     const bool inconsistent = 4 * eq_s < emf || ed_abs > eq_s;
     const std::uint32_t b = std::uint32_t{bad_} + periods;
-    bad_ = inconsistent ? static_cast<std::uint16_t>(b > kSyncTripPeriods ? kSyncTripPeriods : b) : 0U;
+    bad_ = inconsistent ? static_cast<std::uint16_t>(b > kSyncTripPeriods ? kSyncTripPeriods : b)
+                        : static_cast<std::uint16_t>(bad_ > periods ? bad_ - periods : 0U);
     return bad_ >= kSyncTripPeriods;
   }
   // The filtered EMF (Q1.31 V pu), for probes and the snapshot.

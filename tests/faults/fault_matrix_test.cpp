@@ -91,6 +91,8 @@ const std::vector<Kind>& kinds() {
        Budget::slow, Snap::none, "robust", "estimated"},
       {"load_step_sensorless", {FaultCode::loss_of_sync, FaultCode::overcurrent, FaultCode::overspeed, FaultCode::break_input},
        Budget::slow, Snap::none, "robust", "estimated"},
+      // on a 12 V bus the currents stay below the overcurrent: loss of synchronism only
+      {"locked_rotor_sensorless_12V", {FaultCode::loss_of_sync}, Budget::slow, Snap::none, "robust", "estimated"},
   };
   return k;
 }

@@ -176,6 +176,20 @@ TEST(Faults, SensorlessLockedRotorStopsWithin50ms) {
 TEST(Faults, SensorlessLoadStepStopsWithin50ms) {
   expect_sensorless_stop(run("load_step_sensorless", nullptr, "robust", "estimated"));
 }
+// The loss-of-synchronism monitor as the only detector: on a 12 V bus the voltage limit keeps the
+// currents of a locked rotor below 6.8 V / 4.3 ohm = 1.58 A, under the software overcurrent, so
+// no other protection sees the lost frame (with the monitor off the drive runs to the end). Its
+// frame wanders (through zero speed, by chance consistent for a while): the up/down count of
+// app/sync.h still trips within 50 ms (on the code before, which reset the count on every
+// consistent or slow period, the run at 750 rpm went undetected; the fault matrix runs 750, 1000
+// and 1500 rpm).
+TEST(Faults, SensorlessLockedRotorOnALowBusLossOfSyncIsTheDetector) {
+  const FaultResult r = run("locked_rotor_sensorless_12V", nullptr, "robust", "estimated");
+  EXPECT_EQ(r.fault_code, code(FaultCode::loss_of_sync)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.050 / kTs);
+  EXPECT_LT(r.peak_phase_current_A, 1.1 * 1.6) << "below the software overcurrent: no other detector";
+  expect_common(r);
+}
 TEST(Faults, LoadStepBeyondTheTorqueStallWithin50ms) {
   const FaultResult r = run("load_step");
   EXPECT_EQ(r.fault_code, code(FaultCode::stall)) << r.fault_line;
