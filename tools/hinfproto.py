@@ -63,13 +63,14 @@ STATE_TEXT = ["idle", "offset_cal", "align", "run", "stop", "fault", "ident"]  #
 # checks both lists against it
 FAULT_NAMES = ["none", "overcurrent", "bus_overvoltage", "bus_undervoltage", "offset_out_of_range", "break_input",
                "gates_refused", "stall", "open_phase", "table_check", "watchdog", "command_timeout", "loss_of_sync",
-               "phase_sum", "overspeed", "bus_sensor_stuck"]
+               "phase_sum", "overspeed", "bus_sensor_stuck", "bus_implausible"]
 FAULT_TEXT = ["none", "overcurrent (software)", "bus overvoltage", "bus undervoltage",
               "current offset out of range", "break input (hardware trip)", "gates refused", "stall",
               "open phase (or current sensor stuck at zero)", "gain table check failed", "watchdog", "command timeout",
               "loss of synchronism (angle estimate inconsistent with the back-EMF)",
               "phase currents do not sum to zero (a phase shorted to ground, or a current sensor offset or stuck)",
-              "overspeed", "bus voltage sensor stuck (reading unchanged while live)"]
+              "overspeed", "bus voltage sensor stuck (reading unchanged while live)",
+              "bus voltage reading implausible (the motor's voltage equation disagrees)"]
 
 
 def fault_name(code):

@@ -20,12 +20,14 @@ constexpr SyncCoefs kSyncPaper = make_sync_coefs(ctl::kPaper20kDesign.R_ohm, ctl
 static_assert(kSyncMotor.ok && kSyncPaper.ok, "sync monitor coefficients fit");
 
 SyncMonitor g_sync;
+BusScaleMonitor g_bus;
 std::uint32_t g_sync_seen = 0U;  // sequence number of the last record judged
 
 }  // namespace
 
 void sync_reset() {
   g_sync.reset();
+  g_bus.reset();
   g_sync_seen = 0U;
 }
 
@@ -34,8 +36,9 @@ void sync_reset() {
   RecordCopy s;
   std::uint32_t seq = 0U;
   if (!protect_read_sample(d, s, seq)) return;  // the ISR kept writing: next time
-  if (d.cfg.angle != AngleSource::estimated || s.state != DriveState::run) {
+  if (s.state != DriveState::run) {
     g_sync.reset();
+    g_bus.reset();
     g_sync_seen = seq;
     return;
   }
@@ -44,7 +47,11 @@ void sync_reset() {
   g_sync_seen = seq;
   const SyncCoefs& c = d.cfg.design == Design::paper || d.cfg.design == Design::paper_without_hinf ? kSyncPaper : kSyncMotor;
   const drive::PeriodRecord::Sync& y = s.rec.sync;
-  if (g_sync.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) protect_post(d, FaultCode::loss_of_sync, 0);
+  if (d.cfg.angle == AngleSource::estimated) {
+    if (g_sync.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) protect_post(d, FaultCode::loss_of_sync, 0);
+  } else if (g_bus.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) {
+    protect_post(d, FaultCode::bus_implausible, s.rec.measured.v_bus_counts);
+  }
 }
 
 }  // namespace hinf::app

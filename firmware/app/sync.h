@@ -93,7 +93,42 @@ class SyncMonitor {
   std::uint16_t bad_ = 0U;
 };
 
-// MAIN LOOP: one monitor step on the ISR's latest RUN record (sensorless runs); a trip is posted
+// Bus-reading plausibility with the encoder's frame (angle `true`: the frame is the rotor's, so the
+// voltage equation judges the bus reading instead of the angle). The modulator turns a voltage
+// request into duty cycles with the MEASURED bus, so the voltage the motor gets is the request times
+// k = v_bus_true / v_bus_measured. The q voltage the motor needs, R i_q + w_e L i_d + phi w_e, against
+// the one the firmware applied (both low-passed like the EMF above): their ratio is k. The reading
+// is IMPLAUSIBLE when k is outside [2/3, 3/2] while the needed voltage is at least phi w at the
+// monitor's minimum speed (margin: at i_max and that speed R x0.8 .. x1.4 alone puts the ratio at
+// 1.18 .. 0.77, a 20 % bus error alone at 1.2 / 0.8; both at once may trip); an up/down count reaching kSyncTripPeriods (20 ms) trips
+// (FaultCode::bus_implausible). Formats as SyncMonitor. MAIN LOOP.
+class BusScaleMonitor {
+ public:
+  void reset() { *this = BusScaleMonitor{}; }
+  bool step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c, std::uint32_t periods = 1U) {
+    const std::int32_t x_Q23 = ctl::apply(w_e_Q16, c.x_per_w);
+    const std::int64_t need = std::int64_t{ctl::apply(i.q, c.r_pu)} + fx::rshift_round(std::int64_t{x_Q23} * i.d, 23U) +
+                              ctl::apply(w_e_Q16, c.emf_per_w);
+    need_ = fx::sat_q31(need_ + ((fx::sat_q31(need) - std::int64_t{need_}) >> kSyncFilterLog2));
+    vq_ = fx::sat_q31(vq_ + ((std::int64_t{v_applied.q} - vq_) >> kSyncFilterLog2));
+    const bool fwd = w_e_Q16 >= 0;
+    const std::int64_t n = fwd ? std::int64_t{need_} : -std::int64_t{need_};
+    const std::int64_t v = fwd ? std::int64_t{vq_} : -std::int64_t{vq_};
+    if (n < ctl::apply(c.w_min_Q16, c.emf_per_w)) return false;  // too little voltage to judge: the count holds
+    const bool implausible = 2 * n > 3 * v || 2 * v > 3 * n;
+    const std::uint32_t b = std::uint32_t{bad_} + periods;
+    bad_ = implausible ? static_cast<std::uint16_t>(b > kSyncTripPeriods ? kSyncTripPeriods : b)
+                       : static_cast<std::uint16_t>(bad_ > periods ? bad_ - periods : 0U);
+    return bad_ >= kSyncTripPeriods;
+  }
+
+ private:
+  std::int32_t need_ = 0, vq_ = 0;
+  std::uint16_t bad_ = 0U;
+};
+
+// MAIN LOOP: one monitor step on the ISR's latest RUN record (sensorless runs: the synchronism;
+// with the encoder: the bus reading's plausibility, BusScaleMonitor); a trip is posted
 // to the ISR, which turns the gates off at its next period (protect_post).
 void sync_background(drive::Drive& d);
 // Back to the power-on state (init).

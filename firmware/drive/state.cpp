@@ -27,6 +27,7 @@ constexpr FaultInfo kFaults[kFaultCodeCount] = {
     {FaultCode::phase_sum, "phase_sum", "phase currents do not sum to zero (a phase shorted to ground, or a current sensor offset or stuck)"},
     {FaultCode::overspeed, "overspeed", "overspeed"},
     {FaultCode::bus_sensor_stuck, "bus_sensor_stuck", "bus voltage sensor stuck (reading unchanged while live)"},
+    {FaultCode::bus_implausible, "bus_implausible", "bus voltage reading implausible (the motor's voltage equation disagrees)"},
 };
 constexpr bool table_in_code_order() {
   for (std::uint8_t k = 0U; k < kFaultCodeCount; ++k) {
@@ -35,7 +36,7 @@ constexpr bool table_in_code_order() {
   return true;
 }
 static_assert(table_in_code_order(), "kFaults[k] describes code k");
-static_assert(static_cast<std::uint8_t>(FaultCode::bus_sensor_stuck) + 1U == kFaultCodeCount, "every code in the table");
+static_assert(static_cast<std::uint8_t>(FaultCode::bus_implausible) + 1U == kFaultCodeCount, "every code in the table");
 }  // namespace
 
 const char* fault_name(FaultCode f) {

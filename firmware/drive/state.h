@@ -59,6 +59,7 @@ enum class FaultCode : std::uint8_t {
                            // miss (a phase shorted to ground), a current offset drifted, a channel stuck (app/protect.h)
   overspeed = 14U,         // |speed| > the board's overspeed_rpm for 5 ms (app/protect.h)
   bus_sensor_stuck = 15U,  // ALIGN/RUN: the bus reading, live in the offset calibration, unchanged for 10 ms (app/protect.h)
+  bus_implausible = 16U,   // RUN, encoder frame: the q voltage the motor needs vs the one applied on the measured bus off by 3/2 (app/sync.h)
 };
 // The control law of the RUN state (command `design`):
 //   pi      current PI + speed PI on the encoder angle (angle `true` only; control/pi_law.h)
@@ -74,7 +75,7 @@ enum class Design : std::uint8_t { pi = 0U, paper = 1U, robust = 2U, paper_witho
 
 // The one table of fault codes (state.cpp): a name (the enumerator's, used by the protocol
 // document, tools/hinfproto.py and the emulator's scenario files) and a description for reports.
-inline constexpr std::uint8_t kFaultCodeCount = 16U;  // none .. bus_sensor_stuck
+inline constexpr std::uint8_t kFaultCodeCount = 17U;  // none .. bus_implausible
 const char* fault_name(FaultCode f);  // "overcurrent"; "unknown" outside the table
 const char* fault_text(FaultCode f);  // "overcurrent (software)"
 const char* state_text(DriveState s);

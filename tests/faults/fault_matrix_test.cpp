@@ -6,7 +6,7 @@
 // its budget, the peak phase current <= 1.2 x i_trip and the snapshot (state and the quantity the
 // fault is about). Budgets (issue 14): 1 PWM period from the condition for an overcurrent (the
 // hardware break: the same period), 2 for a bus fault, 50 ms from the injection for stall, loss of
-// synchronism, open phase and the plausibility checks (phase sum, bus channel stuck); the others in their case.
+// synchronism, open phase and the plausibility checks (phase sum, bus channel stuck, bus reading); the others in their case.
 //
 // A run is short: the scenario's constant speed is reached by the jerk-limited ramp (RUN at
 // 0.3 s), the fault comes 50 ms after the ramp (plus 13.7 ms for the second instant: another
@@ -84,6 +84,8 @@ const std::vector<Kind>& kinds() {
       {"command_timeout", {FaultCode::command_timeout}, Budget::keepalive, Snap::speed_kept},
       // the bus channel stuck at 48 V while the source surges to 60 V: the stuck check (10 ms)
       {"bus_stuck_surge", {FaultCode::bus_sensor_stuck}, Budget::slow, Snap::speed_kept},
+      // the bus channel 1300 counts low (inside the window): the voltage equation disagrees
+      {"bus_offset_low", {FaultCode::bus_implausible}, Budget::slow, Snap::speed_kept},
       {"overspeed_overhauling", {FaultCode::overspeed}, Budget::overspeed, Snap::speed_over},
       // sensorless: the frame runs on without the back-EMF it expects; the first protection to see
       // it stops the drive (the monitor that must be the detector: tests/faults/faults_test.cpp)

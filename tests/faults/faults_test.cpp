@@ -390,6 +390,18 @@ TEST(Faults, StuckBusChannelHidingASurgeDetectedWithin50ms) {
   EXPECT_EQ(field(r, "detail"), 3097) << "the stuck reading";
   expect_common(r);
 }
+// Hole 9, the bus reading against what the current response implies: the channel reads 1300
+// counts low (48 V reads 27.9 V, inside the 10 .. 52 V window and still noisy, so neither the
+// thresholds nor the stuck check see it); the modulator then applies 1.72 times the voltage the
+// firmware believes, and the voltage equation in the encoder's frame disagrees (app/sync.h
+// BusScaleMonitor): bus_implausible within 50 ms (on the code before, the drive ran to the end).
+TEST(Faults, BusReadingOffInsideTheWindowImplausibleWithin50ms) {
+  const FaultResult r = run("bus_offset_low");
+  EXPECT_EQ(r.fault_code, code(FaultCode::bus_implausible)) << r.fault_line;
+  EXPECT_LE(r.latency_periods, 0.05 / kTs);
+  EXPECT_NEAR(field(r, "v_bus_mV"), 27900, 1000) << "the snapshot holds the wrong reading (+- noise)";
+  expect_common(r);
+}
 // Hole 8, the safe states at speed: the bus fault with the active short (scenario safe_state):
 // gates off in the fault's period, then the three low switches closed (compare 0, gates on) to the
 // end; the motor brakes on its short-circuit current (2.6 V / 4.3 ohm ~ 0.6 A at 1000 rpm, below

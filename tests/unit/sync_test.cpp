@@ -70,6 +70,32 @@ TEST(SyncMonitor, AWanderingFrameStillTrips) {
   EXPECT_LE(trip, 1000) << "within 50 ms";
 }
 
+// The bus-reading check with the encoder's frame: the applied (believed) q voltage is the needed
+// one divided by k = v_bus_true / v_bus_measured; r_scale: the motor's R against the firmware's.
+int bus_periods_to_trip(double w, double i_q, double k, double r_scale, int max_periods) {
+  app::BusScaleMonitor m;
+  const double vq = (kR * r_scale * i_q + kPhi * w) / k;
+  for (int n = 0; n < max_periods; ++n) {
+    if (m.step(foc::DQ{0, volts(vq)}, foc::DQ{0, amps(i_q)}, static_cast<std::int32_t>(std::lround(w * 65536.0)), kC)) return n + 1;
+  }
+  return -1;
+}
+TEST(BusScaleMonitor, APlausibleReadingNeverTrips) {
+  // at 1.5 A and the lowest speed judged: the tolerance suite's resistance range (x0.8 .. x1.4) with
+  // a true reading, or a reading 20 % off with the nominal resistance (both at once can trip)
+  const double cases[][2] = {{1.0, 0.8}, {1.0, 1.4}, {1.2, 1.0}, {0.8, 1.0}};
+  for (const double w : {80.0, 157.0, -157.0, 600.0})
+    for (const auto& kr : cases)
+      EXPECT_EQ(bus_periods_to_trip(w, w > 0 ? 1.5 : -1.5, kr[0], kr[1], 20000), -1) << "w " << w << " k " << kr[0] << " r " << kr[1];
+}
+TEST(BusScaleMonitor, AReadingOffByMoreThanThreeHalvesTripsWithin50ms) {
+  for (const double k : {1.7, 0.55}) {
+    const int n = bus_periods_to_trip(157.0, 0.5, k, 1.0, 20000);
+    EXPECT_GE(n, static_cast<int>(app::kSyncTripPeriods)) << "k " << k;
+    EXPECT_LE(n, 1000) << "k " << k;
+  }
+}
+
 TEST(SyncMonitor, BelowTheMinimumSpeedItNeverJudges) {
   EXPECT_EQ(periods_to_trip(50.0, 2.5, 0.0, 0.5, 1.0, 20000), -1);
   EXPECT_EQ(periods_to_trip(-50.0, 0.0, 0.0, 0.5, 0.0, 20000), -1);

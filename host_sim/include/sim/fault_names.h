@@ -14,7 +14,7 @@ inline constexpr const char* kFaultNames[] = {
     "none",          "overcurrent",     "bus_overvoltage", "bus_undervoltage", "offset_out_of_range",
     "break_input",   "gates_refused",   "stall",           "open_phase",       "table_check",
     "watchdog",      "command_timeout", "loss_of_sync",    "phase_sum",        "overspeed",
-    "bus_sensor_stuck",
+    "bus_sensor_stuck", "bus_implausible",
 };
 inline constexpr std::size_t kFaultNameCount = sizeof kFaultNames / sizeof kFaultNames[0];
 
