@@ -49,7 +49,7 @@ void sync_reset() {
   const drive::PeriodRecord::Sync& y = s.rec.sync;
   if (d.cfg.angle == AngleSource::estimated) {
     if (g_sync.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) protect_post(d, FaultCode::loss_of_sync, 0);
-  } else if (g_bus.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) {
+  } else if (d.cfg.design == Design::pi && g_bus.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) {
     protect_post(d, FaultCode::bus_implausible, s.rec.measured.v_bus_counts);
   }
 }

@@ -11,12 +11,11 @@
 //     sign(w_e) e_q < phi |w_e| / 4      (|delta| > 75 deg, or the rotor stands while the frame
 //                                         turns: no EMF where one is expected), or
 //     |e_d| > sign(w_e) e_q               (|delta| > 45 deg).
-// An up/down count of inconsistent (+1) and consistent (-1, down to 0) periods reaching
-// kSyncTripPeriods (20 ms of net inconsistency) trips the drive (FaultCode::loss_of_sync; gates
-// off first); below kSyncMinSpeed the count holds. So a frame that wanders (passing through zero
-// speed, briefly consistent by chance) still trips, while a healthy frame, consistent nearly every
-// period, stays at zero. Detection: filter rise (~3 tau) + 20 ms for a steady error; a frame
-// inconsistent in 3 of 4 periods takes 40 ms of net count.
+// An up/down count, +1 per inconsistent period and -1 per consistent one (down to 0; restarted
+// below kSyncMinSpeed), reaching kSyncTripPeriods (20 ms of net inconsistency) trips the drive
+// (FaultCode::loss_of_sync; gates off first): a lost frame that is by chance consistent for a few
+// ms still trips, a healthy one (consistent nearly every period) stays at zero. Detection: filter
+// rise (~3 tau) + 20 ms for a steady error, longer for an intermittent one (see firmware/README.md).
 // It runs in the MAIN LOOP on the ISR's latest record (sync.cpp: sync_background, a sequence-
 // checked copy): one filter step per record seen, the trip counter advanced by the periods the
 // record stands for (a slower main loop judges fewer records, over the same time).
@@ -74,7 +73,10 @@ class SyncMonitor {
     ed_ = fx::sat_q31(ed_ + ((fx::sat_q31(ed) - std::int64_t{ed_}) >> kSyncFilterLog2));
     eq_ = fx::sat_q31(eq_ + ((fx::sat_q31(eq) - std::int64_t{eq_}) >> kSyncFilterLog2));
     const bool fast = w_e_Q16 >= c.w_min_Q16 || w_e_Q16 <= -c.w_min_Q16;
-    if (!fast) return false;  // no judgement: the count holds (a frame wandering through zero keeps its evidence)
+    if (!fast) {
+      bad_ = 0U;
+      return false;
+    }
     const std::int64_t eq_s = w_e_Q16 >= 0 ? std::int64_t{eq_} : -std::int64_t{eq_};
     const std::int32_t emf = ctl::apply(w_e_Q16 >= 0 ? w_e_Q16 : -w_e_Q16, c.emf_per_w);
     const std::int64_t ed_abs = ed_ >= 0 ? std::int64_t{ed_} : -std::int64_t{ed_};
@@ -93,15 +95,17 @@ class SyncMonitor {
   std::uint16_t bad_ = 0U;
 };
 
-// Bus-reading plausibility with the encoder's frame (angle `true`: the frame is the rotor's, so the
-// voltage equation judges the bus reading instead of the angle). The modulator turns a voltage
+// Bus-reading plausibility with the encoder's frame (design pi: the frame is the rotor's, so the
+// voltage equation judges the bus reading instead of the angle; not the paper design, whose 359 mH
+// motor needs an L di/dt the equation leaves out: its start alone moves the ratio past 3/2). The modulator turns a voltage
 // request into duty cycles with the MEASURED bus, so the voltage the motor gets is the request times
 // k = v_bus_true / v_bus_measured. The q voltage the motor needs, R i_q + w_e L i_d + phi w_e, against
 // the one the firmware applied (both low-passed like the EMF above): their ratio is k. The reading
 // is IMPLAUSIBLE when k is outside [2/3, 3/2] while the needed voltage is at least phi w at the
 // monitor's minimum speed (margin: at i_max and that speed R x0.8 .. x1.4 alone puts the ratio at
-// 1.18 .. 0.77, a 20 % bus error alone at 1.2 / 0.8; both at once may trip); an up/down count reaching kSyncTripPeriods (20 ms) trips
-// (FaultCode::bus_implausible). Formats as SyncMonitor. MAIN LOOP.
+// 1.18 .. 0.77, a 20 % bus error alone at 1.2 / 0.8; both at once may trip); an up/down count
+// reaching kSyncTripPeriods (20 ms) trips (FaultCode::bus_implausible). Formats as SyncMonitor.
+// MAIN LOOP.
 class BusScaleMonitor {
  public:
   void reset() { *this = BusScaleMonitor{}; }

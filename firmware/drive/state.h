@@ -59,7 +59,7 @@ enum class FaultCode : std::uint8_t {
                            // miss (a phase shorted to ground), a current offset drifted, a channel stuck (app/protect.h)
   overspeed = 14U,         // |speed| > the board's overspeed_rpm for 5 ms (app/protect.h)
   bus_sensor_stuck = 15U,  // ALIGN/RUN: the bus reading, live in the offset calibration, unchanged for 10 ms (app/protect.h)
-  bus_implausible = 16U,   // RUN, encoder frame: the q voltage the motor needs vs the one applied on the measured bus off by 3/2 (app/sync.h)
+  bus_implausible = 16U,   // RUN, design pi: the q voltage the motor needs vs the one applied on the measured bus off by 3/2 (app/sync.h)
 };
 // The control law of the RUN state (command `design`):
 //   pi      current PI + speed PI on the encoder angle (angle `true` only; control/pi_law.h)

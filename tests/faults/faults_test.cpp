@@ -178,11 +178,10 @@ TEST(Faults, SensorlessLoadStepStopsWithin50ms) {
 }
 // The loss-of-synchronism monitor as the only detector: on a 12 V bus the voltage limit keeps the
 // currents of a locked rotor below 6.8 V / 4.3 ohm = 1.58 A, under the software overcurrent, so
-// no other protection sees the lost frame (with the monitor off the drive runs to the end). Its
-// frame wanders (through zero speed, by chance consistent for a while): the up/down count of
-// app/sync.h still trips within 50 ms (on the code before, which reset the count on every
-// consistent or slow period, the run at 750 rpm went undetected; the fault matrix runs 750, 1000
-// and 1500 rpm).
+// no other protection sees the lost frame (with the monitor off the drive runs to the end). The
+// lost frame is by chance consistent for a few ms at a time: the monitor's up/down count still
+// trips (on the code before, whose count restarted at every consistent period, 5 of the 12 points
+// of the fault matrix, 750 / 1000 / 1500 rpm, ran to the end undetected).
 TEST(Faults, SensorlessLockedRotorOnALowBusLossOfSyncIsTheDetector) {
   const FaultResult r = run("locked_rotor_sensorless_12V", nullptr, "robust", "estimated");
   EXPECT_EQ(r.fault_code, code(FaultCode::loss_of_sync)) << r.fault_line;

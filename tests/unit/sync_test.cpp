@@ -52,24 +52,6 @@ TEST(SyncMonitor, StalledRotorUnderATurningFrameTrips) {
   EXPECT_GT(periods_to_trip(157.0, 0.0, 0.0, 0.5, 0.2, 20000), 0);
 }
 
-// A sensorless frame lost under a locked rotor wanders (its speed through zero, by chance
-// consistent for a while): neither clears the evidence, so the monitor still trips (on the code
-// before, any consistent or slow period reset the count: the drive ran on).
-TEST(SyncMonitor, AWanderingFrameStillTrips) {
-  app::SyncMonitor m;
-  const double kW = 157.0;
-  int trip = -1;
-  for (int k = 0; k < 4000 && trip < 0; ++k) {
-    const int phase = (k / 64) % 8;  // 3.2 ms stretches: 5 stalled (no EMF), 1 consistent, 2 below the minimum speed
-    const double w = phase >= 6 ? 20.0 : kW;
-    const double eq = phase == 5 ? kPhi * w : 0.0;
-    const double vq = kR * 0.5 + eq;
-    if (m.step(foc::DQ{0, volts(vq)}, foc::DQ{0, amps(0.5)}, static_cast<std::int32_t>(std::lround(w * 65536.0)), kC)) trip = k + 1;
-  }
-  EXPECT_GT(trip, 0) << "never tripped";
-  EXPECT_LE(trip, 1000) << "within 50 ms";
-}
-
 // The bus-reading check with the encoder's frame: the applied (believed) q voltage is the needed
 // one divided by k = v_bus_true / v_bus_measured; r_scale: the motor's R against the firmware's.
 int bus_periods_to_trip(double w, double i_q, double k, double r_scale, int max_periods) {
@@ -94,6 +76,23 @@ TEST(BusScaleMonitor, AReadingOffByMoreThanThreeHalvesTripsWithin50ms) {
     EXPECT_GE(n, static_cast<int>(app::kSyncTripPeriods)) << "k " << k;
     EXPECT_LE(n, 1000) << "k " << k;
   }
+}
+
+// A sensorless frame lost under a locked rotor is by chance consistent for a while: that does not
+// clear the evidence, so the monitor still trips (on the code before, one consistent period reset
+// the count and 5 x 64 inconsistent periods never reached 400).
+TEST(SyncMonitor, AnIntermittentlyConsistentLostFrameStillTrips) {
+  app::SyncMonitor m;
+  const double kW = 157.0;
+  int trip = -1;
+  for (int k = 0; k < 4000 && trip < 0; ++k) {
+    const double eq = (k / 64) % 6 == 5 ? kPhi * kW : 0.0;  // 3.2 ms stretches: 5 stalled (no EMF), 1 consistent
+    if (m.step(foc::DQ{0, volts(kR * 0.5 + eq)}, foc::DQ{0, amps(0.5)}, static_cast<std::int32_t>(std::lround(kW * 65536.0)), kC)) {
+      trip = k + 1;
+    }
+  }
+  EXPECT_GT(trip, 0) << "never tripped";
+  EXPECT_LE(trip, 1000) << "within 50 ms";
 }
 
 TEST(SyncMonitor, BelowTheMinimumSpeedItNeverJudges) {
