@@ -72,8 +72,9 @@ const std::vector<Kind>& kinds() {
       // overcurrent first where the current loop overshoots 1.1 i_max (early instants, measured)
       {"locked_rotor", {FaultCode::stall, FaultCode::overcurrent}, Budget::slow, Snap::none},
       {"load_step", {FaultCode::stall, FaultCode::overcurrent}, Budget::slow, Snap::none},
-      // at 1000 rpm an open phase can stall the rotor before the detector's 1/3 turn has passed
-      {"open_phase_c", {FaultCode::open_phase, FaultCode::stall}, Budget::slow, Snap::none},
+      // at 1000 rpm an open phase can stall the rotor before the detector's 1/3 turn has passed; at
+      // 2000 rpm the unbalanced motor can break the voltage equation of the bus check first
+      {"open_phase_c", {FaultCode::open_phase, FaultCode::stall, FaultCode::bus_implausible}, Budget::slow, Snap::none},
       // the current loop acts on the wrong reading at once: at 3000 rpm near a zero of i_a the
       // current reaches the trip levels before the phase-sum CUSUM does
       {"adc_stuck_ia", {FaultCode::phase_sum, FaultCode::overcurrent, FaultCode::break_input}, Budget::slow, Snap::none},
