@@ -56,7 +56,10 @@ constexpr fx::q31 regen_limit_pu(std::uint16_t v_counts) {
   const fx::q31 e = fx::sat_q31(brake - regen_limit_pu(v_counts));
   const std::int64_t xn = ctl::pi_detail::integrate(x, e, ctl::pi_detail::kKiC);
   x = xn > 0 ? xn : 0;
-  const std::int64_t c = std::int64_t{ctl::apply(e, ctl::pi_detail::kKpC)} + ctl::pi_detail::integ_q31(x);
+  // kp e in int64 (|e m| < 2^62, no saturation), written out so the ISR's inlined ctl::apply calls
+  // are not merged into an out-of-line copy shared with this cold function
+  const std::int64_t c = fx::rshift_round(std::int64_t{e} * ctl::pi_detail::kKpC.m, ctl::pi_detail::kKpC.shift) +
+                         ctl::pi_detail::integ_q31(x);
   if (c <= 0) return false;
   const fx::q31 cq = fx::sat_q31(c);
   v_pu.q = fwd ? fx::add_sat(v_pu.q, cq) : fx::sub_sat(v_pu.q, cq);
