@@ -56,8 +56,7 @@ constexpr fx::q31 regen_limit_pu(std::uint16_t v_counts) {
   const fx::q31 e = fx::sat_q31(brake - regen_limit_pu(v_counts));
   const std::int64_t xn = ctl::pi_detail::integrate(x, e, ctl::pi_detail::kKiC);
   x = xn > 0 ? xn : 0;
-  // kp e in int64 (|e m| < 2^62, no saturation), written out so the ISR's inlined ctl::apply calls
-  // are not merged into an out-of-line copy shared with this cold function
+  // kp e in int64 (|e m| < 2^62: no saturation before the sum)
   const std::int64_t c = fx::rshift_round(std::int64_t{e} * ctl::pi_detail::kKpC.m, ctl::pi_detail::kKpC.shift) +
                          ctl::pi_detail::integ_q31(x);
   if (c <= 0) return false;
