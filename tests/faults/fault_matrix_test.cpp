@@ -6,7 +6,7 @@
 // its budget, the peak phase current <= 1.2 x i_trip and the snapshot (state and the quantity the
 // fault is about). Budgets (issue 14): 1 PWM period from the condition for an overcurrent (the
 // hardware break: the same period), 2 for a bus fault, 50 ms from the injection for stall, loss of
-// synchronism, open phase and the plausibility checks (phase sum); the others in their case.
+// synchronism, open phase and the plausibility checks (phase sum, bus channel stuck, bus reading); the others in their case.
 //
 // A run is short: the scenario's constant speed is reached by the jerk-limited ramp (RUN at
 // 0.3 s), the fault comes 50 ms after the ramp (plus 13.7 ms for the second instant: another
@@ -72,8 +72,9 @@ const std::vector<Kind>& kinds() {
       // overcurrent first where the current loop overshoots 1.1 i_max (early instants, measured)
       {"locked_rotor", {FaultCode::stall, FaultCode::overcurrent}, Budget::slow, Snap::none},
       {"load_step", {FaultCode::stall, FaultCode::overcurrent}, Budget::slow, Snap::none},
-      // at 1000 rpm an open phase can stall the rotor before the detector's 1/3 turn has passed
-      {"open_phase_c", {FaultCode::open_phase, FaultCode::stall}, Budget::slow, Snap::none},
+      // at 1000 rpm an open phase can stall the rotor before the detector's 1/3 turn has passed; at
+      // 2000 rpm the unbalanced motor can break the voltage equation of the bus check first
+      {"open_phase_c", {FaultCode::open_phase, FaultCode::stall, FaultCode::bus_implausible}, Budget::slow, Snap::none},
       // the current loop acts on the wrong reading at once: at 3000 rpm near a zero of i_a the
       // current reaches the trip levels before the phase-sum CUSUM does
       {"adc_stuck_ia", {FaultCode::phase_sum, FaultCode::overcurrent, FaultCode::break_input}, Budget::slow, Snap::none},
@@ -82,6 +83,10 @@ const std::vector<Kind>& kinds() {
       {"encoder_loss", {FaultCode::stall}, Budget::slow, Snap::none},
       {"encoder_glitch", {}, Budget::ride_through, Snap::none},
       {"command_timeout", {FaultCode::command_timeout}, Budget::keepalive, Snap::speed_kept},
+      // the bus channel stuck at 48 V while the source surges to 60 V: the stuck check (10 ms)
+      {"bus_stuck_surge", {FaultCode::bus_sensor_stuck}, Budget::slow, Snap::speed_kept},
+      // the bus channel 1300 counts low (inside the window): the voltage equation disagrees
+      {"bus_offset_low", {FaultCode::bus_implausible}, Budget::slow, Snap::speed_kept},
       {"overspeed_overhauling", {FaultCode::overspeed}, Budget::overspeed, Snap::speed_over},
       // sensorless: the frame runs on without the back-EMF it expects; the first protection to see
       // it stops the drive (the monitor that must be the detector: tests/faults/faults_test.cpp)
@@ -89,6 +94,8 @@ const std::vector<Kind>& kinds() {
        Budget::slow, Snap::none, "robust", "estimated"},
       {"load_step_sensorless", {FaultCode::loss_of_sync, FaultCode::overcurrent, FaultCode::overspeed, FaultCode::break_input},
        Budget::slow, Snap::none, "robust", "estimated"},
+      // on a 12 V bus the currents stay below the overcurrent: loss of synchronism only
+      {"locked_rotor_sensorless_12V", {FaultCode::loss_of_sync}, Budget::slow, Snap::none, "robust", "estimated"},
   };
   return k;
 }
