@@ -157,6 +157,15 @@ constexpr std::int32_t kIdDithV = fx::q31_from_double(T::kAdapt_l_dither_A * kL0
 // current limit (Q1.31 pu) and its square (Q2.62), 0.9 of it on the d axis
 constexpr std::int32_t kILim = fx::q31_from_double(T::kAdapt_i_lim_A / pu::kIBase_A);
 constexpr std::uint64_t kILim2 = static_cast<std::uint64_t>(std::int64_t{kILim} * kILim);
+// holding current at rest after a run (the reference has been beyond hold_zero_radps, Q15.16
+// rad/s): I0's excess over run_current_A scaled by (stop_hold - run) / (hold - run); its rise
+// slewed over 50 ms (Q1.31 pu per period, truncated, + 1 LSB) so the d reference has no step
+constexpr std::int32_t kHoldZeroW = static_cast<std::int32_t>(T::kAdapt_hold_zero_radps * 65536.0 + 0.5);
+constexpr std::int32_t kRunI0 = fx::q31_from_double(T::kAdapt_run_current_A / pu::kIBase_A);
+constexpr bool kStopHold = T::kAdapt_stop_hold_A > T::kAdapt_hold_current_A;
+constexpr double kStopRise_A = kStopHold ? T::kAdapt_stop_hold_A - T::kAdapt_hold_current_A : 0.0;
+constexpr std::int32_t kStopSlew = static_cast<std::int32_t>(kStopRise_A / pu::kIBase_A * 2147483648.0 * kTs_s / 0.05) + 1;
+HINF_ADAPT_COEF(kCStopHold, kStopHold ? (T::kAdapt_stop_hold_A - T::kAdapt_hold_current_A) / (T::kAdapt_hold_current_A - T::kAdapt_run_current_A) : 1.0);
 constexpr std::int32_t kIdLim = fx::q31_from_double(0.9 * T::kAdapt_i_lim_A / pu::kIBase_A);
 // governor: x3 (Q16) -> dw Q12 = x3 / tau; its Ts step (Q16); Ts acc (Q16 rad/s); dw Q12 per step Q16
 HINF_ADAPT_COEF(kCGovDw, 1.0 / T::kAdapt_gov_tau_s * 4096.0 / 65536.0);
@@ -281,7 +290,7 @@ void AdaptLaw::predict(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d
     }
   }
   const std::int64_t h0 = std::int64_t{1} << (kS0 - 1U);
-  const std::int32_t i0 = g[kI0];
+  const std::int32_t i0 = i0_;
   i1_d_ = sat(std::int64_t{i0} + inj_sc1_ + zn_[0]);
   i1_q_ = sat(std::int64_t{i_ref_} + zn_[1]);
   std::int64_t sd = std::int64_t{g[bz(0, 2)]} * u3, sq = std::int64_t{g[bz(1, 2)]} * u3;
@@ -341,7 +350,17 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     w_frame_ = we;
     return LawOutput{foc::DQ{0, 0}, theta_now, we};
   }
-  const std::int32_t i0 = g[kI0];
+  // I0, raised to stop_hold_A while the reference rests at 0 after a run (slewed: no current step)
+  ran_ = ran_ || w >= kHoldZeroW || w <= -kHoldZeroW;
+  if (kStopHold) {
+    const std::int32_t ex = fx::sub_sat(g[kI0], kRunI0);
+    const bool rest = ran_ && w == 0 && in.ref.domega_Q12_radps2 == 0 && ex > 0;
+    const std::int32_t to = rest ? apply(ex, kCStopHold) : 0;
+    stop_ex_ = to > stop_ex_ ? (to - stop_ex_ > kStopSlew ? stop_ex_ + kStopSlew : to)
+                             : (stop_ex_ - to > kStopSlew ? stop_ex_ - kStopSlew : to);
+  }
+  i0_ = fx::add_sat(g[kI0], stop_ex_);
+  const std::int32_t i0 = i0_;
   // the injection at k, k+1, k+2 and the middle of [k+1, k+2] (value and derivative)
   const fx::SinCos s0 = fx::sincos(inj_ph_), s1 = rot(s0, kRot1), s2 = rot(s0, kRot2), sm = rot(s0, kRot15);
   const std::int32_t a_inj = shadow ? 0 : kInjA;

@@ -17,6 +17,8 @@
 // reference governor returns omega from 0 to omega*, and takes over while the law is current or
 // voltage limited. R_hat then follows the d voltage residual's correlation with the injection,
 // 1/L_hat the current innovation's correlation with the dither (second-order tracker).
+// I0 is the table's (hold_current_A at standstill); while the reference rests at 0 after a run
+// it rises to stop_hold_A (over 50 ms): the rotor held stiffer against the load at the final stop.
 //
 // Formats (int32 unless said; value = raw * scale):
 //   a, b, x3, delta, d, x5, u3, theta_hat, nu_prev    as robust_law.h (nu as L_d nu, Q1.31 V pu)
@@ -100,6 +102,9 @@ class AdaptLaw {
   std::int32_t gc_ = 0, vff_d_ = 0, vff_q_ = 0, vr_d_ = 0, vr_q_ = 0, dr_ = 0, nu_cmd_d_ = 0, nu_cmd_q_ = 0;
   std::int32_t i_meas_d_ = 0, i_meas_q_ = 0, w_ref_in_ = 0;
   bool clipped_ = false;
+  bool ran_ = false;        // the reference has been beyond hold_zero_radps
+  std::int32_t stop_ex_ = 0;  // the holding current's rise at rest after a run (Q1.31 pu)
+  std::int32_t i0_ = 0;       // this step's I0 (Q1.31 pu)
   // governor
   std::int32_t w_g_ = 0, dw_g_ = 0;
   bool gov_on_ = false;

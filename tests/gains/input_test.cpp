@@ -2,6 +2,7 @@
 // errors), a non-zero exit status, and nothing written.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -334,6 +335,14 @@ TEST_F(BadInput, RobustnessAndDesignResistanceKeys) {
             std::string::npos);
   EXPECT_NE(input_error(replace(base, "run_current_A = 0.2", "design_R_ohm = -1.0\nrun_current_A = 0.2")).find("'controller.design_R_ohm': must be >= 0"),
             std::string::npos);
+  // [adapt] stop_hold_A: 0 (the default) is hold_current_A; otherwise not below it.
+  const std::string with_adapt = replace(base, "[firmware]", "[adapt]\nstop_hold_A = 0.5\n\n[firmware]");
+  EXPECT_NE(input_error(with_adapt).find("'adapt.stop_hold_A': must be 0 or >= hold_current_A (1)"), std::string::npos);
+  write("design.toml", replace(base, "[firmware]", "[adapt]\n\n[firmware]"));
+  const Design a = load_design((dir_ / "design.toml").string());
+  const auto stop = std::find_if(a.adapt.constants.begin(), a.adapt.constants.end(), [](const auto& c) { return c.first == "stop_hold_A"; });
+  ASSERT_NE(stop, a.adapt.constants.end());
+  EXPECT_DOUBLE_EQ(stop->second, a.robust.hold_current_A);
 }
 
 TEST_F(BadInput, RequireRefusesADesignOutsideItsDeclaredBox) {

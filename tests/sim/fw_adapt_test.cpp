@@ -105,15 +105,19 @@ TEST(FwAdapt, LoadStepOf80PercentNoTripAndRecovers) {
   }
 }
 
-// Fig. 5 (the 10 mA non-vanishing perturbation (34)) does NOT meet its "must" (55 rpm; 10 s from
-// angle 0: 85.9 rpm, 0.57 rad, tests/ref_law/DESIGN_NOTES.md): what is asserted is that the drive
-// holds synchronism through it: no fault, gates on, the angle error within 0.6 rad (3 s: measured
-// 53.7 rpm, 0.25 rad; over 10 s the 0.5 rad is not met either).
-TEST(FwAdapt, Fig5HoldsSynchronism) {
-  const AdaptRun r = run("fig5_nonvanishing.toml", 3.0);
+// Fig. 5 (the 10 mA non-vanishing perturbation (34)) meets its angle "must" (0.5 rad) but NOT its
+// speed "must" (55 rpm): worst of 32 angles 74.4 rpm at 750 rpm, the dead-time compensation's
+// current carrying the perturbation (tests/ref_law/DESIGN_NOTES.md). 10 s: the final standstill
+// (9.5 .. 10 s, stop_hold_A 1.5 A) is where the angle error peaks (0.57 rad at 1 A). Asserted: no
+// fault, gates on, the 0.5 rad (measured 0.39 from angle 0), and the speed error within
+// the 32-angle worst case 74.4 rpm rounded up (measured 58.2 from angle 0; a change that makes
+// this angle worse than every angle is today fails).
+TEST(FwAdapt, Fig5MeetsItsAngleBound) {
+  const AdaptRun r = run("fig5_nonvanishing.toml", 10.0);
   EXPECT_TRUE(r.m.faults.empty()) << faults_text(r.m);
   EXPECT_TRUE(r.m.gates_on_at_end);
-  EXPECT_LT(r.m.max_abs_angle_err_rad, 0.6);
+  EXPECT_LE(r.m.max_abs_angle_err_rad, 0.5);
+  EXPECT_LE(r.m.max_speed_err_rpm, 75.0);
   std::printf("fig5: max speed error %.1f rpm, max angle error %.3f rad\n", r.m.max_speed_err_rpm, r.m.max_abs_angle_err_rad);
 }
 

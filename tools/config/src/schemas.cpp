@@ -163,6 +163,7 @@ Schema make_design() {
           number("gov_tau_s", "s", gt(0).le(10), "reference governor: time constant toward the estimated speed while limited").or_default(0.005),
           number("gov_acc_radps2", "rad/s^2", gt(0).le(1e7), "reference governor: largest return acceleration to omega*").or_default(5000),
           number("gov_u3_per_s", "1/s", within(0, 1e6), "while limited: u3 = p x3 + gov_u3_per_s delta (0: the LQR's u3)").or_default(300),
+          number("stop_hold_A", "A", within(0, 1000), "holding current below hold_zero_radps once the reference has been above it (reversals, stops; 0: hold_current_A)").or_default(0),
       }, "", {}},
       {"robustness", "the declared uncertainty box (robust family; tools/hinf_gains/README.md \"Robustness\")", false, false, {
           numbers("R_scale", "", gt(0).le(10), "the plant's R as multiples of the motor's [low, high], low <= 1 <= high"),

@@ -151,6 +151,14 @@ Design load_design(const std::string& path, const std::string& motor_override) {
     d.adapt.present = true;
     for (const char* k : {"r_inj_A", "r_inj_Hz", "r_tau_s", "r_filt_s", "r_min", "r_max", "l_tau_s", "l_start_s", "l_tau_start_s", "l_dither_A", "l_min", "l_max", "l_margin", "start_id_s", "i_lim_A", "gov_tau_s", "gov_acc_radps2", "gov_u3_per_s"})
       d.adapt.constants.emplace_back(k, sa.number(k));
+    // the holding current after the first run (0: hold_current_A), with the taper it scales
+    const RobustController& r = d.robust;
+    const double stop_A = sa.number("stop_hold_A");
+    if (stop_A != 0.0 && !(stop_A >= r.hold_current_A)) sa.fail("stop_hold_A", "must be 0 or >= hold_current_A (" + fmt(r.hold_current_A) + ")");
+    d.adapt.constants.emplace_back("stop_hold_A", stop_A == 0.0 ? r.hold_current_A : stop_A);
+    d.adapt.constants.emplace_back("hold_current_A", r.hold_current_A);
+    d.adapt.constants.emplace_back("run_current_A", r.run_current_A);
+    d.adapt.constants.emplace_back("hold_zero_radps", r.hold_zero_radps);
   }
 
   // Declared uncertainty box (robust family).
