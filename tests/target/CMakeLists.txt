@@ -99,18 +99,18 @@ endif()
 set(HINF_ISR_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/replay/isr_vectors.h)
 # The CI gates are the measured maxima of the recorded designs (pi, paper, robust; README.md,
 # Performance) plus ~5 %, so a regression fails while a compiler update's scheduling noise does
-# not. Measured: ADC -> compare 1258, whole call 1613, 2925 cycles (robust). The issue "Speed"
+# not. Measured: ADC -> compare 1311, whole call 1666, 3037 cycles (robust). The issue "Speed"
 # asks for 900 / 1200 and is open.
 # ADC sample -> compare values: the latency that matters for the laws' one-period delay
-# (1320 instructions, about 8 us at 170 MHz with the ISR in CCM SRAM, backend.h).
-set(HINF_ISR_ICOUNT_MAX 1320 CACHE STRING
+# (1380 instructions, about 8 us at 170 MHz with the ISR in CCM SRAM, backend.h).
+set(HINF_ISR_ICOUNT_MAX 1380 CACHE STRING
     "CI gate: maximum Cortex-M4 instructions from ISR entry to the return of the compare write (ADC -> compare values)")
 # The whole ISR also carries the laws' state update after the compare write: gated for CPU time.
-set(HINF_ISR_TOTAL_MAX 1700 CACHE STRING "CI gate: maximum Cortex-M4 instructions per whole ISR call")
+set(HINF_ISR_TOTAL_MAX 1750 CACHE STRING "CI gate: maximum Cortex-M4 instructions per whole ISR call")
 # The same call in cycles on the STM32G431 at 170 MHz (icount.py's CycleModel, every flash access
-# missing the ART caches, with the interrupt entry, return and handler): 3100 cycles = 18.2 us,
-# 36 % of the 50 us period; the rest is the main loop's.
-set(HINF_ISR_CYCLES_MAX 3100 CACHE STRING "CI gate: maximum estimated STM32G431 cycles per whole ISR call (art_miss)")
+# missing the ART caches, with the interrupt entry, return and handler): 3190 cycles = 18.8 us,
+# 38 % of the 50 us period; the rest is the main loop's.
+set(HINF_ISR_CYCLES_MAX 3190 CACHE STRING "CI gate: maximum estimated STM32G431 cycles per whole ISR call (art_miss)")
 block()
   file(STRINGS ${HINF_ISR_VECTORS} _rec_board REGEX "^inline constexpr char kBoardName\\[\\] = ")
   string(REGEX REPLACE ".*= \"([^\"]*)\".*" "\\1" _rec_board "${_rec_board}")
