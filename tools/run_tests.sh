@@ -8,9 +8,9 @@
 usage() {
   cat <<'TXT'
 usage: tools/run_tests.sh [--help]
-Builds and tests every preset in turn (host, fuzz, host-asan, cm4, then the host-trap fixed-point
-core): about 13 minutes on 2 cores from a clean tree (tests/README.md, "Time of the full test
-command"). Installs missing Debian packages first
+Builds and tests every preset in turn (host, fuzz, host-asan, cm4, with the host-trap fixed-point
+core beside the cm4 tests): about 11 minutes on 2 cores from a clean tree (tests/README.md, "Time
+of the full test command"). Installs missing Debian packages first
 (tools/bootstrap.sh). Environment: HINF_FUZZ_SECONDS (per fuzz target, default 10).
 exit status: 0 all passed; 2 usage error or missing packages (not root); 3 a configure or build
 step failed (or the package installation); 4 a test failed; 128 + N interrupted by signal N.
