@@ -328,10 +328,14 @@ bool AdaptLaw::clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, st
   const foc::DQ gn = g_times(g, gc, nu_d, nu_q);
   std::int32_t id2 = fx::add_sat(i2_d_, gn.d), iq2 = fx::add_sat(i2_q_, gn.q);
   const auto sq = [](std::int32_t v) { return static_cast<std::uint64_t>(std::int64_t{v} * v); };
-  if (!(sq(id2) + sq(iq2) > kILim2)) return false;
+  // braking: q current against the frame's rotation beyond the regenerative limit
+  const bool fwd = w_frame_ >= 0;
+  const bool over_brake = fwd ? iq2 < -brake_max_ : iq2 > brake_max_;
+  if (!(sq(id2) + sq(iq2) > kILim2) && !over_brake) return false;
   id2 = id2 > kIdLim ? kIdLim : (id2 < -kIdLim ? -kIdLim : id2);
   const auto ql = static_cast<std::int32_t>(fx::isqrt64(kILim2 - sq(id2)));
   iq2 = iq2 > ql ? ql : (iq2 < -ql ? -ql : iq2);
+  if (over_brake) iq2 = fwd ? -brake_max_ : brake_max_;
   const std::int64_t rd = std::int64_t{id2} - i2_d_, rq = std::int64_t{iq2} - i2_q_;
   const std::int64_t w00 = g[bz(0, 0)], w01 = g[bz(0, 1)], w10 = g[bz(1, 0)], w11 = g[bz(1, 1)];
   const std::int64_t det = (w00 * w11 - w01 * w10) >> kS0;
@@ -445,6 +449,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   }
   // the current limit; while limited (or governed) the frame follows the rotor
   clipped_ = false;
+  brake_max_ = in.i_brake_max_pu;
   if (kILim > 0 && !shadow) {
     clipped_ = clip(g, gc, rgc, nu_d, nu_q);
     if ((clipped_ || gov_on_) && kGovU3) {

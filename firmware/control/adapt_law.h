@@ -62,6 +62,8 @@ class AdaptLaw {
   // theta_hat at this period's sampling instant (sensorless). CALLED IN INTERRUPT CONTEXT.
   fx::angle_q32 park_angle(fx::angle_q32 /*sensor_q32*/) const { return theta_q32(); }
   static constexpr bool kStepKeepsParkFrame = true;
+  // Its current limit also holds LawInput::i_brake_max_pu (the regenerative limit).
+  static constexpr bool kLimitsBraking = true;
 
   // One PWM period (see top). in.gains: adapt_schedule's buffer (null: feedforward only, frame at
   // omega*). Formats of control/law.h. Rounds to nearest per product. Saturates when storing.
@@ -108,6 +110,7 @@ class AdaptLaw {
   std::int32_t gc_ = 0, vff_d_ = 0, vff_q_ = 0, vr_d_ = 0, vr_q_ = 0, dr_ = 0, nu_cmd_d_ = 0, nu_cmd_q_ = 0;
   std::int32_t i_meas_d_ = 0, i_meas_q_ = 0, w_ref_in_ = 0;
   bool clipped_ = false;
+  std::int32_t brake_max_ = 0;  // this step's braking limit on the predicted q current (Q1.31 pu)
   bool ran_ = false;        // the reference has been beyond hold_zero_radps
   std::int32_t stop_ex_ = 0;  // the holding current's rise at rest after a run (Q1.31 pu)
   std::int32_t i0_ = 0;       // this step's I0 (Q1.31 pu)

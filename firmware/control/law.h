@@ -36,6 +36,9 @@ struct LawInput {
   const std::int32_t* gains;           // latest complete scheduled-gain buffer, or nullptr
   fx::q31 v_max_pu;                    // voltage-vector limit of this period
   std::int32_t omega_meas_Q16_radps;   // encoder speed estimate (mechanical; read with angle `true`); robust: 0
+  // largest braking q current of this period (drive/regen.h: the bus in the regen band; else
+  // kQ31Max). Q1.31 pu. A law that declares kLimitsBraking keeps its own current under it.
+  fx::q31 i_brake_max_pu = fx::kQ31Max;
 };
 
 struct LawOutput {

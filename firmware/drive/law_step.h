@@ -37,6 +37,13 @@ constexpr ctl::Coef kAdvance = kAdvanceB.c;
 // Law::kStepKeepsParkFrame (when declared): step's theta_q32 always equals park_angle's.
 template <class Law>
 constexpr auto keeps_park_frame(int) -> decltype(Law::kStepKeepsParkFrame) { return Law::kStepKeepsParkFrame; }
+// Law::kLimitsBraking (when declared): the law holds LawInput::i_brake_max_pu in its own current
+// limit, so the drive's voltage-level regen loop stays out (an observer law's current feedback
+// would fight it: drive/regen.h).
+template <class Law>
+constexpr auto limits_braking(int) -> decltype(Law::kLimitsBraking) { return Law::kLimitsBraking; }
+template <class Law>
+constexpr bool limits_braking(long) { return false; }
 template <class Law>
 constexpr bool keeps_park_frame(long) { return false; }
 }  // namespace law_detail
@@ -66,10 +73,17 @@ template <class Law, bool kPredict>
   const fx::SinCos sc_park = fx::sincos(th);
   in.i_meas_pu = foc::park(foc::clarke3(s.i_a_pu, s.i_b_pu, s.i_c_pu), sc_park);
   in.v_max_pu = fx::mul_q31(s.v_bus_pu, kVmaxPerBus);
+  bool regen = false;
+  if constexpr (law_detail::limits_braking<Law>(0)) {
+    // the regenerative current limit (drive/regen.h) inside the law's own current limit
+    if (s.v_bus_counts > kRegenStart_counts) in.i_brake_max_pu = regen_brake_max_pu(s.v_bus_counts);
+  }
   ctl::LawOutput out = law.step(in);
-  // the regenerative current limit (drive/regen.h) before the voltage limit: `limited` for the law
-  const bool regen = regen_active(s.v_bus_counts, st.regen_x) &&
-                     regen_limit(st.regen_x, s.v_bus_counts, in.i_meas_pu.q, out.omega_e_Q16_radps, out.v_pu);
+  if constexpr (!law_detail::limits_braking<Law>(0)) {
+    // the regenerative current limit (drive/regen.h) before the voltage limit: `limited` for the law
+    regen = regen_active(s.v_bus_counts, st.regen_x) &&
+            regen_limit(st.regen_x, s.v_bus_counts, in.i_meas_pu.q, out.omega_e_Q16_radps, out.v_pu);
+  }
   const foc::VoltageLimitOut lim = foc::limit_voltage(out.v_pu, in.v_max_pu);
   // The compare values apply from the next update event: the frame is advanced by
   // kAdvancePeriods of the frame speed, plus the law's own frame correction (zero for a law whose

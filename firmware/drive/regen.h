@@ -37,6 +37,16 @@ constexpr fx::q31 regen_limit_pu(std::uint16_t v_counts) {
                                           : static_cast<fx::q31>(kRegenFull_counts - v_counts) * kRegenStep_pu;
 }
 
+// The limit a law holds in its own current limit (Law::kLimitsBraking, drive/law_step.h): as
+// regen_limit_pu, and beyond the band's end the same slope continues below zero, down to -i_max:
+// a small motoring current there, so what an estimated frame's error leaves of braking cannot
+// keep charging the bus. Q1.31 pu; exact (|result| <= i_max_pu).
+constexpr fx::q31 regen_brake_max_pu(std::uint16_t v_counts) {
+  if (v_counts <= kRegenFull_counts) return regen_limit_pu(v_counts);
+  const std::int64_t b = -std::int64_t{v_counts - kRegenFull_counts} * kRegenStep_pu;
+  return b < -std::int64_t{pu::amps_pu(board::i_max_A)} ? -pu::amps_pu(board::i_max_A) : static_cast<fx::q31>(b);
+}
+
 // Whether the limiter runs this period: the bus inside or above the band, or its integrator not
 // yet back at zero.
 [[gnu::always_inline]] inline bool regen_active(std::uint16_t v_counts, std::int64_t x) {

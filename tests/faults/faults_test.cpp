@@ -340,12 +340,16 @@ TEST(Faults, RegenerationIntoASoftBusReportedWhileInFault) {
 // 49.5 .. 51.5 V, the bus stays below the trip and the drive keeps running: the load wins, the
 // rotor speeds up until friction holds it (0.11 N m / F = 700 rad/s, 6690 rpm, below the 7500 rpm
 // overspeed limit).
-TEST(Faults, RegenerationLimitedAsTheBusRisesNoOvervoltage) {
+// iq_tol_A: the braking current left at the end (the loop's dither about zero; with an estimated
+// frame also the part of the d current its angle error puts on q).
+static void expect_regen_limited(const std::string& design, const std::string& angle, double iq_tol_A) {
   const Scenario sc = load_scenario(scenario("regen_limit_diode_bus"));
   RunOptions o;
+  o.design = design;
+  o.angle = angle;
   o.plot = false;
   o.decimation = 1;
-  o.out_dir = ::testing::TempDir() + "regen_limit_diode_bus";
+  o.out_dir = ::testing::TempDir() + "regen_limit_diode_bus_" + design;
   const Metrics m = run_scenario(sc, o, kApp);
   EXPECT_TRUE(outcome(sc, m).as_expected) << describe(outcome(sc, m));
   EXPECT_TRUE(m.faults.empty()) << m.faults.front().kind;
@@ -370,13 +374,20 @@ TEST(Faults, RegenerationLimitedAsTheBusRisesNoOvervoltage) {
     iq_end = x[kq];
   }
   std::fclose(f);
-  std::printf("[ faults ] | regen_limit_diode_bus | none | bus peak %.3f V | end: %.0f rpm, i_q %.4f A |\n", v_peak, w_end, iq_end);
+  std::printf("[ faults ] | regen_limit_diode_bus (%s) | none |", design.c_str());
+  std::printf(" bus peak %.3f V | end: %.0f rpm, i_q %.4f A |\n", v_peak, w_end, iq_end);
   EXPECT_GT(v_peak, sc.board.regen_limit_start_V) << "the bus entered the band: the limit acted";
   EXPECT_LT(v_peak, sc.board.v_bus_max_V) << "below the overvoltage trip";
   EXPECT_GT(w_end, 6000.0) << "the load wins over the limited braking";
   EXPECT_LT(w_end, 0.95 * sc.board.overspeed_rpm) << "friction holds the rotor below the overspeed limit";
-  EXPECT_LT(std::fabs(iq_end), 0.05) << "no braking current left (0.05 A: noise and the loop's dither about zero)";
+  EXPECT_LT(std::fabs(iq_end), iq_tol_A) << "no braking current left";
 }
+TEST(Faults, RegenerationLimitedAsTheBusRisesNoOvervoltage) { expect_regen_limited("pi", "true", 0.05); }
+// The sensorless robust_adapt law holds the limit in its own current limit (its predicted q
+// current, Law::kLimitsBraking; beyond the band a small motoring current): about 0.3 rad of frame
+// error at 6600 rpm puts ~0.1 A of its 0.3 A d current on q.
+TEST(Faults, RegenerationLimitedSensorlessAdaptNoOvervoltage) { expect_regen_limited("robust_adapt", "estimated", 0.1); }
+
 // Hole 9, a bus channel stuck at nominal hiding a real surge to 60 V (the bus sample carries
 // 1 count rms of noise, so the channel is live in the calibration): the surge never shows on the
 // stuck channel (no bus_overvoltage); the stuck check (app/protect.h: 10 ms unchanged) turns the

@@ -99,7 +99,7 @@ endif()
 set(HINF_ISR_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/replay/isr_vectors.h)
 # The CI gates are the measured maxima of the recorded designs (pi, paper, robust; README.md,
 # Performance) plus ~5 %, so a regression fails while a compiler update's scheduling noise does
-# not. Measured: ADC -> compare 1311, whole call 1666, 3037 cycles (robust). The issue "Speed"
+# not. Measured: ADC -> compare 1313, whole call 1668, 3040 cycles (robust). The issue "Speed"
 # asks for 900 / 1200 and is open.
 # ADC sample -> compare values: the latency that matters for the laws' one-period delay
 # (1380 instructions, about 8 us at 170 MHz with the ISR in CCM SRAM, backend.h).
