@@ -26,6 +26,7 @@ enum Id : std::uint16_t {
   kOvercurrentTrip = 9U,
   kBusMax = 10U,
   kBusMin = 11U,
+  kBusLiveCheck = 12U,
 };
 
 constexpr std::int32_t counts(double v, int decimals) {
@@ -59,6 +60,8 @@ constexpr Def kTable[] = {
      counts(board::v_bus_max_V, 1), "bus_overvoltage fault level (board file)"},
     {kBusMin, "bus_voltage_min", "V", 1U, kReadOnly, counts(board::v_bus_min_V, 1), counts(board::v_bus_min_V, 1),
      counts(board::v_bus_min_V, 1), "bus_undervoltage fault level (board file)"},
+    {kBusLiveCheck, "bus_live_check", "on/off", 0U, kOnOff | kIdleOnly, 0, 1, 0,
+     "the bus channel must show its ADC noise in the offset calibration, else bus_sensor_stuck (on for a board known to be noisy)"},
 };
 constexpr std::size_t kCount = sizeof kTable / sizeof kTable[0];
 
@@ -150,6 +153,7 @@ void apply(App& a, const Def& d, std::int32_t v) {
       break;
     }
     case kKeepalive: protect_set_keepalive(static_cast<std::uint32_t>(v)); break;
+    case kBusLiveCheck: protect_set_bus_live_check(v != 0); break;
     default: break;  // read-only
   }
 }
@@ -179,6 +183,7 @@ std::int32_t get(const App& a, std::size_t k) {
     case kDeadtimeComp: return a.drive.cfg.deadtime_comp ? 1 : 0;
     case kDeadzoneComp: return a.deadzone_mV;
     case kKeepalive: return static_cast<std::int32_t>(protect_keepalive_ms());
+    case kBusLiveCheck: return protect_bus_live_check() ? 1 : 0;
     default: return d.def;  // read-only: the build's value
   }
 }

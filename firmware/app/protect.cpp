@@ -27,6 +27,7 @@ struct Detect {
   // bus channel: reading changes seen during the offset calibration (capped), periods unchanged since
   std::uint32_t bus_moves = 0U;
   std::uint32_t bus_same = 0U;
+  bool bus_live_required = false;  // parameter bus_live_check: a quiet calibration refuses the start
   // open phase window
   std::uint64_t sum[3] = {0U, 0U, 0U};  // sum of |i| >> 8 (Q1.23 pu each)
   std::uint32_t count = 0U;
@@ -94,6 +95,8 @@ void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool h
   if (have_prev && ms.v_bus_counts != prev.rec.measured.v_bus_counts) {
     if (st == DriveState::offset_cal && g_det.bus_moves < kBusAliveMoves) ++g_det.bus_moves;
     g_det.bus_same = 0U;
+  } else if (g_det.bus_live_required && g_det.bus_moves < kBusAliveMoves && st == DriveState::align) {
+    post(d, FaultCode::bus_sensor_stuck, ms.v_bus_counts);  // quiet through the calibration: stuck from boot
   } else if (have_prev && g_det.bus_moves >= kBusAliveMoves && (st == DriveState::align || st == DriveState::run)) {
     g_det.bus_same += dn;
     if (g_det.bus_same >= kBusStuckPeriods) post(d, FaultCode::bus_sensor_stuck, ms.v_bus_counts);
@@ -233,6 +236,8 @@ void protect_set_keepalive(std::uint32_t ms) {
   g_det.last_cmd_seq = g_det.seq_seen;
 }
 std::uint32_t protect_keepalive_ms() { return g_det.keep_ms; }
+void protect_set_bus_live_check(bool on) { g_det.bus_live_required = on; }
+bool protect_bus_live_check() { return g_det.bus_live_required; }
 
 [[gnu::cold]] bool protect_command(char* const* tok, int nt) {
   const char* c = tok[0];

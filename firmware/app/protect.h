@@ -88,7 +88,9 @@ inline constexpr std::uint32_t kOverspeedPeriods = pu::kPwmPeriodsPerSecond / 20
 // and then holds one value for 200 periods (10 ms) of ALIGN/RUN has stopped converting (a value
 // that noise of >= 0.5 count rms holds that long has a probability below 0.6^200). A channel quiet
 // in the calibration (no noise: the emulator's default, or a stuck-from-boot channel) leaves the
-// check disarmed for that run. Detail: the stuck reading, counts.
+// check disarmed for that run, unless the parameter bus_live_check is on (a board whose channel
+// is known to show its noise): then a quiet calibration refuses the start at ALIGN's first record
+// (bus_sensor_stuck). Detail: the stuck reading, counts.
 inline constexpr std::uint32_t kBusAliveMoves = 16U;
 inline constexpr std::uint32_t kBusStuckPeriods = pu::kPwmPeriodsPerSecond / 100U;  // 10 ms
 
@@ -121,6 +123,9 @@ void protect_post(drive::Drive& d, FaultCode f, std::int32_t detail);
 // command `keepalive`, parameter keepalive_timeout, framed keepalive.
 void protect_set_keepalive(std::uint32_t ms);
 std::uint32_t protect_keepalive_ms();
+// Parameter bus_live_check (see kBusAliveMoves).
+void protect_set_bus_live_check(bool on);
+bool protect_bus_live_check();
 // Protection commands (keepalive, ping); true if `tok[0]` was one (reply sent).
 bool protect_command(char* const* tok, int nt);
 // Test hook (fault injection): flips a bit of the RAM copy of the gain-table header that the boot

@@ -47,10 +47,22 @@ void sync_reset() {
   g_sync_seen = seq;
   const SyncCoefs& c = d.cfg.design == Design::paper || d.cfg.design == Design::paper_without_hinf ? kSyncPaper : kSyncMotor;
   const drive::PeriodRecord::Sync& y = s.rec.sync;
-  if (d.cfg.angle == AngleSource::estimated) {
-    if (g_sync.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) protect_post(d, FaultCode::loss_of_sync, 0);
-  } else if (d.cfg.design == Design::pi && g_bus.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) {
-    protect_post(d, FaultCode::bus_implausible, s.rec.measured.v_bus_counts);
+  BusModel m;
+  m.r_hat_pu = s.rec.control.r_hat_pu;
+  m.l_rel_q29 = s.rec.control.l_rel_q29;
+  m.frame_known = d.cfg.angle != AngleSource::estimated;
+  if (!m.frame_known) {
+    if (g_sync.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, dn)) protect_post(d, FaultCode::loss_of_sync, kSyncDetailFrame);
+    m.frame_consistent = g_sync.aligned();
+  }
+  if (g_bus.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, m, dn)) {
+    // sensorless, F = phi |w_e| rests on the frame's own speed: a speed estimate off (a ghost frame)
+    // scales it as a wrong bus reading would, so the trip is the frame's
+    if (m.frame_known) {
+      protect_post(d, FaultCode::bus_implausible, s.rec.measured.v_bus_counts);
+    } else {
+      protect_post(d, FaultCode::loss_of_sync, kSyncDetailScale);
+    }
   }
 }
 

@@ -183,6 +183,15 @@ Scenario load_scenario(const std::string& path) {
   sc.angle_source = s.text("angle_source");
   sc.seed = static_cast<std::uint64_t>(s.integer("seed"));
   sc.safe_state = s.text("safe_state");
+  if (s.has("set")) {
+    sc.params = s.texts("set");
+    for (const std::string& p : sc.params) {
+      const std::size_t sp = p.find(' ');
+      if (p.empty() || sp == 0 || sp == std::string::npos || p.find_first_not_of(' ', sp) == std::string::npos) {
+        s.fail("set", "'" + p + "' is not \"<name> <value>\"");
+      }
+    }
+  }
 
   const Table r = doc.table("reference");
   sc.ref_profile = pick<RefProfile>(r, "profile", {{"paper31", RefProfile::paper31}, {"constant", RefProfile::constant},

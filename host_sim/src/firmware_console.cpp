@@ -33,6 +33,7 @@ std::vector<std::string> setup_commands(const RunPlan& plan, const std::vector<s
     c.push_back(z.str());
   }
   if (sc.safe_state != "board") c.push_back("safe_state " + sc.safe_state);
+  for (const std::string& p : sc.params) c.push_back("set " + p);
   c.push_back("id");  // after the configuration: the reply names the design and angle source in use
   const std::string unit = sc.ref_unit == SpeedUnit::rpm ? "rpm" : "rad_s";
   if (sc.ref_profile == RefProfile::paper31) {

@@ -400,6 +400,26 @@ TEST(Faults, StuckBusChannelHidingASurgeDetectedWithin50ms) {
   EXPECT_EQ(field(r, "detail"), 3097) << "the stuck reading";
   expect_common(r);
 }
+// Hole 9, a bus channel stuck from power-on (it never shows its noise, so the stuck check above
+// would stay disarmed): with the parameter bus_live_check on (the board's channel is known to be
+// live) the quiet calibration refuses the start at ALIGN's first record, before the gates switch
+// and before the surge the stuck reading would hide (on the code before, the drive ran blind).
+// The same scenario with the channel healthy (noisy) runs to the end: the check passes a live channel.
+TEST(Faults, BusChannelStuckFromBootRefusesTheStartWhenDeclaredLive) {
+  const FaultResult r = run("bus_stuck_from_boot");
+  EXPECT_EQ(r.fault_code, code(FaultCode::bus_sensor_stuck)) << r.fault_line;
+  EXPECT_EQ(field(r, "detail"), 3097) << "the stuck reading";
+  EXPECT_NE(r.snapshot.find("state=align"), std::string::npos) << "refused at the start: " << r.fault_line;
+  EXPECT_TRUE(r.gates_were_off) << "the gates never switched";
+  Scenario sc = load_scenario(scenario("bus_stuck_from_boot"));
+  sc.faults.clear();
+  sc.expect_faults = {"none"};
+  RunOptions o;
+  o.plot = false;
+  const Metrics m = run_scenario(sc, o, kApp);
+  EXPECT_TRUE(m.faults.empty()) << m.faults.front().kind;
+  EXPECT_TRUE(m.gates_on_at_end);
+}
 // Hole 9, the bus reading against what the current response implies: the channel reads 1300
 // counts low (48 V reads 27.9 V, inside the 10 .. 52 V window and still noisy, so neither the
 // thresholds nor the stuck check see it); the modulator then applies 1.72 times the voltage the

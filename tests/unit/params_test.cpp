@@ -128,12 +128,12 @@ TEST_F(Params, IdleOnlyParametersAndSaveAreRefusedWhileTheDriveIsActive) {
 
 TEST_F(Params, SavedValuesComeBackAfterAReboot) {
   apply(kA);
-  EXPECT_EQ(cmd("save").at(0), "ok save (flash copy 0, seq 1, 60 bytes)");
+  EXPECT_EQ(cmd("save").at(0), "ok save (flash copy 0, seq 1, 68 bytes)");
   apply(kB);
-  EXPECT_EQ(cmd("save").at(0), "ok save (flash copy 1, seq 2, 60 bytes)");
+  EXPECT_EQ(cmd("save").at(0), "ok save (flash copy 1, seq 2, 68 bytes)");
   const auto b = reboot();
   ASSERT_FALSE(b.empty());
-  EXPECT_EQ(b[0], "params: 7 saved parameters loaded (flash copy 1, seq 2)");
+  EXPECT_EQ(b[0], "params: 8 saved parameters loaded (flash copy 1, seq 2)");
   expect_set(kB);
   EXPECT_FALSE(app::app().drive.cfg.deadtime_comp == false);
   // a boot command still overrides a saved value (init loads before the command batch)
@@ -146,14 +146,14 @@ TEST_F(Params, SavedValuesComeBackAfterAReboot) {
 // previous values are back (or, only once the header's last double word is written, the new ones).
 TEST_F(Params, PowerCutAtEveryStepOfASaveKeepsThePreviousValues) {
   apply(kA);
-  ASSERT_EQ(cmd("save").at(0), "ok save (flash copy 0, seq 1, 60 bytes)");
+  ASSERT_EQ(cmd("save").at(0), "ok save (flash copy 0, seq 1, 68 bytes)");
   const std::vector<std::uint8_t> saved_a = host::nv_image();
   // a complete save of B, to count its operations (erase + payload + header double words)
   apply(kB);
   const std::uint64_t before = host::nv_ops();
-  ASSERT_EQ(cmd("save").at(0), "ok save (flash copy 1, seq 2, 60 bytes)");
+  ASSERT_EQ(cmd("save").at(0), "ok save (flash copy 1, seq 2, 68 bytes)");
   const std::uint64_t n_ops = host::nv_ops() - before;
-  EXPECT_EQ(n_ops, 1U + 8U + 3U) << "one page erase, 8 payload double words (7 entries, 60 bytes, padded), 3 header double words";
+  EXPECT_EQ(n_ops, 1U + 9U + 3U) << "one page erase, 9 payload double words (8 entries, 68 bytes, padded), 3 header double words";
   for (std::uint64_t cut = 0; cut < n_ops; ++cut) {
     host::nv_image() = saved_a;
     host::nv_power_on();
@@ -167,7 +167,7 @@ TEST_F(Params, PowerCutAtEveryStepOfASaveKeepsThePreviousValues) {
     host::nv_power_on();  // power back: boot over whatever the cut left
     const auto b = reboot();
     ASSERT_FALSE(b.empty());
-    EXPECT_EQ(b[0], "params: 7 saved parameters loaded (flash copy 0, seq 1)") << "cut at operation " << cut;
+    EXPECT_EQ(b[0], "params: 8 saved parameters loaded (flash copy 0, seq 1)") << "cut at operation " << cut;
     expect_set(kA);
   }
   // the same cut on the very first save: no record before, so the defaults (and a message)
@@ -190,7 +190,7 @@ TEST_F(Params, CorruptedCopiesFallBackToTheOtherCopyThenToTheDefaults) {
   auto& img = host::nv_image();
   img[hinf::hal::kNvPageBytes + nv::kHeaderBytes + 9U] ^= 0x10U;  // a payload bit of the newer copy (B)
   auto b = reboot();
-  EXPECT_EQ(b.at(0), "params: 7 saved parameters loaded (flash copy 0, seq 1)");
+  EXPECT_EQ(b.at(0), "params: 8 saved parameters loaded (flash copy 0, seq 1)");
   expect_set(kA);
   img[3] ^= 0x01U;  // the older copy's magic
   b = reboot();
@@ -199,7 +199,7 @@ TEST_F(Params, CorruptedCopiesFallBackToTheOtherCopyThenToTheDefaults) {
   EXPECT_EQ(value("deadtime_comp"), 1);
   // a save after that writes a fresh record over the older (here: both invalid -> copy 0)
   apply(kB);
-  EXPECT_EQ(cmd("save").at(0), "ok save (flash copy 0, seq 1, 60 bytes)");
+  EXPECT_EQ(cmd("save").at(0), "ok save (flash copy 0, seq 1, 68 bytes)");
 }
 
 // A valid record with values this firmware does not take: each one named, the rest loaded.

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
 
 #include "units/per_unit.h"
 #include "app/sync.h"
@@ -52,29 +53,72 @@ TEST(SyncMonitor, StalledRotorUnderATurningFrameTrips) {
   EXPECT_GT(periods_to_trip(157.0, 0.0, 0.0, 0.5, 0.2, 20000), 0);
 }
 
-// The bus-reading check with the encoder's frame: the applied (believed) q voltage is the needed
-// one divided by k = v_bus_true / v_bus_measured; r_scale: the motor's R against the firmware's.
-int bus_periods_to_trip(double w, double i_q, double k, double r_scale, int max_periods) {
+// The bus-reading check: the applied (believed) voltage is the one the motor takes divided by
+// k = v_bus_true / v_bus_measured, in a frame delta off the rotor's; r_scale / l_scale: the motor's
+// R and L against the firmware's. frame_known: the encoder's frame (delta must be 0 then).
+int bus_periods_to_trip(double w, double i_d, double i_q, double k, double r_scale, double l_scale, double delta,
+                        bool frame_known, int max_periods) {
   app::BusScaleMonitor m;
-  const double vq = (kR * r_scale * i_q + kPhi * w) / k;
+  app::BusModel bm;
+  bm.frame_known = frame_known;
+  const double ed = -kPhi * w * std::sin(delta), eq = kPhi * w * std::cos(delta);
+  const double vd = (kR * r_scale * i_d - w * kL * l_scale * i_q + ed) / k;
+  const double vq = (kR * r_scale * i_q + w * kL * l_scale * i_d + eq) / k;
   for (int n = 0; n < max_periods; ++n) {
-    if (m.step(foc::DQ{0, volts(vq)}, foc::DQ{0, amps(i_q)}, static_cast<std::int32_t>(std::lround(w * 65536.0)), kC)) return n + 1;
+    if (m.step(foc::DQ{volts(vd), volts(vq)}, foc::DQ{amps(i_d), amps(i_q)},
+               static_cast<std::int32_t>(std::lround(w * 65536.0)), kC, bm)) {
+      return n + 1;
+    }
   }
   return -1;
 }
 TEST(BusScaleMonitor, APlausibleReadingNeverTrips) {
-  // at 1.5 A and the lowest speed judged: the tolerance suite's resistance range (x0.8 .. x1.4) with
-  // a true reading, or a reading 20 % off with the nominal resistance (both at once can trip)
-  const double cases[][2] = {{1.0, 0.8}, {1.0, 1.4}, {1.2, 1.0}, {0.8, 1.0}};
-  for (const double w : {80.0, 157.0, -157.0, 600.0})
-    for (const auto& kr : cases)
-      EXPECT_EQ(bus_periods_to_trip(w, w > 0 ? 1.5 : -1.5, kr[0], kr[1], 20000), -1) << "w " << w << " k " << kr[0] << " r " << kr[1];
+  // the tolerance suite's resistance range (x0.8 .. x1.4) and L x0.5 .. x1.5, motoring and braking,
+  // any current the drive allows, with a true reading: the check holds or finds it plausible
+  for (const bool known : {true, false})
+    for (const double w : {80.0, 157.0, -157.0, 600.0})
+      for (const double i_q : {-1.6, -0.4, 0.0, 0.4, 1.6})
+        for (const double i_d : {0.0, 1.0})
+          for (const double r : {0.8, 1.0, 1.4})
+            for (const double l : {0.5, 1.5})
+              for (const double delta : known ? std::vector<double>{0.0} : std::vector<double>{-0.7, 0.0, 0.7})
+                EXPECT_EQ(bus_periods_to_trip(w, i_d, w > 0 ? i_q : -i_q, 1.0, r, l, delta, known, 6000), -1)
+                    << "known " << known << " w " << w << " i_q " << i_q << " i_d " << i_d << " r " << r << " l " << l
+                    << " delta " << delta;
 }
 TEST(BusScaleMonitor, AReadingOffByMoreThanThreeHalvesTripsWithin50ms) {
-  for (const double k : {1.7, 0.55}) {
-    const int n = bus_periods_to_trip(157.0, 0.5, k, 1.0, 20000);
-    EXPECT_GE(n, static_cast<int>(app::kSyncTripPeriods)) << "k " << k;
-    EXPECT_LE(n, 1000) << "k " << k;
+  // light load (a judged point in either frame), the frame 0.5 rad off when estimated
+  for (const bool known : {true, false})
+    for (const double k : {1.72, 0.55}) {
+      const int n = bus_periods_to_trip(314.0, 0.0, 0.1, k, 1.0, 1.0, known ? 0.0 : 0.5, known, 20000);
+      EXPECT_GE(n, static_cast<int>(app::kSyncTripPeriods)) << "known " << known << " k " << k;
+      EXPECT_LE(n, 1000) << "known " << known << " k " << k;
+    }
+}
+TEST(BusScaleMonitor, ItHoldsWhileTheSensorlessFrameIsNotConsistent) {
+  app::BusScaleMonitor m;
+  app::BusModel bm;
+  bm.frame_known = false;
+  bm.frame_consistent = false;
+  const double w = 314.0;
+  for (int n = 0; n < 4000; ++n)
+    ASSERT_FALSE(m.step(foc::DQ{0, volts(kPhi * w / 1.72)}, foc::DQ{0, 0}, static_cast<std::int32_t>(w * 65536.0), kC, bm));
+}
+TEST(BusScaleMonitor, ALargeCurrentStepOnA359mHMotorIsNotABusError) {
+  // the paper's motor at start: L di/dt dominates the equation; with it modelled the check holds
+  // (too uncertain) or agrees, never trips
+  constexpr double kLp = 0.359;
+  constexpr app::SyncCoefs kP = app::make_sync_coefs(kR, kLp, kPhi, hinf::pu::kIBase_A, hinf::pu::kVBase_V, 60.0);
+  static_assert(kP.ok, "coefficients");
+  app::BusScaleMonitor m;
+  const double w = 157.0, di_per_period = 0.5 / 2000.0;  // 0.5 A in 0.1 s
+  double i_q = 0.0;
+  for (int n = 0; n < 2000; ++n) {
+    i_q += di_per_period;
+    const double vq = kR * i_q + kLp * di_per_period * hinf::pu::kPwmPeriodsPerSecond + kPhi * w;
+    ASSERT_FALSE(m.step(foc::DQ{volts(-w * kLp * i_q), volts(vq)}, foc::DQ{0, amps(i_q)},
+                        static_cast<std::int32_t>(w * 65536.0), kP, app::BusModel{}))
+        << n;
   }
 }
 

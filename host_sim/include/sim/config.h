@@ -128,6 +128,7 @@ struct Scenario {
   std::string design = "paper";
   std::string angle_source = "estimated";  // "estimated" | "true"
   std::uint64_t seed = 1;
+  std::vector<std::string> params;    // "<name> <value>": sent as `set <name> <value>` before `run`
   std::string safe_state = "board";  // "board" (no command) | "gates_off" | "active_short": sent as `safe_state`
   // reference
   RefProfile ref_profile = RefProfile::paper31;

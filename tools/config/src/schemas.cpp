@@ -229,6 +229,8 @@ Schema make_scenario() {
           integer("seed", "", ge(0), "ADC noise seed").or_default(1),
           choice("safe_state", {"board", "gates_off", "active_short"},
                  "the firmware's safe state of a non-current fault: the board file's, or this one (command `safe_state`)").or_text("board"),
+          texts("set", "firmware parameters set before `run`, each \"<name> <value>\" (console `set`; `hinfctl params` "
+                       "lists them); a name or value the firmware refuses stops the run (exit 3)").optional("none"),
       }, "", {}},
       {"reference", "the speed reference", true, false, {
           choice("profile", {"paper31", "constant", "zero", "segments"},
