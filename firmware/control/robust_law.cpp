@@ -217,6 +217,48 @@ inline std::int32_t predict(const std::int32_t* g, const std::int32_t* zf, std::
   }
 }
 
+// ---- the regenerative limit (RobustLaw::kLimitsBraking) --------------------------------------
+// One row of the state prediction, Az_i z + Bz_i [nu_d; nu_q; u3], with every entry read (an entry
+// left out of the step is 0 in the working buffer). Rounds to nearest; saturates. CALLED IN
+// INTERRUPT CONTEXT (the cold path only).
+constexpr std::uint8_t kPredictShift[5] = {kWork.shift[0], kWork.shift[1], kWork.shift[2], kWork.shift[3], kWork.shift[4]};
+std::int32_t predict_row(const std::int32_t* g, int i, const std::int32_t* z, std::int32_t nd, std::int32_t nq,
+                         std::int32_t u3) {
+  const unsigned sh = kPredictShift[i];
+  std::int64_t acc = std::int64_t{1} << (sh - 1U);
+  for (int j = 0; j < 5; ++j) acc += std::int64_t{g[az(i, j)]} * z[j];
+  acc += std::int64_t{g[bz(i, 0)]} * nd + std::int64_t{g[bz(i, 1)]} * nq + std::int64_t{g[bz(i, 2)]} * u3;
+  return fx::sat_q31(acc >> sh);
+}
+// |b_lim - b_2| < 2^33 shifted by the q row's shift stays below 2^63.
+static_assert(kWork.shift[1] <= 29U, "brake_clip: the q row's shift fits the int64 quotient");
+
+// The q command nu_q made at k (applied over k+1 .. k+2) gives at k+2 the q current i* + b_2,
+// b_2 = [Az (Az z_f + Bz [nu_prev; u3]) + Bz [nu; u3]]_q (this period's u3 and i* held). When
+// that current brakes (against the frame's rotation w_frame) beyond brake_max, nu_q is moved so
+// it equals the limit: nu_q += (b_lim - b_2) 2^s / Bz_qq (the working format's q row, shift s).
+// While it clips, x5 (theta_hat - theta*) is held (commit's Ts u3 taken off in advance; exact
+// unless x5 saturates): a rotor the limited braking cannot hold leaves the reference angle, and
+// x5's feedback would pull the frame after theta* instead of after the rotor.
+// Q1.31 pu currents, nu as L nu in Q1.31 V pu, x5 Q7.24 rad. Rounds toward zero in the division;
+// saturates. CALLED IN INTERRUPT CONTEXT (cold: only with the bus in the regen band).
+[[gnu::noinline, gnu::cold]] std::int32_t brake_clip(const std::int32_t* g, const std::int32_t* zf, RobustState& s,
+                                                    std::int32_t nu_d, std::int32_t nu_q, std::int32_t u3,
+                                                    std::int32_t w_frame, fx::q31 i_ref, fx::q31 brake_max) {
+  std::int32_t z1[5];
+  for (int i = 0; i < 5; ++i) z1[i] = predict_row(g, i, zf, s.nu_d, s.nu_q, u3);
+  const std::int64_t iq2 = std::int64_t{i_ref} + predict_row(g, 1, z1, nu_d, nu_q, u3);
+  const bool fwd = w_frame >= 0;
+  const std::int64_t lim = fwd ? -std::int64_t{brake_max} : std::int64_t{brake_max};
+  const std::int32_t g_qq = g[bz(1, 1)];
+  if ((fwd ? iq2 >= lim : iq2 <= lim) || g_qq <= 0) return nu_q;
+  const std::int64_t e = lim - iq2;
+  const std::uint64_t mag = (static_cast<std::uint64_t>(e < 0 ? -e : e) << kPredictShift[1]) / static_cast<std::uint32_t>(g_qq);
+  const std::int64_t dnu = static_cast<std::int64_t>(mag > 0xFFFFFFFFU ? 0xFFFFFFFFU : mag);
+  s.x5 = fx::sub_sat(s.x5, apply(u3, kX5Inc));
+  return fx::sat_q31(e < 0 ? std::int64_t{nu_q} - dnu : std::int64_t{nu_q} + dnu);
+}
+
 // ---- the feedforward of robust_voltage_ff (control/feedforward.h), with a fast path ----------
 // Its products apply(x, c) = sat(round(x m / 2^s)) saturate only for large inputs: with
 // |omega*| <= kFfW and |di*/dt| <= kFfDi no term can reach the clamps (|term| <= 2^31 - 2,
@@ -327,14 +369,17 @@ LawOutput RobustLaw::step(const LawInput& in) {
   k_col<6>(u, g, s_.nu_q);
   k_col<7>(u, g, s_.x5);
   const std::int32_t nu_d = reg32(out_round<10>(u[0]));
-  const std::int32_t nu_q = reg32(out_round<11>(u[1]));
+  std::int32_t nu_q = reg32(out_round<11>(u[1]));
   const std::int32_t u3 = reg32(out_round<12>(u[2]));
+  w_hat_ = fx::add_sat(w_e, u3);
+  // the regenerative limit on the q current the command makes (below the band: one compare)
+  if (__builtin_expect(in.i_brake_max_pu != fx::kQ31Max, 0))
+    nu_q = brake_clip(g, zz, s_, nu_d, nu_q, u3, w_hat_, in.i_ref.i_ref_pu, in.i_brake_max_pu);
   // voltage request v = v_ff + L nu (nu stored as L nu in V pu)
   const foc::DQ v{fx::add_sat(v_ff_.d, nu_d), fx::add_sat(v_ff_.q, nu_q)};
   for (int i = 0; i < 5; ++i) zf_[i] = zz[i];
   u3_ = u3;
   g_ = g;
-  w_hat_ = fx::add_sat(w_e, u3);
   return LawOutput{v, theta_now, w_hat_};
 }
 

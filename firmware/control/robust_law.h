@@ -6,6 +6,8 @@
 //   y   = (i_d - I0, i_q - i*)                               measured in the frame theta_hat
 //   z_f = z_p + Lk (y - C z_p)                               C = [I2 0], z = (a, b, x3, delta, d)
 //   U   = (nu_d, nu_q, u3) = -K [z_f; nu_prev; x5]
+//   in the regen band only (LawInput::i_brake_max_pu < kQ31Max): nu_q moved so the q current the
+//   model predicts at k+2 brakes at most i_brake_max_pu, and x5 held while it does (brake_clip)
 //   v   = v_ff + L nu                                        (limited by the drive, see commit)
 // step() ends here (the ADC -> compare path); commit(), after the compare values are written:
 //   z_p <- Az z_f + Bz [nu_prev; u3]                          (nu_prev: the voltage being applied
@@ -80,6 +82,9 @@ class RobustLaw {
   // step's LawOutput::theta_q32 is this same angle (theta_hat moves in commit only): the drive's
   // computation-delay advance needs no frame difference (drive/law_step.h).
   static constexpr bool kStepKeepsParkFrame = true;
+  // Its command holds LawInput::i_brake_max_pu (the regenerative limit) on the q current it
+  // predicts at k+2 (drive/law_step.h).
+  static constexpr bool kLimitsBraking = true;
 
   // One PWM period (see top). in.gains: the working buffer of robust_schedule (must not be
   // null; if it is, the law outputs the feedforward only and integrates theta_hat at omega*).

@@ -76,7 +76,7 @@ template <class Law, bool kPredict>
   bool regen = false;
   if constexpr (law_detail::limits_braking<Law>(0)) {
     // the regenerative current limit (drive/regen.h) inside the law's own current limit
-    if (s.v_bus_counts > kRegenStart_counts) in.i_brake_max_pu = regen_brake_max_pu(s.v_bus_counts);
+    if (s.v_bus_counts > kRegenStart_counts) in.i_brake_max_pu = regen_brake_limit(s.v_bus_counts);
   }
   ctl::LawOutput out = law.step(in);
   if constexpr (!law_detail::limits_braking<Law>(0)) {

@@ -47,6 +47,12 @@ constexpr fx::q31 regen_brake_max_pu(std::uint16_t v_counts) {
   return b < -std::int64_t{pu::amps_pu(board::i_max_A)} ? -pu::amps_pu(board::i_max_A) : static_cast<fx::q31>(b);
 }
 
+// regen_brake_max_pu out of line, for the ISR's RUN stage (drive/law_step.h): the band is rare,
+// so its arithmetic stays out of the ISR's CCM code. CALLED IN INTERRUPT CONTEXT (cold).
+[[gnu::noinline, gnu::cold]] inline fx::q31 regen_brake_limit(std::uint16_t v_counts) {
+  return regen_brake_max_pu(v_counts);
+}
+
 // Whether the limiter runs this period: the bus inside or above the band, or its integrator not
 // yet back at zero.
 [[gnu::always_inline]] inline bool regen_active(std::uint16_t v_counts, std::int64_t x) {

@@ -342,7 +342,9 @@ TEST(Faults, RegenerationIntoASoftBusReportedWhileInFault) {
 // overspeed limit).
 // iq_tol_A: the braking current left at the end (the loop's dither about zero; with an estimated
 // frame also the part of the d current its angle error puts on q).
-static void expect_regen_limited(const std::string& design, const std::string& angle, double iq_tol_A) {
+// v_peak_V (when given): the bus peak after the load step.
+static void expect_regen_limited(const std::string& design, const std::string& angle, double iq_tol_A,
+                                 double* v_peak_V = nullptr) {
   const Scenario sc = load_scenario(scenario("regen_limit_diode_bus"));
   RunOptions o;
   o.design = design;
@@ -381,12 +383,24 @@ static void expect_regen_limited(const std::string& design, const std::string& a
   EXPECT_GT(w_end, 6000.0) << "the load wins over the limited braking";
   EXPECT_LT(w_end, 0.95 * sc.board.overspeed_rpm) << "friction holds the rotor below the overspeed limit";
   EXPECT_LT(std::fabs(iq_end), iq_tol_A) << "no braking current left";
+  if (v_peak_V != nullptr) *v_peak_V = v_peak;
 }
 TEST(Faults, RegenerationLimitedAsTheBusRisesNoOvervoltage) { expect_regen_limited("pi", "true", 0.05); }
 // The sensorless robust_adapt law holds the limit in its own current limit (its predicted q
 // current, Law::kLimitsBraking; beyond the band a small motoring current): about 0.3 rad of frame
 // error at 6600 rpm puts ~0.1 A of its 0.3 A d current on q.
 TEST(Faults, RegenerationLimitedSensorlessAdaptNoOvervoltage) { expect_regen_limited("robust_adapt", "estimated", 0.1); }
+// The non-adaptive robust law holds it in its command (the q current it predicts at k+2,
+// Law::kLimitsBraking), its reference-angle integrator x5 held while it clips, so its frame
+// follows the rotor at twice the reference speed (~0.68 rad of frame error at 6570 rpm, below the
+// loss-of-synchronism monitor's 45 deg). On the code before it tripped bus_overvoltage at 0.73 s.
+// Margin: the bus peaks 0.18 V below the trip (51.82 V); at least 0.1 V (6 ADC counts, several
+// times the bus sample's noise) is asserted, so a near miss fails.
+TEST(Faults, RegenerationLimitedSensorlessRobustNoOvervoltage) {
+  double v_peak_V = 0.0;
+  expect_regen_limited("robust", "estimated", 0.1, &v_peak_V);
+  EXPECT_LT(v_peak_V, load_scenario(scenario("regen_limit_diode_bus")).board.v_bus_max_V - 0.1) << "margin to the trip";
+}
 
 // Hole 9, a bus channel stuck at nominal hiding a real surge to 60 V (the bus sample carries
 // 1 count rms of noise, so the channel is live in the calibration): the surge never shows on the
