@@ -438,12 +438,23 @@ TEST(Faults, BusChannelStuckFromBootRefusesTheStartWhenDeclaredLive) {
 // counts low (48 V reads 27.9 V, inside the 10 .. 52 V window and still noisy, so neither the
 // thresholds nor the stuck check see it); the modulator then applies 1.72 times the voltage the
 // firmware believes, and the voltage equation in the encoder's frame disagrees (app/sync.h
-// BusScaleMonitor): bus_implausible within 50 ms (on the code before, the drive ran to the end).
+// EmfMonitor, the scale test): bus_implausible within 50 ms (on the code before, the drive ran to the end).
 TEST(Faults, BusReadingOffInsideTheWindowImplausibleWithin50ms) {
   const FaultResult r = run("bus_offset_low");
   EXPECT_EQ(r.fault_code, code(FaultCode::bus_implausible)) << r.fault_line;
   EXPECT_LE(r.latency_periods, 0.05 / kTs);
   EXPECT_NEAR(field(r, "v_bus_mV"), 27900, 1000) << "the snapshot holds the wrong reading (+- noise)";
+  expect_common(r);
+}
+// Hole 9, a bus divider drifting: the reading falls 4000 counts/s from 0.6 s and passes 2/3 of the
+// true 48 V (1032 counts down) at 0.858 s; bus_implausible within the plausibility budget (50 ms)
+// of that crossing, not before it (the band is [2/3, 3/2]), long before the 10 V undervoltage.
+TEST(Faults, BusReadingDriftingLowImplausibleWithin50msOfLeavingTheBand) {
+  const FaultResult r = run("bus_drift_low");
+  EXPECT_EQ(r.fault_code, code(FaultCode::bus_implausible)) << r.fault_line;
+  constexpr double kCross_s = 1032.0 / 4000.0;  // from the injection
+  EXPECT_GE(r.latency_periods, kCross_s / kTs);
+  EXPECT_LE(r.latency_periods, (kCross_s + 0.05) / kTs);
   expect_common(r);
 }
 // Hole 8, the safe states at speed: the bus fault with the active short (scenario safe_state):
