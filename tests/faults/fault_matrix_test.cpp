@@ -59,6 +59,9 @@ struct Kind {
   bool no_break_variant = false;
   FaultCode code_no_break = FaultCode::none;
   Budget budget_no_break = Budget::slow;
+  // time from the injection until the condition the detector must see (a drift's crossing of
+  // its threshold): the slow budget counts from there, and no trip may come before it
+  double condition_s = 0.0;
 };
 
 const std::vector<Kind>& kinds() {
@@ -87,6 +90,10 @@ const std::vector<Kind>& kinds() {
       {"bus_stuck_surge", {FaultCode::bus_sensor_stuck}, Budget::slow, Snap::speed_kept},
       // the bus channel 1300 counts low (inside the window): the voltage equation disagrees
       {"bus_offset_low", {FaultCode::bus_implausible}, Budget::slow, Snap::speed_kept},
+      // the bus channel drifting 4000 counts/s low: it leaves [2/3, 3/2] of the true 48 V after
+      // 1032 counts (scenario file)
+      {"bus_drift_low", {FaultCode::bus_implausible}, Budget::slow, Snap::speed_kept, "pi", "true", false, FaultCode::none,
+       Budget::slow, 1032.0 / 4000.0},
       {"overspeed_overhauling", {FaultCode::overspeed}, Budget::overspeed, Snap::speed_over},
       // sensorless: the frame runs on without the back-EMF it expects; the first protection to see
       // it stops the drive (the monitor that must be the detector: tests/faults/faults_test.cpp)
@@ -183,7 +190,7 @@ TEST_P(FaultMatrix, BudgetsAtThisOperatingPoint) {
   sc.ref_value = p.rpm;
   sc.seed = p.seed;
   sc.break_comparator = p.brk;
-  sc.duration_s = t_last + 0.08;
+  sc.duration_s = t_last + kd.condition_s + 0.08;
   sc.settle_time_s = std::min(sc.settle_time_s, t_ramp_end);
   RunOptions o;
   o.design = kd.design;
@@ -213,7 +220,10 @@ TEST_P(FaultMatrix, BudgetsAtThisOperatingPoint) {
   switch (budget) {
     case Budget::overcurrent: EXPECT_LE(r.latency_from_condition_periods, 1.0); break;
     case Budget::bus: EXPECT_LE(r.latency_from_condition_periods, 2.0); break;
-    case Budget::slow: EXPECT_LE(r.latency_periods, kSlowBudgetPeriods); break;
+    case Budget::slow:
+      EXPECT_LE(r.latency_periods, kd.condition_s / kTs + kSlowBudgetPeriods);
+      EXPECT_GE(r.latency_periods, kd.condition_s / kTs) << "before the condition";
+      break;
     case Budget::keepalive: EXPECT_LE(r.latency_periods, 0.020 / kTs + 2.0); break;
     case Budget::overspeed: EXPECT_LE(r.latency_from_condition_periods, 0.005 / kTs + 2.0); break;
     case Budget::ride_through: break;
