@@ -21,6 +21,7 @@ struct Detect {
   bool have_sample = false;
   // stall
   std::uint32_t stall_periods = 0U;
+  std::int32_t stall_w_Q16 = 0;  // the drive's speed, low-passed (2^-6 per record, as app/sync.h)
   // phase sum (CUSUM, Q3.29 pu) and overspeed
   std::int32_t sum_cusum = 0;
   std::uint32_t overspeed_periods = 0U;
@@ -70,9 +71,13 @@ void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool h
   if (st == DriveState::run) {
     const std::int32_t w_ref = c.w_ref_Q16;
     const std::int64_t w_abs = w_ref < 0 ? -std::int64_t{w_ref} : std::int64_t{w_ref};
-    const std::int64_t w_along = w_ref < 0 ? -std::int64_t{s.omega_enc_Q16} : std::int64_t{s.omega_enc_Q16};
-    const std::int64_t iq = c.i_cmd_pu;
-    const bool sat = iq >= kStallIqSat_pu || iq <= -std::int64_t{kStallIqSat_pu};
+    g_det.stall_w_Q16 = fx::sat_q31(g_det.stall_w_Q16 + ((std::int64_t{c.w_hat_Q16} - g_det.stall_w_Q16) >> 6));
+    const std::int64_t w_along = w_ref < 0 ? -std::int64_t{g_det.stall_w_Q16} : std::int64_t{g_det.stall_w_Q16};
+    const std::int64_t iq = c.i_cmd_pu, id_m = c.i_dq_pu.d, iq_m = c.i_dq_pu.q;
+    // |i|^2 in Q2.62 (each square < 2^62, the sum < 2^63)
+    const bool sat = iq >= kStallIqSat_pu || iq <= -std::int64_t{kStallIqSat_pu} ||
+                     (d.cfg.angle == AngleSource::estimated && c.limited) ||
+                     id_m * id_m + iq_m * iq_m >= std::int64_t{kStallIqSat_pu} * kStallIqSat_pu;
     if (w_abs >= kStallRefMin_Q16 && sat && 4 * w_along < w_abs) {
       g_det.stall_periods += dn;
       if (g_det.stall_periods >= kStallPeriods) post(d, FaultCode::stall, static_cast<std::int32_t>(g_det.stall_periods));
@@ -81,6 +86,7 @@ void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool h
     }
   } else {
     g_det.stall_periods = 0U;
+    g_det.stall_w_Q16 = 0;
   }
   // ---- overspeed: the speed the drive runs on ----
   const std::int32_t w = st == DriveState::run ? c.w_hat_Q16 : s.omega_enc_Q16;

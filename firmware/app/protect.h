@@ -45,10 +45,18 @@ inline constexpr std::uint16_t kBusOverClear_counts = pu::bus_counts(board::v_bu
 inline constexpr std::uint16_t kBusUnderClear_counts = pu::bus_counts(board::v_bus_min_V + kBusHysteresis_V);
 static_assert(kBusUnderClear_counts < kBusOverClear_counts, "bus window wider than twice the hysteresis");
 
-// Stall: |omega*| >= 20 rad/s, the q current command saturated (>= 95 % of i_max) and the
-// measured/estimated speed below a quarter of omega* in the reference's direction (stopped or
-// driven backwards), all for 20 ms without a break. 20 ms: the speed loop (150 Hz) saturates
-// within a few ms of a lock; a healthy start saturates too but the rotor then follows.
+// Stall: |omega*| >= 20 rad/s, the drive at a limit (the q current command, or the measured
+// current's magnitude, >= 95 % of i_max: a law without a speed loop, robust_adapt, holds its
+// current limit instead of saturating a command; or, sensorless, the voltage request limited: a
+// low bus caps a locked rotor's current below i_max, 6.8 V / 4.3 ohm at 12 V, where the encoder
+// drive's speed loop saturates its command instead) and the speed the drive runs on
+// (the encoder's,
+// or the estimate; low-passed, tau 3.2 ms: a sensorless estimate that swings about a locked
+// rotor's zero counts by its mean) below a quarter of omega* in the reference's direction
+// (stopped or driven backwards): an up/down count (+1 per such period, -1 per other one, down to
+// 0) reaching 20 ms trips, so a locked rotor whose current or estimate flickers out of the
+// condition still trips. 20 ms: the speed loop (150 Hz) saturates within a few ms of a lock; a
+// healthy start saturates too but the rotor then follows.
 inline constexpr std::int32_t kStallRefMin_Q16 = 20 << 16;
 inline constexpr fx::q31 kStallIqSat_pu = pu::amps_pu(0.95 * board::i_max_A);
 inline constexpr std::uint32_t kStallPeriods = pu::kPwmPeriodsPerSecond / 50U;  // 20 ms

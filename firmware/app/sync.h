@@ -22,7 +22,9 @@
 // An up/down count, +1 per inconsistent period and -1 per consistent one (down to 0; restarted
 // below kSyncMinSpeed), reaching kSyncTripPeriods (20 ms of net inconsistency) trips the drive
 // (FaultCode::loss_of_sync, detail kSyncDetailFrame): a lost frame that is by chance consistent
-// for a few ms still trips, a healthy one stays at zero.
+// for a few ms still trips, a healthy one stays at zero. (Held instead of restarted below the
+// minimum speed, the count gathers a noisy healthy frame's scattered inconsistent periods across
+// its low-speed passages: Fig. 6 at 35 dB tripped at 0.52 s.)
 //
 // SCALE test: s is judged from the filtered v and i:
 //   - frame known (encoder, delta = 0): s = |v| / |M + E|;

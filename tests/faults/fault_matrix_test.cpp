@@ -103,6 +103,13 @@ const std::vector<Kind>& kinds() {
        Budget::slow, Snap::none, "robust", "estimated"},
       // on a 12 V bus the currents stay below the overcurrent: loss of synchronism only
       {"locked_rotor_sensorless_12V", {FaultCode::loss_of_sync}, Budget::slow, Snap::none, "robust", "estimated"},
+      // the same with the emulator's shipped sensorless design: its estimator follows the locked
+      // rotor down (no lost frame), its current limit holds: the stall detector on the estimate
+      {"locked_rotor_sensorless", {FaultCode::stall, FaultCode::loss_of_sync, FaultCode::overcurrent, FaultCode::break_input},
+       Budget::slow, Snap::none, "robust_adapt", "estimated"},
+      {"load_step_sensorless", {FaultCode::stall, FaultCode::loss_of_sync, FaultCode::overcurrent, FaultCode::break_input},
+       Budget::slow, Snap::none, "robust_adapt", "estimated"},
+      {"locked_rotor_sensorless_12V", {FaultCode::stall, FaultCode::loss_of_sync}, Budget::slow, Snap::none, "robust_adapt", "estimated"},
   };
   return k;
 }
@@ -120,7 +127,7 @@ std::vector<Point> points() {
   for (int k = 0; k < static_cast<int>(kinds().size()); ++k) {
     const Kind& kd = kinds()[static_cast<std::size_t>(k)];
     // the sensorless design runs up to ~1500 rpm on this motor's table (config/designs)
-    const std::vector<double> speeds = std::string(kd.design) == "robust" ? std::vector<double>{750, 1000, 1500}
+    const std::vector<double> speeds = std::string(kd.design).rfind("robust", 0) == 0 ? std::vector<double>{750, 1000, 1500}
                                                                           : std::vector<double>{1000, 2000, 3000};
     for (double rpm : speeds) {
       for (std::uint64_t seed : {7U, 8U}) {
@@ -136,7 +143,9 @@ std::vector<Point> points() {
 
 std::string point_name(const Point& p) {
   char b[160];
-  std::snprintf(b, sizeof b, "%s_%grpm_seed%llu_t%d%s", kinds()[static_cast<std::size_t>(p.kind)].scenario, p.rpm,
+  const Kind& kd = kinds()[static_cast<std::size_t>(p.kind)];
+  const bool adapt = std::string(kd.design) == "robust_adapt";
+  std::snprintf(b, sizeof b, "%s%s_%grpm_seed%llu_t%d%s", kd.scenario, adapt ? "_adapt" : "", p.rpm,
                 static_cast<unsigned long long>(p.seed), p.instant, p.brk ? "" : "_nobreak");
   return b;
 }
