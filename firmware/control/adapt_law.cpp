@@ -162,6 +162,29 @@ constexpr std::uint64_t kILim2 = static_cast<std::uint64_t>(std::int64_t{kILim} 
 // slewed over 50 ms (Q1.31 pu per period, truncated, + 1 LSB) so the d reference has no step
 constexpr std::int32_t kHoldZeroW = static_cast<std::int32_t>(T::kAdapt_hold_zero_radps * 65536.0 + 0.5);
 constexpr std::int32_t kRunI0 = fx::q31_from_double(T::kAdapt_run_current_A / pu::kIBase_A);
+// Measurement offset estimate for the dead-time compensation's current (see adapt_law.h):
+// the zone's half-width (also the innovation's clip) and the clamp per axis in Q1.31 pu; the
+// gain per period; the reference speed (electrical, Q15.16 rad/s) below which it decays.
+constexpr bool kOffset = T::kAdapt_dt_offset_band_A > 0.0;
+constexpr double kOffBand_A = kOffset ? T::kAdapt_dt_offset_band_A : 1.0;
+static_assert(!kOffset || (T::kAdapt_dt_offset_band_A < 0.25 * pu::kIBase_A && T::kAdapt_dt_offset_max_A < 0.25 * pu::kIBase_A),
+              "dead-time offset band and clamp fit a quarter of the current base");
+constexpr std::int32_t kOffBand = fx::q31_from_double(kOffBand_A / pu::kIBase_A);
+constexpr std::int32_t kOffMax = fx::q31_from_double(T::kAdapt_dt_offset_max_A / pu::kIBase_A);
+constexpr std::int32_t kOffWMin = static_cast<std::int32_t>(T::kAdapt_dt_offset_min_radps * motor::pole_pairs * 65536.0 + 0.5);
+HINF_ADAPT_COEF(kCOffInvBand, pu::kIBase_A / kOffBand_A);  // 1 / band per Q1.31 pu (about 530)
+HINF_ADAPT_COEF(kCOffGain, T::kAdapt_dt_offset_gain);
+// the decay's time constant rounded to a power of two of periods: w_hat -= w_hat >> kOffLeakShift
+constexpr unsigned leak_shift(double periods) {
+  unsigned s = 0U;
+  while (s < 30U && static_cast<double>(1U << (s + 1U)) <= periods * 1.4142135623730951) ++s;
+  return s;
+}
+constexpr unsigned kOffLeakShift = leak_shift(T::kAdapt_dt_offset_leak_s / kTs_s);
+static_assert(kOffLeakShift >= 1U, "dt_offset_leak_s is at least 2 periods");
+// sqrt(3)/2 in Q1.31 (the phase axes 120 degrees apart)
+constexpr std::int32_t kHalfSqrt3 = 1859775393;
+
 constexpr bool kStopHold = T::kAdapt_stop_hold_A > T::kAdapt_hold_current_A;
 constexpr double kStopRise_A = kStopHold ? T::kAdapt_stop_hold_A - T::kAdapt_hold_current_A : 0.0;
 constexpr std::int32_t kStopSlew = static_cast<std::int32_t>(kStopRise_A / pu::kIBase_A * 2147483648.0 * kTs_s / 0.05) + 1;
@@ -345,6 +368,39 @@ bool AdaptLaw::clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, st
   return true;
 }
 
+// The measurement offset estimate w_hat (see adapt_law.h) from this period's innovation r:
+// phase j's axis in the law's frame is u_j = (cos p_j, -sin p_j), p_j = theta - j 2 pi / 3; where
+// the compensation's current for the interval the innovation covers ([k-1, k], given at k-2) had
+// that phase within the band, w_hat += gain (1 - |i_j| / band) clip(r . u_j, +-band) u_j. While
+// the law's reference speed we (electrical, Q15.16 rad/s) is below dt_offset_min_radps (a phase
+// current lingers near its zero and its innovation is not a crossing's) w_hat decays instead. Q1.31 pu; rounds to nearest per product; w_hat
+// clamped to +-dt_offset_max_A per axis (< 2^29: no sum overflows). CALLED IN INTERRUPT CONTEXT.
+void AdaptLaw::offset_step(fx::angle_q32 theta, std::int32_t r0, std::int32_t r1, std::int32_t we) {
+  if (!(we > kOffWMin || we < -kOffWMin)) {
+    off_d_ -= off_d_ >> kOffLeakShift;  // (arithmetic shift: floor; |w_hat| only shrinks)
+    off_q_ -= off_q_ >> kOffLeakShift;
+    return;
+  }
+  const fx::SinCos sc = fx::sincos(theta);
+  const std::int32_t hc = sc.cos / 2, hs = sc.sin / 2, c3 = mul31(sc.cos, kHalfSqrt3), s3 = mul31(sc.sin, kHalfSqrt3);
+  const std::int32_t cj[3] = {sc.cos, -hc + s3, -hc - s3};  // cos p_j (|.| <= 1: no overflow)
+  const std::int32_t sj[3] = {sc.sin, -hs - c3, -hs + c3};  // sin p_j
+  std::int32_t d = off_d_, q = off_q_;
+  for (int j = 0; j < 3; ++j) {
+    const std::int32_t ij = sat(std::int64_t{mul31(dt2_d_, cj[j])} - mul31(dt2_q_, sj[j]));
+    const std::int32_t aj = ij < 0 ? -ij : ij;  // (|ij| <= 2^31 - 1 after sat: no overflow)
+    if (aj >= kOffBand) continue;
+    const std::int32_t wt = apply(kOffBand - aj, kCOffInvBand);  // 1 - |i_j| / band, Q1.31
+    std::int32_t e = sat(std::int64_t{mul31(r0, cj[j])} - mul31(r1, sj[j]));
+    e = e > kOffBand ? kOffBand : (e < -kOffBand ? -kOffBand : e);
+    const std::int32_t dw = apply(mul31(wt, e), kCOffGain);
+    d += mul31(dw, cj[j]);
+    q -= mul31(dw, sj[j]);
+  }
+  off_d_ = d > kOffMax ? kOffMax : (d < -kOffMax ? -kOffMax : d);
+  off_q_ = q > kOffMax ? kOffMax : (q < -kOffMax ? -kOffMax : q);
+}
+
 // CALLED IN INTERRUPT CONTEXT. See adapt_law.h. Accumulators: <= 8 * 2^28 * 2^31 = 2^62.
 LawOutput AdaptLaw::step(const LawInput& in) {
   const std::int32_t* g = in.gains;
@@ -414,6 +470,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     gdot_ += q48(e, start ? kCK2s : kCK2);
     gam_ = gam_ < kGamMin ? kGamMin : (gam_ > kGamMax ? kGamMax : gam_);
   }
+  if (kOffset && !shadow && n_ > kIdN + 2U) offset_step(theta_now, r0, r1, we);
   // correct
   for (int i = 0; i < 5; ++i) {
     const unsigned s = kWork.shift[5 + i];
@@ -479,7 +536,11 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     out.v_pu = ident_step(in);
   } else {
     out.has_i_dt = true;
-    out.i_dt_pu = foc::DQ{m_d, m_q};
+    out.i_dt_pu = kOffset ? foc::DQ{fx::sub_sat(m_d, off_d_), fx::sub_sat(m_q, off_q_)} : foc::DQ{m_d, m_q};
+    dt2_d_ = dt1_d_;
+    dt2_q_ = dt1_q_;
+    dt1_d_ = out.i_dt_pu.d;
+    dt1_q_ = out.i_dt_pu.q;
   }
   return out;
 }

@@ -19,6 +19,10 @@
 // 1/L_hat the current innovation's correlation with the dither (second-order tracker).
 // I0 is the table's (hold_current_A at standstill); while the reference rests at 0 after a run
 // it rises to stop_hold_A (over 50 ms): the rotor held stiffer against the load at the final stop.
+// The dead-time compensation is given the predicted mean current less w_hat, an estimate of the
+// current measurement's offset (dt_offset_*): an offset w shifts a phase current's true zero
+// from the measured one, the compensation flips at the wrong instant and the innovation along
+// that phase near its zero carries the sign of w - w_hat (offset_step).
 //
 // Formats (int32 unless said; value = raw * scale):
 //   a, b, x3, delta, d, x5, u3, theta_hat, nu_prev    as robust_law.h (nu as L_d nu, Q1.31 V pu)
@@ -30,6 +34,7 @@
 //   injection phase      angle_q32
 //   R estimator filters  Q1.31 V pu, Q1.31 pu (current), Q15.16 rad/s
 //   identification sums  int64 (<= 2000 periods of Q1.31 values)
+//   w_hat                Q1.31 pu (law frame), clamped to +-dt_offset_max_A per axis
 // Every tuning constant comes from the design file's [adapt] table through the generated header
 // (tables::robust_adapt::kAdapt_*); retuning is a design-file change.
 #pragma once
@@ -67,8 +72,8 @@ class AdaptLaw {
 
   // One PWM period (see top). in.gains: adapt_schedule's buffer (null: feedforward only, frame at
   // omega*). Formats of control/law.h. Rounds to nearest per product. Saturates when storing.
-  // Gives the dead-time compensation its predicted mean current (LawOutput::has_i_dt) outside the
-  // identification. CALLED IN INTERRUPT CONTEXT.
+  // Gives the dead-time compensation its predicted mean current less w_hat (LawOutput::has_i_dt)
+  // outside the identification. CALLED IN INTERRUPT CONTEXT.
   LawOutput step(const LawInput& in);
 
   // After the compare values are written: nu_prev from the APPLIED voltage (the requested nu when
@@ -95,6 +100,7 @@ class AdaptLaw {
   };
   PredictSums predict_sums(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q) const;
   void predict(const std::int32_t* g, const PredictSums& p, std::int32_t u3);
+  void offset_step(fx::angle_q32 theta, std::int32_t r0, std::int32_t r1, std::int32_t we);
   bool clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q) const;
   // gc (Bz_2x2 x), x in nu units: current, Q1.31 pu
   foc::DQ g_times(const std::int32_t* g, std::int32_t gc, std::int32_t xd, std::int32_t xq) const;
@@ -120,6 +126,8 @@ class AdaptLaw {
   // L tracker
   std::int64_t gam_ = 0, gdot_ = 0;  // Q16.48
   std::int32_t gc_prev_ = 0;
+  // dead-time offset estimate w_hat; the compensation's current given one and two steps ago
+  std::int32_t off_d_ = 0, off_q_ = 0, dt1_d_ = 0, dt1_q_ = 0, dt2_d_ = 0, dt2_q_ = 0;
   std::int8_t dith_sgn_ = 0, phi_sgn_ = 0;  // the dither computed last step; the one the next innovation carries
   std::int32_t dith_gc_ = 0, phi_gc_ = 0;
   std::uint32_t lfsr_ = 0x2545F491U;

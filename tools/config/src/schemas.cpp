@@ -169,6 +169,11 @@ Schema make_design() {
           number("gov_acc_radps2", "rad/s^2", gt(0).le(1e7), "reference governor: largest return acceleration to omega*").or_default(5000),
           number("gov_u3_per_s", "1/s", within(0, 1e6), "while limited: u3 = p x3 + gov_u3_per_s delta (0: the LQR's u3)").or_default(300),
           number("stop_hold_A", "A", within(0, 1000), "holding current below hold_zero_radps once the reference has been above it (reversals, stops; 0: hold_current_A)").or_default(0),
+          number("dt_offset_band_A", "A", within(0, 1), "dead-time compensation: current offset estimate, the zone around a phase current's zero (0: no estimate)").or_default(0),
+          number("dt_offset_gain", "", within(0, 1), "... its gain per period (A of estimate per A of innovation at the zone's centre)").or_default(0.3),
+          number("dt_offset_max_A", "A", within(0, 1), "... its clamp per axis").or_default(0.05),
+          number("dt_offset_min_radps", "rad/s", within(0, 1e4), "... below this reference speed it decays instead").or_default(1),
+          number("dt_offset_leak_s", "s", gt(0).le(100), "... its decay time constant there (rounded to a power of two of PWM periods)").or_default(0.025),
       }, "", {}},
       {"robustness", "the declared uncertainty box (robust family; tools/hinf_gains/README.md \"Robustness\")", false, false, {
           numbers("R_scale", "", gt(0).le(10), "the plant's R as multiples of the motor's [low, high], low <= 1 <= high"),

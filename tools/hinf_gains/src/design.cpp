@@ -149,7 +149,8 @@ Design load_design(const std::string& path, const std::string& motor_override) {
   if (sa.present()) {
     if (d.family != "robust") sa.fail_table("is implemented for family 'robust' only");
     d.adapt.present = true;
-    for (const char* k : {"r_inj_A", "r_inj_Hz", "r_tau_s", "r_filt_s", "r_min", "r_max", "l_tau_s", "l_start_s", "l_tau_start_s", "l_dither_A", "l_min", "l_max", "l_margin", "start_id_s", "i_lim_A", "gov_tau_s", "gov_acc_radps2", "gov_u3_per_s"})
+    for (const char* k : {"r_inj_A", "r_inj_Hz", "r_tau_s", "r_filt_s", "r_min", "r_max", "l_tau_s", "l_start_s", "l_tau_start_s", "l_dither_A", "l_min", "l_max", "l_margin", "start_id_s", "i_lim_A", "gov_tau_s", "gov_acc_radps2", "gov_u3_per_s",
+                          "dt_offset_band_A", "dt_offset_gain", "dt_offset_max_A", "dt_offset_min_radps", "dt_offset_leak_s"})
       d.adapt.constants.emplace_back(k, sa.number(k));
     // the holding current after the first run (0: hold_current_A), with the taper it scales
     const RobustController& r = d.robust;
