@@ -383,8 +383,10 @@ void AdaptLaw::offset_step(fx::angle_q32 theta, std::int32_t r0, std::int32_t r1
   }
   const fx::SinCos sc = fx::sincos(theta);
   const std::int32_t hc = sc.cos / 2, hs = sc.sin / 2, c3 = mul31(sc.cos, kHalfSqrt3), s3 = mul31(sc.sin, kHalfSqrt3);
-  const std::int32_t cj[3] = {sc.cos, -hc + s3, -hc - s3};  // cos p_j (|.| <= 1: no overflow)
-  const std::int32_t sj[3] = {sc.sin, -hs - c3, -hs + c3};  // sin p_j
+  // cos p_j, sin p_j: |.| <= 1, but the rounded halves and products can sum to 2^31: saturated
+  const std::int64_t mhc = -std::int64_t{hc}, mhs = -std::int64_t{hs};
+  const std::int32_t cj[3] = {sc.cos, sat(mhc + s3), sat(mhc - s3)};
+  const std::int32_t sj[3] = {sc.sin, sat(mhs - c3), sat(mhs + c3)};
   std::int32_t d = off_d_, q = off_q_;
   for (int j = 0; j < 3; ++j) {
     const std::int32_t ij = sat(std::int64_t{mul31(dt2_d_, cj[j])} - mul31(dt2_q_, sj[j]));
