@@ -21,7 +21,7 @@ struct Detect {
   bool have_sample = false;
   // stall
   std::uint32_t stall_periods = 0U;
-  std::int32_t stall_w_Q16 = 0;  // the drive's speed, low-passed (2^-6 per record, as app/sync.h)
+  std::int32_t stall_w_Q16 = 0;  // the drive's speed, low-passed (kStallFilterLog2)
   // phase sum (CUSUM, Q3.29 pu) and overspeed
   std::int32_t sum_cusum = 0;
   std::uint32_t overspeed_periods = 0U;
@@ -71,7 +71,7 @@ void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool h
   if (st == DriveState::run) {
     const std::int32_t w_ref = c.w_ref_Q16;
     const std::int64_t w_abs = w_ref < 0 ? -std::int64_t{w_ref} : std::int64_t{w_ref};
-    g_det.stall_w_Q16 = fx::sat_q31(g_det.stall_w_Q16 + ((std::int64_t{c.w_hat_Q16} - g_det.stall_w_Q16) >> 6));
+    g_det.stall_w_Q16 = fx::lowpass_q31(g_det.stall_w_Q16, c.w_hat_Q16, kStallFilterLog2);
     const std::int64_t w_along = w_ref < 0 ? -std::int64_t{g_det.stall_w_Q16} : std::int64_t{g_det.stall_w_Q16};
     const std::int64_t iq = c.i_cmd_pu, id_m = c.i_dq_pu.d, iq_m = c.i_dq_pu.q;
     // |i|^2 in Q2.62 (each square < 2^62, the sum < 2^63)

@@ -60,6 +60,7 @@ static_assert(kBusUnderClear_counts < kBusOverClear_counts, "bus window wider th
 inline constexpr std::int32_t kStallRefMin_Q16 = 20 << 16;
 inline constexpr fx::q31 kStallIqSat_pu = pu::amps_pu(0.95 * board::i_max_A);
 inline constexpr std::uint32_t kStallPeriods = pu::kPwmPeriodsPerSecond / 50U;  // 20 ms
+inline constexpr unsigned kStallFilterLog2 = 6U;  // the speed's low-pass: tau = 64 periods, 3.2 ms
 
 // Open phase: over a window in which the electrical angle turned by >= 1/3 turn (RUN) or 20 ms
 // of alignment (ALIGN, fixed angle along phase a: no phase is at zero there), the mean |i| of one

@@ -30,7 +30,7 @@ bool count(std::uint16_t& n, bool bad, std::uint32_t periods) {
           : static_cast<std::uint16_t>(n > periods ? n - periods : 0U);
   return n >= kSyncTripPeriods;
 }
-std::int32_t filter(std::int32_t y, std::int32_t x) { return fx::sat_q31(y + ((std::int64_t{x} - y) >> kSyncFilterLog2)); }
+std::int32_t filter(std::int32_t y, std::int32_t x) { return fx::lowpass_q31(y, x, kSyncFilterLog2); }
 std::int32_t abs32(std::int32_t v) { return v < 0 ? -v : v; }  // q31 saturates symmetric: no overflow
 std::int32_t q12(std::int64_t v) { return fx::sat_q31(v) >> 19; }  // Q1.31 (saturated) -> Q1.12
 

@@ -126,6 +126,13 @@ constexpr q31 mul_shift(std::int32_t a, std::int32_t b, unsigned shift) {
   return acc_to_q31(std::int64_t{a} * b, shift);
 }
 
+// First-order low-pass step: y + (x - y) / 2^shift. Any Q format (x and y alike); the arithmetic
+// shift rounds toward -inf (a bias of under one LSB of 2^-shift); the difference is exact in
+// int64, the result saturates to q31.
+constexpr q31 lowpass_q31(q31 y, std::int32_t x, unsigned shift) {
+  return sat_q31(y + ((std::int64_t{x} - y) >> shift));
+}
+
 // Multiply-accumulate: acc + a*b, exact in int64 (SMLAL on Cortex-M4).
 // Overflow: wraps in int64 only beyond 2^63; each full-scale product is < 2^62, so up to two
 // full-scale terms, or more of smaller magnitude, are exact. The caller documents its bound.
