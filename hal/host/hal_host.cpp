@@ -5,11 +5,14 @@
 #include "hal_host/registers.h"
 
 namespace hinf::hal {
+// debug probes: the last value per channel and the channels written since reset
+ProbeBlock g_probes{};
 namespace host {
 Registers g_registers;
 void reset(std::uint16_t arr_ticks) {
   Registers& r = regs();
   r = Registers{};
+  g_probes = ProbeBlock{};
   r.arr_ticks = arr_ticks;
 }
 }  // namespace host
@@ -61,14 +64,6 @@ std::size_t stream_write(const std::uint8_t* src, std::size_t len) {
   const std::size_t n = std::min(len, room);
   r.tx.insert(r.tx.end(), src, src + n);
   return n;
-}
-
-void probe(Probe channel, std::int32_t value) {
-  const auto k = static_cast<std::size_t>(channel);
-  if (k >= host::kProbeCount) return;
-  host::Registers& r = host::regs();
-  r.probe[k] = value;
-  r.probe_written_mask |= (1U << k);
 }
 
 }  // namespace hinf::hal

@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "hal_host/registers.h"
+#include "period_signals.h"
 
 namespace hinf::sim {
 namespace {
@@ -151,10 +152,8 @@ void FaultInjector::after_period(double t, const std::function<void(const std::s
       std::fabs(emu_.state().omega_rad_s) > sc_.board.overspeed_rpm * 6.283185307179586 / 60.0) {
     f.r.t_condition_s = t;
   }
-  const auto& r = hal::host::regs();
-  const bool have_state = r.probe_written_mask & (1U << static_cast<unsigned>(hal::Probe::drive_state));
-  if (std::isnan(f.r.t_fault_state_s) && have_state &&
-      r.probe[static_cast<std::size_t>(hal::Probe::drive_state)] == kFirmwareFaultState) {
+  if (std::isnan(f.r.t_fault_state_s) && probe_written(hal::Probe::drive_state) &&
+      probe_value(hal::Probe::drive_state) == kFirmwareFaultState) {
     f.r.t_fault_state_s = t;
   }
 }

@@ -73,12 +73,11 @@ SpeedCommands::SpeedCommands(const Scenario& sc, double Ts_s) : file_(sc.file) {
 
 void SpeedCommands::send(double t_s, FirmwareConsole& console) {
   const Cmd& c = cmds_[next_++];
-  const hal::host::Registers& r = hal::host::regs();
   // drive_state 3: the firmware application's RUN (app/drive.h), the only state that starts a move
-  if (!(probe_written(r, hal::Probe::drive_state) && probe_value(r, hal::Probe::drive_state) == 3)) {
+  if (!(probe_written(hal::Probe::drive_state) && probe_value(hal::Probe::drive_state) == 3)) {
     std::ostringstream m;
     m << file_ << ":" << c.segment_line << ": [[segment]] ramp at t = " << c.t0_s << " s: the drive is not running at t = " << t_s
-      << " s (drive_state " << (probe_written(r, hal::Probe::drive_state) ? probe_value(r, hal::Probe::drive_state) : -1)
+      << " s (drive_state " << (probe_written(hal::Probe::drive_state) ? probe_value(hal::Probe::drive_state) : -1)
       << "); the firmware starts a move only in RUN, after its offset calibration and alignment (0.3 s with hinf-fw): "
          "begin the list with a hold";
     throw SimError(m.str());

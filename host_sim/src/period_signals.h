@@ -28,14 +28,12 @@ struct PeriodSignals {
   double r_hat_ohm, l_hat_H;  // the law's estimates (probes r_hat_mohm, l_hat_nH); NaN when not published
 };
 
-inline bool probe_written(const hal::host::Registers& r, hal::Probe p) {
-  return r.probe_written_mask & (1U << static_cast<unsigned>(p));
-}
-inline std::int32_t probe_value(const hal::host::Registers& r, hal::Probe p) { return r.probe[static_cast<std::size_t>(p)]; }
+// The firmware's probes (the HAL contract's block, hal::g_probes).
+inline bool probe_written(hal::Probe p) { return (hal::g_probes.written & (1U << static_cast<unsigned>(p))) != 0U; }
+inline std::int32_t probe_value(hal::Probe p) { return hal::g_probes.value[static_cast<std::size_t>(p)]; }
 
 // theta_isr_q32: the true electrical angle at the period's ISR instant (Emulator::theta_isr_q32).
 inline PeriodSignals observe_period(const Emulator& emu, const Scenario& sc, std::uint32_t theta_isr_q32, double t) {
-  const hal::host::Registers& regs = hal::host::regs();
   const Motor& mo = sc.motor;
   const PlantState& x = emu.state();
   PeriodSignals s;
@@ -44,17 +42,17 @@ inline PeriodSignals observe_period(const Emulator& emu, const Scenario& sc, std
   s.i_d_A = x.i_alpha_A * c + x.i_beta_A * sn;
   s.i_q_A = -x.i_alpha_A * sn + x.i_beta_A * c;
   s.ref = reference(sc, t);
-  s.have_iref = probe_written(regs, hal::Probe::i_ref_uA);
-  s.i_ref_A = s.have_iref ? probe_value(regs, hal::Probe::i_ref_uA) * 1e-6
+  s.have_iref = probe_written(hal::Probe::i_ref_uA);
+  s.i_ref_A = s.have_iref ? probe_value(hal::Probe::i_ref_uA) * 1e-6
                           : (mo.F_Nms * s.ref.omega_rad_s + mo.J_kgm2 * s.ref.domega_rad_s2) / mo.KT_NmPerA;
-  s.have_theta_hat = probe_written(regs, hal::Probe::theta_hat_q32);
-  const auto th_hat_q32 = static_cast<std::uint32_t>(probe_value(regs, hal::Probe::theta_hat_q32));
+  s.have_theta_hat = probe_written(hal::Probe::theta_hat_q32);
+  const auto th_hat_q32 = static_cast<std::uint32_t>(probe_value(hal::Probe::theta_hat_q32));
   s.theta_hat_rad = th_hat_q32 * (2 * M_PI / 4294967296.0);
   // the binary-angle difference wraps to [-pi, pi)
   s.angle_err_rad = s.have_theta_hat ? static_cast<std::int32_t>(theta_isr_q32 - th_hat_q32) * (2 * M_PI / 4294967296.0) : NAN;
   s.speed_err_rpm = (x.omega_rad_s - s.ref.omega_rad_s) * kRpmPerRadPerS;
-  s.r_hat_ohm = probe_written(regs, hal::Probe::r_hat_mohm) ? probe_value(regs, hal::Probe::r_hat_mohm) * 1e-3 : NAN;
-  s.l_hat_H = probe_written(regs, hal::Probe::l_hat_nH) ? probe_value(regs, hal::Probe::l_hat_nH) * 1e-9 : NAN;
+  s.r_hat_ohm = probe_written(hal::Probe::r_hat_mohm) ? probe_value(hal::Probe::r_hat_mohm) * 1e-3 : NAN;
+  s.l_hat_H = probe_written(hal::Probe::l_hat_nH) ? probe_value(hal::Probe::l_hat_nH) * 1e-9 : NAN;
   s.v_mag2_V2 = emu.v_alpha_avg_V() * emu.v_alpha_avg_V() + emu.v_beta_avg_V() * emu.v_beta_avg_V();
   return s;
 }

@@ -37,10 +37,9 @@ class MetricsAccumulator {
       sum_e2_ += s.speed_err_rpm * s.speed_err_rpm;
       ++n_e_;
       // voltage limit active (firmware probe user1, RUN only: drive_state 3 is the app's RUN)
-      const hal::host::Registers& regs = hal::host::regs();
-      if (probe_written(regs, hal::Probe::user1) && probe_value(regs, hal::Probe::drive_state) == 3) {
+      if (probe_written(hal::Probe::user1) && probe_value(hal::Probe::drive_state) == 3) {
         ++n_run_;
-        if (probe_value(regs, hal::Probe::user1) == 1) ++n_limited_;
+        if (probe_value(hal::Probe::user1) == 1) ++n_limited_;
       }
     }
     mt.angle_published = mt.angle_published || s.have_theta_hat;

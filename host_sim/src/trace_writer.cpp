@@ -32,7 +32,7 @@ void TraceWriter::row(const PeriodSignals& s, const Emulator& emu) {
   const PeriodInputs& pin = emu.current_inputs();
   const hal::host::Registers& regs = hal::host::regs();
   // a firmware probe in its unit times `scale`, NaN when the firmware does not publish it
-  auto probe = [&regs](hal::Probe p, double scale) { return probe_written(regs, p) ? probe_value(regs, p) * scale : NAN; };
+  auto probe = [](hal::Probe p, double scale) { return probe_written(p) ? probe_value(p) * scale : NAN; };
   // in the order of kTraceColumns
   const double row[] = {s.t_s,
                         x.omega_rad_s * kRpmPerRadPerS,

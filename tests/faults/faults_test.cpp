@@ -235,7 +235,7 @@ TEST(Faults, CorruptedTableFailsTheBootCheckAndTheDriveRefusesToRun) {
   EXPECT_NE(r.fault_line.find("CRC mismatch"), std::string::npos) << r.fault_line;
   EXPECT_LT(r.peak_phase_current_A, 1e-9) << "the gates never turned on";
   EXPECT_NEAR(r.t_fault_state_s, kTs, 1e-12) << "in fault from the first period";
-  EXPECT_EQ(hal::host::regs().probe[static_cast<std::size_t>(hal::Probe::drive_state)], 5) << "still in fault at the end";
+  EXPECT_EQ(hal::g_probes.value[static_cast<std::size_t>(hal::Probe::drive_state)], 5) << "still in fault at the end";
   expect_common(r);
 }
 // Watchdog: the main loop stops; the emulated IWDG (50 ms, as the STM32's) forces the gates off.

@@ -194,7 +194,7 @@ TEST_F(Frames, SpeedCommandGivesTheSameReferenceAsTheConsole) {
       }
       isr();
       app::background();
-      w.push_back(fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::omega_ref_mrad_s)]);
+      w.push_back(fake_hal::probe(hinf::hal::Probe::omega_ref_mrad_s));
     }
     take();
     return w;

@@ -79,12 +79,12 @@ inline __attribute__((always_inline)) void period(const rp::Recording& r, std::u
   cap.time_us = in.time_us;
   cap.break_latched = (in.flags & 1U) != 0U;
   cap.moe = (in.flags & 2U) != 0U;
-  cap.probe_mask = 0U;
+  hinf::hal::g_probes.written = 0U;
   const std::uint32_t w0 = cap.compare_writes;
   hinf::app::isr_adc_eoc();
   ++res.isr_calls;
-  std::uint32_t h = rp::fnv1a_word(rp::kFnvSeed, cap.probe_mask);
-  for (std::int32_t v : cap.probe) h = rp::fnv1a_word(h, static_cast<std::uint32_t>(v));
+  std::uint32_t h = rp::fnv1a_word(rp::kFnvSeed, hinf::hal::g_probes.written);
+  for (std::int32_t v : hinf::hal::g_probes.value) h = rp::fnv1a_word(h, static_cast<std::uint32_t>(v));
   const std::uint32_t w = cap.compare_writes - w0;
   const std::uint32_t flags = (cap.moe ? 1U : 0U) | ((w > 127U ? 127U : w) << 1U);
   const rp::IsrOut& ex = r.out[k];

@@ -14,6 +14,7 @@ Captured& captured() { return g_cap; }
 void replay_reset(const std::uint8_t* rx_blob) {
   g_cap = Captured{};
   g_cap.rx = rx_blob;
+  hal::g_probes = hal::ProbeBlock{};
 }
 }  // namespace hinf::replay
 
@@ -59,13 +60,8 @@ std::size_t stream_write(const std::uint8_t* src, std::size_t len) {
   return len;
 }
 
-void probe(Probe channel, std::int32_t value) {
-  const auto k = static_cast<std::size_t>(channel);
-  if (k >= static_cast<std::size_t>(Probe::count_)) return;
-  replay::Captured& c = replay::captured();
-  c.probe[k] = value;
-  c.probe_mask |= 1U << k;
-}
+// The probes of each call (hal.h): isr_replay_main clears `written` before it and hashes the block.
+ProbeBlock g_probes{};
 
 // NV storage (hal/nv.h): two erased pages in RAM, as the STM32 image reserves; the replay never
 // saves, so the boot reads the same empty record as the host run it was recorded from.

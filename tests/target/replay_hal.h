@@ -16,8 +16,6 @@ struct Captured {
   std::uint32_t compare_writes = 0;
   bool moe = false;
   bool break_latched = false;
-  std::int32_t probe[static_cast<std::size_t>(hal::Probe::count_)] = {};
-  std::uint32_t probe_mask = 0;
   // stream
   const std::uint8_t* rx = nullptr;   // recording's rx blob
   std::uint32_t rx_avail = 0;         // bytes made available so far

@@ -23,7 +23,10 @@ namespace app = hinf::app;
 DriveState state() { return static_cast<DriveState>(app::app().drive.shared.state_published.load()); }
 
 void isr(int n = 1) {
-  for (int k = 0; k < n; ++k) hinf::app::isr_adc_eoc();
+  for (int k = 0; k < n; ++k) {
+    hinf::app::isr_adc_eoc();
+    fake_hal::isr_done();
+  }
 }
 std::vector<std::string> cmd(const std::string& line) {
   fake_hal::send(line);
@@ -108,15 +111,15 @@ TEST_F(App, StartSequenceIdleOffsetAlignRun) {
   isr();
   EXPECT_EQ(state(), DriveState::run);
   EXPECT_EQ(app::app().drive.isr.n, hinf::drive::kRunStartPeriod);
-  EXPECT_EQ(fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::drive_state)], static_cast<int>(DriveState::run));
+  EXPECT_EQ(fake_hal::probe(hinf::hal::Probe::drive_state), static_cast<int>(DriveState::run));
 }
 
 TEST_F(App, AlignRampsTheDCurrentCommandTo1AIn50ms) {
   go_to(DriveState::align);
   isr(static_cast<int>(hinf::drive::kAlignRampPeriods) / 2);
-  const double half = fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::user0)] * 1e-6;
+  const double half = fake_hal::probe(hinf::hal::Probe::user0) * 1e-6;
   isr(static_cast<int>(hinf::drive::kAlignRampPeriods));
-  const double full = fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::user0)] * 1e-6;
+  const double full = fake_hal::probe(hinf::hal::Probe::user0) * 1e-6;
   EXPECT_NEAR(half, 0.5, 0.01);  // linear ramp (one period = 1 mA)
   EXPECT_NEAR(full, 1.0, 1e-4);  // held at 1 A (rounding of the per-period step)
 }
@@ -304,14 +307,14 @@ TEST_F(App, SpeedCommandWhileRunningIsFollowedWithinLimits) {
   // The fake encoder follows the reference (a rotor that moves), else the stall protection
   // (app/protect.h) rightly stops a drive whose rotor never turns.
   auto follow = [] {
-    const double w = fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::omega_ref_mrad_s)] * 1e-3;
+    const double w = fake_hal::probe(hinf::hal::Probe::omega_ref_mrad_s) * 1e-3;
     fake_hal::s().theta_q32 += static_cast<std::uint32_t>(static_cast<std::int64_t>(std::llround(w / 20000.0 / (2 * M_PI) * 4294967296.0)));
   };
   for (int k = 0; k < 4000; ++k) {  // 0.2 s: the move takes 50/500 + 1.5*500/2e4 = 0.1375 s
     follow();
     isr();
     hinf::app::background();
-    w_last = fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::omega_ref_mrad_s)] * 1e-3;
+    w_last = fake_hal::probe(hinf::hal::Probe::omega_ref_mrad_s) * 1e-3;
     a_max = std::max(a_max, std::fabs(w_last - w_prev) * 20000.0);
     w_prev = w_last;
   }
@@ -324,7 +327,7 @@ TEST_F(App, SpeedCommandWhileRunningIsFollowedWithinLimits) {
     isr();
     hinf::app::background();
   }
-  EXPECT_NEAR(fake_hal::s().probe[static_cast<int>(hinf::hal::Probe::omega_ref_mrad_s)] * 1e-3, -300 * 2 * M_PI / 60, 1e-3);
+  EXPECT_NEAR(fake_hal::probe(hinf::hal::Probe::omega_ref_mrad_s) * 1e-3, -300 * 2 * M_PI / 60, 1e-3);
 }
 
 }  // namespace

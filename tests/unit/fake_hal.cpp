@@ -15,6 +15,7 @@ State& s() {
 // hinf::app::init() again without this, so the flash keeps what was saved).
 void reset() {
   s() = State{};
+  hinf::hal::g_probes = hinf::hal::ProbeBlock{};
   hinf::hal::host::nv_reset();
 }
 void send(const std::string& line) {
@@ -30,6 +31,14 @@ std::vector<std::string> take_lines() {
     t.erase(0, p + 1);
   }
   return out;
+}
+std::int32_t probe(hinf::hal::Probe p) { return hinf::hal::g_probes.value[static_cast<std::size_t>(p)]; }
+void isr_done() {
+  constexpr auto kState = hinf::hal::Probe::drive_state;
+  if ((hinf::hal::g_probes.written & (1U << static_cast<unsigned>(kState))) != 0U) {
+    s().events.push_back({Ev::probe_state, probe(kState), {}});
+  }
+  hinf::hal::g_probes.written = 0U;
 }
 long find(Ev kind, long from, std::int64_t value, const std::string& prefix) {
   const auto& e = s().events;
@@ -86,8 +95,5 @@ std::size_t stream_write(const std::uint8_t* src, std::size_t len) {
   fake_hal::s().events.push_back({Ev::stream_write, 0, t});
   return len;
 }
-void probe(Probe ch, std::int32_t v) {
-  fake_hal::s().probe[static_cast<int>(ch)] = v;
-  if (ch == Probe::drive_state) fake_hal::s().events.push_back({Ev::probe_state, v, {}});
-}
+ProbeBlock g_probes{};
 }  // namespace hinf::hal

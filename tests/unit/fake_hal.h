@@ -27,7 +27,6 @@ struct State {
   std::uint32_t now_us = 0;
   std::deque<std::uint8_t> rx;
   std::string tx;  // everything written, for line parsing
-  std::int32_t probe[static_cast<int>(hinf::hal::Probe::count_)] = {};
   hinf::hal::PwmCompare last_compare{0, 0, 0};
   int watchdog_kicks = 0;
 };
@@ -36,6 +35,11 @@ void reset();  // also erases the emulated flash pages (hal_host/nv.h)
 void send(const std::string& line);
 // Lines written by the firmware since the last call.
 std::vector<std::string> take_lines();
+// The latest value of a probe channel (the HAL's probe block, hal/hal.h).
+std::int32_t probe(hinf::hal::Probe p);
+// After an ISR call: a drive_state probe written in it becomes a probe_state event (the state as
+// the outside world sees it, after the call), and the block's written bits are cleared.
+void isr_done();
 // Index of the first event of a kind (optionally with a value / text prefix) at or after `from`; -1 if none.
 long find(Ev kind, long from = 0, std::int64_t value = -1, const std::string& prefix = "");
 

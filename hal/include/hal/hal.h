@@ -93,9 +93,9 @@ std::size_t stream_write(const std::uint8_t* src, std::size_t len);
 // The firmware publishes internal signals every PWM period (theta_hat, omega_ref, i_ref,
 // drive_state, user1) or round robin (the diagnostic rest, each every few periods: see
 // firmware/app/app.cpp publish). The emulator records the last
-// value of each channel per period into its trace; the MCU back end may route them to a
-// debugger buffer or drop them. Integer units are fixed per channel (see the enumerators), so
-// no floating point crosses the contract. CALLED IN INTERRUPT CONTEXT.
+// value of each channel per period into its trace; the MCU back end keeps the latest value of
+// each channel in RAM for a debugger. Integer units are fixed per channel (see the enumerators),
+// so no floating point crosses the contract.
 enum class Probe : std::uint8_t {
   theta_hat_q32 = 0,   // estimated electrical angle used by Park, binary angle (cast to int32)
   omega_ref_mrad_s,    // speed reference the firmware follows, mrad/s (mechanical)
@@ -112,7 +112,22 @@ enum class Probe : std::uint8_t {
   l_hat_nH,            // the law's inductance estimate, nanohenry (robust_adapt; not written otherwise)
   count_               // number of channels (not a channel)
 };
-void probe(Probe channel, std::int32_t value);
+
+// The latest value of every channel and which channels were written. Each back end defines the
+// one block (g_probes); the firmware stores into it directly: a probe is one store, and the
+// `written` bits of one period's probes merge into one read-modify-write (no call per channel:
+// ~85 Cortex-M4 instructions a period fewer than a call per value). A back end that reads per
+// period clears `written` before the call. Written in interrupt context only.
+struct ProbeBlock {
+  std::int32_t value[static_cast<std::size_t>(Probe::count_)];
+  std::uint32_t written;  // bit k: channel k written (since the back end last cleared it)
+};
+extern ProbeBlock g_probes;
+// CALLED IN INTERRUPT CONTEXT (and by the emulator's stand-in application).
+inline void probe(Probe channel, std::int32_t value) {
+  g_probes.value[static_cast<std::size_t>(channel)] = value;
+  g_probes.written |= 1U << static_cast<unsigned>(channel);
+}
 
 }  // namespace hinf::hal
 

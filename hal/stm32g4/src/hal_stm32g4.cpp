@@ -305,9 +305,6 @@ std::uint32_t g_isr_count_seen = 0U;
 
 }  // namespace
 
-// ---- debug probe: a RAM ring a debugger can read (channel, value pairs) ----
-ProbeRing g_probe_ring;
-
 void board_init() {
   core_reg(kScbVtor) = kFlashBase;
   clock_init();
@@ -456,14 +453,7 @@ std::size_t stream_write(const std::uint8_t* src, std::size_t len) {
   return n;
 }
 
-// CALLED IN INTERRUPT CONTEXT. One (channel, value) pair into the RAM ring; a debugger reads
-// hinf::hal::stm32::g_probe_ring (head = number of pairs written, wraps).
-__attribute__((section(".ccmram_text"))) void probe(Probe channel, std::int32_t value) {
-  ProbeRing& r = g_probe_ring;
-  const std::uint32_t k = r.head % ProbeRing::kSize;
-  r.channel[k] = static_cast<std::uint8_t>(channel);
-  r.value[k] = value;
-  r.head = r.head + 1U;
-}
+// Debug probes: the latest value of each channel in RAM, for a debugger (hal.h).
+ProbeBlock g_probes{};
 
 }  // namespace hinf::hal

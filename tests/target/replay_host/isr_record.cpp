@@ -25,6 +25,7 @@
 
 namespace {
 
+namespace hal = hinf::hal;
 namespace host = hinf::hal::host;
 using hinf::replay::HostCall;
 using hinf::replay::IsrIn;
@@ -43,9 +44,9 @@ struct Rec {
 };
 Rec* g_rec = nullptr;
 
-std::uint32_t probe_hash(const host::Registers& r) {
-  std::uint32_t h = hinf::replay::fnv1a_word(hinf::replay::kFnvSeed, r.probe_written_mask);
-  for (std::int32_t v : r.probe) h = hinf::replay::fnv1a_word(h, static_cast<std::uint32_t>(v));
+std::uint32_t probe_hash() {
+  std::uint32_t h = hinf::replay::fnv1a_word(hinf::replay::kFnvSeed, hal::g_probes.written);
+  for (std::int32_t v : hal::g_probes.value) h = hinf::replay::fnv1a_word(h, static_cast<std::uint32_t>(v));
   return h;
 }
 
@@ -85,7 +86,7 @@ void rec_isr() {
   in.flags = static_cast<std::uint8_t>((r.break_latched ? 1U : 0U) | (r.moe ? 2U : 0U));
   const std::uint32_t writes0 = r.compare_writes;
   const std::size_t tx0 = r.tx.size(), rx0 = r.rx.size();
-  r.probe_written_mask = 0U;
+  hal::g_probes.written = 0U;
   hinf::app::isr_adc_eoc();
   if (r.tx.size() != tx0 || r.rx.size() != rx0) rc.error = "the ISR used the byte stream (not in the replay format)";
   IsrOut out{};
@@ -94,7 +95,7 @@ void rec_isr() {
   out.cmp[2] = r.ccr_preload.c;
   const std::uint32_t w = r.compare_writes - writes0;
   out.flags = static_cast<std::uint8_t>((r.moe ? 1U : 0U) | ((w > 127U ? 127U : w) << 1U));
-  out.probe_hash = probe_hash(r);
+  out.probe_hash = probe_hash();
   rc.in.push_back(in);
   rc.out.push_back(out);
 }

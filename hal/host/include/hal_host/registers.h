@@ -32,9 +32,7 @@ struct Registers {
   std::deque<std::uint8_t> rx;
   std::deque<std::uint8_t> tx;
   std::size_t tx_capacity = 4096;  // like a UART ring buffer: writes beyond it are refused
-  // debug probe: last value per channel and a mask of channels written since reset
-  std::array<std::int32_t, kProbeCount> probe{};
-  std::uint32_t probe_written_mask = 0;
+  // (the debug probes: hal::g_probes, the contract's block; reset() clears it with these)
   // emulated IWDG: started by the first watchdog_kick(); the emulator checks the timeout each
   // period and, when it expires, forces the gates off and sets wdg_expired (gates stay refused:
   // on the MCU the watchdog resets the chip)

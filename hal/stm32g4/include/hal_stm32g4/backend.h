@@ -23,13 +23,4 @@ void start_interrupts();
 // Main-loop housekeeping: UART TX DMA, receiver errors, watchdog refresh. Not interrupt context.
 void main_loop_service();
 
-// Debug probe ring (see hal::probe): a debugger reads it from RAM.
-struct ProbeRing {
-  static constexpr std::uint32_t kSize = 64U;
-  volatile std::uint32_t head;
-  std::uint8_t channel[kSize];
-  std::int32_t value[kSize];
-};
-extern ProbeRing g_probe_ring;
-
 }  // namespace hinf::hal::stm32
