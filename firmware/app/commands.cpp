@@ -175,6 +175,8 @@ void command(char* line) {
       return Out().s("err design ").s(tok[1]).s(": unknown design (available: pi, paper, paper_without_hinf, robust, robust_adapt)").send();
     }
     // the angle source stays valid: pi needs the encoder, robust is sensorless
+    if (des == Design::pi && !hal::position_sensor_present())
+      return Out::say("err design pi: needs a position sensor, and this hardware has none (use robust)");
     if (des == Design::pi) cfg.angle = AngleSource::sensor;
     if (des == Design::robust || des == Design::robust_adapt) cfg.angle = AngleSource::estimated;
     cfg.design = des;
@@ -204,6 +206,7 @@ void command(char* line) {
     if (nt != 2) return Out::say("err angle: expected true|estimated");
     if (!configurable(a)) return err_busy(c, a);
     if (eq(tok[1], "true")) {
+      if (!hal::position_sensor_present()) return Out::say("err angle true: this hardware has no position sensor");
       if (cfg.design == Design::robust_adapt)
         return Out::say("err angle true: design robust_adapt is sensorless (its frame is its own estimate; use paper or pi with the encoder)");
       if (cfg.design == Design::robust)

@@ -23,6 +23,11 @@ void init() {
   static_assert(std::is_trivially_destructible_v<App>, "init() rebuilds App over the old one");
   App& a = *new (&app()) App{};
   drive::Drive& d = a.drive;
+  // without a position sensor the drive boots with the sensorless design (pi needs the sensor)
+  if (!hal::position_sensor_present()) {
+    d.cfg.design = Design::robust;
+    d.cfg.angle = AngleSource::estimated;
+  }
   drive::reset_laws(d.laws, d.cfg.design, d.cfg.angle);
   const foc::Compare3 mid = drive::zero_vector(hal::pwm_arr_ticks());
   hal::pwm_write_compare(hal::PwmCompare{mid.a, mid.b, mid.c});

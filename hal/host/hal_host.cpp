@@ -48,6 +48,7 @@ void watchdog_kick() {
 
 std::uint32_t time_us() { return host::regs().now_us; }
 std::uint32_t position_sensor_q32() { return host::regs().encoder_q32; }
+bool position_sensor_present() { return true; }
 
 std::size_t stream_read(std::uint8_t* dst, std::size_t max) {
   auto& rx = host::regs().rx;

@@ -43,6 +43,7 @@ void break_clear() { replay::captured().break_latched = false; }
 void watchdog_kick() {}
 std::uint32_t time_us() { return replay::captured().time_us; }
 std::uint32_t position_sensor_q32() { return replay::captured().encoder_q32; }
+bool position_sensor_present() { return true; }
 
 std::size_t stream_read(std::uint8_t* dst, std::size_t max) {
   replay::Captured& c = replay::captured();

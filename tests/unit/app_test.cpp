@@ -61,6 +61,26 @@ class App : public ::testing::Test {
   }
 };
 
+// Hardware without a position sensor (both STM32 boards): the drive boots with the sensorless
+// design, and the encoder design and angle source are refused with a message, so `run` never
+// drives the motor on an angle the hardware cannot read (before: the boards booted in pi with the
+// angle source `true`, and position_sensor_q32() returns 0 there).
+TEST_F(App, WithoutAPositionSensorTheDriveIsSensorlessAndRefusesTheEncoder) {
+  fake_hal::reset();
+  fake_hal::s().has_position_sensor = false;
+  hinf::app::init();
+  fake_hal::take_lines();
+  EXPECT_EQ(cmd("id").at(0).rfind("ok id hinf-fw robust angle estimated", 0), 0U) << cmd("id").at(0);
+  EXPECT_EQ(cmd("design pi").at(0), "err design pi: needs a position sensor, and this hardware has none (use robust)");
+  EXPECT_EQ(cmd("design paper").at(0), "ok design paper angle estimated");
+  EXPECT_EQ(cmd("angle true").at(0), "err angle true: this hardware has no position sensor");
+  EXPECT_EQ(cmd("design robust").at(0), "ok design robust angle estimated");
+  // with the sensor (the emulator), the power-on design stays the encoder drive
+  SetUp();
+  EXPECT_EQ(cmd("id").at(0).rfind("ok id hinf-fw pi angle true", 0), 0U) << cmd("id").at(0);
+  EXPECT_EQ(cmd("design pi").at(0), "ok design pi angle true");
+}
+
 // Issue 14, hole 7: a speed beyond the parameter speed_max, at most and by default the board's
 // protection.speed_max_rpm (6000 rpm = 628.3 rad/s), is refused with a message and changes nothing
 // (before: 100 000 rpm was accepted and ended as a wrong stall).

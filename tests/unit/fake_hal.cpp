@@ -80,6 +80,7 @@ void break_clear() {
 }
 std::uint32_t time_us() { return fake_hal::s().now_us; }
 std::uint32_t position_sensor_q32() { return fake_hal::s().theta_q32; }
+bool position_sensor_present() { return fake_hal::s().has_position_sensor; }
 std::size_t stream_read(std::uint8_t* dst, std::size_t max) {
   auto& rx = fake_hal::s().rx;
   const std::size_t n = std::min(max, rx.size());

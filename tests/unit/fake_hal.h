@@ -24,6 +24,7 @@ struct State {
   bool gates = false;
   bool break_latched = false;
   std::uint32_t theta_q32 = 0;
+  bool has_position_sensor = true;  // hal::position_sensor_present
   std::uint32_t now_us = 0;
   std::deque<std::uint8_t> rx;
   std::string tx;  // everything written, for line parsing

@@ -82,6 +82,10 @@ std::uint32_t time_us();
 // Rotor electrical angle as an encoder would give it, binary angle (one electrical turn = 2^32).
 // Used only for the `true` angle source; the sensorless firmware does not call it.
 std::uint32_t position_sensor_q32();
+// Whether the hardware has the sensor (the emulator's encoder: yes; neither STM32 board: no).
+// Without it the firmware boots sensorless and refuses the `true` angle source and the design
+// that needs it (pi). Main loop.
+bool position_sensor_present();
 
 // ---- Byte stream (commands in, telemetry out; a UART on the board) -----------------------
 // Non-blocking. read: copies up to max bytes received so far, returns how many. write: queues

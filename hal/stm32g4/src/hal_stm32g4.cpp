@@ -435,6 +435,7 @@ std::uint32_t time_us() { return TIM2().CNT; }
 // No encoder on either board: the firmware is sensorless; the `true` angle source is for the
 // emulator only. Returns 0.
 std::uint32_t position_sensor_q32() { return 0U; }
+bool position_sensor_present() { return false; }
 
 std::size_t stream_read(std::uint8_t* dst, std::size_t max) {
   const std::size_t head = kRxRing - dma_ch(kDmaRx).CNDTR;  // next byte the DMA will write
