@@ -26,8 +26,9 @@ LAYERS = {
     "foc": {"foc", "fixed"},
     "units": {"units", "fixed", "board"},
     "control": {"control", "foc", "fixed", "util", "units"} | GENERATED,
-    "drive": {"drive", "control", "foc", "fixed", "util", "units"} | GENERATED,
-    "app": {"app", "drive", "control", "foc", "fixed", "util", "units", "proto", "hal"} | GENERATED,
+    # (image/: the designs the image carries, drive/image.h)
+    "drive": {"drive", "control", "foc", "fixed", "util", "units", "image"} | GENERATED,
+    "app": {"app", "drive", "control", "foc", "fixed", "util", "units", "proto", "hal", "image"} | GENERATED,
 }
 SOURCES = (".h", ".hpp", ".cpp", ".cc", ".inc")
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')

@@ -49,8 +49,8 @@
 #include "app/protect.h"
 #include "app/test_commands.h"
 #include "app/text_line.h"
-#include "control/adapt_law.h"
 #include "control/feedforward.h"
+#include "drive/image.h"
 #include "hal/hal.h"
 #include "motor/motor_config.h"
 
@@ -168,12 +168,12 @@ void command(char* line) {
     } else if (eq(tok[1], "robust")) {
       des = Design::robust;
     } else if (eq(tok[1], "robust_adapt")) {
-      if (!ctl::adapt_law_linked())
-        return Out::say("err design robust_adapt: not in this image (its table does not fit the flash budget beside robust's)");
       des = Design::robust_adapt;
     } else {
       return Out().s("err design ").s(tok[1]).s(": unknown design (available: pi, paper, paper_without_hinf, robust, robust_adapt)").send();
     }
+    if (!drive::in_image(des))
+      return Out().s("err design ").s(tok[1]).s(": not in this image (its designs: ").s(image::kDesignList).s(")").send();
     // the angle source stays valid: pi needs the encoder, robust is sensorless
     if (des == Design::pi && !hal::position_sensor_present())
       return Out::say("err design pi: needs a position sensor, and this hardware has none (use robust)");

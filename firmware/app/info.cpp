@@ -4,7 +4,7 @@
 #include "app/text_line.h"
 #include "board/board_config.h"
 #include "build_info/build_info.h"
-#include "control/tables_check.h"
+#include "drive/tables_check.h"
 #include "motor/motor_config.h"
 #include "proto/messages.h"
 
@@ -50,8 +50,10 @@ bool info_command(const App& a, char* const* tok, int nt) {
   TextLine().s("info board ").s(board::kName).s(" f_pwm ").i(static_cast<std::int64_t>(board::f_pwm_Hz)).s(" Hz").send();
   TextLine().s("info design ").s(drive::design_text(a.drive.cfg.design)).s(" angle ")
       .s(a.drive.cfg.angle == AngleSource::sensor ? "true" : "estimated").s(" motor ").s(motor::kName).send();
-  for (std::uint8_t k = 0U; k < ctl::kShippedTableCount; ++k) {
-    const ctl::GainTable& t = ctl::shipped_table(static_cast<ctl::ShippedTable>(k));
+  for (std::uint8_t k = 0U; k < drive::kShippedTableCount; ++k) {
+    const ctl::GainTable* const p = drive::shipped_table(static_cast<drive::ShippedTable>(k));
+    if (p == nullptr) continue;  // a design this image does not carry
+    const ctl::GainTable& t = *p;
     TextLine l;
     l.s("info table ").s(t.header.design_name).s(" crc32 ");
     hex32(l, t.header.crc32).s(" grid ").i(t.header.grid_points).s(" entries ").i(t.header.entry_count)

@@ -9,6 +9,7 @@
 #include "app/identify.h"
 #include "app/protect.h"
 #include "app/sync.h"
+#include "drive/image.h"
 #include "drive/laws.h"
 #include "drive/modulator.h"
 #include "drive/sequencer.h"
@@ -23,9 +24,9 @@ void init() {
   static_assert(std::is_trivially_destructible_v<App>, "init() rebuilds App over the old one");
   App& a = *new (&app()) App{};
   drive::Drive& d = a.drive;
-  // without a position sensor the drive boots with the sensorless design (pi needs the sensor)
-  if (!hal::position_sensor_present()) {
-    d.cfg.design = Design::robust;
+  // without a position sensor (or pi) the drive boots with the image's sensorless design
+  if (!hal::position_sensor_present() || !drive::in_image(Design::pi)) {
+    d.cfg.design = drive::kSensorlessDefault;
     d.cfg.angle = AngleSource::estimated;
   }
   drive::reset_laws(d.laws, d.cfg.design, d.cfg.angle);
@@ -36,7 +37,7 @@ void init() {
   console_reset();
   params::load_at_boot(a);  // before the boot command batch: a command overrides a saved value
   poll_commands();
-  // Boot check of every shipped gain table (control/tables_check.h: CRC-32, format, grid;
+  // Boot check of every shipped gain table (drive/tables_check.h: CRC-32, format, grid;
   // paper_20k must carry the tool's discrete-loop flag), after the boot command batch (a test may
   // inject a corruption). A failure faults the drive (it cannot run); only checked tables are
   // scheduled.

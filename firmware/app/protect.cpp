@@ -6,7 +6,7 @@
 
 #include "app/text_line.h"
 #include "control/gain_table.h"
-#include "control/tables_check.h"
+#include "drive/tables_check.h"
 #include "hal/hal.h"
 
 namespace hinf::app {
@@ -42,7 +42,7 @@ struct Detect {
   std::uint32_t last_cmd_seq = 0U;
   // boot check and its fault injection (inject table_bitflip)
   bool boot_done = false;
-  ctl::HeaderBitflip inject{};
+  drive::HeaderBitflip inject{};
 };
 Detect g_det;
 
@@ -176,7 +176,7 @@ void protect_reset() { g_det = Detect{}; }
 
 [[gnu::cold]] FaultCode protect_boot_check(std::int32_t& detail) {
   g_det.boot_done = true;
-  const ctl::GainTableStatus st = ctl::verify_shipped_tables(g_det.inject);
+  const ctl::GainTableStatus st = drive::verify_shipped_tables(g_det.inject);
   if (st == ctl::GainTableStatus::kOk) return FaultCode::none;
   detail = static_cast<std::int32_t>(st);
   return FaultCode::table_check;
@@ -266,7 +266,7 @@ bool protect_bus_live_check() { return g_det.bus_live_required; }
 
 bool protect_inject_table_bitflip(std::uint8_t word, std::uint8_t bit) {
   if (g_det.boot_done) return false;
-  g_det.inject = ctl::HeaderBitflip{true, word, bit};
+  g_det.inject = drive::HeaderBitflip{true, word, bit};
   return true;
 }
 
@@ -286,7 +286,7 @@ bool protect_inject_table_bitflip(std::uint8_t word, std::uint8_t bit) {
       }
       return nullptr;
     case FaultCode::table_check:
-      return ctl::verify_shipped_tables(g_det.inject) == ctl::GainTableStatus::kOk ? nullptr : "gain table still fails its check";
+      return drive::verify_shipped_tables(g_det.inject) == ctl::GainTableStatus::kOk ? nullptr : "gain table still fails its check";
     default:
       return nullptr;
   }

@@ -115,7 +115,7 @@ struct RecordCopy {
 
 // ---- main loop ------------------------------------------------------------------------------
 // Boot check (init, before the first interrupt, after the boot command batch): verifies the
-// gain tables the firmware carries (control/tables_check.h); FaultCode::table_check (the drive
+// gain tables the firmware carries (drive/tables_check.h); FaultCode::table_check (the drive
 // refuses to run; the status is the snapshot detail) or none.
 FaultCode protect_boot_check(std::int32_t& detail);
 // Main-loop step: watchdog kick, new records -> detectors -> posted faults, keep-alive.

@@ -257,8 +257,6 @@ inline std::int32_t recip_q29(std::int32_t x) {
   work[kDith] = b > 0 ? sat((std::int64_t{kDithA} << kS0) / b) : 0;
 }
 
-bool adapt_law_linked() { return true; }
-
 std::uint32_t AdaptLaw::kIdPeriods() { return kIdN; }
 
 void AdaptLaw::reset() {

@@ -55,11 +55,6 @@ inline constexpr std::uint16_t kAdaptWorkWords = 76U;
 // in the working format. Rounds to nearest. Never overflows. MAIN LOOP ONLY (one division).
 void adapt_schedule(std::int32_t omega_Q16_radps, std::int32_t* work);
 
-// False in an image linked with drive/adapt_absent.cpp instead of adapt_law.cpp (the STM32
-// images: the two sensorless tables do not fit their flash budget together); the command
-// `design robust_adapt` is then refused. MAIN LOOP.
-bool adapt_law_linked();
-
 class AdaptLaw {
  public:
   void reset();

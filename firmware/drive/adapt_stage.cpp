@@ -1,5 +1,5 @@
-// The RUN stage of the robust_adapt design (drive/law_step.h adapt_stage), in its own object so an
-// image can leave the design out (drive/adapt_absent.cpp).
+// The RUN stage of the robust_adapt design (drive/law_step.h adapt_stage), out of line: the
+// design's code runs from flash.
 #include "drive/law_step.h"
 
 namespace hinf::drive {

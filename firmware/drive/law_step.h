@@ -128,8 +128,8 @@ template <class Law, bool kPredict>
   return law_step_body<Law, kPredict>(law, in, s, d);
 }
 
-// The robust_adapt design's RUN stage, out of line (drive/adapt_stage.cpp; drive/adapt_absent.cpp
-// in an image without the design). CALLED IN INTERRUPT CONTEXT.
+// The robust_adapt design's RUN stage, out of line (drive/adapt_stage.cpp; referenced only in an
+// image that carries the design, drive/image.h). CALLED IN INTERRUPT CONTEXT.
 Actuation adapt_stage(Drive& d, ctl::LawInput& in, const Sample& s);
 
 }  // namespace hinf::drive

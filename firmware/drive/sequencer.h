@@ -13,6 +13,7 @@
 #include "control/motor_ff.h"
 #include "drive/drive.h"
 #include "drive/ident.h"
+#include "drive/image.h"
 #include "drive/law_step.h"
 #include "drive/measure.h"
 #include "drive/modulator.h"
@@ -257,24 +258,38 @@ template <class Power>
   in.omega_meas_Q16_radps = st.omega_hat_Q16_radps;
   sh.omega_ref_published_Q16.store(in.ref.omega_Q16_radps, std::memory_order_relaxed);
   sh.i_ref_published_pu.store(in.i_ref.i_ref_pu, std::memory_order_relaxed);
+  // (a design the image does not carry (drive/image.h) is never selected: `design` refuses it)
   switch (d.cfg.design) {
     case Design::paper:
     case Design::paper_without_hinf:
-      in.gains = d.gains.paper.latest();
-      return law_step<PaperLaw, false>(d.laws.paper, in, s, d);
+      if constexpr (image::kPaper) {
+        in.gains = d.gains.paper.latest();
+        return law_step<PaperLaw, false>(d.laws.paper, in, s, d);
+      }
+      break;
     case Design::robust:
-      in.gains = d.gains.robust.latest();
-      in.omega_meas_Q16_radps = 0;  // sensorless
-      return law_step_body<ctl::RobustLaw, true>(d.laws.robust, in, s, d);
+      if constexpr (image::kRobust) {
+        in.gains = d.gains.robust.latest();
+        in.omega_meas_Q16_radps = 0;  // sensorless
+        return law_step_body<ctl::RobustLaw, true>(d.laws.robust, in, s, d);
+      }
+      break;
     case Design::robust_adapt:
-      in.gains = d.gains.adapt.latest();
-      in.omega_meas_Q16_radps = 0;  // sensorless
-      return adapt_stage(d, in, s);
+      if constexpr (image::kRobustAdapt) {
+        in.gains = d.gains.adapt.latest();
+        in.omega_meas_Q16_radps = 0;  // sensorless
+        return adapt_stage(d, in, s);
+      }
+      break;
     case Design::pi:
     default:
-      in.gains = nullptr;
-      return law_step<ctl::PiLaw, true>(d.laws.pi, in, s, d);
+      if constexpr (image::kPi) {
+        in.gains = nullptr;
+        return law_step<ctl::PiLaw, true>(d.laws.pi, in, s, d);
+      }
+      break;
   }
+  return kZeroVoltage;
 }
 
 // A fault whose cause is not a current (bus, speed, detectors): the active short may be applied.

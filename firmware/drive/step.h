@@ -16,6 +16,7 @@
 #include <cstdint>
 
 #include "drive/drive.h"
+#include "drive/image.h"
 #include "drive/law_step.h"
 #include "drive/measure.h"
 #include "drive/modulator.h"
@@ -51,19 +52,28 @@ template <class Power>
     PeriodRecord::Control& c = d.record.control;
     PeriodRecord::Sync& y = d.record.sync;
     c.i_cmd_pu = c.i_ref_pu;
+    // (only the designs the image carries, drive/image.h)
     switch (d.cfg.design) {
       case Design::paper:
-      case Design::paper_without_hinf: d.laws.paper.commit(c.v_dq_pu, c.limited); break;
-      case Design::robust: d.laws.robust.commit(c.v_dq_pu, c.limited); break;
+      case Design::paper_without_hinf:
+        if constexpr (image::kPaper) d.laws.paper.commit(c.v_dq_pu, c.limited);
+        break;
+      case Design::robust:
+        if constexpr (image::kRobust) d.laws.robust.commit(c.v_dq_pu, c.limited);
+        break;
       case Design::robust_adapt:
-        d.laws.adapt.commit(c.v_dq_pu, c.limited);
-        c.r_hat_pu = d.laws.adapt.r_hat_pu();
-        c.l_rel_q29 = d.laws.adapt.l_rel_q29();
+        if constexpr (image::kRobustAdapt) {
+          d.laws.adapt.commit(c.v_dq_pu, c.limited);
+          c.r_hat_pu = d.laws.adapt.r_hat_pu();
+          c.l_rel_q29 = d.laws.adapt.l_rel_q29();
+        }
         break;
       case Design::pi:
       default:
-        d.laws.pi.commit(c.v_dq_pu, c.limited);
-        c.i_cmd_pu = d.laws.pi.iq_cmd_pu();
+        if constexpr (image::kPi) {
+          d.laws.pi.commit(c.v_dq_pu, c.limited);
+          c.i_cmd_pu = d.laws.pi.iq_cmd_pu();
+        }
         break;
     }
     y.i_frame_pu = c.i_dq_pu;

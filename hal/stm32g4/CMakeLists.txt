@@ -2,12 +2,13 @@
 #
 # One image per board in HINF_STM32_BOARDS (default: every board with a pin map here):
 #   hinf_<board>.elf/.bin/.hex, hinf_<board>.map, hinf_<board>.size.md (size report; the build
-#   FAILS when an image budget is exceeded: code <= 40 KiB, image <= 96 KiB, RAM <= 8 KiB)
+#   FAILS when an image budget is exceeded: code <= 60 KiB, image <= 120 KiB, RAM <= 8 KiB)
 #   flash_<board>   openocd: program <elf> verify reset exit
 #   flash           the image of HINF_BOARD (the board the preset selects)
-# The firmware application is compiled with the board's constants: for HINF_BOARD the default
-# libraries (hinf_fw_app + generated/board/board_config.h); for every other board a copy of
-# hinf_fw_app's sources against generated/boards/<board>/board/board_config.h.
+# Each image compiles its own copy of hinf_fw_app's sources, against the board's constants
+# (HINF_BOARD: generated/board/board_config.h; every other board generated/boards/<board>/) and
+# the image's designs (generated/images/<board>/image/image_config.h, from HINF_IMAGE_DESIGNS:
+# `robust` unless the board's board.cmake names others; firmware/drive/image.h).
 if(NOT TARGET hinf_fw_app)
   message(FATAL_ERROR "hal/stm32g4: the firmware application hinf_fw_app is not defined (firmware/CMakeLists.txt)")
 endif()
@@ -32,6 +33,7 @@ function(_hinf_app_links out cfg)
   set(${out} ${_r} PARENT_SCOPE)
 endfunction()
 
+set(_hinf_design_symbols "PiLaw::step" "PaperLaw|paper_20k" "RobustLaw::step|tables::robust::" "AdaptLaw|tables::robust_adapt::")
 function(hinf_stm32_image board)
   set(_toml ${PROJECT_SOURCE_DIR}/config/boards/${board}.toml)
   set(_pins ${CMAKE_CURRENT_SOURCE_DIR}/boards/${board})
@@ -39,28 +41,33 @@ function(hinf_stm32_image board)
     message(FATAL_ERROR "HINF_STM32_BOARDS: board '${board}' needs config/boards/${board}.toml, "
                         "hal/stm32g4/boards/${board}/hal_board/pins.h and hal/stm32g4/boards/${board}/board.cmake")
   endif()
+  set(HINF_IMAGE_DESIGNS robust)  # the default; board.cmake may name others (firmware/drive/image.h)
   include(${_pins}/board.cmake)
   get_filename_component(_toml_real ${_toml} REALPATH)
   get_filename_component(_hinf_board_real ${HINF_BOARD} REALPATH)
   if(_toml_real STREQUAL _hinf_board_real)
     set(_cfg hinf_board_config)
-    set(_app hinf_fw_app)
     set(_gen ${CMAKE_BINARY_DIR}/generated)
   else()
     set(_gen ${CMAKE_BINARY_DIR}/generated/boards/${board})
     hinf_config_header(board ${_toml} DIR ${_gen} SUFFIX _${board})  # firmware/CMakeLists.txt
     set(_cfg hinf_board_config_${board})
-    # the application, compiled against this board's constants
-    set(_app hinf_fw_app_${board})
-    get_target_property(_srcs hinf_fw_app SOURCES)
-    add_library(${_app} STATIC ${_srcs})
-    # source properties are per directory: the main-loop sources are -Os here too (firmware/CMakeLists.txt)
-    set_source_files_properties(${HINF_FW_MAIN_LOOP_SOURCES} PROPERTIES COMPILE_OPTIONS "-Os")
-    set_source_files_properties(${HINF_FW_O2_SOURCES} PROPERTIES COMPILE_OPTIONS "-O2")
-    set_target_properties(${_app} PROPERTIES OUTPUT_NAME hinf_fw_app_${board})
-    _hinf_app_links(_links ${_cfg})
-    target_include_directories(${_app} BEFORE PRIVATE ${_gen})
-    target_link_libraries(${_app} PUBLIC ${_links})
+  endif()
+  # the application, compiled against this board's constants and with the image's designs (the
+  # default hinf_fw_app, which the QEMU replay links, carries every design)
+  set(_imgcfg ${CMAKE_BINARY_DIR}/generated/images/${board})
+  hinf_image_config(${_imgcfg} "${HINF_IMAGE_DESIGNS}")  # firmware/CMakeLists.txt
+  set(_app hinf_fw_app_${board})
+  get_target_property(_srcs hinf_fw_app SOURCES)
+  add_library(${_app} STATIC ${_srcs})
+  # source properties are per directory: the main-loop sources are -Os here too (firmware/CMakeLists.txt)
+  set_source_files_properties(${HINF_FW_MAIN_LOOP_SOURCES} PROPERTIES COMPILE_OPTIONS "-Os")
+  set_source_files_properties(${HINF_FW_O2_SOURCES} PROPERTIES COMPILE_OPTIONS "-O2")
+  set_target_properties(${_app} PROPERTIES OUTPUT_NAME hinf_fw_app_${board})
+  _hinf_app_links(_links ${_cfg})
+  target_include_directories(${_app} BEFORE PRIVATE ${_imgcfg} ${_gen})
+  target_link_libraries(${_app} PUBLIC ${_links})
+  if(NOT _cfg STREQUAL "hinf_board_config")
     add_dependencies(${_app} hinf_board_header_${board})
   endif()
   # the board constants the application sees must belong to this pin map (compile-time check on
@@ -70,12 +77,19 @@ function(hinf_stm32_image board)
   target_include_directories(hinf_board_check_${board} BEFORE PRIVATE ${_gen} ${_pins} ${CMAKE_CURRENT_SOURCE_DIR}/include)
   target_link_libraries(hinf_board_check_${board} PRIVATE ${_links})
 
+  # the symbols of each design's law and table: the size check fails when a design the image
+  # leaves out is linked all the same
+  set(_absent "")
+  foreach(_d _re IN ZIP_LISTS HINF_ALL_DESIGNS _hinf_design_symbols)
+    if(NOT _d IN_LIST HINF_IMAGE_DESIGNS)
+      list(APPEND _absent --absent ${_re})
+    endif()
+  endforeach()
+
   set(_img hinf_${board})
   # (src/udivmoddi4.cpp: the 64-bit division of libgcc's __aeabi_*divmod, smaller than libgcc's;
   # main-loop code only divides in 64 bits)
-  # (drive/adapt_absent.cpp first: the libraries' robust_adapt objects and its table are never
-  # taken, the images stay within their budgets; `design robust_adapt` is refused there)
-  add_executable(${_img} ${PROJECT_SOURCE_DIR}/firmware/drive/adapt_absent.cpp src/startup.cpp src/main.cpp
+  add_executable(${_img} src/startup.cpp src/main.cpp
                  src/hal_stm32g4.cpp src/nv_stm32g4.cpp src/udivmoddi4.cpp $<TARGET_OBJECTS:hinf_board_check_${board}>)
   # the back end is mostly start-up code (clock tree, peripherals): for size. Its ISR-path leaves
   # (ADC results, compare write, probe ring) are a few loads and stores either way.
@@ -91,6 +105,7 @@ function(hinf_stm32_image board)
     COMMAND ${CMAKE_OBJCOPY} -O ihex $<TARGET_FILE:${_img}> ${CMAKE_CURRENT_BINARY_DIR}/${_img}.hex
     COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/size_check.py --size ${CMAKE_SIZE}
             --elf $<TARGET_FILE:${_img}> --report ${CMAKE_CURRENT_BINARY_DIR}/${_img}.size.md
+            --nm ${HINF_ARM_NM} ${_absent}
     BYPRODUCTS ${CMAKE_CURRENT_BINARY_DIR}/${_img}.bin ${CMAKE_CURRENT_BINARY_DIR}/${_img}.hex
     COMMENT "${_img}: .bin, .hex, size report and budgets"
     VERBATIM)

@@ -3,6 +3,7 @@
 
 Usage: size_check.py --size arm-none-eabi-size --elf image.elf --report image.size.md
                      [--code-max 61440] [--image-max 122880] [--ram-max 8192]
+                     [--nm arm-none-eabi-nm --absent REGEX ...]
 
 Classes (sections of stm32g431xb.ld):
   code    .isr_vector, .text, .ccmram_text (ISR code run from CCM SRAM), .ARM.exidx, .init_array
@@ -12,9 +13,12 @@ Classes (sections of stm32g431xb.ld):
 Budgets: code <= 60 KiB (tables not included), image <= 120 KiB, static RAM <= 8 KiB. (32 and 96 KiB
 before the named parameters, the flash record store and the motor identification; the G431's flash
 is 128 KiB, its top 4 KiB the parameters' record.)
-Exit status: 0 within budget, 1 a budget exceeded (named), 2 bad input.
+--absent: the image must hold no symbol (demangled) that matches any REGEX: the code and tables
+of the designs the image leaves out (firmware/drive/image.h), named when one is there.
+Exit status: 0 within budget, 1 a budget exceeded or an absent symbol present (named), 2 bad input.
 """
 import argparse
+import re
 import subprocess
 import sys
 
@@ -34,6 +38,8 @@ def main():
     ap.add_argument("--image-max", type=int, default=120 * 1024)
     ap.add_argument("--ram-max", type=int, default=8 * 1024)
     ap.add_argument("--stack", type=int, default=4096)
+    ap.add_argument("--nm", default=None)
+    ap.add_argument("--absent", action="append", default=[])
     a = ap.parse_args()
     out = subprocess.run([a.size, "-A", "-d", a.elf], capture_output=True, text=True)
     if out.returncode != 0:
@@ -74,6 +80,20 @@ def main():
     if over:
         print(f"size_check.py: {name}: BUDGET EXCEEDED: " + "; ".join(over), file=sys.stderr)
         return 1
+    if a.absent:
+        if a.nm is None:
+            print("size_check.py: error: --absent needs --nm", file=sys.stderr)
+            return 2
+        nm = subprocess.run([a.nm, "-C", a.elf], capture_output=True, text=True)
+        if nm.returncode != 0:
+            print(f"size_check.py: error: '{a.nm} -C {a.elf}' failed: {nm.stderr.strip()}", file=sys.stderr)
+            return 2
+        pats = [re.compile(p) for p in a.absent]
+        found = [l.split(" ", 2)[-1] for l in nm.stdout.splitlines() if any(p.search(l) for p in pats)]
+        if found:
+            print(f"size_check.py: {name}: a design the image leaves out is linked: {found[0]} (and {len(found) - 1} more)",
+                  file=sys.stderr)
+            return 1
     return 0
 
 

@@ -18,7 +18,7 @@ set(HINF_FUZZ_SECONDS 10 CACHE STRING "Seconds each fuzzer runs in ctest (-max_t
 # verifier itself, compiled in this directory with full instrumentation), so the firmware
 # library's copy goes without comparison tracing (measured: tests/README.md "Fuzzing").
 set_source_files_properties(${PROJECT_SOURCE_DIR}/firmware/control/gain_table.cpp
-                            ${PROJECT_SOURCE_DIR}/firmware/control/tables_check.cpp
+                            ${PROJECT_SOURCE_DIR}/firmware/drive/tables_check.cpp
                             ${PROJECT_SOURCE_DIR}/firmware/util/crc32.cpp
                             TARGET_DIRECTORY hinf_fw_control PROPERTIES COMPILE_OPTIONS "-fno-sanitize-coverage=trace-cmp")
 

@@ -87,6 +87,7 @@ bool break_latched() { return fuzz_hal::s().break_latched; }
 void break_clear() { fuzz_hal::s().break_latched = false; }
 std::uint32_t time_us() { return fuzz_hal::s().now_us; }
 std::uint32_t position_sensor_q32() { return fuzz_hal::s().theta_q32 += 1000000U; }
+bool position_sensor_present() { return true; }
 std::size_t stream_read(std::uint8_t* dst, std::size_t max) {
   auto& st = fuzz_hal::s();
   const std::size_t n = std::min(max, st.rx.size() - st.rx_pos);
@@ -100,6 +101,6 @@ std::size_t stream_write(const std::uint8_t* src, std::size_t len) {
   st.tx.insert(st.tx.end(), src, src + n);
   return n;
 }
-void probe(Probe, std::int32_t) {}
+ProbeBlock g_probes{};
 void watchdog_kick() {}  // the fuzzers do not model the watchdog
 }  // namespace hinf::hal

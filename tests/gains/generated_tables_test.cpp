@@ -1,15 +1,18 @@
 // The headers the firmware build generated (build tree, generated/tables/) compile against
-// firmware/control/gain_table.h and pass the firmware's own check (control/tables_check.h, the
+// firmware/control/gain_table.h and pass the firmware's own check (drive/tables_check.h, the
 // one the boot check runs).
 #include <gtest/gtest.h>
 
-#include "control/tables_check.h"
+#include "drive/tables_check.h"
 #include "tables/paper_gains.h"
 #include "tables/robust_gains.h"
 
 using namespace hinf::ctl;
+using namespace hinf::drive;
 
 TEST(GeneratedTables, ShippedTablesPassTheBootCheck) {
+  // the host image carries every design, so every table (a board image only its designs')
+  for (std::uint8_t k = 0U; k < kShippedTableCount; ++k) EXPECT_NE(shipped_table(static_cast<ShippedTable>(k)), nullptr) << int{k};
   EXPECT_EQ(verify_shipped_tables(), GainTableStatus::kOk);
   EXPECT_EQ(shipped_table_flags(ShippedTable::paper_20k), kGainTableFlagDiscreteLoopStable);
 }
@@ -24,7 +27,7 @@ TEST(GeneratedTables, PaperVerifiesButIsNotMarkedStable) {
 }
 
 TEST(GeneratedTables, RobustVerifiesAndIsMarkedStable) {
-  EXPECT_EQ(verify_gain_table(shipped_table(ShippedTable::robust), kGainTableFlagDiscreteLoopStable), GainTableStatus::kOk);
+  EXPECT_EQ(verify_gain_table(*shipped_table(ShippedTable::robust), kGainTableFlagDiscreteLoopStable), GainTableStatus::kOk);
   EXPECT_EQ(hinf::tables::robust::kTable.header.schedule, ScheduleVariable::kOmegaStar_radps);
 }
 
@@ -35,7 +38,7 @@ TEST(GeneratedTables, BuiltTablesMatchTheDesignFilesNow) {
   // The build regenerates the headers from the design files; a stale or hand-edited header
   // would differ from what the tool produces from the same file now (the CRC covers it all).
   for (const auto& [file, table] : {std::pair{"paper.toml", &hinf::tables::paper::kTable},
-                                    {"robust.toml", &shipped_table(ShippedTable::robust)}}) {
+                                    {"robust.toml", shipped_table(ShippedTable::robust)}}) {
     hinf::gains::RunOptions o;
     o.dre = false;  // the table does not depend on the DRE
     const auto out = hinf::gains::run_design(

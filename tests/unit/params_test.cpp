@@ -14,7 +14,7 @@
 #include "app/record_store.h"
 #include "board/board_config.h"
 #include "build_info/build_info.h"
-#include "control/tables_check.h"
+#include "drive/tables_check.h"
 #include "motor/motor_config.h"
 #include "fake_hal.h"
 #include "hal/nv.h"
@@ -293,7 +293,7 @@ TEST_F(Params, InfoNamesTheBuildTheBoardAndTheTablesAndHelpListsTheCommands) {
   EXPECT_EQ(info[1].rfind(std::string("info board ") + hinf::board::kName, 0), 0U) << info[1];
   EXPECT_EQ(info[2], std::string("info design pi angle true motor ") + hinf::motor::kName);
   char crc[16];
-  std::snprintf(crc, sizeof crc, "0x%08x", static_cast<unsigned>(hinf::ctl::shipped_table(hinf::ctl::ShippedTable::robust).header.crc32));
+  std::snprintf(crc, sizeof crc, "0x%08x", static_cast<unsigned>(hinf::drive::shipped_table(hinf::drive::ShippedTable::robust)->header.crc32));
   EXPECT_EQ(info[4].rfind(std::string("info table robust crc32 ") + crc, 0), 0U) << info[4];
   EXPECT_NE(info[4].find("boot check passed"), std::string::npos);
   EXPECT_EQ(info.back(), "ok info");
