@@ -15,6 +15,8 @@ endif()
 
 set(HINF_STM32_BOARDS "nucleo_g431rb_ihm07m1;b_g431b_esc1" CACHE STRING
     "Boards (config/boards/<board>.toml + hal/stm32g4/boards/<board>/) to build an STM32G431 image for")
+set(HINF_STM32_IMAGE_DESIGNS "" CACHE STRING
+    "The designs of every board image (empty: each board's HINF_IMAGE_DESIGNS, default robust), e.g. robust_adapt")
 find_program(HINF_OPENOCD openocd)
 set(HINF_STM32_LD ${CMAKE_CURRENT_SOURCE_DIR}/stm32g431xb.ld)
 get_filename_component(_default_board ${HINF_BOARD} NAME_WE)
@@ -43,6 +45,9 @@ function(hinf_stm32_image board)
   endif()
   set(HINF_IMAGE_DESIGNS robust)  # the default; board.cmake may name others (firmware/drive/image.h)
   include(${_pins}/board.cmake)
+  if(HINF_STM32_IMAGE_DESIGNS)
+    set(HINF_IMAGE_DESIGNS ${HINF_STM32_IMAGE_DESIGNS})
+  endif()
   get_filename_component(_toml_real ${_toml} REALPATH)
   get_filename_component(_hinf_board_real ${HINF_BOARD} REALPATH)
   if(_toml_real STREQUAL _hinf_board_real)
