@@ -220,16 +220,21 @@ constexpr fx::SinCos kRot1{fx::q31_from_double(sin_t(kInjW * kTs_s)), fx::q31_fr
 constexpr fx::SinCos kRot15{fx::q31_from_double(sin_t(1.5 * kInjW * kTs_s)), fx::q31_from_double(cos_t(1.5 * kInjW * kTs_s))};
 constexpr fx::SinCos kRot2{fx::q31_from_double(sin_t(2.0 * kInjW * kTs_s)), fx::q31_from_double(cos_t(2.0 * kInjW * kTs_s))};
 // sincos(a + r) from sincos(a). Q1.31; rounds to nearest; saturates. CALLED IN INTERRUPT CONTEXT.
+inline std::int32_t sat(std::int64_t v) { return fx::sat_q31_fast(v); }
 inline fx::SinCos rot(fx::SinCos a, fx::SinCos r) {
-  return fx::SinCos{fx::sat_q31(fx::rshift_round(std::int64_t{a.sin} * r.cos + std::int64_t{a.cos} * r.sin, 31U)),
-                    fx::sat_q31(fx::rshift_round(std::int64_t{a.cos} * r.cos - std::int64_t{a.sin} * r.sin, 31U))};
+  return fx::SinCos{sat(fx::rshift_round(std::int64_t{a.sin} * r.cos + std::int64_t{a.cos} * r.sin, 31U)),
+                    sat(fx::rshift_round(std::int64_t{a.cos} * r.cos - std::int64_t{a.sin} * r.sin, 31U))};
 }
 
 // x (Q3.29) * y (any Q) >> 29, rounded, saturated. CALLED IN INTERRUPT CONTEXT.
-inline std::int32_t mul29(std::int32_t x, std::int32_t y) { return fx::sat_q31(fx::rshift_round(std::int64_t{x} * y, 29U)); }
-// x (Q1.31) * y (any Q) >> 31, rounded, saturated. CALLED IN INTERRUPT CONTEXT.
-inline std::int32_t mul31(std::int32_t x, std::int32_t y) { return fx::sat_q31(fx::rshift_round(std::int64_t{x} * y, 31U)); }
-inline std::int32_t sat(std::int64_t v) { return fx::sat_q31(v); }
+inline std::int32_t mul29(std::int32_t x, std::int32_t y) { return sat(fx::rshift_round(std::int64_t{x} * y, 29U)); }
+// x (Q1.31) * y (any Q) >> 31, rounded. x is never INT32_MIN (every caller's is a saturated or
+// clamped value, a sincos output or a constant): then |x y| <= (2^31 - 1) 2^31 and the result is
+// within the symmetric q31 range, where a saturation could not act. CALLED IN INTERRUPT CONTEXT.
+inline std::int32_t mul31(std::int32_t x, std::int32_t y) {
+  fx::detail::fx_check(x != fx::kQ31Min - 1);
+  return fx::pin32(static_cast<std::int32_t>(fx::rshift_round(std::int64_t{x} * y, 31U)));
+}
 
 // 1 / x for x in Q3.29, x in [2^27, 2^31) (0.25 .. 4): a 32-bit division on x's top bits (relative
 // error <= 2^-13), then one Newton step r (2 - x r) (error <= 2^-26 + 2 LSB). Q3.29 out; rounds
@@ -468,8 +473,8 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     const std::int32_t e = sat(std::int64_t{m} + gc_prev_ - gp);
     const bool start = n_ < kLStartPeriods;
     const auto q48 = [](std::int32_t x, Coef c) { return fx::rshift_round(std::int64_t{x} * c.m, c.shift); };
-    gam_ += q48(e, start ? kCK1s : kCK1) + gdot_;
-    gdot_ += q48(e, start ? kCK2s : kCK2);
+    gam_ += (start ? q48(e, kCK1s) : q48(e, kCK1)) + gdot_;  // (each shift a compile-time constant)
+    gdot_ += start ? q48(e, kCK2s) : q48(e, kCK2);
     gam_ = gam_ < kGamMin ? kGamMin : (gam_ > kGamMax ? kGamMax : gam_);
   }
   if (kOffset && !shadow && n_ > kIdN + 2U) offset_step(theta_now, r0, r1, we);

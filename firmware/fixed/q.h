@@ -8,8 +8,8 @@
 //  * "round" means round to nearest, ties toward +infinity: add 2^(n-1), then arithmetic shift.
 //  * int64 accumulation: a product of two int32 is exact in int64; sums are the caller's bound.
 // Every routine states its Q format, rounding and overflow in one line. All are constexpr (but
-// pin32, an identity for code generation) and header-only so the same code is bit-exact on the
-// host and on the Cortex-M.
+// pin32 and sat_q31_fast, written for code generation) and header-only so the same code is
+// bit-exact on the host and on the Cortex-M.
 //
 // Trapping debug mode (host preset `host-trap`, CMake option HINF_TRAP_OVERFLOW): the build adds
 // -fsanitize=signed-integer-overflow,shift with traps and defines HINF_FX_CHECK=1, with which the
@@ -168,6 +168,20 @@ inline std::int32_t pin32(std::int32_t v) {
   if (__builtin_constant_p(v)) return v;
   asm("" : "+r"(v));
   return v;
+}
+
+// int64 -> q31, saturating to the symmetric range: the value of sat_q31, tested as "the high
+// word is the sign of the low word" (on Cortex-M4 one compare and branch on the fast path instead
+// of two 64-bit compares), the result pinned to one 32-bit register as pin32 (a later product is
+// a 32 x 32 one). Not constexpr: for run-time code only. Overflow: saturates.
+inline q31 sat_q31_fast(std::int64_t v) {
+  if (__builtin_constant_p(v)) return sat_q31(v);
+  const auto lo = static_cast<std::int32_t>(static_cast<std::uint32_t>(static_cast<std::uint64_t>(v)));
+  const auto hi = static_cast<std::int32_t>(v >> 32);
+  std::int32_t x = lo;
+  if (__builtin_expect(hi != (lo >> 31) || lo == kQ31Min - 1, 0)) x = v < 0 ? kQ31Min : kQ31Max;
+  asm("" : "+r"(x));
+  return x;
 }
 
 // ---- compile-time conversions (constants and tables only; never called at run time) ----
