@@ -270,10 +270,11 @@ void AdaptLaw::reset() {
   *this = AdaptLaw{};
   r_hat_ = fx::q31_from_double(kR0 * kRpu);
   gam_ = std::int64_t{1} << 48;
+  rg_ = recip_q29(std::int32_t{1} << 29);
   gc_prev_ = apply(std::int32_t{1} << 29, kCInvMargin);
 }
 
-std::int32_t AdaptLaw::l_rel_q29() const { return recip_q29(static_cast<std::int32_t>(gam_ >> 19)); }
+std::int32_t AdaptLaw::l_rel_q29() const { return rg_; }
 
 // gc (Bz_2x2 x): current Q1.31 pu. Rounds to nearest; saturates. CALLED IN INTERRUPT CONTEXT.
 foc::DQ AdaptLaw::g_times(const std::int32_t* g, std::int32_t gc, std::int32_t xd, std::int32_t xq) const {
@@ -350,10 +351,12 @@ void AdaptLaw::predict(const std::int32_t* g, const PredictSums& p, std::int32_t
 // The current limit (see adapt_law.h): with the command nu (nu units) the predicted current at
 // k+2 is i2 + G nu; beyond i_lim it is clamped (d first, to 0.9 i_lim; q to the rest of the
 // circle, one integer square root) and nu solves G nu = i_clamped - i2 (Cramer, one int64
-// division: on this path only). Returns whether it clipped. Q1.31 pu; rounds toward zero in the
+// division: on this path only). Returns whether it clipped; gn is G nu of the command it was
+// given (unchanged when it did not clip). Q1.31 pu; rounds toward zero in the
 // division; saturates. CALLED IN INTERRUPT CONTEXT.
-bool AdaptLaw::clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q) const {
-  const foc::DQ gn = g_times(g, gc, nu_d, nu_q);
+bool AdaptLaw::clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q,
+                    foc::DQ& gn) const {
+  gn = g_times(g, gc, nu_d, nu_q);
   std::int32_t id2 = fx::add_sat(i2_d_, gn.d), iq2 = fx::add_sat(i2_q_, gn.q);
   const auto sq = [](std::int32_t v) { return static_cast<std::uint64_t>(std::int64_t{v} * v); };
   // braking: q current against the frame's rotation beyond the regenerative limit
@@ -453,7 +456,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   inj_sc2_ = mul31(a_inj, s2.sin);
   inj_now_ = inj0;
   // feedforward at the design resistance, the inductive terms with L_hat = L_d / gam
-  const std::int32_t rg = recip_q29(static_cast<std::int32_t>(gam_ >> 19));
+  const std::int32_t rg = rg_;
   const std::int32_t i0m = fx::add_sat(i0, injm);
   const std::int32_t dinj = shadow ? 0 : apply(sm.cos, kCInjL);
   const std::int32_t ld = sat(std::int64_t{dinj} - apply(w_times_i(w, i_ref), kFf.v_per_wi));
@@ -476,6 +479,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     gam_ += (start ? q48(e, kCK1s) : q48(e, kCK1)) + gdot_;  // (each shift a compile-time constant)
     gdot_ += start ? q48(e, kCK2s) : q48(e, kCK2);
     gam_ = gam_ < kGamMin ? kGamMin : (gam_ > kGamMax ? kGamMax : gam_);
+    rg_ = recip_q29(static_cast<std::int32_t>(gam_ >> 19));
   }
   if (kOffset && !shadow && n_ > kIdN + 2U) offset_step(theta_now, r0, r1, we);
   // correct
@@ -514,18 +518,22 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   // the current limit; while limited (or governed) the frame follows the rotor
   clipped_ = false;
   brake_max_ = in.i_brake_max_pu;
+  foc::DQ gn{0, 0};  // G nu of the final command: the last clip's when it left nu as it was
+  bool have_gn = false;
   if (kILim > 0 && !shadow) {
-    clipped_ = clip(g, gc, rgc, nu_d, nu_q);
+    clipped_ = clip(g, gc, rgc, nu_d, nu_q, gn);
+    have_gn = !clipped_;
     if ((clipped_ || gov_on_) && kGovU3) {
       u3_ = sat(std::int64_t{zf_[2]} * motor::pole_pairs + apply(zf_[3], kCGovU3));
       predict(g, ps, u3_);
-      if (clip(g, gc, rgc, nu_d, nu_q)) clipped_ = true;
+      have_gn = !clip(g, gc, rgc, nu_d, nu_q, gn);
+      if (!have_gn) clipped_ = true;
     }
   }
   dith_sgn_ = sgn;
   dith_gc_ = gc;
   // resistive compensation (R_hat - R_d) times the interval's predicted mean current
-  const foc::DQ gn = g_times(g, gc, nu_d, nu_q);
+  if (!have_gn) gn = g_times(g, gc, nu_d, nu_q);
   dr_ = fx::sub_sat(r_hat_, kRd);
   const std::int32_t m_d = sat((std::int64_t{i1_d_} + i2_d_ + gn.d) >> 1), m_q = sat((std::int64_t{i1_q_} + i2_q_ + gn.q) >> 1);
   vr_d_ = mul31(dr_, sat((std::int64_t{i1_d_} + i2_d_) >> 1));
@@ -535,13 +543,15 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   w_frame_ = fx::add_sat(we, u3_);
   for (int i = 0; i < 5; ++i) zp_[i] = zn_[i];
   g_ = g;
-  LawOutput out{foc::DQ{sat(std::int64_t{vff_d_} + nu_d + mul31(dr_, m_d)), sat(std::int64_t{vff_q_} + nu_q + mul31(dr_, m_q))},
-                theta_now, w_frame_};
+  LawOutput out;  // (every field assigned: no zero-fill of the aggregate)
+  out.theta_q32 = theta_now;
+  out.omega_e_Q16_radps = w_frame_;
   out.has_w_sched = true;  // the gains at the law's own reference (0 while identifying, the governor's)
   out.w_sched_Q16_radps = w;
   if (shadow) {
     out.v_pu = ident_step(in);
   } else {
+    out.v_pu = foc::DQ{sat(std::int64_t{vff_d_} + nu_d + mul31(dr_, m_d)), sat(std::int64_t{vff_q_} + nu_q + mul31(dr_, m_q))};
     out.has_i_dt = true;
     out.i_dt_pu = kOffset ? foc::DQ{fx::sub_sat(m_d, off_d_), fx::sub_sat(m_q, off_q_)} : foc::DQ{m_d, m_q};
     dt2_d_ = dt1_d_;
@@ -597,6 +607,7 @@ void AdaptLaw::ident_commit(std::int32_t v_app_d) {
     const std::int64_t gq48 = gq29 * (std::int64_t{1} << 19);
     gam_ = gq48 < kGamMin ? kGamMin : (gq48 > kGamMax ? kGamMax : gq48);
   }
+  rg_ = recip_q29(static_cast<std::int32_t>(gam_ >> 19));
   gc_prev_ = apply(static_cast<std::int32_t>(gam_ >> 19), kCInvMargin);
   gdot_ = 0;
   gov_on_ = true;  // the reference returns from 0 to omega* at gov_acc
@@ -637,7 +648,7 @@ void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
   // R estimator: the d voltage residual over [k-1, k] (the voltage computed two periods ago acted
   // then), u_d = v - L_hat di/dt + w L_hat i_q, filtered with the current and the injection; its
   // correlation with the injection is (R - R_hat) times the injected current
-  const std::int32_t rg = recip_q29(static_cast<std::int32_t>(gam_ >> 19));  // L_hat / L_d
+  const std::int32_t rg = rg_;  // L_hat / L_d
   if (have_prev_) {
     const std::int32_t ib_d = sat((std::int64_t{i_meas_d_} + i_prev_d_) >> 1), ib_q = sat((std::int64_t{i_meas_q_} + i_prev_q_) >> 1);
     const std::int32_t ldi = apply(fx::sub_sat(i_meas_d_, i_prev_d_), kCLdTs);

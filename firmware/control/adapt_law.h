@@ -29,7 +29,8 @@
 //   R_hat               Q1.31 of V_base / I_base (15.9 ohm), clamped to [r_min, r_max] R
 //   gam (= L_d / L_hat)  int64 Q16.48 (the tracker's resolution), used as Q3.29; clamped to
 //                        [1 / l_max, 1 / l_min]; gdot Ts the same format
-//   1 / gc, 1 / gam      Q3.29, one 32-bit division and one Newton step per use (recip_q29)
+//   1 / gc, 1 / gam      Q3.29, one 32-bit division and one Newton step each (recip_q29); 1 / gam
+//                        computed where gam changes and kept (rg_)
 //   governor w_g, dw_g   Q15.16 rad/s, Q19.12 rad/s^2 (mechanical)
 //   injection phase      angle_q32
 //   R estimator filters  Q1.31 V pu, Q1.31 pu (current), Q15.16 rad/s
@@ -101,7 +102,9 @@ class AdaptLaw {
   PredictSums predict_sums(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q) const;
   void predict(const std::int32_t* g, const PredictSums& p, std::int32_t u3);
   void offset_step(fx::angle_q32 theta, std::int32_t r0, std::int32_t r1, std::int32_t we);
-  bool clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q) const;
+  // (gn: G nu of the command it was given)
+  bool clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q,
+            foc::DQ& gn) const;
   // gc (Bz_2x2 x), x in nu units: current, Q1.31 pu
   foc::DQ g_times(const std::int32_t* g, std::int32_t gc, std::int32_t xd, std::int32_t xq) const;
 
@@ -125,6 +128,7 @@ class AdaptLaw {
   bool gov_on_ = false;
   // L tracker
   std::int64_t gam_ = 0, gdot_ = 0;  // Q16.48
+  std::int32_t rg_ = 0;              // recip_q29(gam_ >> 19) = L_hat / L_d, Q3.29 (set with gam_)
   std::int32_t gc_prev_ = 0;
   // dead-time offset estimate w_hat; the compensation's current given one and two steps ago
   std::int32_t off_d_ = 0, off_q_ = 0, dt1_d_ = 0, dt1_q_ = 0, dt2_d_ = 0, dt2_q_ = 0;
