@@ -337,7 +337,7 @@ void AdaptLaw::predict(const std::int32_t* g, const PredictSums& p, std::int32_t
   const std::int64_t h0 = std::int64_t{1} << (kS0 - 1U);
   const std::int32_t i0 = i0_;
   i1_d_ = sat(std::int64_t{i0} + inj_sc1_ + zn_[0]);
-  i1_q_ = sat(std::int64_t{i_ref_} + zn_[1]);
+  i1_q_ = fx::add_sat(i_ref_, zn_[1]);
   std::int64_t sd = std::int64_t{g[bz(0, 2)]} * u3, sq = std::int64_t{g[bz(1, 2)]} * u3;
 #pragma GCC unroll 5
   for (int j = 0; j < 5; ++j) {
@@ -392,16 +392,15 @@ void AdaptLaw::offset_step(fx::angle_q32 theta, std::int32_t r0, std::int32_t r1
   const fx::SinCos sc = fx::sincos(theta);
   const std::int32_t hc = sc.cos / 2, hs = sc.sin / 2, c3 = mul31(sc.cos, kHalfSqrt3), s3 = mul31(sc.sin, kHalfSqrt3);
   // cos p_j, sin p_j: |.| <= 1, but the rounded halves and products can sum to 2^31: saturated
-  const std::int64_t mhc = -std::int64_t{hc}, mhs = -std::int64_t{hs};
-  const std::int32_t cj[3] = {sc.cos, sat(mhc + s3), sat(mhc - s3)};
-  const std::int32_t sj[3] = {sc.sin, sat(mhs - c3), sat(mhs + c3)};
+  const std::int32_t cj[3] = {sc.cos, fx::sub_sat(s3, hc), fx::sub_sat(-hc, s3)};
+  const std::int32_t sj[3] = {sc.sin, fx::sub_sat(-hs, c3), fx::sub_sat(c3, hs)};
   std::int32_t d = off_d_, q = off_q_;
   for (int j = 0; j < 3; ++j) {
-    const std::int32_t ij = sat(std::int64_t{mul31(dt2_d_, cj[j])} - mul31(dt2_q_, sj[j]));
+    const std::int32_t ij = fx::sub_sat(mul31(dt2_d_, cj[j]), mul31(dt2_q_, sj[j]));
     const std::int32_t aj = ij < 0 ? -ij : ij;  // (|ij| <= 2^31 - 1 after sat: no overflow)
     if (aj >= kOffBand) continue;
     const std::int32_t wt = apply(kOffBand - aj, kCOffInvBand);  // 1 - |i_j| / band, Q1.31
-    std::int32_t e = sat(std::int64_t{mul31(r0, cj[j])} - mul31(r1, sj[j]));
+    std::int32_t e = fx::sub_sat(mul31(r0, cj[j]), mul31(r1, sj[j]));
     e = e > kOffBand ? kOffBand : (e < -kOffBand ? -kOffBand : e);
     const std::int32_t dw = apply(mul31(wt, e), kCOffGain);
     d += mul31(dw, cj[j]);
@@ -459,8 +458,8 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   const std::int32_t rg = rg_;
   const std::int32_t i0m = fx::add_sat(i0, injm);
   const std::int32_t dinj = shadow ? 0 : apply(sm.cos, kCInjL);
-  const std::int32_t ld = sat(std::int64_t{dinj} - apply(w_times_i(w, i_ref), kFf.v_per_wi));
-  const std::int32_t lq = sat(std::int64_t{apply(w_times_i(w, i0m), kFf.v_per_wi)} + apply(di_ref, kFf.v_per_di));
+  const std::int32_t ld = fx::sub_sat(dinj, apply(w_times_i(w, i_ref), kFf.v_per_wi));
+  const std::int32_t lq = fx::add_sat(apply(w_times_i(w, i0m), kFf.v_per_wi), apply(di_ref, kFf.v_per_di));
   vff_d_ = fx::add_sat(apply(i0m, kCRd), mul29(rg, ld));
   vff_q_ = sat(std::int64_t{apply(i_ref, kCRd)} + apply(w, kFf.v_per_w) + mul29(rg, lq));
   // innovation
@@ -536,8 +535,9 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   if (!have_gn) gn = g_times(g, gc, nu_d, nu_q);
   dr_ = fx::sub_sat(r_hat_, kRd);
   const std::int32_t m_d = sat((std::int64_t{i1_d_} + i2_d_ + gn.d) >> 1), m_q = sat((std::int64_t{i1_q_} + i2_q_ + gn.q) >> 1);
-  vr_d_ = mul31(dr_, sat((std::int64_t{i1_d_} + i2_d_) >> 1));
-  vr_q_ = mul31(dr_, sat((std::int64_t{i1_q_} + i2_q_) >> 1));
+  // (i1, i2 are saturated: their mean is within the symmetric range)
+  vr_d_ = mul31(dr_, static_cast<std::int32_t>((std::int64_t{i1_d_} + i2_d_) >> 1));
+  vr_q_ = mul31(dr_, static_cast<std::int32_t>((std::int64_t{i1_q_} + i2_q_) >> 1));
   nu_cmd_d_ = nu_d;
   nu_cmd_q_ = nu_q;
   w_frame_ = fx::add_sat(we, u3_);
@@ -581,7 +581,7 @@ foc::DQ AdaptLaw::ident_step(const LawInput& in) {
   id_ip_ = in.i_meas_pu.d;
   w_frame_ = 0;
   return foc::DQ{sat(std::int64_t{apply(i0, kCR0)} + apply(id_ed_, kCIdKp) + id_xd_ + (sgn > 0 ? kIdDithV : -kIdDithV)),
-                 sat(std::int64_t{apply(id_eq_, kCIdKp)} + id_xq_)};
+                 fx::add_sat(apply(id_eq_, kCIdKp), id_xq_)};
 }
 
 // Start-up identification, commit: the integrators, the sums, and at the end R_hat = sum v / sum i
@@ -653,7 +653,7 @@ void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
     const std::int32_t ib_d = sat((std::int64_t{i_meas_d_} + i_prev_d_) >> 1), ib_q = sat((std::int64_t{i_meas_q_} + i_prev_q_) >> 1);
     const std::int32_t ldi = apply(fx::sub_sat(i_meas_d_, i_prev_d_), kCLdTs);
     const std::int32_t lwi = apply(w_times_i(w_frame_prev_, ib_q), kCWeL);
-    const std::int32_t u_d = sat(std::int64_t{v_prev2_d_} + mul29(rg, fx::sub_sat(lwi, ldi)));
+    const std::int32_t u_d = fx::add_sat(v_prev2_d_, mul29(rg, fx::sub_sat(lwi, ldi)));
     e_d_f_ = fx::add_sat(e_d_f_, apply(fx::sub_sat(u_d, e_d_f_), kCRfilt));
     i_d_f_ = fx::add_sat(i_d_f_, apply(fx::sub_sat(ib_d, i_d_f_), kCRfilt));
     w_r_f_ = fx::add_sat(w_r_f_, apply(fx::sub_sat(w_rot_prev_, w_r_f_), kCRfilt));
@@ -689,7 +689,7 @@ void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
     std::int64_t st = std::int64_t{w_ref_in_} - w_g_;
     st = st > kGovAccTs ? kGovAccTs : (st < -kGovAccTs ? -kGovAccTs : st);
     dw_g_ = apply(static_cast<std::int32_t>(st), kCGovStepDw);
-    w_g_ = sat(std::int64_t{w_g_} + st);
+    w_g_ = fx::add_sat(w_g_, static_cast<std::int32_t>(st));
     if (w_g_ == w_ref_in_) gov_on_ = false;
   }
 }
