@@ -69,6 +69,7 @@ constexpr EntryMap entry_map(int e) {
 struct Work {
   Coef f[75];
   std::uint8_t shift[kGroups];  // output = round(sum / 2^shift); |working mantissa| <= 2^28
+  bool in_range[kGroups];       // |round(sum / 2^shift)| <= 2^31 - 1 for every input (see below)
   bool ok;
 };
 constexpr Work build_work() {
@@ -103,6 +104,16 @@ constexpr Work build_work() {
     const CoefBuild c = make_coef(f);
     if (!c.ok) w.ok = false;
     w.f[e] = c.c;
+  }
+  // A group whose sum of products can never leave the symmetric q31 range needs no saturation:
+  // the interpolated mantissa lies between two grid values (gain_interp.h), so |working
+  // mantissa| <= mmax |f| + 1/2; with |inputs| <= 2^31 the rounded output is within 2^31 - 1 when
+  // sum |working mantissa| <= 2^shift (1 - 2^-20) (margin for the rounding add).
+  for (int g = 0; g < kGroups; ++g) {
+    double sum = 0.0;
+    for (int e = 0; e < 75; ++e)
+      if (entry_map(e).group == g) sum += mmax[e] * dabs(coef_value(w.f[e])) + 0.5;
+    w.in_range[g] = sum <= p2(w.shift[g]) * (1.0 - p2(-20));
   }
   return w;
 }
@@ -331,7 +342,8 @@ void AdaptLaw::predict(const std::int32_t* g, const PredictSums& p, std::int32_t
     if (i < 2) {
       zn_[i] = sat(std::int64_t{zf_[i]} + ((fixed + h) >> s) + p.m[i]);
     } else {
-      zn_[i] = sat((fixed + h) >> s);
+      // (a row whose range the table bounds skips the saturation, which could not act)
+      zn_[i] = kWork.in_range[i] ? static_cast<std::int32_t>((fixed + h) >> s) : sat((fixed + h) >> s);
     }
   }
   const std::int64_t h0 = std::int64_t{1} << (kS0 - 1U);
