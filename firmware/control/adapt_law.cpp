@@ -407,6 +407,7 @@ void AdaptLaw::offset_step(fx::angle_q32 theta, std::int32_t r0, std::int32_t r1
   const std::int32_t cj[3] = {sc.cos, fx::sub_sat(s3, hc), fx::sub_sat(-hc, s3)};
   const std::int32_t sj[3] = {sc.sin, fx::sub_sat(-hs, c3), fx::sub_sat(c3, hs)};
   std::int32_t d = off_d_, q = off_q_;
+#pragma GCC unroll 1  // (kept a loop: 0.9 KB of code less, a few instructions a phase more)
   for (int j = 0; j < 3; ++j) {
     const std::int32_t ij = fx::sub_sat(mul31(dt2_d_, cj[j]), mul31(dt2_q_, sj[j]));
     const std::int32_t aj = ij < 0 ? -ij : ij;  // (|ij| <= 2^31 - 1 after sat: no overflow)
