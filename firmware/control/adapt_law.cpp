@@ -232,6 +232,14 @@ constexpr fx::SinCos kRot15{fx::q31_from_double(sin_t(1.5 * kInjW * kTs_s)), fx:
 constexpr fx::SinCos kRot2{fx::q31_from_double(sin_t(2.0 * kInjW * kTs_s)), fx::q31_from_double(cos_t(2.0 * kInjW * kTs_s))};
 // sincos(a + r) from sincos(a). Q1.31; rounds to nearest; saturates. CALLED IN INTERRUPT CONTEXT.
 inline std::int32_t sat(std::int64_t v) { return fx::sat_q31_fast(v); }
+// apply, w_times_i (feedforward.h), fx::add_sat and fx::sub_sat with the result pinned to one
+// 32-bit register (fx::pin32; the same value): the compiler then neither multiplies it as a 64-bit
+// value nor copies the code that follows a saturation for each of its outcomes.
+// CALLED IN INTERRUPT CONTEXT.
+inline std::int32_t mulc(std::int32_t x, Coef c) { return fx::pin32(apply(x, c)); }
+inline std::int32_t w_i(std::int32_t w_Q16, std::int32_t i_pu) { return fx::pin32(w_times_i(w_Q16, i_pu)); }
+inline std::int32_t sadd(std::int32_t a, std::int32_t b) { return fx::pin32(fx::add_sat(a, b)); }
+inline std::int32_t ssub(std::int32_t a, std::int32_t b) { return fx::pin32(fx::sub_sat(a, b)); }
 inline fx::SinCos rot(fx::SinCos a, fx::SinCos r) {
   return fx::SinCos{sat(fx::rshift_round(std::int64_t{a.sin} * r.cos + std::int64_t{a.cos} * r.sin, 31U)),
                     sat(fx::rshift_round(std::int64_t{a.cos} * r.cos - std::int64_t{a.sin} * r.sin, 31U))};
@@ -282,7 +290,7 @@ void AdaptLaw::reset() {
   r_hat_ = fx::q31_from_double(kR0 * kRpu);
   gam_ = std::int64_t{1} << 48;
   rg_ = recip_q29(std::int32_t{1} << 29);
-  gc_prev_ = apply(std::int32_t{1} << 29, kCInvMargin);
+  gc_prev_ = mulc(std::int32_t{1} << 29, kCInvMargin);
 }
 
 std::int32_t AdaptLaw::l_rel_q29() const { return rg_; }
@@ -349,7 +357,7 @@ void AdaptLaw::predict(const std::int32_t* g, const PredictSums& p, std::int32_t
   const std::int64_t h0 = std::int64_t{1} << (kS0 - 1U);
   const std::int32_t i0 = i0_;
   i1_d_ = sat(std::int64_t{i0} + inj_sc1_ + zn_[0]);
-  i1_q_ = fx::add_sat(i_ref_, zn_[1]);
+  i1_q_ = sadd(i_ref_, zn_[1]);
   std::int64_t sd = std::int64_t{g[bz(0, 2)]} * u3, sq = std::int64_t{g[bz(1, 2)]} * u3;
 #pragma GCC unroll 5
   for (int j = 0; j < 5; ++j) {
@@ -369,7 +377,7 @@ void AdaptLaw::predict(const std::int32_t* g, const PredictSums& p, std::int32_t
 bool AdaptLaw::clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q,
                     foc::DQ& gn) const {
   gn = g_times(g, gc, nu_d, nu_q);
-  std::int32_t id2 = fx::add_sat(i2_d_, gn.d), iq2 = fx::add_sat(i2_q_, gn.q);
+  std::int32_t id2 = sadd(i2_d_, gn.d), iq2 = sadd(i2_q_, gn.q);
   const auto sq = [](std::int32_t v) { return static_cast<std::uint64_t>(std::int64_t{v} * v); };
   // braking: q current against the frame's rotation beyond the regenerative limit
   const bool fwd = w_frame_ >= 0;
@@ -404,18 +412,18 @@ void AdaptLaw::offset_step(fx::angle_q32 theta, std::int32_t r0, std::int32_t r1
   const fx::SinCos sc = fx::sincos(theta);
   const std::int32_t hc = sc.cos / 2, hs = sc.sin / 2, c3 = mul31(sc.cos, kHalfSqrt3), s3 = mul31(sc.sin, kHalfSqrt3);
   // cos p_j, sin p_j: |.| <= 1, but the rounded halves and products can sum to 2^31: saturated
-  const std::int32_t cj[3] = {sc.cos, fx::sub_sat(s3, hc), fx::sub_sat(-hc, s3)};
-  const std::int32_t sj[3] = {sc.sin, fx::sub_sat(-hs, c3), fx::sub_sat(c3, hs)};
+  const std::int32_t cj[3] = {sc.cos, ssub(s3, hc), ssub(-hc, s3)};
+  const std::int32_t sj[3] = {sc.sin, ssub(-hs, c3), ssub(c3, hs)};
   std::int32_t d = off_d_, q = off_q_;
 #pragma GCC unroll 1  // (kept a loop: 0.9 KB of code less, a few instructions a phase more)
   for (int j = 0; j < 3; ++j) {
-    const std::int32_t ij = fx::sub_sat(mul31(dt2_d_, cj[j]), mul31(dt2_q_, sj[j]));
+    const std::int32_t ij = ssub(mul31(dt2_d_, cj[j]), mul31(dt2_q_, sj[j]));
     const std::int32_t aj = ij < 0 ? -ij : ij;  // (|ij| <= 2^31 - 1 after sat: no overflow)
     if (aj >= kOffBand) continue;
-    const std::int32_t wt = apply(kOffBand - aj, kCOffInvBand);  // 1 - |i_j| / band, Q1.31
-    std::int32_t e = fx::sub_sat(mul31(r0, cj[j]), mul31(r1, sj[j]));
+    const std::int32_t wt = mulc(kOffBand - aj, kCOffInvBand);  // 1 - |i_j| / band, Q1.31
+    std::int32_t e = ssub(mul31(r0, cj[j]), mul31(r1, sj[j]));
     e = e > kOffBand ? kOffBand : (e < -kOffBand ? -kOffBand : e);
-    const std::int32_t dw = apply(mul31(wt, e), kCOffGain);
+    const std::int32_t dw = mulc(mul31(wt, e), kCOffGain);
     d += mul31(dw, cj[j]);
     q -= mul31(dw, sj[j]);
   }
@@ -434,8 +442,8 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     w = i_ref = di_ref = 0;
   } else if (gov_on_) {
     w = w_g_;
-    i_ref = apply(w_g_, kFf.iref_per_w);
-    di_ref = apply(dw_g_, kFf.di_per_dw);
+    i_ref = mulc(w_g_, kFf.iref_per_w);
+    di_ref = mulc(dw_g_, kFf.di_per_dw);
   } else {
     w_g_ = in.ref.omega_Q16_radps;
     dw_g_ = in.ref.domega_Q12_radps2;
@@ -452,13 +460,13 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   // I0, raised to stop_hold_A while the reference rests at 0 after a run (slewed: no current step)
   ran_ = ran_ || w >= kHoldZeroW || w <= -kHoldZeroW;
   if (kStopHold) {
-    const std::int32_t ex = fx::sub_sat(g[kI0], kRunI0);
+    const std::int32_t ex = ssub(g[kI0], kRunI0);
     const bool rest = ran_ && w == 0 && in.ref.domega_Q12_radps2 == 0 && ex > 0;
-    const std::int32_t to = rest ? apply(ex, kCStopHold) : 0;
+    const std::int32_t to = rest ? mulc(ex, kCStopHold) : 0;
     stop_ex_ = to > stop_ex_ ? (to - stop_ex_ > kStopSlew ? stop_ex_ + kStopSlew : to)
                              : (stop_ex_ - to > kStopSlew ? stop_ex_ - kStopSlew : to);
   }
-  i0_ = fx::add_sat(g[kI0], stop_ex_);
+  i0_ = sadd(g[kI0], stop_ex_);
   const std::int32_t i0 = i0_;
   // the injection at k, k+1, k+2 and the middle of [k+1, k+2] (value and derivative)
   const fx::SinCos s0 = fx::sincos(inj_ph_), s1 = rot(s0, kRot1), s2 = rot(s0, kRot2), sm = rot(s0, kRot15);
@@ -469,12 +477,12 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   inj_now_ = inj0;
   // feedforward at the design resistance, the inductive terms with L_hat = L_d / gam
   const std::int32_t rg = rg_;
-  const std::int32_t i0m = fx::add_sat(i0, injm);
-  const std::int32_t dinj = shadow ? 0 : apply(sm.cos, kCInjL);
-  const std::int32_t ld = fx::sub_sat(dinj, apply(w_times_i(w, i_ref), kFf.v_per_wi));
-  const std::int32_t lq = fx::add_sat(apply(w_times_i(w, i0m), kFf.v_per_wi), apply(di_ref, kFf.v_per_di));
-  vff_d_ = fx::add_sat(apply(i0m, kCRd), mul29(rg, ld));
-  vff_q_ = sat(std::int64_t{apply(i_ref, kCRd)} + apply(w, kFf.v_per_w) + mul29(rg, lq));
+  const std::int32_t i0m = sadd(i0, injm);
+  const std::int32_t dinj = shadow ? 0 : mulc(sm.cos, kCInjL);
+  const std::int32_t ld = ssub(dinj, mulc(w_i(w, i_ref), kFf.v_per_wi));
+  const std::int32_t lq = sadd(mulc(w_i(w, i0m), kFf.v_per_wi), mulc(di_ref, kFf.v_per_di));
+  vff_d_ = sadd(mulc(i0m, kCRd), mul29(rg, ld));
+  vff_q_ = sat(std::int64_t{mulc(i_ref, kCRd)} + mulc(w, kFf.v_per_w) + mul29(rg, lq));
   // innovation
   i_meas_d_ = in.i_meas_pu.d;
   i_meas_q_ = in.i_meas_pu.q;
@@ -484,7 +492,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   // (gc' the gain the law's prediction used): gam_meas = gc' + s r0 gc' / A; second order
   if (!shadow && n_ > 2U) {
     const std::int32_t gp = static_cast<std::int32_t>(gam_ >> 19);
-    const std::int32_t m = phi_sgn_ == 0 ? 0 : apply(mul29(phi_gc_, phi_sgn_ > 0 ? r0 : -r0) >> 2, kCInvDith);  // Q29 (r0 Q31 >> 2)
+    const std::int32_t m = phi_sgn_ == 0 ? 0 : mulc(mul29(phi_gc_, phi_sgn_ > 0 ? r0 : -r0) >> 2, kCInvDith);  // Q29 (r0 Q31 >> 2)
     const std::int32_t e = sat(std::int64_t{m} + gc_prev_ - gp);
     const bool start = n_ < kLStartPeriods;
     const auto q48 = [](std::int32_t x, Coef c) { return fx::rshift_round(std::int64_t{x} * c.m, c.shift); };
@@ -499,7 +507,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     const unsigned s = kWork.shift[5 + i];
     zf_[i] = sat(std::int64_t{zp_[i]} + ((std::int64_t{g[lk(i, 0)]} * r0 + std::int64_t{g[lk(i, 1)]} * r1 + (std::int64_t{1} << (s - 1U))) >> s));
   }
-  const std::int32_t gc = apply(static_cast<std::int32_t>(gam_ >> 19), kCInvMargin);
+  const std::int32_t gc = mulc(static_cast<std::int32_t>(gam_ >> 19), kCInvMargin);
   const std::int32_t rgc = recip_q29(gc);
   gc_prev_ = gc;
   gc_ = gc;
@@ -525,7 +533,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     lfsr_ = (lfsr_ >> 1U) ^ (static_cast<std::uint32_t>(-static_cast<std::int32_t>(lfsr_ & 1U)) & 0x48000000U);
     sgn = (lfsr_ & 1U) ? 1 : -1;
     const std::int32_t dv = mul29(rgc, g[kDith]);
-    nu_d = fx::add_sat(nu_d, sgn > 0 ? dv : -dv);
+    nu_d = sadd(nu_d, sgn > 0 ? dv : -dv);
   }
   // the current limit; while limited (or governed) the frame follows the rotor
   clipped_ = false;
@@ -536,7 +544,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     clipped_ = clip(g, gc, rgc, nu_d, nu_q, gn);
     have_gn = !clipped_;
     if ((clipped_ || gov_on_) && kGovU3) {
-      u3_ = sat(std::int64_t{zf_[2]} * motor::pole_pairs + apply(zf_[3], kCGovU3));
+      u3_ = sat(std::int64_t{zf_[2]} * motor::pole_pairs + mulc(zf_[3], kCGovU3));
       predict(g, ps, u3_);
       have_gn = !clip(g, gc, rgc, nu_d, nu_q, gn);
       if (!have_gn) clipped_ = true;
@@ -546,14 +554,14 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   dith_gc_ = gc;
   // resistive compensation (R_hat - R_d) times the interval's predicted mean current
   if (!have_gn) gn = g_times(g, gc, nu_d, nu_q);
-  dr_ = fx::sub_sat(r_hat_, kRd);
+  dr_ = ssub(r_hat_, kRd);
   const std::int32_t m_d = sat((std::int64_t{i1_d_} + i2_d_ + gn.d) >> 1), m_q = sat((std::int64_t{i1_q_} + i2_q_ + gn.q) >> 1);
   // (i1, i2 are saturated: their mean is within the symmetric range)
   vr_d_ = mul31(dr_, static_cast<std::int32_t>((std::int64_t{i1_d_} + i2_d_) >> 1));
   vr_q_ = mul31(dr_, static_cast<std::int32_t>((std::int64_t{i1_q_} + i2_q_) >> 1));
   nu_cmd_d_ = nu_d;
   nu_cmd_q_ = nu_q;
-  w_frame_ = fx::add_sat(we, u3_);
+  w_frame_ = sadd(we, u3_);
   for (int i = 0; i < 5; ++i) zp_[i] = zn_[i];
   g_ = g;
   LawOutput out;  // (every field assigned: no zero-fill of the aggregate)
@@ -566,7 +574,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   } else {
     out.v_pu = foc::DQ{sat(std::int64_t{vff_d_} + nu_d + mul31(dr_, m_d)), sat(std::int64_t{vff_q_} + nu_q + mul31(dr_, m_q))};
     out.has_i_dt = true;
-    out.i_dt_pu = kOffset ? foc::DQ{fx::sub_sat(m_d, off_d_), fx::sub_sat(m_q, off_q_)} : foc::DQ{m_d, m_q};
+    out.i_dt_pu = kOffset ? foc::DQ{ssub(m_d, off_d_), ssub(m_q, off_q_)} : foc::DQ{m_d, m_q};
     dt2_d_ = dt1_d_;
     dt2_q_ = dt1_q_;
     dt1_d_ = out.i_dt_pu.d;
@@ -579,7 +587,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
 // Q1.31 pu; rounds to nearest per product; saturates. CALLED IN INTERRUPT CONTEXT.
 foc::DQ AdaptLaw::ident_step(const LawInput& in) {
   const std::int32_t i0 = g_[kI0];
-  id_ed_ = fx::sub_sat(i0, in.i_meas_pu.d);
+  id_ed_ = ssub(i0, in.i_meas_pu.d);
   id_eq_ = fx::neg_sat(in.i_meas_pu.q);
   lfsr_ = (lfsr_ >> 1U) ^ (static_cast<std::uint32_t>(-static_cast<std::int32_t>(lfsr_ & 1U)) & 0x48000000U);
   const std::int8_t sgn = (lfsr_ & 1U) ? 1 : -1;
@@ -593,16 +601,16 @@ foc::DQ AdaptLaw::ident_step(const LawInput& in) {
   id_dith_[0] = sgn;
   id_ip_ = in.i_meas_pu.d;
   w_frame_ = 0;
-  return foc::DQ{sat(std::int64_t{apply(i0, kCR0)} + apply(id_ed_, kCIdKp) + id_xd_ + (sgn > 0 ? kIdDithV : -kIdDithV)),
-                 fx::add_sat(apply(id_eq_, kCIdKp), id_xq_)};
+  return foc::DQ{sat(std::int64_t{mulc(i0, kCR0)} + mulc(id_ed_, kCIdKp) + id_xd_ + (sgn > 0 ? kIdDithV : -kIdDithV)),
+                 sadd(mulc(id_eq_, kCIdKp), id_xq_)};
 }
 
 // Start-up identification, commit: the integrators, the sums, and at the end R_hat = sum v / sum i
 // (the last two thirds) and gam = sum(s di) / (N A) (two int64 divisions, once). Q1.31 pu, gam
 // Q16.48; rounds toward zero in the divisions; clamps. CALLED IN INTERRUPT CONTEXT.
 void AdaptLaw::ident_commit(std::int32_t v_app_d) {
-  id_xd_ = fx::add_sat(id_xd_, apply(id_ed_, kCIdKi));
-  id_xq_ = fx::add_sat(id_xq_, apply(id_eq_, kCIdKi));
+  id_xd_ = sadd(id_xd_, mulc(id_ed_, kCIdKi));
+  id_xq_ = sadd(id_xq_, mulc(id_eq_, kCIdKi));
   if (n_ >= kIdN / 3U) {
     id_sv_ += std::int64_t{v_app_d} - (id_dith_[0] > 0 ? kIdDithV : -kIdDithV);
     id_si_ += id_ip_;
@@ -621,7 +629,7 @@ void AdaptLaw::ident_commit(std::int32_t v_app_d) {
     gam_ = gq48 < kGamMin ? kGamMin : (gq48 > kGamMax ? kGamMax : gq48);
   }
   rg_ = recip_q29(static_cast<std::int32_t>(gam_ >> 19));
-  gc_prev_ = apply(static_cast<std::int32_t>(gam_ >> 19), kCInvMargin);
+  gc_prev_ = mulc(static_cast<std::int32_t>(gam_ >> 19), kCInvMargin);
   gdot_ = 0;
   gov_on_ = true;  // the reference returns from 0 to omega* at gov_acc
   w_g_ = dw_g_ = 0;
@@ -655,7 +663,7 @@ void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
     return;
   }
   theta_ += static_cast<std::uint64_t>(std::int64_t{w_frame_} * kThetaInc);
-  x5_ = fx::add_sat(x5_, apply(u3_, kCX5));
+  x5_ = sadd(x5_, mulc(u3_, kCX5));
   ++n_;
   inj_ph_ += kInjStep;
   // R estimator: the d voltage residual over [k-1, k] (the voltage computed two periods ago acted
@@ -664,20 +672,20 @@ void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
   const std::int32_t rg = rg_;  // L_hat / L_d
   if (have_prev_) {
     const std::int32_t ib_d = sat((std::int64_t{i_meas_d_} + i_prev_d_) >> 1), ib_q = sat((std::int64_t{i_meas_q_} + i_prev_q_) >> 1);
-    const std::int32_t ldi = apply(fx::sub_sat(i_meas_d_, i_prev_d_), kCLdTs);
-    const std::int32_t lwi = apply(w_times_i(w_frame_prev_, ib_q), kCWeL);
-    const std::int32_t u_d = fx::add_sat(v_prev2_d_, mul29(rg, fx::sub_sat(lwi, ldi)));
-    e_d_f_ = fx::add_sat(e_d_f_, apply(fx::sub_sat(u_d, e_d_f_), kCRfilt));
-    i_d_f_ = fx::add_sat(i_d_f_, apply(fx::sub_sat(ib_d, i_d_f_), kCRfilt));
-    w_r_f_ = fx::add_sat(w_r_f_, apply(fx::sub_sat(w_rot_prev_, w_r_f_), kCRfilt));
-    h_f_ = fx::add_sat(h_f_, apply(sat(((std::int64_t{inj_now_} + inj_prev_) >> 1) - h_f_), kCRfilt));
+    const std::int32_t ldi = mulc(ssub(i_meas_d_, i_prev_d_), kCLdTs);
+    const std::int32_t lwi = mulc(w_i(w_frame_prev_, ib_q), kCWeL);
+    const std::int32_t u_d = sadd(v_prev2_d_, mul29(rg, ssub(lwi, ldi)));
+    e_d_f_ = sadd(e_d_f_, mulc(ssub(u_d, e_d_f_), kCRfilt));
+    i_d_f_ = sadd(i_d_f_, mulc(ssub(ib_d, i_d_f_), kCRfilt));
+    w_r_f_ = sadd(w_r_f_, mulc(ssub(w_rot_prev_, w_r_f_), kCRfilt));
+    h_f_ = sadd(h_f_, mulc(sat(((std::int64_t{inj_now_} + inj_prev_) >> 1) - h_f_), kCRfilt));
     if (n_ > kIdN + kRStartPeriods) {
       // (less the back-EMF along the observer's angle error: phi w sin(delta))
-      const std::int32_t sn = fx::sincos(static_cast<fx::angle_q32>(static_cast<std::uint32_t>(apply(zf_[3], kCDeltaAngle)))).sin;
-      const std::int32_t emf = mul31(sn, apply(w_r_f_, kCPhiWe));
+      const std::int32_t sn = fx::sincos(static_cast<fx::angle_q32>(static_cast<std::uint32_t>(mulc(zf_[3], kCDeltaAngle)))).sin;
+      const std::int32_t emf = mul31(sn, mulc(w_r_f_, kCPhiWe));
       const std::int32_t ed = sat(std::int64_t{e_d_f_} - mul31(r_hat_, i_d_f_) + emf);
-      const std::int32_t dr = apply(mul31(ed, h_f_), kCRupd);
-      const std::int32_t r = fx::add_sat(r_hat_, dr);
+      const std::int32_t dr = mulc(mul31(ed, h_f_), kCRupd);
+      const std::int32_t r = sadd(r_hat_, dr);
       r_hat_ = r < kRhatMin ? kRhatMin : (r > kRhatMax ? kRhatMax : r);
     }
   }
@@ -696,13 +704,13 @@ void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
   const bool lim_now = clipped_ || limited;
   if (lim_now) {
     gov_on_ = true;
-    dw_g_ = apply(zf_[2], kCGovDw);
-    w_g_ = fx::add_sat(w_g_, apply(zf_[2], kCGovStep));
+    dw_g_ = mulc(zf_[2], kCGovDw);
+    w_g_ = sadd(w_g_, mulc(zf_[2], kCGovStep));
   } else if (gov_on_) {
     std::int64_t st = std::int64_t{w_ref_in_} - w_g_;
     st = st > kGovAccTs ? kGovAccTs : (st < -kGovAccTs ? -kGovAccTs : st);
-    dw_g_ = apply(static_cast<std::int32_t>(st), kCGovStepDw);
-    w_g_ = fx::add_sat(w_g_, static_cast<std::int32_t>(st));
+    dw_g_ = mulc(static_cast<std::int32_t>(st), kCGovStepDw);
+    w_g_ = sadd(w_g_, static_cast<std::int32_t>(st));
     if (w_g_ == w_ref_in_) gov_on_ = false;
   }
 }
