@@ -230,7 +230,7 @@ static_assert(kInjW * kTs_s < 0.2, "injection phase step < 0.2 rad (the series a
 constexpr fx::SinCos kRot1{fx::q31_from_double(sin_t(kInjW * kTs_s)), fx::q31_from_double(cos_t(kInjW * kTs_s))};
 constexpr fx::SinCos kRot15{fx::q31_from_double(sin_t(1.5 * kInjW * kTs_s)), fx::q31_from_double(cos_t(1.5 * kInjW * kTs_s))};
 constexpr fx::SinCos kRot2{fx::q31_from_double(sin_t(2.0 * kInjW * kTs_s)), fx::q31_from_double(cos_t(2.0 * kInjW * kTs_s))};
-// sincos(a + r) from sincos(a). Q1.31; rounds to nearest; saturates. CALLED IN INTERRUPT CONTEXT.
+// int64 -> Q1.31, saturated (fx::sat_q31's value). CALLED IN INTERRUPT CONTEXT.
 inline std::int32_t sat(std::int64_t v) { return fx::sat_q31_fast(v); }
 // apply, w_times_i (feedforward.h), fx::add_sat and fx::sub_sat with the result pinned to one
 // 32-bit register (fx::pin32; the same value): the compiler then neither multiplies it as a 64-bit
@@ -240,6 +240,7 @@ inline std::int32_t mulc(std::int32_t x, Coef c) { return fx::pin32(apply(x, c))
 inline std::int32_t w_i(std::int32_t w_Q16, std::int32_t i_pu) { return fx::pin32(w_times_i(w_Q16, i_pu)); }
 inline std::int32_t sadd(std::int32_t a, std::int32_t b) { return fx::pin32(fx::add_sat(a, b)); }
 inline std::int32_t ssub(std::int32_t a, std::int32_t b) { return fx::pin32(fx::sub_sat(a, b)); }
+// sincos(a + r) from sincos(a). Q1.31; rounds to nearest; saturates. CALLED IN INTERRUPT CONTEXT.
 inline fx::SinCos rot(fx::SinCos a, fx::SinCos r) {
   return fx::SinCos{sat(fx::rshift_round(std::int64_t{a.sin} * r.cos + std::int64_t{a.cos} * r.sin, 31U)),
                     sat(fx::rshift_round(std::int64_t{a.cos} * r.cos - std::int64_t{a.sin} * r.sin, 31U))};
