@@ -311,7 +311,7 @@ foc::DQ AdaptLaw::g_times(const std::int32_t* g, std::int32_t gc, std::int32_t x
 // value), then the rows with u3, so the current limit's second prediction (another u3) reuses the
 // first. CALLED IN INTERRUPT CONTEXT.
 AdaptLaw::PredictSums AdaptLaw::predict_sums(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q) const {
-  const std::int64_t one = std::int64_t{1} << kS0;
+  constexpr std::int32_t one = std::int32_t{1} << kS0;
   PredictSums p{};
   // (the loops fully unrolled: each row's shift and its 1/L split are compile-time constants,
   // ~110 instructions a prediction fewer on Cortex-M4, isr_icount)
@@ -323,15 +323,17 @@ AdaptLaw::PredictSums AdaptLaw::predict_sums(const std::int32_t* g, std::int32_t
     std::int64_t a = 0;
 #pragma GCC unroll 5
     for (int j = 0; j < 5; ++j) {
-      const std::int64_t t = std::int64_t{g[az(i, j)]} * zf_[j];
+      // the 1/L part takes Az_ii - 1 (|Az_ii| <= 2^28 in the working format: the difference fits
+      // int32, and its product is the int64 sum Az_ii z - 2^kS0 z exactly)
+      const std::int32_t gij = i < 2 && j == i ? g[az(i, j)] - one : g[az(i, j)];
+      const std::int64_t t = std::int64_t{gij} * zf_[j];
       if (i < 2 && j != 1 - i) {
-        a += t;  // the 1/L part (with Az_ii - 1 below)
+        a += t;  // the 1/L part
       } else {
         fixed += t;
       }
     }
     if (i < 2) {
-      a -= one * zf_[i];  // Az_ii - 1
       const std::int32_t ad = sat((a + h) >> s);
       p.m[i] = mul29(gc, ad);
       p.f[i] = fixed;
