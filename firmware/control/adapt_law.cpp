@@ -559,9 +559,6 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   if (!have_gn) gn = g_times(g, gc, nu_d, nu_q);
   dr_ = ssub(r_hat_, kRd);
   const std::int32_t m_d = sat((std::int64_t{i1_d_} + i2_d_ + gn.d) >> 1), m_q = sat((std::int64_t{i1_q_} + i2_q_ + gn.q) >> 1);
-  // (i1, i2 are saturated: their mean is within the symmetric range)
-  vr_d_ = mul31(dr_, static_cast<std::int32_t>((std::int64_t{i1_d_} + i2_d_) >> 1));
-  vr_q_ = mul31(dr_, static_cast<std::int32_t>((std::int64_t{i1_q_} + i2_q_) >> 1));
   nu_cmd_d_ = nu_d;
   nu_cmd_q_ = nu_q;
   w_frame_ = sadd(we, u3_);
@@ -651,7 +648,10 @@ void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
     nu_d_ = nu_cmd_d_;
     nu_q_ = nu_cmd_q_;
   } else {
-    const std::int32_t ed = sat(std::int64_t{v_applied_pu.d} - vff_d_ - vr_d_), eq = sat(std::int64_t{v_applied_pu.q} - vff_q_ - vr_q_);
+    // v_R of the step's prediction (i1, i2 are saturated: their mean is within the symmetric range)
+    const std::int32_t vr_d = mul31(dr_, static_cast<std::int32_t>((std::int64_t{i1_d_} + i2_d_) >> 1));
+    const std::int32_t vr_q = mul31(dr_, static_cast<std::int32_t>((std::int64_t{i1_q_} + i2_q_) >> 1));
+    const std::int32_t ed = sat(std::int64_t{v_applied_pu.d} - vff_d_ - vr_d), eq = sat(std::int64_t{v_applied_pu.q} - vff_q_ - vr_q);
     const auto H = [&](std::int32_t xd, std::int32_t xq) {
       const foc::DQ gx = g_times(g_, gc_, xd, xq);
       return foc::DQ{mul31(dr_, gx.d >> 1), mul31(dr_, gx.q >> 1)};

@@ -116,7 +116,7 @@ class AdaptLaw {
   std::int32_t inj_sc1_ = 0, inj_sc2_ = 0, i_ref_ = 0;  // the injection at k+1, k+2; this step's i*
   // this step, for commit
   const std::int32_t* g_ = nullptr;
-  std::int32_t gc_ = 0, vff_d_ = 0, vff_q_ = 0, vr_d_ = 0, vr_q_ = 0, dr_ = 0, nu_cmd_d_ = 0, nu_cmd_q_ = 0;
+  std::int32_t gc_ = 0, vff_d_ = 0, vff_q_ = 0, dr_ = 0, nu_cmd_d_ = 0, nu_cmd_q_ = 0;
   std::int32_t i_meas_d_ = 0, i_meas_q_ = 0, w_ref_in_ = 0;
   bool clipped_ = false;
   std::int32_t brake_max_ = 0;  // this step's braking limit on the predicted q current (Q1.31 pu)
