@@ -501,8 +501,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     const auto q48 = [](std::int32_t x, Coef c) { return fx::rshift_round(std::int64_t{x} * c.m, c.shift); };
     gam_ += (start ? q48(e, kCK1s) : q48(e, kCK1)) + gdot_;  // (each shift a compile-time constant)
     gdot_ += start ? q48(e, kCK2s) : q48(e, kCK2);
-    gam_ = gam_ < kGamMin ? kGamMin : (gam_ > kGamMax ? kGamMax : gam_);
-    rg_ = recip_q29(static_cast<std::int32_t>(gam_ >> 19));
+    gam_ = gam_ < kGamMin ? kGamMin : (gam_ > kGamMax ? kGamMax : gam_);  // (rg_ follows in commit)
   }
   if (kOffset && !shadow && n_ > kIdN + 2U) offset_step(theta_now, r0, r1, we);
   // correct
@@ -672,7 +671,8 @@ void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
   // R estimator: the d voltage residual over [k-1, k] (the voltage computed two periods ago acted
   // then), u_d = v - L_hat di/dt + w L_hat i_q, filtered with the current and the injection; its
   // correlation with the injection is (R - R_hat) times the injected current
-  const std::int32_t rg = rg_;  // L_hat / L_d
+  rg_ = recip_q29(static_cast<std::int32_t>(gam_ >> 19));  // L_hat / L_d of the gam this step left
+  const std::int32_t rg = rg_;
   if (have_prev_) {
     const std::int32_t ib_d = sat((std::int64_t{i_meas_d_} + i_prev_d_) >> 1), ib_q = sat((std::int64_t{i_meas_q_} + i_prev_q_) >> 1);
     const std::int32_t ldi = mulc(ssub(i_meas_d_, i_prev_d_), kCLdTs);

@@ -30,7 +30,8 @@
 //   gam (= L_d / L_hat)  int64 Q16.48 (the tracker's resolution), used as Q3.29; clamped to
 //                        [1 / l_max, 1 / l_min]; gdot Ts the same format
 //   1 / gc, 1 / gam      Q3.29, one 32-bit division and one Newton step each (recip_q29); 1 / gam
-//                        computed where gam changes and kept (rg_)
+//                        computed after the compare write where gam changes (commit, the end of
+//                        the identification) and kept (rg_) for the next step and telemetry
 //   governor w_g, dw_g   Q15.16 rad/s, Q19.12 rad/s^2 (mechanical)
 //   injection phase      angle_q32
 //   R estimator filters  Q1.31 V pu, Q1.31 pu (current), Q15.16 rad/s
@@ -84,7 +85,8 @@ class AdaptLaw {
   void commit(foc::DQ v_applied_pu, bool limited);
 
   fx::angle_q32 theta_q32() const { return static_cast<fx::angle_q32>(theta_ >> 31U); }
-  // The estimates: R_hat in Q1.31 of V_base / I_base; L_hat / L_motor in Q3.29 (= 1 / gam).
+  // The estimates: R_hat in Q1.31 of V_base / I_base; L_hat / L_motor in Q3.29 (= 1 / gam), as
+  // of the last commit.
   std::int32_t r_hat_pu() const { return r_hat_; }
   std::int32_t l_rel_q29() const;
   bool identifying() const { return n_ < kIdPeriods(); }
@@ -128,7 +130,7 @@ class AdaptLaw {
   bool gov_on_ = false;
   // L tracker
   std::int64_t gam_ = 0, gdot_ = 0;  // Q16.48
-  std::int32_t rg_ = 0;              // recip_q29(gam_ >> 19) = L_hat / L_d, Q3.29 (set with gam_)
+  std::int32_t rg_ = 0;  // recip_q29(gam_ >> 19) = L_hat / L_d, Q3.29, as of the last commit
   std::int32_t gc_prev_ = 0;
   // dead-time offset estimate w_hat; the compensation's current given one and two steps ago
   std::int32_t off_d_ = 0, off_q_ = 0, dt1_d_ = 0, dt1_q_ = 0, dt2_d_ = 0, dt2_q_ = 0;
