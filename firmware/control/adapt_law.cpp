@@ -375,7 +375,7 @@ void AdaptLaw::predict(const std::int32_t* g, const PredictSums& p, std::int32_t
 // k+2 is i2 + G nu; beyond i_lim it is clamped (d first, to 0.9 i_lim; q to the rest of the
 // circle, one integer square root) and nu solves G nu = i_clamped - i2 (Cramer, one int64
 // division: on this path only). Returns whether it clipped; gn is G nu of the command it was
-// given (unchanged when it did not clip). Q1.31 pu; rounds toward zero in the
+// given (so of the final command when it did not clip). Q1.31 pu; rounds toward zero in the
 // division; saturates. CALLED IN INTERRUPT CONTEXT.
 bool AdaptLaw::clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q,
                     foc::DQ& gn) const {
