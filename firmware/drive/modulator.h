@@ -7,6 +7,7 @@
 
 #include "board/board_config.h"
 #include "control/paper_designs.h"
+#include "drive/image.h"
 #include "drive/measure.h"
 #include "drive/state.h"
 #include "fixed/angle.h"
@@ -72,9 +73,12 @@ inline constexpr Actuation kActiveShort{true, {0, 0}, {0, 0}, {0, 0}, DtComp::pr
   const foc::SvpwmOut s = foc::svpwm(n, arr);
   foc::Compare3 c = s.compare;
   if (cfg.deadtime_comp) {
+    // (the paper set only in an image that carries the paper design, drive/image.h)
     switch (dtc) {
       case DtComp::law: c = foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtimeLaw, arr, v_bus_counts); break;
-      case DtComp::paper: c = foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtimePaper, arr, v_bus_counts); break;
+      case DtComp::paper:
+        if constexpr (image::kPaper) c = foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtimePaper, arr, v_bus_counts);
+        break;
       case DtComp::predictor:
       default: c = foc::deadtime_compensate(s.compare, i_dt_pu, sc, kDeadtime, arr, v_bus_counts); break;
     }

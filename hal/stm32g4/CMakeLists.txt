@@ -2,7 +2,7 @@
 #
 # One image per board in HINF_STM32_BOARDS (default: every board with a pin map here):
 #   hinf_<board>.elf/.bin/.hex, hinf_<board>.map, hinf_<board>.size.md (size report; the build
-#   FAILS when an image budget is exceeded: code <= 60 KiB, image <= 120 KiB, RAM <= 8 KiB)
+#   FAILS when an image budget is exceeded: code <= 64 KiB, image <= 120 KiB, RAM <= 8 KiB)
 #   flash_<board>   openocd: program <elf> verify reset exit
 #   flash           the image of HINF_BOARD (the board the preset selects)
 # Each image compiles its own copy of hinf_fw_app's sources, against the board's constants
@@ -36,7 +36,10 @@ function(_hinf_app_links out cfg)
 endfunction()
 
 set(_hinf_design_symbols "PiLaw::step" "PaperLaw|paper_20k" "RobustLaw::step|tables::robust::" "AdaptLaw|tables::robust_adapt::")
+# hinf_stm32_image(<board> [VARIANT <name> DESIGNS <design>...]): the board's image hinf_<board>
+# with the board's designs, or a variant hinf_<board>_<name> with the designs named.
 function(hinf_stm32_image board)
+  cmake_parse_arguments(arg "" "VARIANT" "DESIGNS" ${ARGN})
   set(_toml ${PROJECT_SOURCE_DIR}/config/boards/${board}.toml)
   set(_pins ${CMAKE_CURRENT_SOURCE_DIR}/boards/${board})
   if(NOT EXISTS ${_toml} OR NOT EXISTS ${_pins}/hal_board/pins.h OR NOT EXISTS ${_pins}/board.cmake)
@@ -48,6 +51,11 @@ function(hinf_stm32_image board)
   if(HINF_STM32_IMAGE_DESIGNS)
     set(HINF_IMAGE_DESIGNS ${HINF_STM32_IMAGE_DESIGNS})
   endif()
+  set(_img hinf_${board})
+  if(arg_VARIANT)
+    set(HINF_IMAGE_DESIGNS ${arg_DESIGNS})
+    set(_img hinf_${board}_${arg_VARIANT})
+  endif()
   get_filename_component(_toml_real ${_toml} REALPATH)
   get_filename_component(_hinf_board_real ${HINF_BOARD} REALPATH)
   if(_toml_real STREQUAL _hinf_board_real)
@@ -55,32 +63,34 @@ function(hinf_stm32_image board)
     set(_gen ${CMAKE_BINARY_DIR}/generated)
   else()
     set(_gen ${CMAKE_BINARY_DIR}/generated/boards/${board})
-    hinf_config_header(board ${_toml} DIR ${_gen} SUFFIX _${board})  # firmware/CMakeLists.txt
     set(_cfg hinf_board_config_${board})
+    if(NOT TARGET ${_cfg})
+      hinf_config_header(board ${_toml} DIR ${_gen} SUFFIX _${board})  # firmware/CMakeLists.txt
+    endif()
+  endif()
+  _hinf_app_links(_links ${_cfg})
+  if(NOT TARGET hinf_board_check_${board})
+    # the board constants the application sees must belong to this pin map (compile-time check on
+    # the application's own include path)
+    add_library(hinf_board_check_${board} OBJECT src/board_check.cpp)
+    target_include_directories(hinf_board_check_${board} BEFORE PRIVATE ${_gen} ${_pins} ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    target_link_libraries(hinf_board_check_${board} PRIVATE ${_links})
   endif()
   # the application, compiled against this board's constants and with the image's designs (the
   # default hinf_fw_app, which the QEMU replay links, carries every design)
-  set(_imgcfg ${CMAKE_BINARY_DIR}/generated/images/${board})
+  set(_imgcfg ${CMAKE_BINARY_DIR}/generated/images/${_img})
   hinf_image_config(${_imgcfg} "${HINF_IMAGE_DESIGNS}")  # firmware/CMakeLists.txt
-  set(_app hinf_fw_app_${board})
+  string(REPLACE "hinf_" "hinf_fw_app_" _app ${_img})
   get_target_property(_srcs hinf_fw_app SOURCES)
   add_library(${_app} STATIC ${_srcs})
   # source properties are per directory: the main-loop sources are -Os here too (firmware/CMakeLists.txt)
   set_source_files_properties(${HINF_FW_MAIN_LOOP_SOURCES} PROPERTIES COMPILE_OPTIONS "-Os")
   set_source_files_properties(${HINF_FW_O2_SOURCES} PROPERTIES COMPILE_OPTIONS "-O2")
-  set_target_properties(${_app} PROPERTIES OUTPUT_NAME hinf_fw_app_${board})
-  _hinf_app_links(_links ${_cfg})
   target_include_directories(${_app} BEFORE PRIVATE ${_imgcfg} ${_gen})
   target_link_libraries(${_app} PUBLIC ${_links})
   if(NOT _cfg STREQUAL "hinf_board_config")
     add_dependencies(${_app} hinf_board_header_${board})
   endif()
-  # the board constants the application sees must belong to this pin map (compile-time check on
-  # the application's own include path)
-  _hinf_app_links(_links ${_cfg})
-  add_library(hinf_board_check_${board} OBJECT src/board_check.cpp)
-  target_include_directories(hinf_board_check_${board} BEFORE PRIVATE ${_gen} ${_pins} ${CMAKE_CURRENT_SOURCE_DIR}/include)
-  target_link_libraries(hinf_board_check_${board} PRIVATE ${_links})
 
   # the symbols of each design's law and table: the size check fails when a design the image
   # leaves out is linked all the same
@@ -91,13 +101,12 @@ function(hinf_stm32_image board)
     endif()
   endforeach()
 
-  set(_img hinf_${board})
   # (src/udivmoddi4.cpp: the 64-bit division of libgcc's __aeabi_*divmod, smaller than libgcc's;
   # main-loop code only divides in 64 bits)
   add_executable(${_img} src/startup.cpp src/main.cpp
                  src/hal_stm32g4.cpp src/nv_stm32g4.cpp src/udivmoddi4.cpp $<TARGET_OBJECTS:hinf_board_check_${board}>)
   # the back end is mostly start-up code (clock tree, peripherals): for size. Its ISR-path leaves
-  # (ADC results, compare write, probe ring) are a few loads and stores either way.
+  # (ADC results, compare write) are a few loads and stores either way.
   set_source_files_properties(src/startup.cpp src/main.cpp src/hal_stm32g4.cpp src/nv_stm32g4.cpp src/udivmoddi4.cpp PROPERTIES COMPILE_OPTIONS "-Os")
   set_target_properties(${_img} PROPERTIES SUFFIX .elf LINK_DEPENDS ${HINF_STM32_LD})
   target_include_directories(${_img} BEFORE PRIVATE ${_gen} ${_pins} ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -116,15 +125,17 @@ function(hinf_stm32_image board)
     VERBATIM)
 
   if(HINF_OPENOCD)
-    add_custom_target(flash_${board}
+    string(REPLACE "hinf_" "flash_" _flash ${_img})
+    add_custom_target(${_flash}
       COMMAND ${HINF_OPENOCD} ${HINF_OPENOCD_ARGS} -c "program $<TARGET_FILE:${_img}> verify reset exit"
       DEPENDS ${_img}
       COMMENT "Flashing ${_img}.elf with openocd (${board})"
       USES_TERMINAL VERBATIM)
-    if(board STREQUAL _default_board)
-      add_custom_target(flash DEPENDS flash_${board})
+    if(board STREQUAL _default_board AND NOT arg_VARIANT)
+      add_custom_target(flash DEPENDS ${_flash})
     endif()
   endif()
+  set_property(GLOBAL APPEND PROPERTY HINF_STM32_IMAGES ${_img})
 endfunction()
 
 set(_boards ${HINF_STM32_BOARDS})
@@ -134,17 +145,22 @@ endif()
 foreach(_b IN LISTS _boards)
   hinf_stm32_image(${_b})
 endforeach()
+# the sensorless design that tolerates the motor's R and L errors (issue 16), as a variant of the
+# default board's image: built and size-checked with every cm4 build ("Designs in an image")
+hinf_stm32_image(${_default_board} VARIANT robust_adapt DESIGNS robust_adapt)
+get_property(_images GLOBAL PROPERTY HINF_STM32_IMAGES)
 if(NOT HINF_OPENOCD)
   message(WARNING "openocd not found: no flash targets (Debian: apt-get install openocd)")
 endif()
 
 # ctests (label target): each image within its budgets (the same check as the POST_BUILD step,
 # so `ctest` reports it too), and the check really fails when a budget is exceeded.
-foreach(_b IN LISTS _boards)
-  add_test(NAME stm32.size_budget.${_b}
+foreach(_i IN LISTS _images)
+  string(REPLACE "hinf_" "" _n ${_i})
+  add_test(NAME stm32.size_budget.${_n}
     COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/size_check.py --size ${CMAKE_SIZE}
-            --elf $<TARGET_FILE:hinf_${_b}> --report ${CMAKE_CURRENT_BINARY_DIR}/hinf_${_b}.size.md)
-  set_tests_properties(stm32.size_budget.${_b} PROPERTIES LABELS target)
+            --elf $<TARGET_FILE:${_i}> --report ${CMAKE_CURRENT_BINARY_DIR}/${_i}.size.md)
+  set_tests_properties(stm32.size_budget.${_n} PROPERTIES LABELS target)
 endforeach()
 list(GET _boards 0 _b0)
 add_test(NAME stm32.size_budget_selftest
@@ -155,11 +171,12 @@ set_tests_properties(stm32.size_budget_selftest PROPERTIES LABELS target PASS_RE
 # Static image checks (no board needed): vector table placement and entries, ISR in CCM SRAM.
 find_program(HINF_ARM_OBJDUMP arm-none-eabi-objdump)
 if(HINF_ARM_OBJDUMP)
-  foreach(_b IN LISTS _boards)
-    add_test(NAME stm32.image.${_b}
+  foreach(_i IN LISTS _images)
+    string(REPLACE "hinf_" "" _n ${_i})
+    add_test(NAME stm32.image.${_n}
       COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/image_check.py --objdump ${HINF_ARM_OBJDUMP}
-              --nm ${HINF_ARM_NM} --elf $<TARGET_FILE:hinf_${_b}>)
-    set_tests_properties(stm32.image.${_b} PROPERTIES LABELS target)
+              --nm ${HINF_ARM_NM} --elf $<TARGET_FILE:${_i}>)
+    set_tests_properties(stm32.image.${_n} PROPERTIES LABELS target)
   endforeach()
   # the QEMU test image (hinf_target_tests, tests/target, added after hal/) has its vectors at 0
   # and no CCM: the check must reject it

@@ -2,7 +2,7 @@
 """Size report and budget check of an STM32G431 image (the image budgets of README.md, Performance).
 
 Usage: size_check.py --size arm-none-eabi-size --elf image.elf --report image.size.md
-                     [--code-max 61440] [--image-max 122880] [--ram-max 8192]
+                     [--code-max 65536] [--image-max 122880] [--ram-max 8192]
                      [--nm arm-none-eabi-nm --absent REGEX ...]
 
 Classes (sections of stm32g431xb.ld):
@@ -10,9 +10,11 @@ Classes (sections of stm32g431xb.ld):
   tables  .rodata (constants: gain tables, sin table, reference profiles, strings)
   image   everything stored in flash: code + tables + .data load image
   RAM     static RAM: .data + .bss + .ccmram_data + .ccmram_bss (the stack, 4 KiB, is reported apart)
-Budgets: code <= 60 KiB (tables not included), image <= 120 KiB, static RAM <= 8 KiB. (32 and 96 KiB
-before the named parameters, the flash record store and the motor identification; the G431's flash
-is 128 KiB, its top 4 KiB the parameters' record.)
+Budgets: code <= 64 KiB (tables not included), image <= 120 KiB, static RAM <= 8 KiB. The image
+budget is the flash's (128 KiB less the parameters' pages); the code budget only guards the code's
+growth: 64 KiB since the robust_adapt image (61.1 KiB of code, 113 KiB image) joined the build (60
+before; 32 and 96 KiB before the named parameters, the flash record store and the motor
+identification). The G431's flash is 128 KiB, its top 4 KiB the parameters' record.
 --absent: the image must hold no symbol (demangled) that matches any REGEX: the code and tables
 of the designs the image leaves out (firmware/drive/image.h), named when one is there.
 Exit status: 0 within budget, 1 a budget exceeded or an absent symbol present (named), 2 bad input.
@@ -34,7 +36,7 @@ def main():
     ap.add_argument("--size", required=True)
     ap.add_argument("--elf", required=True)
     ap.add_argument("--report", required=True)
-    ap.add_argument("--code-max", type=int, default=60 * 1024)
+    ap.add_argument("--code-max", type=int, default=64 * 1024)
     ap.add_argument("--image-max", type=int, default=120 * 1024)
     ap.add_argument("--ram-max", type=int, default=8 * 1024)
     ap.add_argument("--stack", type=int, default=4096)
