@@ -36,7 +36,7 @@ std::int32_t q12(std::int64_t v) { return fx::sat_q31(v) >> 19; }  // Q1.31 (sat
 
 }  // namespace
 
-[[gnu::cold]] EmfVerdict EmfMonitor::step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c,
+EmfVerdict EmfMonitor::step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c,
                                           bool frame_known, std::uint32_t periods) {
   const foc::DQ i_prev = i_;
   v_.d = filter(v_.d, v_applied.d);
@@ -92,8 +92,7 @@ void sync_reset() {
   g_sync_seen = 0U;
 }
 
-// (cold: compiled for size, like the other main-loop code)
-[[gnu::cold]] void sync_background(drive::Drive& d) {
+void sync_background(drive::Drive& d) {
   RecordCopy s;
   std::uint32_t seq = 0U;
   if (!protect_read_sample(d, s, seq)) return;  // the ISR kept writing: next time

@@ -101,7 +101,7 @@ class EmfMonitor {
   // One record: v_applied the voltage applied during the sampled interval (Q1.31 pu, the previous
   // period's limited request), i the measured currents in the same frame, w_e the frame speed;
   // frame_known: the encoder's frame (delta = 0, no frame test); periods: PWM periods since the
-  // previous record (>= 1). A verdict other than ok: the drive must trip. MAIN LOOP (cold, sync.cpp).
+  // previous record (>= 1). A verdict other than ok: the drive must trip. MAIN LOOP (sync.cpp: -Os on the MCU).
   EmfVerdict step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c, bool frame_known,
                   std::uint32_t periods = 1U);
 
