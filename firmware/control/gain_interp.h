@@ -32,11 +32,13 @@
 
 namespace hinf::ctl {
 
-// Interpolates every entry of `table` at x_grid (grid units) into out[0 .. entry_count-1].
+// Interpolates every entry of `table` at x_grid (grid units) into out[0 .. entry_count-1] and
+// returns the width of the grid interval used (grid units, exact; outside the grid, the end
+// interval's): the table's resolution there (the scheduling step of drive/laws.h).
 // Precondition: verify_gain_table(table, ...) == kOk (strictly increasing grid, sizes in range).
 // Rounds to nearest (ties up); the interpolated mantissa lies between its two grid values, so it
 // cannot overflow. MAIN LOOP ONLY (one division, a binary search over the grid).
-void gain_interp(const GainTable& table, std::int32_t x_grid, std::int32_t* out);
+std::uint32_t gain_interp(const GainTable& table, std::int32_t x_grid, std::int32_t* out);
 
 // A speed in Q16 rad/s -> a table's grid units (2^-GridShift rad/s), clamped to [lo, hi] (the
 // grid's ends: gain_interp holds the end point outside the grid anyway; the clamp keeps the result
@@ -51,6 +53,20 @@ constexpr std::int32_t omega_to_grid(std::int32_t omega_Q16_radps, std::int32_t 
     x = fx::rshift_round(x, static_cast<unsigned>(16 - GridShift));
   }
   return static_cast<std::int32_t>(x < lo ? lo : (x > hi ? hi : x));
+}
+
+// A length in a table's grid units (2^-GridShift rad/s) -> Q16 rad/s, rounded down (toward 0),
+// saturating at 2^31 - 1. MAIN LOOP.
+template <int GridShift>
+constexpr std::int32_t grid_to_omega_Q16(std::uint32_t len) {
+  static_assert(GridShift > -16, "a Q16 length of a grid unit fits int64");
+  std::uint64_t v = len;
+  if constexpr (GridShift >= 16) {
+    v >>= static_cast<unsigned>(GridShift - 16);
+  } else {
+    v <<= static_cast<unsigned>(16 - GridShift);
+  }
+  return v > 2147483647U ? 2147483647 : static_cast<std::int32_t>(v);
 }
 
 template <std::uint16_t MaxEntries>

@@ -319,19 +319,20 @@ inline foc::DQ robust_ff(const RefSample& r, CurrentRef i_ref, fx::q31 i0_pu) {
 void robust_work_from_mantissas(const std::int32_t* interp, std::int32_t* work) {
   for (std::uint16_t e = 0; e < kRobustWorkWords; ++e) {
     // |m| < 2^31 and |f.m| < 2^30: the product is exact in int64; the result is <= 2^28 (rows)
-    // or <= the I0 range (Q1.31 pu), so the saturation never acts.
+    // or <= the I0 range (Q1.31 pu), so it needs no saturation; an entry left out has f = 0.
     // The K entries are stored negated (-K, exact: |value| <= 2^28; see k_init) and by columns
     // (work_pos).
-    const std::int32_t v = kWork.use[e] ? fx::mul_shift(interp[e], kWork.f[e].m, kWork.f[e].shift) : 0;
+    const auto v = static_cast<std::int32_t>(fx::rshift_round(std::int64_t{interp[e]} * kWork.f[e].m, kWork.f[e].shift));
     work[work_pos(e)] = e >= kk(0, 0) && e <= kk(2, 7) ? -v : v;
   }
 }
 
 // MAIN LOOP ONLY (cold: compiled for size). See robust_law.h.
-[[gnu::cold]] void robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
+[[gnu::cold]] std::int32_t robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
   std::int32_t interp[kRobustWorkWords];
-  gain_interp(T::kTable, omega_to_grid<T::kGridShift>(omega_Q16_radps, T::kGridMantissa[0], T::kGridMantissa[T::kGridPoints - 1U]), interp);
+  const std::uint32_t res = gain_interp(T::kTable, omega_to_grid<T::kGridShift>(omega_Q16_radps, T::kGridMantissa[0], T::kGridMantissa[T::kGridPoints - 1U]), interp);
   robust_work_from_mantissas(interp, work);
+  return grid_to_omega_Q16<T::kGridShift>(res);
 }
 
 // CALLED IN INTERRUPT CONTEXT. See robust_law.h for the formats. Rounds to nearest (one rounding

@@ -55,11 +55,12 @@ inline constexpr unsigned kRobustX3Frac = 16U, kRobustDeltaFrac = 28U, kRobustDF
                           kRobustU3Frac = 16U;
 
 // Interpolates the compiled-in robust table at omega* (Q15.16 rad/s mechanical; clamped to the
-// grid) and converts it to the working format into work[0 .. kRobustWorkWords-1].
+// grid) and converts it to the working format into work[0 .. kRobustWorkWords-1]. Returns the
+// table's resolution at omega* (gain_interp's, in Q15.16 rad/s, rounded down).
 // Rounds to nearest (gain_interp <= 1 mantissa LSB, then one rounding per entry). Never
 // overflows (|working mantissa| <= 2^28 by construction). MAIN LOOP ONLY (one division inside
 // gain_interp, a binary search, 75 conversions).
-void robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work);
+std::int32_t robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work);
 
 // Converts an already interpolated mantissa row (table format: per-entry shifts of the generated
 // header) to the working format. MAIN LOOP ONLY. Same rounding as above.

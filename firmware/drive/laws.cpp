@@ -22,8 +22,7 @@ void reset_laws(Laws& l, Design des, AngleSource angle) {
 
 // MAIN LOOP.
 
-// (cold: main-loop code, compiled for size like the other main-loop sources on the MCU)
-[[gnu::cold]] void schedule_gains(Gains& g, const Shared& sh, Design des) {
+void schedule_gains(Gains& g, const Shared& sh, Design des) {
   if (des == Design::paper || des == Design::paper_without_hinf) {
     const std::int32_t x = ctl::apply(sh.i_ref_published_pu.load(std::memory_order_relaxed), kPaperGrid.c);
     const bool compensator = des == Design::paper;
@@ -31,18 +30,21 @@ void reset_laws(Laws& l, Design des, AngleSource angle) {
     g.paper_at = Gains::PaperPoint{true, x, compensator};
     ctl::paper_schedule(kPaperCfg, tables::paper_20k::kTable, x, compensator, g.paper.begin_write());
     g.paper.publish();
-  } else if (des == Design::robust) {
+  } else if (des == Design::robust || des == Design::robust_adapt) {
+    const bool adapt = des == Design::robust_adapt;
+    Gains::RobustPoint& at = adapt ? g.adapt_at : g.robust_at;
     const std::int32_t w = sh.omega_ref_published_Q16.load(std::memory_order_relaxed);
-    if (g.robust_at.valid && g.robust_at.omega_Q16 == w) return;
-    g.robust_at = Gains::RobustPoint{true, w};
-    ctl::robust_schedule(w, g.robust.begin_write());
-    g.robust.publish();
-  } else if (des == Design::robust_adapt) {
-    const std::int32_t w = sh.omega_ref_published_Q16.load(std::memory_order_relaxed);
-    if (g.adapt_at.valid && g.adapt_at.omega_Q16 == w) return;
-    g.adapt_at = Gains::RobustPoint{true, w};
-    ctl::adapt_schedule(w, g.adapt.begin_write());
-    g.adapt.publish();
+    const std::int64_t dw = std::int64_t{w} - at.omega_Q16;
+    if (at.valid && dw <= at.step_Q16 && -dw <= at.step_Q16) return;
+    std::int32_t step = 0;  // robust_adapt: every change of omega* (drive/laws.h)
+    if (adapt) {
+      ctl::adapt_schedule(w, g.adapt.begin_write());
+      g.adapt.publish();
+    } else {
+      step = ctl::robust_schedule(w, g.robust.begin_write()) >> kScheduleStepLog2;
+      g.robust.publish();
+    }
+    at = Gains::RobustPoint{true, w, step};
   }
 }
 

@@ -56,12 +56,24 @@ struct Gains {
   struct RobustPoint {
     bool valid = false;
     std::int32_t omega_Q16 = 0;  // omega*, Q15.16 rad/s
+    std::int32_t step_Q16 = 0;   // the largest |omega* - omega_Q16| these gains stand for (0: exact)
   } robust_at, adapt_at;
 };
 
+// The robust table is interpolated again once omega* has moved by more than 2^-kScheduleStepLog2
+// of the width of the grid interval at the published point (gain_interp's return): every entry is
+// then within 1/32 of its change across that interval of the table's value at omega* (within 1/4
+// of a neighbour's where omega* has crossed into one up to 8x narrower, the most the shipped grid
+// has), and the point lags omega* by at most 0.31 rad/s (a 10 rad/s interval), well inside the
+// speed error omega* already stands for (25 rpm = 2.6 rad/s). Fig. 4: 11 677 interpolations instead
+// of 71 540. robust_adapt reschedules on every change: its Fig. 4 worst over 32 angles (24.7 rpm
+// against a must of 25) does not stay under the must with any step tried (drive/README.md).
+inline constexpr unsigned kScheduleStepLog2 = 5U;
+
 // MAIN LOOP: the gains of design `des` at the scheduling variable the ISR published (i* for the
-// paper table, omega* for the robust one) into the buffer the ISR does not read, then published.
-// An unchanged scheduling point (exact comparison) has nothing to redo: the ISR keeps reading the
+// paper table, omega* for the robust ones) into the buffer the ISR does not read, then published.
+// A scheduling point the published buffer stands for (i*: the same grid value; omega*: within the
+// step above, for robust_adapt the same value) has nothing to redo: the ISR keeps reading the
 // same, complete buffer. Designs without a table (pi): nothing.
 void schedule_gains(Gains& g, const Shared& sh, Design des);
 

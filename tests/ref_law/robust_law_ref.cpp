@@ -78,10 +78,12 @@ std::uint64_t theta_bits(double theta_rad) {
 }  // namespace
 
 // The main loop publishes the scheduling speed itself (word 0, Q16 rad/s); the reference
-// interpolates its own double table at it in the ISR.
-void robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
+// interpolates its own double table at it in the ISR. Resolution 0: every change of omega* is
+// published (the reference has no grid step).
+std::int32_t robust_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
   for (std::uint16_t e = 0; e < kRobustWorkWords; ++e) work[e] = 0;
   work[0] = omega_Q16_radps;
+  return 0;
 }
 void robust_work_from_mantissas(const std::int32_t* /*interp*/, std::int32_t* work) {
   for (std::uint16_t e = 0; e < kRobustWorkWords; ++e) work[e] = 0;

@@ -14,6 +14,7 @@
 #include "drive/protections.h"
 #include "drive/setpoint.h"
 #include "drive/step.h"
+#include "tables/robust_gains.h"
 #include "units/per_unit.h"
 
 namespace {
@@ -214,6 +215,43 @@ TEST(DriveStep, GainsAreRescheduledOnlyWhenTheSchedulingPointChanges) {
   EXPECT_EQ(d.gains.paper.ready_index(), paper_now);
   drv::schedule_gains(d.gains, d.shared, drv::Design::pi);  // no table: nothing
   EXPECT_EQ(d.gains.paper.ready_index(), paper_now);
+}
+
+// robust: omega* within 1/32 of the width of the grid interval at the published point keeps the
+// published gains; one LSB beyond it publishes the table at the new omega* (exactly
+// robust_schedule's). robust_adapt: every change of omega* publishes.
+TEST(DriveStep, RobustGainsAreRescheduledBeyondAFractionOfTheGridInterval) {
+  namespace T = hinf::tables::robust;
+  drv::Drive d{};
+  const std::int32_t w0 = 50 << 16;  // 50 rad/s
+  d.shared.omega_ref_published_Q16.store(w0);
+  drv::schedule_gains(d.gains, d.shared, drv::Design::robust);
+  // the interval holding 50 rad/s in the table's own grid (2^-kGridShift rad/s)
+  const std::int64_t x = std::int64_t{w0} << (T::kGridShift - 16);
+  std::uint32_t k = 0;
+  while (k + 2U < T::kGridPoints && T::kGridMantissa[k + 1U] <= x) ++k;
+  const std::int64_t width_Q16 = (std::int64_t{T::kGridMantissa[k + 1U]} - T::kGridMantissa[k]) >> (T::kGridShift - 16);
+  const std::int32_t step = d.gains.robust_at.step_Q16;
+  EXPECT_EQ(step, width_Q16 >> drv::kScheduleStepLog2);
+  ASSERT_GT(step, 0);
+  const std::uint8_t r0 = d.gains.robust.ready_index();
+  for (const std::int32_t dw : {1, step, -step}) {
+    d.shared.omega_ref_published_Q16.store(w0 + dw);
+    drv::schedule_gains(d.gains, d.shared, drv::Design::robust);
+    EXPECT_EQ(d.gains.robust.ready_index(), r0) << "moved by " << dw << ", within the step " << step;
+  }
+  d.shared.omega_ref_published_Q16.store(w0 - step - 1);
+  drv::schedule_gains(d.gains, d.shared, drv::Design::robust);
+  EXPECT_NE(d.gains.robust.ready_index(), r0) << "one LSB beyond the step";
+  std::int32_t expect[hinf::ctl::kRobustWorkWords];
+  hinf::ctl::robust_schedule(w0 - step - 1, expect);
+  for (std::uint16_t e = 0; e < hinf::ctl::kRobustWorkWords; ++e) EXPECT_EQ(d.gains.robust.latest()[e], expect[e]) << e;
+  // robust_adapt: a change of one LSB publishes
+  drv::schedule_gains(d.gains, d.shared, drv::Design::robust_adapt);
+  const std::uint8_t a0 = d.gains.adapt.ready_index();
+  d.shared.omega_ref_published_Q16.store(w0 - step);
+  drv::schedule_gains(d.gains, d.shared, drv::Design::robust_adapt);
+  EXPECT_NE(d.gains.adapt.ready_index(), a0);
 }
 
 // Two drives stepped interleaved give exactly what each gives alone: the period depends on its

@@ -120,6 +120,22 @@ TEST(GainInterp, ExactAtGridPointsAndClampedOutside) {
   for (int e = 0; e < Synthetic::kE; ++e) EXPECT_EQ(out[e], s.mant[(Synthetic::kP - 1) * Synthetic::kE + e]);
 }
 
+// The returned resolution is the width of the interval used (the scheduling step of
+// drive/laws.h rests on it): inside, at a grid point (the interval above it, the last one at the
+// top end) and outside the grid (the end interval's).
+TEST(GainInterp, ReturnsTheWidthOfTheIntervalUsed) {
+  const Synthetic s;
+  std::int32_t out[Synthetic::kE];
+  const auto width = [&s](int k) { return static_cast<std::uint32_t>(s.grid[k + 1] - s.grid[k]); };
+  for (int k = 0; k + 1 < Synthetic::kP; ++k) {
+    EXPECT_EQ(gain_interp(s.table, s.grid[k], out), width(k)) << k;
+    EXPECT_EQ(gain_interp(s.table, s.grid[k + 1] - 1, out), width(k)) << k;
+  }
+  EXPECT_EQ(gain_interp(s.table, s.grid[Synthetic::kP - 1], out), width(Synthetic::kP - 2));
+  EXPECT_EQ(gain_interp(s.table, -2147483647 - 1, out), width(0));
+  EXPECT_EQ(gain_interp(s.table, 2147483647, out), width(Synthetic::kP - 2));
+}
+
 TEST(GainInterp, ExtremeMantissasDoNotOverflow) {
   Synthetic s;
   for (int e = 0; e < Synthetic::kE; ++e) {
@@ -131,6 +147,13 @@ TEST(GainInterp, ExtremeMantissasDoNotOverflow) {
   for (int e = 0; e < Synthetic::kE; ++e) EXPECT_LE(std::abs(out[e]), 1) << "midpoint of +max and -max";
   gain_interp(s.table, s.grid[3] - 1, out);
   for (int e = 0; e < Synthetic::kE; ++e) EXPECT_LT(out[e], -2147483000);
+  // the top end is the last interval at t = 1: d * t with |d| = 2^32 - 2 stays exact
+  for (int e = 0; e < Synthetic::kE; ++e) {
+    s.mant[(Synthetic::kP - 2) * Synthetic::kE + e] = 2147483647;
+    s.mant[(Synthetic::kP - 1) * Synthetic::kE + e] = -2147483647;
+  }
+  gain_interp(s.table, s.grid[Synthetic::kP - 1], out);
+  for (int e = 0; e < Synthetic::kE; ++e) EXPECT_EQ(out[e], -2147483647);
 }
 
 // The double-buffer protocol: what the ISR sees is always one complete interpolation, the one
