@@ -51,8 +51,9 @@ void background() {
   App& a = app();
   drive::Drive& d = a.drive;
   poll_commands();
-  protect_background(d);
-  sync_background(d);
+  RecordCopy rec;
+  std::uint32_t seq = 0U;
+  if (protect_background(d, rec, seq)) sync_background(d, rec, seq);  // else the ISR kept writing: next pass
   identify_background(a);
   if (a.tables_ok) drive::schedule_gains(d.gains, d.shared, d.cfg.design);
   report_events();

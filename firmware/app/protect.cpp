@@ -17,7 +17,11 @@ namespace hal = hinf::hal;
 // Main-loop state of the detectors (never touched by the ISR).
 struct Detect {
   std::uint32_t seq_seen = 0U;
-  RecordCopy last{};
+  struct Prev {  // what the detectors compare with the previous record
+    std::uint16_t v_bus_counts = 0U;
+    DriveState state{};
+    fx::angle_q32 theta_q32 = 0U;
+  } last;
   bool have_sample = false;
   // stall
   std::uint32_t stall_periods = 0U;
@@ -34,7 +38,6 @@ struct Detect {
   std::uint32_t count = 0U;
   std::int64_t turn = 0;                // net frame rotation, sum of d theta (angle_q32 units, signed):
                                         // a frame that dithers about one angle does not count
-  fx::angle_q32 theta_prev = 0U;
   std::uint8_t win_state = 0U;
   // keep-alive
   std::uint32_t keep_ms = 0U;
@@ -64,7 +67,7 @@ void reset_window(std::uint8_t st) {
 }
 
 // One new record (dn >= 1 periods since the previous one seen).
-void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool have_prev, std::uint32_t dn) {
+void detect(drive::Drive& d, const RecordCopy& s, const Detect::Prev& prev, bool have_prev, std::uint32_t dn) {
   const DriveState st = s.state;
   const drive::PeriodRecord::Control& c = s.rec.control;
   // ---- stall ----
@@ -98,7 +101,7 @@ void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool h
   }
   // ---- bus channel stuck: a channel that showed its noise in the calibration, then holds one value ----
   const drive::PeriodRecord::Measured& ms = s.rec.measured;
-  if (have_prev && ms.v_bus_counts != prev.rec.measured.v_bus_counts) {
+  if (have_prev && ms.v_bus_counts != prev.v_bus_counts) {
     if (st == DriveState::offset_cal && g_det.bus_moves < kBusAliveMoves) ++g_det.bus_moves;
     g_det.bus_same = 0U;
   } else if (g_det.bus_live_required && g_det.bus_moves < kBusAliveMoves && st == DriveState::align) {
@@ -126,7 +129,7 @@ void detect(drive::Drive& d, const RecordCopy& s, const RecordCopy& prev, bool h
   for (int k = 0; k < 3; ++k) g_det.sum[k] += abs_u32(s.rec.measured.i_pu[k]) >> 8U;
   ++g_det.count;
   if (st == DriveState::run && have_prev && prev.state == s.state) {
-    g_det.turn += fx::angle_diff(c.theta_q32, prev.rec.control.theta_q32);
+    g_det.turn += fx::angle_diff(c.theta_q32, prev.theta_q32);
   }
   const bool decide = (st == DriveState::align && g_det.count >= kOpenPhaseAlignPeriods) ||
                       (st == DriveState::run && (g_det.turn >= kOpenPhaseTurn || -g_det.turn >= kOpenPhaseTurn));
@@ -204,11 +207,10 @@ void protect_post(drive::Drive& d, FaultCode f, std::int32_t detail) { post(d, f
 
 void protect_note_command() { g_det.last_cmd_seq = app().drive.shared.n_published.load(std::memory_order_acquire); }
 
-void protect_background(drive::Drive& d) {
+bool protect_background(drive::Drive& d, RecordCopy& s, std::uint32_t& seq) {
   hal::watchdog_kick();
-  RecordCopy s;
-  std::uint32_t seq = 0U;
-  if (protect_read_sample(d, s, seq) && seq != g_det.seq_seen) {
+  const bool read = protect_read_sample(d, s, seq);
+  if (read && seq != g_det.seq_seen) {
     if (seq < g_det.seq_seen) {  // a new `run` restarted the period counter: detectors from scratch
       g_det.stall_periods = 0U;
       g_det.sum_cusum = 0;
@@ -222,7 +224,7 @@ void protect_background(drive::Drive& d) {
     }
     const std::uint32_t dn = seq - g_det.seq_seen;
     detect(d, s, g_det.last, g_det.have_sample, dn);
-    g_det.last = s;
+    g_det.last = Detect::Prev{s.rec.measured.v_bus_counts, s.state, s.rec.control.theta_q32};
     g_det.have_sample = true;
     g_det.seq_seen = seq;
   }
@@ -234,6 +236,7 @@ void protect_background(drive::Drive& d) {
       post(d, FaultCode::command_timeout, static_cast<std::int32_t>(g_det.keep_ms));
     }
   }
+  return read;
 }
 
 void protect_set_keepalive(std::uint32_t ms) {

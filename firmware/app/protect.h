@@ -118,8 +118,10 @@ struct RecordCopy {
 // gain tables the firmware carries (control/tables_check.h); FaultCode::table_check (the drive
 // refuses to run; the status is the snapshot detail) or none.
 FaultCode protect_boot_check(std::int32_t& detail);
-// Main-loop step: watchdog kick, new records -> detectors -> posted faults, keep-alive.
-void protect_background(drive::Drive& d);
+// Main-loop step: watchdog kick, new records -> detectors -> posted faults, keep-alive. `s` and
+// `seq` get the pass's copy of the latest record (protect_read_sample) for the other detectors
+// of the pass (sync_background); false (and `s` unspecified) if the ISR kept writing.
+bool protect_background(drive::Drive& d, RecordCopy& s, std::uint32_t& seq);
 // Every received command line and valid frame (keep-alive timer).
 void protect_note_command();
 // MAIN LOOP: a consistent copy of the ISR's latest record (Shared::n_published, its sequence

@@ -92,10 +92,7 @@ void sync_reset() {
   g_sync_seen = 0U;
 }
 
-void sync_background(drive::Drive& d) {
-  RecordCopy s;
-  std::uint32_t seq = 0U;
-  if (!protect_read_sample(d, s, seq)) return;  // the ISR kept writing: next time
+void sync_background(drive::Drive& d, const RecordCopy& s, std::uint32_t seq) {
   if (s.state != DriveState::run) {
     g_emf.reset();
     g_sync_seen = seq;

@@ -45,8 +45,8 @@
 // |delta| <= 0.7), and a reading off by 1.72 or 0.55 trips wherever it is judged. Up/down count,
 // 20 ms, as the frame test.
 //
-// It runs in the MAIN LOOP on the ISR's latest record (sync.cpp: sync_background, a sequence-
-// checked copy): one filter step per record seen, the counts advanced by the periods the record
+// It runs in the MAIN LOOP on the ISR's latest record (sync.cpp: sync_background, the sequence-
+// checked copy protect_background made in the same pass): one filter step per record seen, the counts advanced by the periods the record
 // stands for (a slower main loop judges fewer records, over the same time). Detection: filter
 // rise (~3 tau) + 20 ms for a steady error, longer for an intermittent one (firmware/README.md).
 //
@@ -59,6 +59,7 @@
 
 #include <cstdint>
 
+#include "app/protect.h"
 #include "control/feedforward.h"
 #include "drive/drive.h"
 #include "fixed/q.h"
@@ -111,9 +112,10 @@ class EmfMonitor {
   std::uint16_t lost_ = 0U, scale_ = 0U;
 };
 
-// MAIN LOOP: one monitor step on the ISR's latest RUN record (EmfMonitor); a trip is posted to the
-// ISR, which turns the gates off at its next period (protect_post).
-void sync_background(drive::Drive& d);
+// MAIN LOOP: one monitor step on the ISR's latest RUN record (EmfMonitor), `s` with its sequence
+// number `seq` as protect_background copied it in this pass; a trip is posted to the ISR, which
+// turns the gates off at its next period (protect_post).
+void sync_background(drive::Drive& d, const RecordCopy& s, std::uint32_t seq);
 // Back to the power-on state (init).
 void sync_reset();
 
