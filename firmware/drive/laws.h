@@ -65,7 +65,7 @@ struct Gains {
 // then within 1/32 of its change across that interval of the table's value at omega* (within 1/4
 // of a neighbour's where omega* has crossed into one up to 8x narrower, the most the shipped grid
 // has), and the point lags omega* by at most 0.31 rad/s (a 10 rad/s interval), well inside the
-// speed error omega* already stands for (25 rpm = 2.6 rad/s). Fig. 4: 11 677 interpolations instead
+// speed error omega* already stands for (25 rpm = 2.6 rad/s). Fig. 4: 9 521 interpolations instead
 // of 71 540. robust_adapt reschedules on every change: its Fig. 4 worst over 32 angles (24.7 rpm
 // against a must of 25) does not stay under the must with any step tried (drive/README.md).
 inline constexpr unsigned kScheduleStepLog2 = 5U;
