@@ -247,8 +247,19 @@ inline std::int32_t recip_q29(std::int32_t x) {
 [[gnu::cold]] void adapt_schedule(std::int32_t omega_Q16_radps, std::int32_t* work) {
   std::int32_t interp[75];
   gain_interp(T::kTable, omega_to_grid<T::kGridShift>(omega_Q16_radps, T::kGridMantissa[0], T::kGridMantissa[T::kGridPoints - 1U]), interp);
+  // Every converted entry stays below 2^31 in magnitude (the interpolated mantissa lies between
+  // two grid values), so the rounding shift needs no saturation.
+  constexpr bool kFits = [] {
+    for (std::uint32_t e = 0; e < 75U; ++e)
+      for (std::uint32_t k = 0; k < T::kGridPoints; ++k)
+        if (dabs(static_cast<double>(T::mantissa_at(k * 75U + e))) * dabs(static_cast<double>(kWork.f[e].m)) *
+                p2(-static_cast<int>(kWork.f[e].shift)) >= 2147483646.0)
+          return false;
+    return true;
+  }();
+  static_assert(kFits, "robust_adapt working entries fit int32 without saturation");
   for (std::uint16_t e = 0; e < 75U; ++e) {
-    const std::int32_t v = fx::mul_shift(interp[e], kWork.f[e].m, kWork.f[e].shift);
+    const auto v = static_cast<std::int32_t>(fx::rshift_round(std::int64_t{interp[e]} * kWork.f[e].m, kWork.f[e].shift));
     work[work_pos(e)] = e >= kk(0, 0) && e <= kk(2, 7) ? -v : v;
   }
   // the dither's nu (L_d nu, Q1.31 V pu) for a current change of l_dither_A through Bz11:
