@@ -31,8 +31,7 @@ void reset_laws(Laws& l, Design des, AngleSource angle) {
 
 // MAIN LOOP.
 
-// (cold: main-loop code, compiled for size like the other main-loop sources on the MCU)
-[[gnu::cold]] void schedule_gains(Gains& g, const Shared& sh, Design des) {
+void schedule_gains(Gains& g, const Shared& sh, Design des) {
   // (only the designs the image carries, drive/image.h)
   if (des == Design::paper || des == Design::paper_without_hinf) {
     if constexpr (image::kPaper) {
@@ -43,22 +42,25 @@ void reset_laws(Laws& l, Design des, AngleSource angle) {
       ctl::paper_schedule(kPaperCfg, tables::paper_20k::kTable, x, compensator, g.paper.begin_write());
       g.paper.publish();
     }
-  } else if (des == Design::robust) {
-    if constexpr (image::kRobust) {
-      const std::int32_t w = sh.omega_ref_published_Q16.load(std::memory_order_relaxed);
-      if (g.robust_at.valid && g.robust_at.omega_Q16 == w) return;
-      g.robust_at = Gains::RobustPoint{true, w};
-      ctl::robust_schedule(w, g.robust.begin_write());
-      g.robust.publish();
+  } else if (des == Design::robust || des == Design::robust_adapt) {
+    const bool adapt = des == Design::robust_adapt;
+    Gains::RobustPoint& at = adapt ? g.adapt_at : g.robust_at;
+    const std::int32_t w = sh.omega_ref_published_Q16.load(std::memory_order_relaxed);
+    const std::int64_t dw = std::int64_t{w} - at.omega_Q16;
+    if (at.valid && dw <= at.step_Q16 && -dw <= at.step_Q16) return;
+    std::int32_t step = 0;  // robust_adapt: every change of omega* (drive/laws.h)
+    if (adapt) {
+      if constexpr (image::kRobustAdapt) {
+        ctl::adapt_schedule(w, g.adapt.begin_write());
+        g.adapt.publish();
+      }
+    } else {
+      if constexpr (image::kRobust) {
+        step = ctl::robust_schedule(w, g.robust.begin_write()) >> kScheduleStepLog2;
+        g.robust.publish();
+      }
     }
-  } else if (des == Design::robust_adapt) {
-    if constexpr (image::kRobustAdapt) {
-      const std::int32_t w = sh.omega_ref_published_Q16.load(std::memory_order_relaxed);
-      if (g.adapt_at.valid && g.adapt_at.omega_Q16 == w) return;
-      g.adapt_at = Gains::RobustPoint{true, w};
-      ctl::adapt_schedule(w, g.adapt.begin_write());
-      g.adapt.publish();
-    }
+    at = Gains::RobustPoint{true, w, step};
   }
 }
 
