@@ -37,13 +37,14 @@ Modes:
             With --placement (the flashable STM32G431 image, linked with the same firmware
             libraries) and --objdump, every call also gets a cycle estimate for the STM32G431 at
             170 MHz (CycleModel below; its assumptions are in tests/target/README.md, "Cycle
-            estimate") and a third gate (--cycles-max).
+            estimate") and a third gate (--cycles-max). --design-gate NAME=ADC,WHOLE,CYCLES gives one
+            recorded design its own three gates (a design far heavier than the others).
 
 Usage:
   icount.py routines --qemu Q --nm NM --image ELF --workdir DIR [--caps icount_caps.toml]
                      [--report out.md] [--no-fail] [--keep-trace] [--singlestep]
   icount.py isr      --qemu Q --nm NM --image ELF --workdir DIR --max N --total-max N
-                     [--objdump OD --placement STM32.elf --cycles-max N]
+                     [--objdump OD --placement STM32.elf --cycles-max N] [--design-gate NAME=A,W,C ...]
                      [--report out.md] [--no-fail] [--keep-trace] [--singlestep]
 Exit status: 0 ok; 1 a cap or gate exceeded (unless --no-fail); 2 bad input or a failed
 measurement (named in the message).
@@ -781,7 +782,7 @@ def cycle_report(a, counter, model, per_design, k_worst):
     for d, ang, part, _ in per_design:
         n = len(part)
         for label, vals, gate in (("ADC -> compare values, art_miss", cmp_[k0:k0 + n], "-"),
-                                  ("whole call, art_miss", cyc[k0:k0 + n], a.cycles_max),
+                                  ("whole call, art_miss", cyc[k0:k0 + n], gates_for(a, d)[2]),
                                   ("whole call, art_hit", hit[k0:k0 + n], "-")):
             v = [x + w for x in vals]
             hi = max(v)
@@ -804,7 +805,21 @@ def cycle_report(a, counter, model, per_design, k_worst):
             + "\n")
 
 
+def gates_for(a, design):
+    """(ADC -> compare, whole call, cycles) gates of a design: its --design-gate, else the global ones."""
+    return a.design_gate.get(design, (a.max, a.total_max, a.cycles_max))
+
+
+def design_gate(text):
+    """--design-gate NAME=ADC,WHOLE,CYCLES -> (NAME, (ADC, WHOLE, CYCLES))."""
+    m = re.fullmatch(r"([a-z_]+)=(\d+),(\d+),(\d+)", text)
+    if not m:
+        raise argparse.ArgumentTypeError(f"'{text}': expected NAME=ADC,WHOLE,CYCLES (three instruction / cycle counts)")
+    return m.group(1), (int(m.group(2)), int(m.group(3)), int(m.group(4)))
+
+
 def mode_isr(a):
+    a.design_gate = dict(a.design_gate or [])
     ranges = harness_ranges(a.nm, a.image)
     if ISR_HARNESS not in ranges:
         fail(f"harness {ISR_HARNESS} not found by nm in {a.image}")
@@ -847,17 +862,21 @@ def mode_isr(a):
         if part:
             per_design.append((m.group(1), m.group(2), part, part2))
         k0 += n
+    unknown = sorted(set(a.design_gate) - {d for d, _, _, _ in per_design})
+    if unknown:
+        fail(f"--design-gate for a design the recording does not have: {', '.join(unknown)}")
     design_rows = "".join(
-        f"| {d} (angle {ang}): ADC -> compare values | {len(p2)} | {min(p2)} | {statistics.median(p2):g} | {max(p2)} | {a.max} |\n"
+        f"| {d} (angle {ang}): ADC -> compare values | {len(p2)} | {min(p2)} | {statistics.median(p2):g} | {max(p2)} | {gates_for(a, d)[0]} |\n"
         f"| {d} (angle {ang}): whole ISR (with the state update after the compare write) | {len(part)} | {min(part)} | "
-        f"{statistics.median(part):g} | {max(part)} | {a.total_max} |\n"
+        f"{statistics.median(part):g} | {max(part)} | {gates_for(a, d)[1]} |\n"
         for d, ang, part, p2 in per_design)
+    g_all = ("per design", "per design") if a.design_gate else (a.max, a.total_max)
     text = ("Cortex-M4 instructions per hinf::app::isr_adc_eoc call on the recorded ISR replay (QEMU "
                  + " ".join(qemu_trace) + f", {counter.lines} traced instructions)\n\n"
                  + "\n".join(replay_lines) + "\n\n"
                  + "| routine | calls | min | median | max | gate |\n|---|---:|---:|---:|---:|---:|\n"
-                 + f"| isr_adc_eoc, ADC -> compare values (entry to the compare write's return), all designs | {len(c2)} | {min(c2)} | {statistics.median(c2):g} | {max(c2)} | {a.max} |\n"
-                 + f"| isr_adc_eoc, whole call (replay HAL leaves included), all designs | {len(c)} | {lo} | {med:g} | {hi} | {a.total_max} |\n"
+                 + f"| isr_adc_eoc, ADC -> compare values (entry to the compare write's return), all designs | {len(c2)} | {min(c2)} | {statistics.median(c2):g} | {max(c2)} | {g_all[0]} |\n"
+                 + f"| isr_adc_eoc, whole call (replay HAL leaves included), all designs | {len(c)} | {lo} | {med:g} | {hi} | {g_all[1]} |\n"
                  + design_rows
                  + f"| of which in the replay HAL's leaf functions (hinf::hal::*) | {len(c)} | {min(hal)} | {statistics.median(hal):g} | {max(hal)} | - |\n"
                  + f"| isr_adc_eoc without the HAL leaves | {len(c)} | {min(own)} | {statistics.median(own):g} | {max(own)} | - |\n"
@@ -873,16 +892,22 @@ def mode_isr(a):
         for k, (w, t) in enumerate(zip(c, c2)):
             f.write(f"{k},{w},{t}" + (f",{counter.cycles[k] + model.wrapper}" if model else "") + "\n")
     bad = False
-    if model and max(counter.cycles) + model.wrapper > a.cycles_max:
-        print(f"icount.py: GATE EXCEEDED: whole ISR max {max(counter.cycles) + model.wrapper} > {a.cycles_max} cycles "
-              "(art_miss estimate, with the interrupt entry, return and handler)", file=sys.stderr)
-        bad = True
-    if max(c2) > a.max:
-        print(f"icount.py: GATE EXCEEDED: ADC -> compare values max {max(c2)} > {a.max} instructions", file=sys.stderr)
-        bad = True
-    if hi > a.total_max:
-        print(f"icount.py: GATE EXCEEDED: whole ISR max {hi} > {a.total_max} instructions", file=sys.stderr)
-        bad = True
+    k0 = 0
+    for d, _, part, p2 in per_design:
+        g_adc, g_whole, g_cyc = gates_for(a, d)
+        n = len(part)
+        cyc = max(counter.cycles[k0:k0 + n]) + model.wrapper if model else None
+        k0 += n
+        if model and cyc > g_cyc:
+            print(f"icount.py: GATE EXCEEDED: {d}: whole ISR max {cyc} > {g_cyc} cycles "
+                  "(art_miss estimate, with the interrupt entry, return and handler)", file=sys.stderr)
+            bad = True
+        if max(p2) > g_adc:
+            print(f"icount.py: GATE EXCEEDED: {d}: ADC -> compare values max {max(p2)} > {g_adc} instructions", file=sys.stderr)
+            bad = True
+        if max(part) > g_whole:
+            print(f"icount.py: GATE EXCEEDED: {d}: whole ISR max {max(part)} > {g_whole} instructions", file=sys.stderr)
+            bad = True
     return 1 if bad and not a.no_fail else 0
 
 
@@ -909,6 +934,8 @@ def main():
     i.add_argument("--placement", help="the flashable STM32G431 image whose link places each function in CCM SRAM or "
                                        "flash: adds the cycle estimate")
     i.add_argument("--cycles-max", type=int, help="gate: maximum estimated cycles per whole ISR call (art_miss)")
+    i.add_argument("--design-gate", type=design_gate, action="append", metavar="NAME=ADC,WHOLE,CYCLES",
+                   help="the three gates of one recorded design instead of the global ones (repeatable)")
     a = ap.parse_args()
     return mode_routines(a) if a.mode == "routines" else mode_isr(a)
 

@@ -12,9 +12,8 @@
 if(NOT TARGET hinf_fw_app OR NOT TARGET hinf_sim)
   return()
 endif()
-# (robust_adapt is not in the STM32 images and is over the ISR gates: recorded when asked,
-# -DHINF_REPLAY_DESIGNS=...;robust_adapt:estimated, not in CI)
-set(HINF_REPLAY_DESIGNS "pi:true;paper:estimated;robust:estimated" CACHE STRING "Firmware designs recorded for the Cortex-M4 ISR replay")
+set(HINF_REPLAY_DESIGNS "pi:true;paper:estimated;robust:estimated;robust_adapt:estimated" CACHE STRING
+    "Firmware designs recorded for the Cortex-M4 ISR replay")
 set(HINF_REPLAY_ANGLE "true" CACHE STRING "Angle source of the recorded runs")
 set(HINF_REPLAY_DURATION_S "0.56" CACHE STRING "Length of the recorded runs (s)")
 set(HINF_REPLAY_SCENARIO ${PROJECT_SOURCE_DIR}/config/scenarios/fig4_hinf_nominal.toml)
