@@ -25,7 +25,7 @@ void init() {
   App& a = *new (&app()) App{};
   drive::Drive& d = a.drive;
   // without a position sensor (or pi) the drive boots with the image's sensorless design
-  if (!hal::position_sensor_present() || !drive::in_image(Design::pi)) {
+  if ((!hal::position_sensor_present() || !drive::in_image(Design::pi)) && drive::in_image(drive::kSensorlessDefault)) {
     d.cfg.design = drive::kSensorlessDefault;
     d.cfg.angle = AngleSource::estimated;
   }
