@@ -101,6 +101,9 @@ hinf_config_header(board ${HINF_BOARD})
 # its own list (hal/stm32g4/boards/<board>/board.cmake HINF_IMAGE_DESIGNS).
 set(HINF_ALL_DESIGNS pi paper robust robust_adapt CACHE INTERNAL "the control designs (drive/image.h)")
 set(HINF_ALL_DESIGN_FLAGS kPi kPaper kRobust kRobustAdapt CACHE INTERNAL "their flags in image/image_config.h (paper: also paper_without_hinf)")
+# the symbols of each design's law and table (an image's size check: hal/stm32g4 size_check.py --absent)
+set(HINF_ALL_DESIGN_SYMBOLS "PiLaw::step" "PaperLaw|paper_20k" "RobustLaw::step|tables::robust::" "AdaptLaw|tables::robust_adapt::"
+    CACHE INTERNAL "per design, a regular expression of its law's and table's symbols")
 function(hinf_image_config dir designs)
   foreach(_d IN LISTS designs)
     if(NOT _d IN_LIST HINF_ALL_DESIGNS)

@@ -53,8 +53,8 @@ drive::Inputs read_inputs(const drive::Config& cfg) {
 // Publish, probes: every period the channels the emulator's metrics and the tests read (frame
 // angle, speed and current references, state, voltage-limit flag); round robin, one per period,
 // the diagnostic channels (d/q currents and voltages, speed estimate, user0), each refreshed
-// every 6 periods (0.3 ms at 20 kHz; the framed telemetry carries them at any rate): ~100
-// instructions a period fewer than publishing all eleven. CALLED IN INTERRUPT CONTEXT.
+// every 6 periods (0.3 ms at 20 kHz; the framed telemetry carries them at any rate): five unit
+// conversions a period fewer than publishing all eleven. CALLED IN INTERRUPT CONTEXT.
 void publish_probes(const drive::PeriodRecord::Control& c, DriveState state, std::uint8_t& rr) {
   hal::probe(hal::Probe::theta_hat_q32, static_cast<std::int32_t>(c.theta_q32));
   hal::probe(hal::Probe::omega_ref_mrad_s, to_unit<kQ16ToMilli>(c.w_ref_Q16));

@@ -35,7 +35,6 @@ function(_hinf_app_links out cfg)
   set(${out} ${_r} PARENT_SCOPE)
 endfunction()
 
-set(_hinf_design_symbols "PiLaw::step" "PaperLaw|paper_20k" "RobustLaw::step|tables::robust::" "AdaptLaw|tables::robust_adapt::")
 # hinf_stm32_image(<board> [VARIANT <name> DESIGNS <design>...]): the board's image hinf_<board>
 # with the board's designs, or a variant hinf_<board>_<name> with the designs named.
 function(hinf_stm32_image board)
@@ -92,10 +91,9 @@ function(hinf_stm32_image board)
     add_dependencies(${_app} hinf_board_header_${board})
   endif()
 
-  # the symbols of each design's law and table: the size check fails when a design the image
-  # leaves out is linked all the same
+  # the size check fails when a design the image leaves out is linked all the same
   set(_absent "")
-  foreach(_d _re IN ZIP_LISTS HINF_ALL_DESIGNS _hinf_design_symbols)
+  foreach(_d _re IN ZIP_LISTS HINF_ALL_DESIGNS HINF_ALL_DESIGN_SYMBOLS)
     if(NOT _d IN_LIST HINF_IMAGE_DESIGNS)
       list(APPEND _absent --absent ${_re})
     endif()
