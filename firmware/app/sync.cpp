@@ -20,7 +20,8 @@ constexpr SyncCoefs kSyncPaper = make_sync_coefs(ctl::kPaper20kDesign.R_ohm, ctl
 static_assert(kSyncMotor.ok && kSyncPaper.ok, "sync monitor coefficients fit");
 
 EmfMonitor g_emf;
-std::uint32_t g_sync_seen = 0U;  // sequence number of the last record judged
+std::uint32_t g_sync_seen = 0U;    // sequence number of the last record filtered
+std::uint32_t g_sync_judged = 0U;  // ... and of the last one judged
 
 // The up/down count of both tests: +periods when bad, -periods (down to 0) when good; saturates
 // at kSyncTripPeriods. True when it trips.
@@ -36,13 +37,16 @@ std::int32_t q12(std::int64_t v) { return fx::sat_q31(v) >> 19; }  // Q1.31 (sat
 
 }  // namespace
 
-EmfVerdict EmfMonitor::step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c,
-                                          bool frame_known, std::uint32_t periods) {
-  const foc::DQ i_prev = i_;
+void EmfMonitor::filter_record(foc::DQ v_applied, foc::DQ i) {
   v_.d = filter(v_.d, v_applied.d);
   v_.q = filter(v_.q, v_applied.q);
   i_.d = filter(i_.d, i.d);
   i_.q = filter(i_.q, i.q);
+}
+
+EmfVerdict EmfMonitor::judge(std::int32_t w_e_Q16, const SyncCoefs& c, bool frame_known, std::uint32_t periods) {
+  const foc::DQ i_prev = i_judged_;
+  i_judged_ = i_;
   if (w_e_Q16 < c.w_min_Q16 && w_e_Q16 > -c.w_min_Q16) {  // too little EMF to judge
     lost_ = 0U;
     return EmfVerdict::ok;
@@ -87,24 +91,34 @@ EmfVerdict EmfMonitor::step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, 
   return count(scale_, implausible, periods) ? EmfVerdict::scale_implausible : EmfVerdict::ok;
 }
 
+EmfVerdict EmfMonitor::step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c,
+                            bool frame_known, std::uint32_t periods) {
+  filter_record(v_applied, i);
+  return judge(w_e_Q16, c, frame_known, periods);
+}
+
 void sync_reset() {
   g_emf.reset();
   g_sync_seen = 0U;
+  g_sync_judged = 0U;
 }
 
 void sync_background(drive::Drive& d, const RecordCopy& s, std::uint32_t seq) {
   if (s.state != DriveState::run) {
     g_emf.reset();
-    g_sync_seen = seq;
+    g_sync_seen = g_sync_judged = seq;
     return;
   }
   if (seq == g_sync_seen) return;
-  const std::uint32_t dn = seq - g_sync_seen;
   g_sync_seen = seq;
-  const SyncCoefs& c = d.cfg.design == Design::paper || d.cfg.design == Design::paper_without_hinf ? kSyncPaper : kSyncMotor;
   const drive::PeriodRecord::Sync& y = s.rec.sync;
+  g_emf.filter_record(y.v_prev_pu, y.i_frame_pu);
+  const std::uint32_t dn = seq - g_sync_judged;
+  if (dn < kSyncStridePeriods) return;
+  g_sync_judged = seq;
+  const SyncCoefs& c = d.cfg.design == Design::paper || d.cfg.design == Design::paper_without_hinf ? kSyncPaper : kSyncMotor;
   const bool frame_known = d.cfg.angle != AngleSource::estimated;
-  const EmfVerdict v = g_emf.step(y.v_prev_pu, y.i_frame_pu, y.w_frame_Q16, c, frame_known, dn);
+  const EmfVerdict v = g_emf.judge(y.w_frame_Q16, c, frame_known, dn);
   if (v == EmfVerdict::frame_lost) {
     protect_post(d, FaultCode::loss_of_sync, kSyncDetailFrame);
   } else if (v == EmfVerdict::scale_implausible && frame_known) {

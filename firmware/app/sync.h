@@ -46,8 +46,10 @@
 // 20 ms, as the frame test.
 //
 // It runs in the MAIN LOOP on the ISR's latest record (sync.cpp: sync_background, the sequence-
-// checked copy protect_background made in the same pass): one filter step per record seen, the counts advanced by the periods the record
-// stands for (a slower main loop judges fewer records, over the same time). Detection: filter
+// checked copy protect_background made in the same pass): one filter step per record seen, and
+// the tests on every kSyncStridePeriods-th period (the filtered values move by 1/16 of their
+// step in that time), the counts advanced by the periods since the last test (a slower main loop
+// filters and judges fewer records, over the same time). Detection: filter
 // rise (~3 tau) + 20 ms for a steady error, longer for an intermittent one (firmware/README.md).
 //
 // Formats: voltages and currents Q1.31 per unit (units/per_unit.h); w_e Q15.16 rad/s (electrical);
@@ -70,6 +72,7 @@ namespace hinf::app {
 
 inline constexpr unsigned kSyncFilterLog2 = 6U;
 inline constexpr std::uint16_t kSyncTripPeriods = 400U;  // 20 ms at 20 kHz
+inline constexpr std::uint32_t kSyncStridePeriods = 4U;  // periods between two tests (sync_background)
 // loss_of_sync's detail: the EMF's direction or its quarter (the frame test), or its magnitude
 // against the frame's speed (the scale test in an estimated frame).
 inline constexpr std::int32_t kSyncDetailFrame = 1;
@@ -105,10 +108,14 @@ class EmfMonitor {
   // previous record (>= 1). A verdict other than ok: the drive must trip. MAIN LOOP (sync.cpp: -Os on the MCU).
   EmfVerdict step(foc::DQ v_applied, foc::DQ i, std::int32_t w_e_Q16, const SyncCoefs& c, bool frame_known,
                   std::uint32_t periods = 1U);
+  // step() in two halves: the filters on every record, the tests on some (periods: PWM periods
+  // since the previous judge; L di/dt is the filtered current's change over them).
+  void filter_record(foc::DQ v_applied, foc::DQ i);
+  EmfVerdict judge(std::int32_t w_e_Q16, const SyncCoefs& c, bool frame_known, std::uint32_t periods);
 
  private:
   static constexpr std::int32_t kUncertainFloor_q12 = pu::volts_pu(0.1) >> 19;  // dead-time residual, ADC
-  foc::DQ v_{}, i_{};
+  foc::DQ v_{}, i_{}, i_judged_{};
   std::uint16_t lost_ = 0U, scale_ = 0U;
 };
 

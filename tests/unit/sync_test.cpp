@@ -21,15 +21,23 @@ fx::q31 volts(double v) { return static_cast<fx::q31>(std::lround(v / hinf::pu::
 
 // Steady state in a frame with angle error delta at electrical speed w: v = R i + j w L i + e,
 // e = phi w (-sin delta, cos delta), sensorless. Returns the number of periods until a trip (or
-// -1); the trip must be the frame test's.
-int periods_to_trip(double w, double delta, double i_d, double i_q, double emf_scale, int max_periods) {
+// -1); the trip must be the frame test's. stride: the tests run on every stride-th period
+// (sync_background's kSyncStridePeriods), the filters on every one.
+int periods_to_trip(double w, double delta, double i_d, double i_q, double emf_scale, int max_periods, int stride = 1) {
   app::EmfMonitor m;
   const bool frame_known = false;  // sensorless
   const double ed = -kPhi * w * emf_scale * std::sin(delta), eq = kPhi * w * emf_scale * std::cos(delta);
   const double vd = kR * i_d - w * kL * i_q + ed, vq = kR * i_q + w * kL * i_d + eq;
   const auto w_q16 = static_cast<std::int32_t>(std::lround(w * 65536.0));
   for (int k = 0; k < max_periods; ++k) {
-    const app::EmfVerdict v = m.step(foc::DQ{volts(vd), volts(vq)}, foc::DQ{amps(i_d), amps(i_q)}, w_q16, kC, frame_known);
+    const foc::DQ v_dq{volts(vd), volts(vq)}, i_dq{amps(i_d), amps(i_q)};
+    app::EmfVerdict v = app::EmfVerdict::ok;
+    if (stride == 1) {
+      v = m.step(v_dq, i_dq, w_q16, kC, frame_known);
+    } else {
+      m.filter_record(v_dq, i_dq);
+      if ((k + 1) % stride == 0) v = m.judge(w_q16, kC, frame_known, static_cast<std::uint32_t>(stride));
+    }
     if (v != app::EmfVerdict::ok) {
       EXPECT_EQ(v, app::EmfVerdict::frame_lost) << "w " << w << " delta " << delta << " emf " << emf_scale;
       return k + 1;
@@ -51,6 +59,22 @@ TEST(EmfFrameTest, AngleErrorBeyond45DegreesTripsAfterThe20msWindow) {
     EXPECT_GE(n, static_cast<int>(app::kSyncTripPeriods)) << "delta " << delta;
     EXPECT_LE(n, static_cast<int>(app::kSyncTripPeriods) + 300) << "delta " << delta;
   }
+}
+
+// The main loop judges every kSyncStridePeriods-th period: the same verdicts, a trip at most one
+// stride later or earlier than a monitor judging every period (the count moves by the stride).
+TEST(EmfFrameTest, JudgedEveryFewPeriodsItTripsWithinAStrideOfEveryPeriod) {
+  const int stride = static_cast<int>(app::kSyncStridePeriods);
+  for (const double w : {80.0, 157.0, -157.0})
+    for (const double delta : {0.0, 0.3, -0.5})
+      EXPECT_EQ(periods_to_trip(w, delta, 0.05, 0.7, 1.0, 20000, stride), -1) << "w " << w << " delta " << delta;
+  for (const double delta : {1.0, -1.0, 2.5, 3.1}) {
+    const int n1 = periods_to_trip(157.0, delta, 0.0, 0.5, 1.0, 20000);
+    const int ns = periods_to_trip(157.0, delta, 0.0, 0.5, 1.0, 20000, stride);
+    EXPECT_GT(ns, 0) << "delta " << delta;
+    EXPECT_LE(std::abs(ns - n1), stride) << "delta " << delta;
+  }
+  EXPECT_GT(periods_to_trip(157.0, 0.0, 0.0, 0.5, 0.0, 20000, stride), 0);  // stalled rotor, turning frame
 }
 
 TEST(EmfFrameTest, StalledRotorUnderATurningFrameTrips) {
