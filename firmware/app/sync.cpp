@@ -2,7 +2,7 @@
 #include "app/sync.h"
 
 #include "app/protect.h"
-#include "control/paper_designs.h"
+#include "control/paper_constants.h"
 #include "motor/motor_config.h"
 #include "units/per_unit.h"
 

@@ -2,7 +2,7 @@
 #include "drive/laws.h"
 
 #include "drive/image.h"
-#include "tables/paper_20k_gains.h"
+#include "image/image_tables.h"
 
 namespace hinf::drive {
 
@@ -39,7 +39,7 @@ void schedule_gains(Gains& g, const Shared& sh, Design des) {
       const bool compensator = des == Design::paper;
       if (g.paper_at.valid && g.paper_at.x_grid == x && g.paper_at.compensator == compensator) return;
       g.paper_at = Gains::PaperPoint{true, x, compensator};
-      ctl::paper_schedule(kPaperCfg, tables::paper_20k::kTable, x, compensator, g.paper.begin_write());
+      ctl::paper_schedule(kPaperCfg, *image::kPaper20kTable, x, compensator, g.paper.begin_write());
       g.paper.publish();
     }
   } else if (des == Design::robust || des == Design::robust_adapt) {

@@ -4,27 +4,42 @@
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 
 #include "control/gain_interp.h"
-#include "control/paper_designs.h"
+#include "control/paper_constants.h"
 #include "control/paper_law.h"
 #include "control/pi_law.h"
 #include "control/adapt_law.h"
 #include "control/robust_law.h"
+#include "drive/image.h"
 #include "drive/state.h"
-#include "tables/paper_20k_gains.h"
+#include "foc/transforms.h"
+#include "image/image_tables.h"
 #include "units/per_unit.h"
 
 namespace hinf::drive {
 
-// paper: table paper_20k (20 kHz, L = 359 mH) at the firmware's bases and PWM rate
-inline constexpr ctl::PaperConfig kPaperCfg = ctl::make_paper_config(
-    ctl::kPaper20kDesign, ctl::kPaper20kLayout, pu::kIBase_A, pu::kVBase_V, static_cast<double>(pu::kPwmPeriodsPerSecond));
-static_assert(kPaperCfg.ok, "paper_20k fits the law's formats at the firmware's bases and PWM rate");
-using PaperLaw = ctl::PaperLaw<kPaperCfg>;
+// The law slot of a design the image does not carry (drive/image.h): no state, never run (every
+// call of it is in a discarded `if constexpr` branch), and no table.
+struct AbsentLaw {
+  void reset() {}
+  void set_angle_source(ctl::PaperAngleSource) {}
+  void commit(foc::DQ, bool) {}
+};
+
+// paper: table paper_20k (20 kHz, L = 359 mH) at the firmware's bases and PWM rate, in an image
+// that carries the design (its layout: the generated image/image_tables.h)
+inline constexpr ctl::PaperConfig kPaperCfg =
+    image::kPaper ? ctl::make_paper_config(ctl::kPaper20kDesign, *image::kPaper20kLayout, pu::kIBase_A, pu::kVBase_V,
+                                           static_cast<double>(pu::kPwmPeriodsPerSecond))
+                  : ctl::PaperConfig{};
+static_assert(kPaperCfg.ok || !image::kPaper, "paper_20k fits the law's formats at the firmware's bases and PWM rate");
+using PaperLaw = std::conditional_t<image::kPaper, ctl::PaperLaw<kPaperCfg>, AbsentLaw>;
 // i* (Q1.31 pu) -> the paper table's grid units
-inline constexpr ctl::CoefBuild kPaperGrid = ctl::paper_grid_per_pu(pu::kIBase_A, tables::paper_20k::kGridShift);
-static_assert(kPaperGrid.ok, "paper grid coefficient");
+inline constexpr ctl::CoefBuild kPaperGrid =
+    image::kPaper ? ctl::paper_grid_per_pu(pu::kIBase_A, image::kPaper20kGridShift) : ctl::CoefBuild{};
+static_assert(kPaperGrid.ok || !image::kPaper, "paper grid coefficient");
 
 // The laws' states (one of them runs: Config::design). ISR-owned.
 struct Laws {

@@ -6,7 +6,7 @@
 #include <cstdint>
 
 #include "board/board_config.h"
-#include "control/paper_designs.h"
+#include "control/paper_constants.h"
 #include "drive/image.h"
 #include "drive/measure.h"
 #include "drive/state.h"

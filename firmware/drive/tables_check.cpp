@@ -1,25 +1,17 @@
-// The shipped gain tables and their check (tables_check.h). Including the generated headers
-// here also makes the firmware build fail when one does not compile against gain_table.h.
+// The shipped gain tables and their check (tables_check.h). Including the image's generated
+// headers here also makes the firmware build fail when one does not compile against gain_table.h.
 #include "drive/tables_check.h"
 
-#include "drive/image.h"
-#include "tables/paper_20k_gains.h"
-#include "tables/robust_adapt_gains.h"
-#include "tables/robust_gains.h"
+#include "image/image_tables.h"
 
 namespace hinf::drive {
 
+// (nullptr for a design the image leaves out: its table is not generated for it, drive/image.h)
 const ctl::GainTable* shipped_table(ShippedTable t) {
   switch (t) {
-    case ShippedTable::paper_20k:
-      if constexpr (image::kPaper) return &tables::paper_20k::kTable;
-      break;
-    case ShippedTable::robust:
-      if constexpr (image::kRobust) return &tables::robust::kTable;
-      break;
-    case ShippedTable::robust_adapt:
-      if constexpr (image::kRobustAdapt) return &tables::robust_adapt::kTable;
-      break;
+    case ShippedTable::paper_20k: return image::kPaper20kTable;
+    case ShippedTable::robust: return image::kRobustTable;
+    case ShippedTable::robust_adapt: return image::kRobustAdaptTable;
   }
   return nullptr;
 }

@@ -24,6 +24,19 @@ inline constexpr std::uint32_t kPwmPeriodsPerSecond = static_cast<std::uint32_t>
 static_assert(static_cast<double>(kPwmPeriodsPerSecond) == board::f_pwm_Hz, "integer PWM frequency");
 static_assert(board::adc_bits >= 8U && board::adc_bits <= 16U, "ADC width");
 
+// The bases as a link-time token: each library compiled against them defines the token of its
+// layer (control/bases.cpp, drive/bases.cpp), an image references the tokens of its own board's
+// bases (hal/stm32g4 src/board_check.cpp), so an image whose libraries were compiled with another
+// board's bases does not link (undefined bases_token<layer, I_base uA, V_base uV, f_pwm Hz>).
+enum class BasesLayer : std::uint8_t { control = 0U, drive = 1U };
+template <BasesLayer kLayer, std::uint32_t kIBase_uA, std::uint32_t kVBase_uV, std::uint32_t kPwm_Hz>
+void bases_token();  // (defined by the libraries only)
+inline constexpr std::uint32_t kIBaseToken_uA = static_cast<std::uint32_t>(kIBase_A * 1e6 + 0.5);
+inline constexpr std::uint32_t kVBaseToken_uV = static_cast<std::uint32_t>(kVBase_V * 1e6 + 0.5);
+static_assert(kIBase_A * 1e6 < 4294967295.0 && kVBase_V * 1e6 < 4294967295.0, "bases token in 32 bits");
+template <BasesLayer kLayer>
+inline constexpr void (*kBasesToken)() = &bases_token<kLayer, kIBaseToken_uA, kVBaseToken_uV, kPwmPeriodsPerSecond>;
+
 // A physical value -> Q1.31 per unit (COMPILE TIME ONLY).
 constexpr fx::q31 amps_pu(double a) { return fx::q31_from_double(a / kIBase_A); }
 constexpr fx::q31 volts_pu(double v) { return fx::q31_from_double(v / kVBase_V); }

@@ -1,39 +1,30 @@
 # STM32G431 back end of the HAL and the flashable images (cm4 build only).
 #
-# One image per board in HINF_STM32_BOARDS (default: every board with a pin map here):
+# One image per board in HINF_STM32_BOARDS (default: the NUCLEO, below):
 #   hinf_<board>.elf/.bin/.hex, hinf_<board>.map, hinf_<board>.size.md (size report; the build
 #   FAILS when an image budget is exceeded: code <= 64 KiB, image <= 120 KiB, RAM <= 8 KiB)
 #   flash_<board>   openocd: program <elf> verify reset exit
 #   flash           the image of HINF_BOARD (the board the preset selects)
-# Each image compiles its own copy of hinf_fw_app's sources, against the board's constants
-# (HINF_BOARD: generated/board/board_config.h; every other board generated/boards/<board>/) and
-# the image's designs (generated/images/<board>/image/image_config.h, from HINF_IMAGE_DESIGNS:
-# `robust` unless the board's board.cmake names others; firmware/drive/image.h).
+# Each image compiles its own control and application libraries (hinf_add_control_libraries,
+# firmware/CMakeLists.txt) against the board's constants, so with its per-unit bases (HINF_BOARD:
+# generated/board/board_config.h; every other board generated/boards/<board>/), and with the
+# image's designs (generated/images/<image>/image/, from HINF_IMAGE_DESIGNS: `robust` unless the
+# board's board.cmake names others; firmware/drive/image.h) and only their gain tables, made at
+# the board's bases (generated/images/<image>/tables/). src/bases_check.cpp fails the link when a
+# library has other bases than the image's board.
 if(NOT TARGET hinf_fw_app)
   message(FATAL_ERROR "hal/stm32g4: the firmware application hinf_fw_app is not defined (firmware/CMakeLists.txt)")
 endif()
 
-set(HINF_STM32_BOARDS "nucleo_g431rb_ihm07m1;b_g431b_esc1" CACHE STRING
+# (default: the boards the shipped motor files fit; b_g431b_esc1's per-unit bases hold R <= 0.28 ohm
+# with the 3.59 mH motor's other constants, the gain tool refuses its 4.3 ohm: README.md)
+set(HINF_STM32_BOARDS "nucleo_g431rb_ihm07m1" CACHE STRING
     "Boards (config/boards/<board>.toml + hal/stm32g4/boards/<board>/) to build an STM32G431 image for")
 set(HINF_STM32_IMAGE_DESIGNS "" CACHE STRING
     "The designs of every board image (empty: each board's HINF_IMAGE_DESIGNS, default robust), e.g. robust_adapt")
 find_program(HINF_OPENOCD openocd)
 set(HINF_STM32_LD ${CMAKE_CURRENT_SOURCE_DIR}/stm32g431xb.ld)
 get_filename_component(_default_board ${HINF_BOARD} NAME_WE)
-
-# The libraries the application links, with the default board constants replaced by <cfg>.
-function(_hinf_app_links out cfg)
-  get_target_property(_links hinf_fw_app LINK_LIBRARIES)
-  set(_r "")
-  foreach(_l IN LISTS _links)
-    if(_l STREQUAL "hinf_board_config")
-      list(APPEND _r ${cfg})
-    else()
-      list(APPEND _r ${_l})
-    endif()
-  endforeach()
-  set(${out} ${_r} PARENT_SCOPE)
-endfunction()
 
 # hinf_stm32_image(<board> [VARIANT <name> DESIGNS <design>...]): the board's image hinf_<board>
 # with the board's designs, or a variant hinf_<board>_<name> with the designs named.
@@ -67,28 +58,29 @@ function(hinf_stm32_image board)
       hinf_config_header(board ${_toml} DIR ${_gen} SUFFIX _${board})  # firmware/CMakeLists.txt
     endif()
   endif()
-  _hinf_app_links(_links ${_cfg})
-  if(NOT TARGET hinf_board_check_${board})
-    # the board constants the application sees must belong to this pin map (compile-time check on
-    # the application's own include path)
-    add_library(hinf_board_check_${board} OBJECT src/board_check.cpp)
-    target_include_directories(hinf_board_check_${board} BEFORE PRIVATE ${_gen} ${_pins} ${CMAKE_CURRENT_SOURCE_DIR}/include)
-    target_link_libraries(hinf_board_check_${board} PRIVATE ${_links})
-  endif()
-  # the application, compiled against this board's constants and with the image's designs (the
-  # default hinf_fw_app, which the QEMU replay links, carries every design)
-  set(_imgcfg ${CMAKE_BINARY_DIR}/generated/images/${_img})
-  hinf_image_config(${_imgcfg} "${HINF_IMAGE_DESIGNS}")  # firmware/CMakeLists.txt
-  string(REPLACE "hinf_" "hinf_fw_app_" _app ${_img})
-  get_target_property(_srcs hinf_fw_app SOURCES)
-  add_library(${_app} STATIC ${_srcs})
+  # the application and the control library, compiled against this board's constants (its
+  # per-unit bases) with the image's designs and only their tables, made at this board's bases
+  # (firmware/CMakeLists.txt; the default hinf_fw_app, which the QEMU replay links, carries every
+  # design at HINF_BOARD's bases)
+  string(REPLACE "hinf" "" _suffix ${_img})
+  set(_app hinf_fw_app${_suffix})
   # source properties are per directory: the main-loop sources are -Os here too (firmware/CMakeLists.txt)
   set_source_files_properties(${HINF_FW_MAIN_LOOP_SOURCES} PROPERTIES COMPILE_OPTIONS "-Os")
   set_source_files_properties(${HINF_FW_O2_SOURCES} PROPERTIES COMPILE_OPTIONS "-O2")
-  target_include_directories(${_app} BEFORE PRIVATE ${_imgcfg} ${_gen})
-  target_link_libraries(${_app} PUBLIC ${_links})
+  hinf_add_control_libraries(${_suffix} hinf_fw hinf_cpu_cm4 PROTO hinf_fw_proto BOARD ${_toml} BOARD_CONFIG ${_cfg}
+                             DIR ${CMAKE_BINARY_DIR}/generated/images/${_img} DESIGNS ${HINF_IMAGE_DESIGNS})
   if(NOT _cfg STREQUAL "hinf_board_config")
     add_dependencies(${_app} hinf_board_header_${board})
+    add_dependencies(hinf_fw_control${_suffix} hinf_board_header_${board})
+  endif()
+  if(NOT TARGET hinf_board_check${_suffix})
+    # the board constants the application sees must belong to this pin map (src/board_check.cpp),
+    # and the libraries the image links must have been compiled with this board's per-unit bases
+    # (src/bases_check.cpp: a link-time check); compiled on the application's include path
+    # with the board's own constants first
+    add_library(hinf_board_check${_suffix} OBJECT src/board_check.cpp src/bases_check.cpp)
+    target_include_directories(hinf_board_check${_suffix} BEFORE PRIVATE ${_gen} ${_pins} ${CMAKE_CURRENT_SOURCE_DIR}/include)
+    target_link_libraries(hinf_board_check${_suffix} PRIVATE ${_app})
   endif()
 
   # the size check fails when a design the image leaves out is linked all the same
@@ -102,7 +94,7 @@ function(hinf_stm32_image board)
   # (src/udivmoddi4.cpp: the 64-bit division of libgcc's __aeabi_*divmod, smaller than libgcc's;
   # main-loop code only divides in 64 bits)
   add_executable(${_img} src/startup.cpp src/main.cpp
-                 src/hal_stm32g4.cpp src/nv_stm32g4.cpp src/udivmoddi4.cpp $<TARGET_OBJECTS:hinf_board_check_${board}>)
+                 src/hal_stm32g4.cpp src/nv_stm32g4.cpp src/udivmoddi4.cpp $<TARGET_OBJECTS:hinf_board_check${_suffix}>)
   # the back end is mostly start-up code (clock tree, peripherals): for size. Its ISR-path leaves
   # (ADC results, compare write) are a few loads and stores either way.
   set_source_files_properties(src/startup.cpp src/main.cpp src/hal_stm32g4.cpp src/nv_stm32g4.cpp src/udivmoddi4.cpp PROPERTIES COMPILE_OPTIONS "-Os")
@@ -165,6 +157,39 @@ add_test(NAME stm32.size_budget_selftest
   COMMAND ${HINF_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/size_check.py --size ${CMAKE_SIZE}
           --elf $<TARGET_FILE:hinf_${_b0}> --report ${CMAKE_CURRENT_BINARY_DIR}/selftest.size.md --code-max 1024)
 set_tests_properties(stm32.size_budget_selftest PROPERTIES LABELS target PASS_REGULAR_EXPRESSION "BUDGET EXCEEDED.*code [0-9]+ B > 1024 B")
+
+# stm32.bases_check_selftest (label target): the default board's image, its libraries unchanged,
+# with src/bases_check.cpp compiled for another board (config/boards/) must fail to link, naming
+# the bases token (the check of src/bases_check.cpp can fail). The test builds that image.
+file(GLOB _board_files ${PROJECT_SOURCE_DIR}/config/boards/*.toml)
+set(_other "")
+foreach(_t IN LISTS _board_files)
+  get_filename_component(_n ${_t} NAME_WE)
+  if(NOT _n STREQUAL _default_board AND NOT _other)
+    set(_other ${_t})
+  endif()
+endforeach()
+if(_other)
+  set(_st hinf_${_default_board}_bases_selftest)
+  set(_stgen ${CMAKE_BINARY_DIR}/generated/bases_selftest)
+  hinf_config_header(board ${_other} DIR ${_stgen} SUFFIX _bases_selftest)  # firmware/CMakeLists.txt
+  add_library(${_st}_check OBJECT EXCLUDE_FROM_ALL src/bases_check.cpp)
+  target_include_directories(${_st}_check BEFORE PRIVATE ${_stgen})
+  target_link_libraries(${_st}_check PRIVATE hinf_fw_app_${_default_board})
+  add_dependencies(${_st}_check hinf_board_header_bases_selftest)
+  get_target_property(_srcs hinf_${_default_board} SOURCES)
+  list(FILTER _srcs EXCLUDE REGEX "TARGET_OBJECTS")
+  add_executable(${_st} EXCLUDE_FROM_ALL ${_srcs} $<TARGET_OBJECTS:${_st}_check>)
+  foreach(_p INCLUDE_DIRECTORIES LINK_LIBRARIES LINK_OPTIONS)
+    get_target_property(_v hinf_${_default_board} ${_p})
+    list(FILTER _v EXCLUDE REGEX "-Map=")  # (the real image's map file stays its own)
+    set_target_properties(${_st} PROPERTIES ${_p} "${_v}")
+  endforeach()
+  set_target_properties(${_st} PROPERTIES SUFFIX .elf LINK_DEPENDS ${HINF_STM32_LD})
+  add_test(NAME stm32.bases_check_selftest COMMAND ${CMAKE_COMMAND} --build ${CMAKE_BINARY_DIR} --target ${_st})
+  set_tests_properties(stm32.bases_check_selftest PROPERTIES LABELS target TIMEOUT 120
+                       PASS_REGULAR_EXPRESSION "undefined reference to `void hinf::pu::bases_token<\\(hinf::pu::BasesLayer\\)0")
+endif()
 
 # Static image checks (no board needed): vector table placement and entries, ISR in CCM SRAM.
 find_program(HINF_ARM_OBJDUMP arm-none-eabi-objdump)

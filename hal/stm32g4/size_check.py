@@ -10,6 +10,7 @@ Classes (sections of stm32g431xb.ld):
   tables  .rodata (constants: gain tables, sin table, reference profiles, strings)
   image   everything stored in flash: code + tables + .data load image
   RAM     static RAM: .data + .bss + .ccmram_data + .ccmram_bss (the stack, 4 KiB, is reported apart)
+  (.link_checks: link-time checks, not in the image, not listed)
 Budgets: code <= 64 KiB (tables not included), image <= 120 KiB, static RAM <= 8 KiB. The image
 budget is the flash's (128 KiB less the parameters' pages); the code budget only guards the code's
 growth: 64 KiB since the robust_adapt image (61.1 KiB of code, 113 KiB image) joined the build (60
@@ -58,7 +59,7 @@ def main():
     s = lambda names: sum(sec.get(n, (0, 0))[0] for n in names)
     code, tables, ram = s(CODE), s(TABLES), s(RAM)
     image = s(FLASH_ONLY) + s(LOADED)
-    rows = [(n, sec[n][0], f"0x{sec[n][1]:08x}") for n in sec if sec[n][0] > 0 and not n.startswith((".debug", ".comment", ".ARM.attributes"))]
+    rows = [(n, sec[n][0], f"0x{sec[n][1]:08x}") for n in sec if sec[n][0] > 0 and not n.startswith((".debug", ".comment", ".ARM.attributes", ".link_checks"))]
     name = a.elf.rsplit("/", 1)[-1]
     lines = [f"## Size of {name}", "", "| section | bytes | address |", "|---|---:|---|"]
     lines += [f"| {n} | {b} | {addr} |" for n, b, addr in rows]

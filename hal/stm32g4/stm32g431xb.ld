@@ -120,6 +120,13 @@ SECTIONS
     __bss_end = .;
   } > SRAM
 
+  /* Link-time checks (src/bases_check.cpp): kept, so their references must resolve, but INFO,
+     so not part of the image (no flash, no RAM). */
+  .link_checks 0 (INFO) :
+  {
+    KEEP(*(.hinf_link_checks))
+  }
+
   __nv_start = ORIGIN(NV);
   __nv_end = ORIGIN(NV) + LENGTH(NV);
   ASSERT(ORIGIN(NV) == ORIGIN(FLASH) + LENGTH(FLASH) && __nv_end == 0x08020000, "NV region: the top of the 128 KiB flash")
