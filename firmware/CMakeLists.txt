@@ -184,7 +184,15 @@ namespace hinf::image {
 ${_ptrs}}  // namespace hinf::image
 ")
 endfunction()
-hinf_image_config(${CMAKE_BINARY_DIR}/generated "${HINF_ALL_DESIGNS}")
+# The designs of the default libraries (hinf_fw_control, hinf_fw_app and their M0+ copies:
+# generated/image/, generated/tables/ at HINF_BOARD's bases): every design for the host, the
+# emulator and the QEMU replay; the board presets name their image's, so that no table of a design
+# the board's images leave out is made at the board's bases (the gain tool may refuse its motor).
+set(HINF_FW_DESIGNS "${HINF_ALL_DESIGNS}" CACHE STRING "Designs of the default firmware libraries (every design unless a board preset names fewer)")
+if(HINF_TARGET STREQUAL "host" AND NOT HINF_FW_DESIGNS STREQUAL "${HINF_ALL_DESIGNS}")
+  message(FATAL_ERROR "HINF_FW_DESIGNS='${HINF_FW_DESIGNS}': the host build (emulator, tests) carries every design (${HINF_ALL_DESIGNS})")
+endif()
+hinf_image_config(${CMAKE_BINARY_DIR}/generated "${HINF_FW_DESIGNS}")
 foreach(_lib hinf_fw hinf_fw_m0plus)
   if(TARGET ${_lib})
     target_link_libraries(${_lib} PUBLIC hinf_board_config)
@@ -260,8 +268,14 @@ function(hinf_gain_tables target dir board)
   endforeach()
   add_custom_target(${target} DEPENDS ${_outputs})
 endfunction()
-# every table at the default board's bases: the host, the emulator, the tests and the QEMU replay
-hinf_gain_tables(hinf_gain_tables ${HINF_TABLES_DIR} ${HINF_BOARD} paper paper_20k paper_fast robust robust_adapt)
+# the default libraries' tables at the default board's bases (with every design also the printed
+# `paper` table of the tests)
+if(HINF_FW_DESIGNS STREQUAL "${HINF_ALL_DESIGNS}")
+  set(_fw_tables paper paper_20k paper_fast robust robust_adapt)
+else()
+  hinf_design_tables(_fw_tables "${HINF_FW_DESIGNS}")
+endif()
+hinf_gain_tables(hinf_gain_tables ${HINF_TABLES_DIR} ${HINF_BOARD} ${_fw_tables})
 
 # hinf_fw_tables: the generated headers (tables/<design>_gains.h) for the tests that read a
 # table directly; the firmware's own table check is drive/tables_check.cpp (hinf_fw_app).
@@ -382,7 +396,7 @@ function(hinf_add_control_libraries suffix core cpu)
     set(arg_BOARD_CONFIG hinf_board_config)
   endif()
   if(NOT arg_DESIGNS)
-    set(arg_DESIGNS ${HINF_ALL_DESIGNS})
+    set(arg_DESIGNS ${HINF_FW_DESIGNS})
   endif()
   set(_control ${HINF_FW_CONTROL_SOURCES})
   foreach(_d _src IN ZIP_LISTS HINF_ALL_DESIGNS HINF_ALL_DESIGN_CONTROL_SOURCES)

@@ -95,7 +95,8 @@ endif()
 #                               HINF_ISR_ICOUNT_MAX to the compare write or HINF_ISR_TOTAL_MAX in all,
 #                               or above HINF_ISR_CYCLES_MAX estimated STM32G431 cycles in all
 #   isr_icount (target)         the same measurement as a report: build/.../isr_icount/isr_icount.md
-# Built only when HINF_BOARD is the board the vectors were recorded with.
+# Built only when HINF_BOARD is the board the vectors were recorded with and the firmware library
+# carries every design (HINF_FW_DESIGNS).
 set(HINF_ISR_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/replay/isr_vectors.h)
 # The CI gates are the measured maxima of the recorded designs (pi, paper, robust; README.md,
 # Performance) plus ~5 %, so a regression fails while a compiler update's scheduling noise does
@@ -122,6 +123,8 @@ block()
   string(REGEX REPLACE "^name *= *\"([^\"]*)\".*" "\\1" _cur_board "${_cur_board}")
   if(NOT _rec_board STREQUAL _cur_board)
     message(STATUS "ISR replay: vectors recorded for board '${_rec_board}', HINF_BOARD is '${_cur_board}': replay not built")
+  elseif(NOT HINF_FW_DESIGNS STREQUAL "${HINF_ALL_DESIGNS}")
+    message(STATUS "ISR replay: it replays every design, HINF_FW_DESIGNS is '${HINF_FW_DESIGNS}': replay not built")
   else()
     add_executable(hinf_isr_replay startup.cpp semihosting.cpp golden_check.cpp replay_hal.cpp isr_replay_main.cpp)
     set_target_properties(hinf_isr_replay PROPERTIES SUFFIX .elf LINK_DEPENDS ${HINF_LINKER_SCRIPT})
