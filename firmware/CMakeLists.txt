@@ -384,7 +384,7 @@ set(HINF_FW_APP_SOURCES ${HINF_FW_APP_SOURCES} CACHE INTERNAL "the application l
 # hinf_fw_control<suffix> (the laws of the designs named) and hinf_fw_app<suffix>, compiled
 # against the board constants of BOARD_CONFIG, so every per-unit base (units/per_unit.h: the laws,
 # the feedforward, the drive) is that board's. Default: the default board (HINF_BOARD,
-# hinf_board_config) with every design and the tables in generated/. With DIR: the image's own
+# hinf_board_config) with HINF_FW_DESIGNS and the tables in generated/. With DIR: the image's own
 # <dir>/image/ (hinf_image_config) and <dir>/tables/, only the designs' tables, made at BOARD's
 # bases, first on both libraries' include paths (hal/stm32g4: one call per board image).
 function(hinf_add_control_libraries suffix core cpu)
