@@ -26,7 +26,7 @@ static_assert(board::adc_bits >= 8U && board::adc_bits <= 16U, "ADC width");
 
 // The bases as a link-time token: each library compiled against them defines the token of its
 // layer (control/bases.cpp, drive/bases.cpp), an image references the tokens of its own board's
-// bases (hal/stm32g4 src/board_check.cpp), so an image whose libraries were compiled with another
+// bases (hal/stm32g4 src/bases_check.cpp), so an image whose libraries were compiled with another
 // board's bases does not link (undefined bases_token<layer, I_base uA, V_base uV, f_pwm Hz>).
 enum class BasesLayer : std::uint8_t { control = 0U, drive = 1U };
 template <BasesLayer kLayer, std::uint32_t kIBase_uA, std::uint32_t kVBase_uV, std::uint32_t kPwm_Hz>
