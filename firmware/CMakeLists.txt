@@ -201,6 +201,17 @@ foreach(_lib hinf_fw hinf_fw_m0plus)
 endforeach()
 # --- end board constants ---
 
+# --- motor constants (config/motors) ---
+# The motor file is the one source of truth for the nominal motor (R, L, phi, p, F, J, KT):
+# `hinf_config header motor` turns it into generated/motor/motor_config.h (#include
+# "motor/motor_config.h"), used by the feedforward and the control laws; the emulator and the
+# gain tool read the same file with the same loader. The sensorless designs' tables are made for
+# it too (HINF_MOTOR_TABLES below): a motor of one's own is one cache variable, no file to edit.
+set(HINF_MOTOR "${PROJECT_SOURCE_DIR}/config/motors/table1_L3m59.toml"
+    CACHE FILEPATH "Motor file (config/motors/*.toml) compiled into the firmware")
+hinf_config_header(motor ${HINF_MOTOR})
+# --- end motor constants ---
+
 # --- gain tables (tools/hinf_gains) ---
 # The firmware's gain tables are GENERATED from config/designs/<design>.toml by tools/hinf_gains
 # into ${CMAKE_BINARY_DIR}/generated/tables/ whenever the design file, the motor file it names,
@@ -240,9 +251,14 @@ endif()
 # board images' tables: hinf_gain_tables below).
 set(HINF_GAINS_EXE ${_hg_tool} CACHE INTERNAL "the gain tool")
 set(HINF_GAINS_DEPS ${_hg_deps} CACHE INTERNAL "the gain tool's dependencies")
+# The tables made for the compiled-in motor HINF_MOTOR, whatever motor their design file names
+# (the laws that run them take its constants from motor/motor_config.h); the paper's tables keep
+# the paper's motor.
+set(HINF_MOTOR_TABLES robust robust_adapt CACHE INTERNAL "gain tables made for HINF_MOTOR")
 # hinf_gain_tables(<target> <dir> <board file> <table>...): custom target <target> generating
 # <dir>/<table>_gains.h (.csv, .bin, _report.md) from config/designs/<table>.toml at the per-unit
-# bases of <board file> (the tool refuses a motor that does not fit them).
+# bases of <board file>, for HINF_MOTOR if the table is in HINF_MOTOR_TABLES (the tool refuses a
+# motor that does not fit the bases or the laws' fixed-point paths, naming the parameter).
 function(hinf_gain_tables target dir board)
   set(_outputs "")
   foreach(_design IN LISTS ARGN)
@@ -256,11 +272,16 @@ function(hinf_gain_tables target dir board)
     endif()
     string(REGEX REPLACE "^motor *= *\"([^\"]+)\".*" "\\1" _motor "${_mline}")
     get_filename_component(_motor ${_motor} ABSOLUTE BASE_DIR ${PROJECT_SOURCE_DIR}/config/designs)
+    set(_motor_arg "")
+    if(_design IN_LIST HINF_MOTOR_TABLES)
+      set(_motor ${HINF_MOTOR})
+      set(_motor_arg --motor ${HINF_MOTOR})
+    endif()
     file(RELATIVE_PATH _rel ${CMAKE_BINARY_DIR} ${dir}/${_design}_gains.h)
     get_filename_component(_board_name ${board} NAME_WE)
     add_custom_command(
       OUTPUT ${dir}/${_design}_gains.h ${dir}/${_design}_gains.csv ${dir}/${_design}_report.md
-      COMMAND ${HINF_GAINS_EXE} ${_toml} --out-dir ${dir} --board ${board} --quiet
+      COMMAND ${HINF_GAINS_EXE} ${_toml} ${_motor_arg} --out-dir ${dir} --board ${board} --quiet
       DEPENDS ${_toml} ${_motor} ${board} ${HINF_GAINS_DEPS}
       COMMENT "hinf_gains: config/designs/${_design}.toml -> ${_rel} (bases of ${_board_name})"
       VERBATIM)
@@ -285,15 +306,6 @@ target_include_directories(hinf_fw_tables INTERFACE ${CMAKE_CURRENT_SOURCE_DIR} 
 target_link_libraries(hinf_fw_tables INTERFACE hinf_fw_app)
 # --- end gain tables ---
 
-# --- motor constants (config/motors) ---
-# The motor file is the one source of truth for the nominal motor (R, L, phi, p, F, J, KT):
-# `hinf_config header motor` turns it into generated/motor/motor_config.h (#include
-# "motor/motor_config.h"), used by the feedforward and the control laws; the emulator and the
-# gain tool read the same file with the same loader.
-set(HINF_MOTOR "${PROJECT_SOURCE_DIR}/config/motors/table1_L3m59.toml"
-    CACHE FILEPATH "Motor file (config/motors/*.toml) compiled into the firmware")
-hinf_config_header(motor ${HINF_MOTOR})
-# --- end motor constants ---
 
 # --- control laws, drive and application (firmware/control, firmware/drive, firmware/app) ---
 # hinf_fw_control: reference generator, gain tables (format, interpolation, the shipped tables'
