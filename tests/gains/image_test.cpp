@@ -57,6 +57,23 @@ TEST(MotorLimits, DefaultMotorFitsAndTheIssuesSecondMotorNamesLAndItsRange) {
   EXPECT_FALSE(ctl::motor_fit(ctl::FeedforwardParams{4.3, 3.59e-3, 24.5e-3, 0.157e-3, -1.0, 1.5 * 24.5e-3, 1, 4.001, 63.46}, 20e3).ok);
 }
 
+// robust_adapt's law adds a bound of its own: its R estimate's clamp r_max R in Q1.31 of
+// V_base / I_base (control/adapt_law.cpp). A motor that passes the common check but not this one
+// (8.6 ohm: 2.5 x 8.6 = 21.5 ohm above 0.99 x 15.9) is refused by the tool, naming R and r_max,
+// instead of by the firmware build's static_assert; robust takes the same motor.
+TEST(MotorLimits, RobustAdaptRefusesAMotorItsRClampCannotHoldAndNamesTheRange) {
+  const std::string m = motor_file("r8p6", 8.6, 10.8e-3, 14.7e-3, 1, 0.33e-6);
+  const std::string out = (fs::path(::testing::TempDir()) / "img_r8p6").string();
+  const ToolRun r = tool(src("config/designs/robust_adapt.toml") + " --motor " + m + " -o " + out + " -q --no-dre");
+  EXPECT_EQ(r.rc, 4) << r.err;
+  EXPECT_NE(r.err.find("R_ohm = 8.6 ohm"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("[adapt] r_max = 2.5"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("hold R_ohm below 6.28"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(fs::path(out) / "robust_adapt_gains.bin")) << "nothing written when the check fails";
+  const ToolRun ok = tool(src("config/designs/robust.toml") + " --motor " + m + " -o " + out + " -q --no-dre");
+  EXPECT_EQ(ok.rc, 0) << ok.err;
+}
+
 TEST(TableImage, HeaderSizesAndCrcAsDocumented) {
   const std::string out = (fs::path(::testing::TempDir()) / "img_robust").string();
   const ToolRun r = tool(src("config/designs/robust.toml") + " -o " + out + " -q --no-dre");

@@ -78,6 +78,24 @@ std::string motor_range_error(const Motor& m, const hinf::config::Board& b) {
   return o.str();
 }
 
+std::string adapt_range_error(const Design& d, const hinf::config::Board& b) {
+  if (!d.adapt.present) return "";
+  double r_max = 0.0;
+  for (const auto& [k, v] : d.adapt.constants)
+    if (k == "r_max") r_max = v;
+  const ctl::FeedforwardParams f = firmware_params(d.motor, b);
+  // the law's R_hat clamp r_max R in Q1.31 of V_base / I_base (control/adapt_law.cpp)
+  const double r_hi_ohm = 0.99 * f.v_base_V / f.i_base_A;
+  if (r_max * d.motor.R_ohm < r_hi_ohm) return "";
+  std::ostringstream o;
+  o.precision(4);
+  o << "R_ohm = " << d.motor.R_ohm << " ohm of motor '" << d.motor.name << "' (" << d.motor.file
+    << ") is out of range for design '" << d.name << "': its R estimate's clamp [adapt] r_max = " << r_max
+    << " times R must stay below 0.99 V_base / I_base = " << r_hi_ohm << " ohm; the firmware's fixed-point paths hold R_ohm below "
+    << r_hi_ohm / r_max << " ohm with this r_max (board '" << b.name << "')";
+  return o.str();
+}
+
 namespace {
 struct Writer {
   std::vector<std::uint8_t> b;

@@ -25,6 +25,8 @@ ctl::FeedforwardParams firmware_params(const Motor& m, const hinf::config::Board
 // Empty when the motor fits; else "<param> = <value> is out of range: ...; the firmware's
 // fixed-point paths hold <lo> .. <hi> <unit> with this motor's other constants (<why>)".
 std::string motor_range_error(const Motor& m, const hinf::config::Board& b);
+// The same for what a design's own law adds ([adapt]: the R estimate's clamp); "" when it fits.
+std::string adapt_range_error(const Design& d, const hinf::config::Board& b);
 
 // The image bytes (CRC-32 last).
 std::vector<std::uint8_t> write_image(const TableSpec& t, const Quantised& q, const Motor& m, const hinf::config::Board& b);

@@ -108,7 +108,7 @@ int main(int argc, char** argv) {
     // the motor against the firmware's fixed-point paths (firmware/control/motor_limits.h)
     if (board.empty()) board = HINF_GAINS_DEFAULT_BOARD;
     bd = hinf::config::load_board(board);
-    if (const std::string why = motor_range_error(d.motor, bd); !why.empty()) {
+    if (std::string why = motor_range_error(d.motor, bd); !why.empty() || !(why = adapt_range_error(d, bd)).empty()) {
       std::fprintf(stderr, "hinf_gains: check failed: %s\n", why.c_str());
       return exit_code::check_failed;
     }
