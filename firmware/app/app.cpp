@@ -89,7 +89,7 @@ void isr_adc_eoc() {
   const drive::Inputs in = read_inputs(d.cfg);               // read ADC
   const foc::Compare3 c = drive::step(d, in, pw);             // measure -> protections -> sequencer/law -> modulator
   hal::pwm_write_compare(hal::PwmCompare{c.a, c.b, c.c});     // write compare
-  drive::finish(d);                                           // the law's state update; the record published
+  drive::finish(d, c, in.arr_ticks);                          // the law's state update; the record published
   publish_probes(d.record.control, d.isr.state, a.probe_rr);  // publish: probes
   telemetry_isr(a.frames, d.record, d.isr.omega_drive_Q16_radps, static_cast<std::uint8_t>(d.isr.state),
                 d.shared.fault);                              // publish: framed telemetry snapshot (frames.h)

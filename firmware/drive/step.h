@@ -4,8 +4,8 @@
 //   step:   measure (measure.h) -> protections (protections.h, sequencer.h protect) -> the main
 //           loop's requests and the state's function, the law in RUN (sequencer.h, law_step.h)
 //           -> modulator (modulator.h)
-//   finish: after the compare write (off the ADC -> compare path): the RUN law's state update
-//           and the rest of RUN's record, the period count, the record published to the main
+//   finish: after the compare write (off the ADC -> compare path): the low switches' check of
+//           the values written, the RUN law's state update and the rest of RUN's record, the period count, the record published to the main
 //           loop (Shared::n_published)
 //
 // Timing budget (Cortex-M4, instructions per period, measured on the recorded replay by
@@ -33,16 +33,17 @@ template <class Power>
   protect(d, s, pw);
   take_requests(d, s, pw);
   const Actuation a = sequence(d, s, pw);
-  const foc::Compare3 c = modulate(a, s, d.cfg, in.arr_ticks);
-  // the phase-sum check's validity (drive/protections.h): these compare values leave every low switch on at their sample
-  const std::uint16_t c_max = c.a > c.b ? (c.a > c.c ? c.a : c.c) : (c.b > c.c ? c.b : c.c);
-  d.isr.low_sides_ok = static_cast<std::uint8_t>(((static_cast<std::uint32_t>(d.isr.low_sides_ok) << 1U) | (c_max + kLowSideMargin_ticks < in.arr_ticks ? 1U : 0U)) & 3U);
-  return c;
+  return modulate(a, s, d.cfg, in.arr_ticks);
 }
 
-// After the compare values are written. CALLED IN INTERRUPT CONTEXT.
-[[gnu::always_inline]] inline void finish(Drive& d) {
+// After the compare values `written` (step's, for the period of arr_ticks) are written. CALLED IN
+// INTERRUPT CONTEXT.
+[[gnu::always_inline]] inline void finish(Drive& d, const foc::Compare3& written, std::uint16_t arr_ticks) {
   IsrState& st = d.isr;
+  // the phase-sum check's validity (drive/protections.h): these compare values leave every low
+  // switch on at their sample (read by the next period's measure: off the ADC -> compare path)
+  const std::uint16_t a = written.a, b = written.b, c_max = a > b ? (a > written.c ? a : written.c) : (b > written.c ? b : written.c);
+  st.low_sides_ok = static_cast<std::uint8_t>(((static_cast<std::uint32_t>(st.low_sides_ok) << 1U) | (c_max + kLowSideMargin_ticks < arr_ticks ? 1U : 0U)) & 3U);
   if (st.law_stepped) {
     // the law's state update with the applied (limited) voltage, and the rest of RUN's record:
     // the q current command (pi: the speed loop's output, else i*), the frame's currents and the

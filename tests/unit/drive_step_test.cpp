@@ -67,7 +67,7 @@ bool same(const Compare3& a, const Compare3& b) { return a.a == b.a && a.b == b.
 // One period as the ISR glue runs it: step, (write), finish.
 Compare3 period(drv::Drive& d, const drv::Inputs& in, FakePower& pw) {
   const Compare3 c = drv::step(d, in, pw);
-  drv::finish(d);
+  drv::finish(d, c, in.arr_ticks);
   return c;
 }
 
@@ -112,9 +112,9 @@ TEST(DriveStep, StartCalibratesTheOffsetsThenAlignsThenRuns) {
   EXPECT_EQ(d.isr.n, drv::kRunStartPeriod);
   EXPECT_EQ(d.shared.n_published.load(), drv::kRunStartPeriod) << "finish publishes the period counter";
   // RUN: the law stepped and was committed after the compare values, the sync inputs are filled
-  drv::step(d, in, pw);
+  const Compare3 c_run = drv::step(d, in, pw);
   EXPECT_TRUE(d.isr.law_stepped);
-  drv::finish(d);
+  drv::finish(d, c_run, in.arr_ticks);
   EXPECT_FALSE(d.isr.law_stepped);
   const drv::PeriodRecord::Control prev = d.record.control;
   period(d, in, pw);
