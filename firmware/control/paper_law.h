@@ -8,8 +8,9 @@
 //   u[k]   = -Ku xi[k],  Ku = B2' P                  (29)
 //   v_d    = L (-kd id - p iq w* + u_d)             (22)
 //   v_q    = L ((p id + phi/L) w* + (R/L) i* - kq (iq - i*) + di*/dt + u_q)   (23)
-//   xi[k+1] = Ad xi[k] + Bdy y[k] + Bdn n[k]         exact ZOH of (28)'s linear part (tool README)
 //   theta[k+1] = theta[k] + Ts p (xi3[k] + w*[k])   (30), electrical angle (p = pole pairs)
+// step() ends here (the ADC -> compare path); commit(), after the compare values are written:
+//   xi[k+1] = Ad xi[k] + Bdy y[k] + Bdn n[k]         exact ZOH of (28)'s linear part (tool README)
 // Ad, Bdy, Bdn, Ku come from the table interpolated at i* (control/gain_interp.h: value = mantissa *
 // 2^-entry_shift), prepared for the ISR by paper_prepare_gains (below); LawInput::gains points to
 // the prepared buffer. The law does not read P or Z (Ku holds B2' P); Bdn's third column
@@ -208,8 +209,12 @@ class PaperLaw {
   // PREPARED buffer (paper_prepare_gains). Rounds to nearest (once per row and per voltage term);
   // saturates. in.gains == nullptr: no compensator (u = 0, xi held), (22)/(23) only.
   LawOutput step(const LawInput& in);
-  // CALLED IN INTERRUPT CONTEXT. (28) is driven by the measured currents only: nothing to do.
-  void commit(foc::DQ, bool) {}
+  // After the compare values are written (off the ADC -> compare path): the state update
+  // xi[k+1] = Ad xi + Bdy y + Bdn n (28) with step's y and gains ((28) is driven by the measured
+  // currents only: the applied voltage is not needed). Must follow every step, in the same ISR
+  // call (the gains are valid only there). Rounds to nearest once per row; saturates.
+  // CALLED IN INTERRUPT CONTEXT.
+  void commit(foc::DQ, bool);
 
   // State (tests, probes): xi1, xi2 Q3.28 A; xi3 Q11.20 rad/s; theta angle_q32.
   std::int32_t xi1_Q28_A() const { return xi1_; }
@@ -226,6 +231,8 @@ class PaperLaw {
 
  private:
   std::int32_t xi1_ = 0, xi2_ = 0, xi3_ = 0;
+  std::int32_t y1_ = 0, y2_ = 0;         // step's y (Q1.31 pu) for its commit
+  const std::int32_t* g_ = nullptr;      // step's gains, valid until its commit (same ISR call)
   fx::angle_q32 theta_q32_ = 0U, frame_q32_ = 0U;
   PaperAngleSource src_ = PaperAngleSource::estimated;
 };
@@ -235,8 +242,7 @@ template <const PaperConfig& C>
 LawOutput PaperLaw<C>::step(const LawInput& in) {
   using paper_detail::mulc;
   using paper_detail::mx;
-  using paper_detail::row;
-  constexpr unsigned kI = kPaperCurrentFrac, kX3 = kPaperXi3Frac, kW = kPaperSpeedFrac;
+  constexpr unsigned kX3 = kPaperXi3Frac, kW = kPaperSpeedFrac;
   const std::int32_t x1 = xi1_, x2 = xi2_, x3 = xi3_;
   const std::int32_t w = in.ref.omega_Q16_radps;
   const fx::q31 eq_pu = fx::sub_sat(in.i_meas_pu.q, in.i_ref.i_ref_pu);
@@ -248,20 +254,11 @@ LawOutput PaperLaw<C>::step(const LawInput& in) {
     // u = -Ku xi (29), rows 4, 5 of the prepared buffer
     ud -= fx::rshift_round(mx(g[21], x1) + mx(g[22], x2) + mx(g[23], x3), C.s_row[3]);
     uq -= fx::rshift_round(mx(g[24], x1) + mx(g[25], x2) + mx(g[26], x3), C.s_row[4]);
-    // xi[k+1] = Ad xi + Bdy y + Bdn n: y = (id, iq - i*) in Q1.31 pu (I_base is in Bdy');
-    // n Q16 A rad/s = p (Q28 * Q20 >> 32), rounded; |x x'| >> 32 < 2^30, so p = 1 cannot overflow
-    static_assert(kI + kX3 - kW == 32U, "n is the rounded high word of the product");
-    const std::int32_t y1 = in.i_meas_pu.d, y2 = eq_pu;
-    const auto hi = [](std::int64_t v) { return static_cast<std::int32_t>(fx::rshift_round(v, 32U)); };
-    std::int32_t n1 = hi(mx(x2, x3)), n2 = -hi(mx(x1, x3));
-    if (C.pole_pairs != 1) {
-      n1 = fx::sat_q31(std::int64_t{n1} * C.pole_pairs);
-      n2 = fx::sat_q31(std::int64_t{n2} * C.pole_pairs);
-    }
-    xi1_ = row(mx(g[0], x1) + mx(g[1], x2) + mx(g[2], x3) + mx(g[3], y1) + mx(g[4], y2) + mx(g[5], n1) + mx(g[6], n2), C.s_row[0]);
-    xi2_ = row(mx(g[7], x1) + mx(g[8], x2) + mx(g[9], x3) + mx(g[10], y1) + mx(g[11], y2) + mx(g[12], n1) + mx(g[13], n2), C.s_row[1]);
-    xi3_ = row(mx(g[14], x1) + mx(g[15], x2) + mx(g[16], x3) + mx(g[17], y1) + mx(g[18], y2) + mx(g[19], n1) + mx(g[20], n2), C.s_row[2]);
   }
+  // (28)'s y = (id, iq - i*) in Q1.31 pu for commit
+  y1_ = in.i_meas_pu.d;
+  y2_ = eq_pu;
+  g_ = g;
   // (22)/(23) as v = R i* + phi p w* + L p w* (-iq, id) + L (A/s terms): the A/s terms are
   // saturated to Q16 (+-32768 A/s, beyond any bus: see top) and scaled by L once (v_per_di); each
   // voltage is summed exactly in int64 and saturated ONCE (a term may exceed 1 pu, the sum not).
@@ -274,6 +271,30 @@ LawOutput PaperLaw<C>::step(const LawInput& in) {
   theta_q32_ = fx::angle_add(theta_q32_, apply(w_hat, C.dtheta_per_w));
   const std::int32_t w_frame = src_ == PaperAngleSource::sensor ? in.omega_meas_Q16_radps : w_hat;
   return LawOutput{foc::DQ{fx::sat_q31(v_d), fx::sat_q31(v_q)}, frame_q32_, fx::sat_q31(std::int64_t{w_frame} * C.pole_pairs)};
+}
+
+// CALLED IN INTERRUPT CONTEXT.
+template <const PaperConfig& C>
+void PaperLaw<C>::commit(foc::DQ, bool) {
+  using paper_detail::mx;
+  using paper_detail::row;
+  constexpr unsigned kI = kPaperCurrentFrac, kX3 = kPaperXi3Frac, kW = kPaperSpeedFrac;
+  const std::int32_t* g = g_;
+  if (g == nullptr) return;  // no compensator: xi held
+  g_ = nullptr;
+  const std::int32_t x1 = xi1_, x2 = xi2_, x3 = xi3_, y1 = y1_, y2 = y2_;
+  // xi[k+1] = Ad xi + Bdy y + Bdn n: y = (id, iq - i*) in Q1.31 pu (I_base is in Bdy');
+  // n Q16 A rad/s = p (Q28 * Q20 >> 32), rounded; |x x'| >> 32 < 2^30, so p = 1 cannot overflow
+  static_assert(kI + kX3 - kW == 32U, "n is the rounded high word of the product");
+  const auto hi = [](std::int64_t v) { return static_cast<std::int32_t>(fx::rshift_round(v, 32U)); };
+  std::int32_t n1 = hi(mx(x2, x3)), n2 = -hi(mx(x1, x3));
+  if (C.pole_pairs != 1) {
+    n1 = fx::sat_q31(std::int64_t{n1} * C.pole_pairs);
+    n2 = fx::sat_q31(std::int64_t{n2} * C.pole_pairs);
+  }
+  xi1_ = row(mx(g[0], x1) + mx(g[1], x2) + mx(g[2], x3) + mx(g[3], y1) + mx(g[4], y2) + mx(g[5], n1) + mx(g[6], n2), C.s_row[0]);
+  xi2_ = row(mx(g[7], x1) + mx(g[8], x2) + mx(g[9], x3) + mx(g[10], y1) + mx(g[11], y2) + mx(g[12], n1) + mx(g[13], n2), C.s_row[1]);
+  xi3_ = row(mx(g[14], x1) + mx(g[15], x2) + mx(g[16], x3) + mx(g[17], y1) + mx(g[18], y2) + mx(g[19], n1) + mx(g[20], n2), C.s_row[2]);
 }
 
 }  // namespace hinf::ctl

@@ -154,6 +154,7 @@ Err random_one_step(const ctl::GainTable& table, const ctl::PaperLayout& layout,
     in.gains = buf.data();
     (void)law.park_angle(0U);
     const ctl::LawOutput fo = law.step(in);
+    law.commit(fo.v_pu, false);  // the state update (28) happens in commit
     const golden::PaperOut go = gold.step(in, &gg);
     worst.take(compare(law, gold, fo, go));
     // Against the unaligned table: the alignment's effect, bounded per row by 0.5 |x_raw| 2^-s_row
@@ -416,7 +417,7 @@ TEST(PaperLaw, SignConventions) {
   y.gains = buf.data();
   for (int k = 0; k < 200; ++k) {
     (void)c.park_angle(0U);
-    (void)c.step(y);
+    c.commit(c.step(y).v_pu, false);
   }
   EXPECT_GT(c.xi1_Q28_A(), 0);
   ctl::PaperLaw<kCfg20k> bare;
