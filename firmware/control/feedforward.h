@@ -191,9 +191,11 @@ constexpr CurrentPredictor make_current_predictor(const FeedforwardParams& m, do
 // Q1.31 pu in and out. The five terms of an axis are summed exactly in int64 (< 2^63, see above)
 // and rounded once (to nearest); a and e round to nearest; i - e saturates; the mantissas are
 // within 2^-20 relative of the coefficients. The result saturates. Inline with a constexpr predictor: every shift is
-// a compile-time constant. CALLED IN INTERRUPT CONTEXT.
+// a compile-time constant. predict_current_inline: the same, inlined into its caller (the ISR body
+// of the robust design, where the call's argument structs cost more than the code: isr_icount).
+// CALLED IN INTERRUPT CONTEXT.
 template <const CurrentPredictor& P>
-[[gnu::noinline]] foc::DQ predict_current(foc::DQ i, foc::DQ v_now, foc::DQ v_next, std::int32_t w) {
+[[gnu::always_inline]] inline foc::DQ predict_current_inline(foc::DQ i, foc::DQ v_now, foc::DQ v_next, std::int32_t w) {
   constexpr std::int64_t kOne = std::int64_t{1} << P.shift;
   // (fx::pin32: the saturated a and -i_d are multiplied as int32, SMLAL, not as 64-bit pairs)
   const std::int32_t a = fx::pin32(apply(w, P.k_a));  // 1.5 Ts p w in 2^-shift (< 2^29 while 1.5 Ts p |w| < 2^(29 - shift) rad)
@@ -207,6 +209,10 @@ template <const CurrentPredictor& P>
     return fx::acc_to_q31(acc, P.shift);
   };
   return foc::DQ{axis(i.d, i.q, v_now.d, v_next.d, 0), axis(i.q, fx::neg_sat(i.d), v_now.q, v_next.q, e)};
+}
+template <const CurrentPredictor& P>
+[[gnu::noinline]] foc::DQ predict_current(foc::DQ i, foc::DQ v_now, foc::DQ v_next, std::int32_t w) {
+  return predict_current_inline<P>(i, v_now, v_next, w);
 }
 
 // Voltage feedforward of the robust design (see top). i0_pu: holding d current I0 (pu).

@@ -64,9 +64,10 @@ static_assert(kDtMotor.ok, "current predictor coefficients fit");
 // the measured speed filled in; this stage adds the frame currents and the voltage limit and
 // fills the record's control and sync parts (finish, drive/step.h, completes them). The dead-time
 // compensation assumes the law's own predicted current when it gives one (LawOutput::has_i_dt),
-// else with kPredict kDtMotor's predicted current, else the sample. Returns the
+// else with kPredict kDtMotor's predicted current (kInlinePredictor: its code inlined), else the
+// sample. Returns the
 // modulator's request. Formats of control/law.h. CALLED IN INTERRUPT CONTEXT.
-template <class Law, bool kPredict>
+template <class Law, bool kPredict, bool kInlinePredictor = false>
 [[gnu::always_inline]] inline Actuation law_step_body(Law& law, ctl::LawInput& in, const Sample& s, Drive& d) {
   IsrState& st = d.isr;
   const fx::angle_q32 th = law.park_angle(s.sensor_q32);
@@ -100,7 +101,8 @@ template <class Law, bool kPredict>
     i_dt = out.i_dt_pu;
     dtc = DtComp::law;
   } else if constexpr (kPredict) {
-    i_dt = ctl::predict_current<kDtMotor>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps);
+    i_dt = kInlinePredictor ? ctl::predict_current_inline<kDtMotor>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps)
+                            : ctl::predict_current<kDtMotor>(in.i_meas_pu, st.v_applied, lim.v, in.ref.omega_Q16_radps);
   }
   // the gains' scheduling speed: the law's own when it names one (drive/laws.h schedule_gains)
   if (out.has_w_sched) d.shared.omega_ref_published_Q16.store(out.w_sched_Q16_radps, std::memory_order_relaxed);

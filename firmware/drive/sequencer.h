@@ -271,7 +271,7 @@ template <class Power>
       if constexpr (image::kRobust) {
         in.gains = d.gains.robust.latest();
         in.omega_meas_Q16_radps = 0;  // sensorless
-        return law_step_body<ctl::RobustLaw, true>(d.laws.robust, in, s, d);
+        return law_step_body<ctl::RobustLaw, true, true>(d.laws.robust, in, s, d);
       }
       break;
     case Design::robust_adapt:
