@@ -8,8 +8,8 @@
 //   u[k]   = -Ku xi[k],  Ku = B2' P                  (29)
 //   v_d    = L (-kd id - p iq w* + u_d)             (22)
 //   v_q    = L ((p id + phi/L) w* + (R/L) i* - kq (iq - i*) + di*/dt + u_q)   (23)
-//   theta[k+1] = theta[k] + Ts p (xi3[k] + w*[k])   (30), electrical angle (p = pole pairs)
 // step() ends here (the ADC -> compare path); commit(), after the compare values are written:
+//   theta[k+1] = theta[k] + Ts p (xi3[k] + w*[k])   (30), electrical angle (p = pole pairs)
 //   xi[k+1] = Ad xi[k] + Bdy y[k] + Bdn n[k]         exact ZOH of (28)'s linear part (tool README)
 // Ad, Bdy, Bdn, Ku come from the table interpolated at i* (control/gain_interp.h: value = mantissa *
 // 2^-entry_shift), prepared for the ISR by paper_prepare_gains (below); LawInput::gains points to
@@ -209,9 +209,9 @@ class PaperLaw {
   // PREPARED buffer (paper_prepare_gains). Rounds to nearest (once per row and per voltage term);
   // saturates. in.gains == nullptr: no compensator (u = 0, xi held), (22)/(23) only.
   LawOutput step(const LawInput& in);
-  // After the compare values are written (off the ADC -> compare path): the state update
-  // xi[k+1] = Ad xi + Bdy y + Bdn n (28) with step's y and gains ((28) is driven by the measured
-  // currents only: the applied voltage is not needed). Must follow every step, in the same ISR
+  // After the compare values are written (off the ADC -> compare path): the angle (30) and the
+  // state update xi[k+1] = Ad xi + Bdy y + Bdn n (28) with step's y and gains ((28) is driven by
+  // the measured currents only: the applied voltage is not needed). Must follow every step, in the same ISR
   // call (the gains are valid only there). Rounds to nearest once per row; saturates.
   // CALLED IN INTERRUPT CONTEXT.
   void commit(foc::DQ, bool);
@@ -232,6 +232,7 @@ class PaperLaw {
  private:
   std::int32_t xi1_ = 0, xi2_ = 0, xi3_ = 0;
   std::int32_t y1_ = 0, y2_ = 0;         // step's y (Q1.31 pu) for its commit
+  std::int32_t w_hat_ = 0;               // step's xi3 + w* (Q16 rad/s mechanical): theta's rate
   const std::int32_t* g_ = nullptr;      // step's gains, valid until its commit (same ISR call)
   fx::angle_q32 theta_q32_ = 0U, frame_q32_ = 0U;
   PaperAngleSource src_ = PaperAngleSource::estimated;
@@ -268,7 +269,7 @@ LawOutput PaperLaw<C>::step(const LawInput& in) {
   // (30) with xi3[k]: theta += Ts p (xi3 + w*), xi3 rounded to Q16 (<= 7.6e-10 rad per period);
   // the electrical frame speed for the drive's computation-delay advance
   const std::int32_t w_hat = fx::add_sat(fx::shr_round(x3, kX3 - kW), w);
-  theta_q32_ = fx::angle_add(theta_q32_, apply(w_hat, C.dtheta_per_w));
+  w_hat_ = w_hat;  // theta advances in commit
   const std::int32_t w_frame = src_ == PaperAngleSource::sensor ? in.omega_meas_Q16_radps : w_hat;
   return LawOutput{foc::DQ{fx::sat_q31(v_d), fx::sat_q31(v_q)}, frame_q32_, fx::sat_q31(std::int64_t{w_frame} * C.pole_pairs)};
 }
@@ -279,6 +280,7 @@ void PaperLaw<C>::commit(foc::DQ, bool) {
   using paper_detail::mx;
   using paper_detail::row;
   constexpr unsigned kI = kPaperCurrentFrac, kX3 = kPaperXi3Frac, kW = kPaperSpeedFrac;
+  theta_q32_ = fx::angle_add(theta_q32_, apply(w_hat_, C.dtheta_per_w));  // (30)
   const std::int32_t* g = g_;
   if (g == nullptr) return;  // no compensator: xi held
   g_ = nullptr;

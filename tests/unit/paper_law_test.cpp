@@ -439,6 +439,7 @@ TEST(PaperLaw, SignConventions) {
   w.ref.omega_Q16_radps = static_cast<std::int32_t>(100.0 * kQ16);
   (void)a.park_angle(0U);
   const ctl::LawOutput ao = a.step(w);
+  a.commit(ao.v_pu, false);  // theta advances in commit
   const double dtheta = a.theta_hat_q32() * (kTwoPi / 4294967296.0);
   EXPECT_NEAR(dtheta, 110.0 / 20000.0, 1e-9);  // Ts (xi3 + w*), p = 1
   EXPECT_EQ(ao.omega_e_Q16_radps, static_cast<std::int32_t>(110.0 * kQ16));
@@ -450,7 +451,7 @@ TEST(PaperLaw, AngleAccumulatorWraps) {
   in.ref.omega_Q16_radps = static_cast<std::int32_t>(150.0 * kQ16);  // 150 rad/s forward
   law.set_state(0, 0, 0, 0xFFFFFF00U);
   (void)law.park_angle(0U);
-  (void)law.step(in);
+  law.commit(law.step(in).v_pu, false);
   // 150 rad/s * 50 us = 7.5e-3 rad = 5.13e6 LSB: past 2^32 -> small positive
   const fx::angle_q32 th = law.theta_hat_q32();
   EXPECT_LT(th, 0x01000000U);
@@ -459,14 +460,14 @@ TEST(PaperLaw, AngleAccumulatorWraps) {
   in.ref.omega_Q16_radps = -in.ref.omega_Q16_radps;
   law.set_state(0, 0, 0, 0x00000100U);
   (void)law.park_angle(0U);
-  (void)law.step(in);
+  law.commit(law.step(in).v_pu, false);
   EXPECT_GT(law.theta_hat_q32(), 0xFF000000U);
   // many turns: 20000 periods at 150 rad/s = 150 rad = 23.87 turns, error <= 0.5 LSB per period
   law.set_state(0, 0, 0, 0U);
   in.ref.omega_Q16_radps = static_cast<std::int32_t>(150.0 * kQ16);
   for (int k = 0; k < 20000; ++k) {
     (void)law.park_angle(0U);
-    (void)law.step(in);
+    law.commit(law.step(in).v_pu, false);
   }
   const double turns = 150.0 / kTwoPi;
   const double frac = turns - std::floor(turns);
@@ -483,6 +484,7 @@ TEST(PaperLaw, SensorAngleSource) {
   const ctl::LawOutput o = law.step(in);
   EXPECT_EQ(o.theta_q32, 0xABCD0000U);
   EXPECT_EQ(o.omega_e_Q16_radps, in.omega_meas_Q16_radps);
+  law.commit(o.v_pu, false);
   EXPECT_NE(law.theta_hat_q32(), 0U);  // the estimate (30) keeps integrating for observation
   law.reset();
   EXPECT_EQ(law.theta_hat_q32(), 0U);
