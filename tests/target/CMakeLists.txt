@@ -99,22 +99,26 @@ endif()
 set(HINF_ISR_VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/replay/isr_vectors.h)
 # The CI gates are the measured maxima of the recorded designs (pi, paper, robust; README.md,
 # Performance) plus ~5 %, so a regression fails while a compiler update's scheduling noise does
-# not. Measured: ADC -> compare 1273, whole call 1547 (robust), 2883 cycles (pi). The issue
+# not. Measured: ADC -> compare 1245 (pi), whole call 1530 (robust), 2883 cycles (pi). The issue
 # "Speed" asks for 900 / 1200 and is open.
 # ADC sample -> compare values: the latency that matters for the laws' one-period delay
-# (1340 instructions, about 8 us at 170 MHz with the ISR in CCM SRAM, backend.h).
-set(HINF_ISR_ICOUNT_MAX 1340 CACHE STRING
+# (1310 instructions, about 8 us at 170 MHz with the ISR in CCM SRAM, backend.h).
+set(HINF_ISR_ICOUNT_MAX 1310 CACHE STRING
     "CI gate: maximum Cortex-M4 instructions from ISR entry to the return of the compare write (ADC -> compare values)")
 # The whole ISR also carries the laws' state update after the compare write: gated for CPU time.
-set(HINF_ISR_TOTAL_MAX 1625 CACHE STRING "CI gate: maximum Cortex-M4 instructions per whole ISR call")
+set(HINF_ISR_TOTAL_MAX 1605 CACHE STRING "CI gate: maximum Cortex-M4 instructions per whole ISR call")
 # The same call in cycles on the STM32G431 at 170 MHz (icount.py's CycleModel, every flash access
 # missing the ART caches, with the interrupt entry, return and handler): 3030 cycles = 17.8 us,
 # 36 % of the 50 us period; the rest is the main loop's.
 set(HINF_ISR_CYCLES_MAX 3030 CACHE STRING "CI gate: maximum estimated STM32G431 cycles per whole ISR call (art_miss)")
 # robust_adapt (the design with the R and L estimators, its own STM32 image: hal/stm32g4/README.md)
 # is about twice as heavy: its own three gates, ADC -> compare, whole call, cycles (the same rule:
-# its measured maxima 2585, 3077, 7269 plus ~5 %).
+# its measured maxima 2572, 3081, 7306 plus ~5 %).
 set(HINF_ISR_GATES_ROBUST_ADAPT "2715,3230,7630" CACHE STRING "CI gates of robust_adapt: ADC -> compare,whole call,cycles")
+# paper and robust below the shared gates: their own (measured maxima paper 1061, 1310, 2400;
+# robust 1240, 1530, 2613; plus ~5 %), so the work moved off their ADC -> compare path stays off.
+set(HINF_ISR_GATES_PAPER "1115,1375,2520" CACHE STRING "CI gates of paper: ADC -> compare,whole call,cycles")
+set(HINF_ISR_GATES_ROBUST "1300,1605,2745" CACHE STRING "CI gates of robust: ADC -> compare,whole call,cycles")
 block()
   file(STRINGS ${HINF_ISR_VECTORS} _rec_board REGEX "^inline constexpr char kBoardName\\[\\] = ")
   string(REGEX REPLACE ".*= \"([^\"]*)\".*" "\\1" _rec_board "${_rec_board}")
@@ -148,7 +152,8 @@ block()
           --nm ${HINF_ARM_NM} --image $<TARGET_FILE:hinf_isr_replay> --workdir ${CMAKE_CURRENT_BINARY_DIR}/isr_icount
           --max ${HINF_ISR_ICOUNT_MAX} --total-max ${HINF_ISR_TOTAL_MAX}
           --objdump ${HINF_ARM_OBJDUMP} --placement $<TARGET_FILE:${_placement}> --cycles-max ${HINF_ISR_CYCLES_MAX}
-          --design-gate robust_adapt=${HINF_ISR_GATES_ROBUST_ADAPT})
+          --design-gate robust_adapt=${HINF_ISR_GATES_ROBUST_ADAPT} --design-gate paper=${HINF_ISR_GATES_PAPER}
+          --design-gate robust=${HINF_ISR_GATES_ROBUST})
       add_test(NAME target.isr_icount COMMAND ${_isr_icount})
       set_tests_properties(target.isr_icount PROPERTIES LABELS target TIMEOUT 900)
       add_custom_target(isr_icount
