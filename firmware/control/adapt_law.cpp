@@ -136,11 +136,8 @@ constexpr FeedforwardCoeffs kFf = kMotorFeedforward;    // phi, L_d terms (L_d =
 HINF_ADAPT_COEF(kCLdTs, kL0 / kTs_s * kRpu);
 HINF_ADAPT_COEF(kCWeL, kL0 * kRpu * 2147483648.0 / 65536.0);
 HINF_ADAPT_COEF(kCPhiWe, motor::phi_Wb / pu::kVBase_V * 2147483648.0 / 65536.0);  // v pu per w_e Q16
-// R estimator injection: amplitude (Q1.31 pu), phase step per period, L_d A w_inj (v pu per cos Q31)
-constexpr std::int32_t kInjA = fx::q31_from_double(T::kAdapt_r_inj_A / pu::kIBase_A);
+// R estimator injection frequency (rad/s)
 constexpr double kInjW = kTwoPi * T::kAdapt_r_inj_Hz;
-constexpr fx::angle_q32 kInjStep = fx::angle_from_rad(kInjW * kTs_s);
-HINF_ADAPT_COEF(kCInjL, kL0 * T::kAdapt_r_inj_A * kInjW / pu::kVBase_V);
 // R estimator: filter gain, update gain (pu: Ts / (tau A_pu^2 / 2) per (ed pu * h pu)), start
 HINF_ADAPT_COEF(kCRfilt, kTs_s / (T::kAdapt_r_filt_s + kTs_s));
 HINF_ADAPT_COEF(kCRupd, kTs_s / (T::kAdapt_r_tau_s * 0.5 * (T::kAdapt_r_inj_A / pu::kIBase_A) * (T::kAdapt_r_inj_A / pu::kIBase_A)));
@@ -158,6 +155,7 @@ constexpr std::int64_t kGamMin = static_cast<std::int64_t>(p2(48) / T::kAdapt_l_
 constexpr std::int64_t kGamMax = static_cast<std::int64_t>(p2(48) / T::kAdapt_l_min);
 static_assert(T::kAdapt_l_min > 0.26, "gam <= 1 / l_min < 3.9 keeps gam and gc (gam / l_margin) in Q3.29");
 HINF_ADAPT_COEF(kCInvMargin, 1.0 / T::kAdapt_l_margin);
+HINF_ADAPT_COEF(kCMargin, T::kAdapt_l_margin);
 static_assert(1.0 / (T::kAdapt_l_min * T::kAdapt_l_margin) < 3.99, "gc fits Q3.29");
 // identification: periods, PI gains (v pu per i pu), dither voltage (v pu)
 constexpr std::uint32_t kIdN = static_cast<std::uint32_t>(T::kAdapt_start_id_s / kTs_s + 0.5);
@@ -215,21 +213,39 @@ HINF_ADAPT_COEF(kCX5, kTs_s * kSX5 / kSU3);
 HINF_ADAPT_COEF(kCDeltaAngle, 16.0 / kTwoPi);
 #undef HINF_ADAPT_COEF
 
-// (sin, cos) of the injection's phase step and of 1.5 steps, Q1.31, for the rotations below
-constexpr double cos_t(double x) {  // Taylor to x^10, |x| <= 0.2: error < 1e-16
-  double t = 1.0, s = 1.0;
-  for (int k = 1; k <= 5; ++k) { t *= -x * x / ((2 * k - 1) * (2 * k)); s += t; }
-  return s;
-}
-constexpr double sin_t(double x) {
+// The injection over its period of kInjN PWM periods (an integer: then the table repeats
+// exactly), Q1.31: A sin at the integer phases k, and A sin, L_d A w_inj cos (v pu) half way
+// between k + 1 and k + 2 (the interval the voltage computed at k acts over).
+constexpr double sin_turns(double u) {  // sin(2 pi u), u >= 0; folded into [-pi/2, pi/2], Taylor to x^27: error < 1e-16
+  constexpr double kPi = 3.14159265358979323846264338327950;
+  while (u >= 1.0) u -= 1.0;
+  double x = 2.0 * kPi * (u > 0.5 ? u - 1.0 : u);
+  if (x > kPi / 2.0) x = kPi - x;
+  if (x < -kPi / 2.0) x = -kPi - x;
   double t = x, s = x;
-  for (int k = 1; k <= 5; ++k) { t *= -x * x / ((2 * k) * (2 * k + 1)); s += t; }
+  for (int k = 1; k <= 13; ++k) { t *= -x * x / ((2 * k) * (2 * k + 1)); s += t; }
   return s;
 }
-static_assert(kInjW * kTs_s < 0.2, "injection phase step < 0.2 rad (the series above)");
-constexpr fx::SinCos kRot1{fx::q31_from_double(sin_t(kInjW * kTs_s)), fx::q31_from_double(cos_t(kInjW * kTs_s))};
-constexpr fx::SinCos kRot15{fx::q31_from_double(sin_t(1.5 * kInjW * kTs_s)), fx::q31_from_double(cos_t(1.5 * kInjW * kTs_s))};
-constexpr fx::SinCos kRot2{fx::q31_from_double(sin_t(2.0 * kInjW * kTs_s)), fx::q31_from_double(cos_t(2.0 * kInjW * kTs_s))};
+constexpr std::uint32_t kInjN = static_cast<std::uint32_t>(static_cast<double>(pu::kPwmPeriodsPerSecond) / T::kAdapt_r_inj_Hz + 0.5);
+static_assert(kInjN >= 8U && kInjN <= 400U && static_cast<double>(kInjN) * T::kAdapt_r_inj_Hz == static_cast<double>(pu::kPwmPeriodsPerSecond),
+              "r_inj_Hz divides the PWM frequency into 8..400 periods (the injection table)");
+struct InjTable {
+  std::int32_t a[kInjN];   // A sin(2 pi k / N), Q1.31 pu
+  std::int32_t am[kInjN];  // A sin(2 pi (k + 1.5) / N), Q1.31 pu
+  std::int32_t dm[kInjN];  // L_d A w_inj cos(2 pi (k + 1.5) / N), Q1.31 V pu
+};
+constexpr InjTable build_inj() {
+  InjTable t{};
+  const double a = T::kAdapt_r_inj_A / pu::kIBase_A, d = kL0 * T::kAdapt_r_inj_A * kInjW / pu::kVBase_V;
+  for (std::uint32_t k = 0; k < kInjN; ++k) {
+    const double u = static_cast<double>(k) / kInjN, um = (k + 1.5) / kInjN;
+    t.a[k] = fx::q31_from_double(a * sin_turns(u));
+    t.am[k] = fx::q31_from_double(a * sin_turns(um));
+    t.dm[k] = fx::q31_from_double(d * sin_turns(um + 0.25));
+  }
+  return t;
+}
+constexpr InjTable kInj = build_inj();
 // int64 -> Q1.31, saturated (fx::sat_q31's value). CALLED IN INTERRUPT CONTEXT.
 inline std::int32_t sat(std::int64_t v) { return fx::sat_q31_fast(v); }
 // apply, w_times_i (feedforward.h), fx::add_sat and fx::sub_sat with the result pinned to one
@@ -240,12 +256,6 @@ inline std::int32_t mulc(std::int32_t x, Coef c) { return fx::pin32(apply(x, c))
 inline std::int32_t w_i(std::int32_t w_Q16, std::int32_t i_pu) { return fx::pin32(w_times_i(w_Q16, i_pu)); }
 inline std::int32_t sadd(std::int32_t a, std::int32_t b) { return fx::pin32(fx::add_sat(a, b)); }
 inline std::int32_t ssub(std::int32_t a, std::int32_t b) { return fx::pin32(fx::sub_sat(a, b)); }
-// sincos(a + r) from sincos(a). Q1.31; rounds to nearest; saturates. CALLED IN INTERRUPT CONTEXT.
-inline fx::SinCos rot(fx::SinCos a, fx::SinCos r) {
-  return fx::SinCos{sat(fx::rshift_round(std::int64_t{a.sin} * r.cos + std::int64_t{a.cos} * r.sin, 31U)),
-                    sat(fx::rshift_round(std::int64_t{a.cos} * r.cos - std::int64_t{a.sin} * r.sin, 31U))};
-}
-
 // x (Q3.29) * y (any Q) >> 29, rounded, saturated. CALLED IN INTERRUPT CONTEXT.
 inline std::int32_t mul29(std::int32_t x, std::int32_t y) { return sat(fx::rshift_round(std::int64_t{x} * y, 29U)); }
 // x (Q1.31) * y (any Q) >> 31, rounded. x is never INT32_MIN (every caller's is a saturated or
@@ -299,8 +309,17 @@ void AdaptLaw::reset() {
   *this = AdaptLaw{};
   r_hat_ = fx::q31_from_double(kR0 * kRpu);
   gam_ = std::int64_t{1} << 48;
-  rg_ = recip_q29(std::int32_t{1} << 29);
-  gc_prev_ = mulc(std::int32_t{1} << 29, kCInvMargin);
+  set_gain();
+  gc_prev_ = gc_;
+}
+
+// L_hat / L_d = 1 / gam (one reciprocal), gc = gam / l_margin and 1 / gc = l_margin / gam for
+// the next step. Q3.29; rounds to nearest. CALLED IN INTERRUPT CONTEXT.
+inline void AdaptLaw::set_gain() {
+  const auto gp = static_cast<std::int32_t>(gam_ >> 19);
+  rg_ = recip_q29(gp);
+  gc_ = mulc(gp, kCInvMargin);
+  rgc_ = mulc(rg_, kCMargin);
 }
 
 std::int32_t AdaptLaw::l_rel_q29() const { return rg_; }
@@ -443,6 +462,21 @@ void AdaptLaw::offset_step(fx::angle_q32 theta, std::int32_t r0, std::int32_t r1
   off_q_ = q > kOffMax ? kOffMax : (q < -kOffMax ? -kOffMax : q);
 }
 
+// L tracker: the innovation's correlation with the dither it carries, r0 ~ (gam - gc') A / gc'
+// (gc' the gain the law's prediction used): gam_meas = gc' + s r0 gc' / A; second order. Q16.48;
+// rounds to nearest per product; clamped. CALLED IN INTERRUPT CONTEXT.
+inline void AdaptLaw::l_track(std::int32_t r0) {
+  if (n_ <= 2U) return;
+  const std::int32_t gp = static_cast<std::int32_t>(gam_ >> 19);
+  const std::int32_t m = phi_sgn_ == 0 ? 0 : mulc(mul29(phi_gc_, phi_sgn_ > 0 ? r0 : -r0) >> 2, kCInvDith);  // Q29 (r0 Q31 >> 2)
+  const std::int32_t e = sat(std::int64_t{m} + gc_prev_ - gp);
+  const bool start = n_ < kLStartPeriods;
+  const auto q48 = [](std::int32_t x, Coef c) { return fx::rshift_round(std::int64_t{x} * c.m, c.shift); };
+  gam_ += (start ? q48(e, kCK1s) : q48(e, kCK1)) + gdot_;  // (each shift a compile-time constant)
+  gdot_ += start ? q48(e, kCK2s) : q48(e, kCK2);
+  gam_ = gam_ < kGamMin ? kGamMin : (gam_ > kGamMax ? kGamMax : gam_);
+}
+
 // CALLED IN INTERRUPT CONTEXT. See adapt_law.h. Accumulators: <= 8 * 2^28 * 2^31 = 2^62.
 LawOutput AdaptLaw::step(const LawInput& in) {
   const std::int32_t* g = in.gains;
@@ -481,16 +515,15 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   i0_ = sadd(g[kI0], stop_ex_);
   const std::int32_t i0 = i0_;
   // the injection at k, k+1, k+2 and the middle of [k+1, k+2] (value and derivative)
-  const fx::SinCos s0 = fx::sincos(inj_ph_), s1 = rot(s0, kRot1), s2 = rot(s0, kRot2), sm = rot(s0, kRot15);
-  const std::int32_t a_inj = shadow ? 0 : kInjA;
-  const std::int32_t inj0 = mul31(a_inj, s0.sin), injm = mul31(a_inj, sm.sin);
-  inj_sc1_ = mul31(a_inj, s1.sin);
-  inj_sc2_ = mul31(a_inj, s2.sin);
+  const std::uint32_t k1 = inj_k_ + 1U == kInjN ? 0U : inj_k_ + 1U, k2 = k1 + 1U == kInjN ? 0U : k1 + 1U;
+  const std::int32_t inj0 = shadow ? 0 : kInj.a[inj_k_], injm = shadow ? 0 : kInj.am[inj_k_];
+  inj_sc1_ = shadow ? 0 : kInj.a[k1];
+  inj_sc2_ = shadow ? 0 : kInj.a[k2];
   inj_now_ = inj0;
   // feedforward at the design resistance, the inductive terms with L_hat = L_d / gam
   const std::int32_t rg = rg_;
   const std::int32_t i0m = sadd(i0, injm);
-  const std::int32_t dinj = shadow ? 0 : mulc(sm.cos, kCInjL);
+  const std::int32_t dinj = shadow ? 0 : kInj.dm[inj_k_];
   const std::int32_t ld = ssub(dinj, mulc(w_i(w, i_ref), kFf.v_per_wi));
   const std::int32_t lq = sadd(mulc(w_i(w, i0m), kFf.v_per_wi), mulc(di_ref, kFf.v_per_di));
   vff_d_ = sadd(mulc(i0m, kCRd), mul29(rg, ld));
@@ -500,28 +533,15 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   i_meas_q_ = in.i_meas_pu.q;
   const std::int32_t r0 = sat(std::int64_t{in.i_meas_pu.d} - i0 - inj0 - zp_[0]);
   const std::int32_t r1 = sat(std::int64_t{in.i_meas_pu.q} - i_ref - zp_[1]);
-  // L tracker: the innovation's correlation with the dither it carries, r0 ~ (gam - gc') A / gc'
-  // (gc' the gain the law's prediction used): gam_meas = gc' + s r0 gc' / A; second order
-  if (!shadow && n_ > 2U) {
-    const std::int32_t gp = static_cast<std::int32_t>(gam_ >> 19);
-    const std::int32_t m = phi_sgn_ == 0 ? 0 : mulc(mul29(phi_gc_, phi_sgn_ > 0 ? r0 : -r0) >> 2, kCInvDith);  // Q29 (r0 Q31 >> 2)
-    const std::int32_t e = sat(std::int64_t{m} + gc_prev_ - gp);
-    const bool start = n_ < kLStartPeriods;
-    const auto q48 = [](std::int32_t x, Coef c) { return fx::rshift_round(std::int64_t{x} * c.m, c.shift); };
-    gam_ += (start ? q48(e, kCK1s) : q48(e, kCK1)) + gdot_;  // (each shift a compile-time constant)
-    gdot_ += start ? q48(e, kCK2s) : q48(e, kCK2);
-    gam_ = gam_ < kGamMin ? kGamMin : (gam_ > kGamMax ? kGamMax : gam_);  // (rg_ follows in commit)
-  }
-  if (kOffset && !shadow && n_ > kIdN + 2U) offset_step(theta_now, r0, r1, we);
   // correct
   for (int i = 0; i < 5; ++i) {
     const unsigned s = kWork.shift[5 + i];
     zf_[i] = sat(std::int64_t{zp_[i]} + ((std::int64_t{g[lk(i, 0)]} * r0 + std::int64_t{g[lk(i, 1)]} * r1 + (std::int64_t{1} << (s - 1U))) >> s));
   }
-  const std::int32_t gc = mulc(static_cast<std::int32_t>(gam_ >> 19), kCInvMargin);
-  const std::int32_t rgc = recip_q29(gc);
-  gc_prev_ = gc;
-  gc_ = gc;
+  // gc and 1 / gc of the gam the last commit left (the L tracker runs there)
+  const std::int32_t gc = gc_, rgc = rgc_;
+  r0_ = r0;
+  r1_ = r1;
   const std::int32_t nk_d = mul29(gc, nu_d_), nk_q = mul29(gc, nu_q_);
   // U = -K [z_f; nk; x5] (the K block negated, by columns)
   std::int32_t U[3];
@@ -535,8 +555,6 @@ LawOutput AdaptLaw::step(const LawInput& in) {
   u3_ = shadow ? 0 : U[2];
   const PredictSums ps = predict_sums(g, gc, nk_d, nk_q);
   predict(g, ps, u3_);
-  phi_sgn_ = dith_sgn_;  // the dither applied during this interval: the next innovation carries it
-  phi_gc_ = dith_gc_;
   // the command in the plant's units (nu / gc), the dither on d
   std::int32_t nu_d = mul29(rgc, U[0]), nu_q = mul29(rgc, U[1]);
   std::int8_t sgn = 0;
@@ -561,8 +579,7 @@ LawOutput AdaptLaw::step(const LawInput& in) {
       if (!have_gn) clipped_ = true;
     }
   }
-  dith_sgn_ = sgn;
-  dith_gc_ = gc;
+  sgn_ = sgn;
   // resistive compensation (R_hat - R_d) times the interval's predicted mean current
   if (!have_gn) gn = g_times(g, gc, nu_d, nu_q);
   dr_ = ssub(r_hat_, kRd);
@@ -583,10 +600,8 @@ LawOutput AdaptLaw::step(const LawInput& in) {
     out.v_pu = foc::DQ{sat(std::int64_t{vff_d_} + nu_d + mul31(dr_, m_d)), sat(std::int64_t{vff_q_} + nu_q + mul31(dr_, m_q))};
     out.has_i_dt = true;
     out.i_dt_pu = kOffset ? foc::DQ{ssub(m_d, off_d_), ssub(m_q, off_q_)} : foc::DQ{m_d, m_q};
-    dt2_d_ = dt1_d_;
-    dt2_q_ = dt1_q_;
-    dt1_d_ = out.i_dt_pu.d;
-    dt1_q_ = out.i_dt_pu.q;
+    dt0_d_ = out.i_dt_pu.d;
+    dt0_q_ = out.i_dt_pu.q;
   }
   return out;
 }
@@ -636,8 +651,8 @@ void AdaptLaw::ident_commit(std::int32_t v_app_d) {
     const std::int64_t gq48 = gq29 * (std::int64_t{1} << 19);
     gam_ = gq48 < kGamMin ? kGamMin : (gq48 > kGamMax ? kGamMax : gq48);
   }
-  rg_ = recip_q29(static_cast<std::int32_t>(gam_ >> 19));
-  gc_prev_ = mulc(static_cast<std::int32_t>(gam_ >> 19), kCInvMargin);
+  set_gain();
+  gc_prev_ = gc_;
   gdot_ = 0;
   gov_on_ = true;  // the reference returns from 0 to omega* at gov_acc
   w_g_ = dw_g_ = 0;
@@ -673,14 +688,28 @@ void AdaptLaw::commit(foc::DQ v_applied_pu, bool limited) {
     ident_commit(v_applied_pu.d);
     return;
   }
+  // the L tracker on this step's innovation; its gam acts from the next step (gc, 1 / gc computed
+  // here, after the compare write)
+  l_track(r0_);
+  gc_prev_ = gc_;
+  set_gain();
+  phi_sgn_ = dith_sgn_;  // the dither applied during the next interval: the next innovation carries it
+  phi_gc_ = dith_gc_;
+  dith_sgn_ = sgn_;
+  dith_gc_ = gc_prev_;
+  // the measurement offset (this step's innovation; its w_hat acts from the next step)
+  if (kOffset && n_ > kIdN + 2U) offset_step(theta_q32(), r0_, r1_, we_g_);
+  dt2_d_ = dt1_d_;
+  dt2_q_ = dt1_q_;
+  dt1_d_ = dt0_d_;
+  dt1_q_ = dt0_q_;
   theta_ += static_cast<std::uint64_t>(std::int64_t{w_frame_} * kThetaInc);
   x5_ = sadd(x5_, mulc(u3_, kCX5));
   ++n_;
-  inj_ph_ += kInjStep;
+  inj_k_ = inj_k_ + 1U == kInjN ? 0U : inj_k_ + 1U;
   // R estimator: the d voltage residual over [k-1, k] (the voltage computed two periods ago acted
   // then), u_d = v - L_hat di/dt + w L_hat i_q, filtered with the current and the injection; its
   // correlation with the injection is (R - R_hat) times the injected current
-  rg_ = recip_q29(static_cast<std::int32_t>(gam_ >> 19));  // L_hat / L_d of the gam this step left
   const std::int32_t rg = rg_;
   if (have_prev_) {
     const std::int32_t ib_d = sat((std::int64_t{i_meas_d_} + i_prev_d_) >> 1), ib_q = sat((std::int64_t{i_meas_q_} + i_prev_q_) >> 1);

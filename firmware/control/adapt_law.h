@@ -98,6 +98,8 @@ class AdaptLaw {
   };
   PredictSums predict_sums(const std::int32_t* g, std::int32_t gc, std::int32_t nk_d, std::int32_t nk_q) const;
   void predict(const std::int32_t* g, const PredictSums& p, std::int32_t u3);
+  void set_gain();
+  void l_track(std::int32_t r0);
   void offset_step(fx::angle_q32 theta, std::int32_t r0, std::int32_t r1, std::int32_t we);
   // (gn: G nu of the command it was given)
   bool clip(const std::int32_t* g, std::int32_t gc, std::int32_t rgc, std::int32_t& nu_d, std::int32_t& nu_q,
@@ -111,9 +113,10 @@ class AdaptLaw {
   std::uint64_t theta_ = 0U;
   std::int32_t i1_d_ = 0, i1_q_ = 0, i2_d_ = 0, i2_q_ = 0;
   std::int32_t inj_sc1_ = 0, inj_sc2_ = 0, i_ref_ = 0;  // the injection at k+1, k+2; this step's i*
+  std::int32_t r0_ = 0, r1_ = 0;  // this step's innovation (for the L tracker and w_hat in commit)
   // this step, for commit
   const std::int32_t* g_ = nullptr;
-  std::int32_t gc_ = 0, vff_d_ = 0, vff_q_ = 0, dr_ = 0, nu_cmd_d_ = 0, nu_cmd_q_ = 0;
+  std::int32_t vff_d_ = 0, vff_q_ = 0, dr_ = 0, nu_cmd_d_ = 0, nu_cmd_q_ = 0;
   std::int32_t i_meas_d_ = 0, i_meas_q_ = 0, w_ref_in_ = 0;
   bool clipped_ = false;
   std::int32_t brake_max_ = 0;  // this step's braking limit on the predicted q current (Q1.31 pu)
@@ -126,15 +129,16 @@ class AdaptLaw {
   // L tracker
   std::int64_t gam_ = 0, gdot_ = 0;  // Q16.48
   std::int32_t rg_ = 0;  // recip_q29(gam_ >> 19) = L_hat / L_d, Q3.29, as of the last commit
-  std::int32_t gc_prev_ = 0;
+  std::int32_t gc_ = 0, rgc_ = 0;  // gam / l_margin and its inverse, Q3.29, as of the last commit
+  std::int32_t gc_prev_ = 0;  // the gc of the step before (the one the innovation's prediction used)
   // dead-time offset estimate w_hat; the compensation's current given one and two steps ago
-  std::int32_t off_d_ = 0, off_q_ = 0, dt1_d_ = 0, dt1_q_ = 0, dt2_d_ = 0, dt2_q_ = 0;
-  std::int8_t dith_sgn_ = 0, phi_sgn_ = 0;  // the dither computed last step; the one the next innovation carries
+  std::int32_t off_d_ = 0, off_q_ = 0, dt0_d_ = 0, dt0_q_ = 0, dt1_d_ = 0, dt1_q_ = 0, dt2_d_ = 0, dt2_q_ = 0;
+  std::int8_t sgn_ = 0, dith_sgn_ = 0, phi_sgn_ = 0;  // this step's dither, the last step's, the one the next innovation carries
   std::int32_t dith_gc_ = 0, phi_gc_ = 0;
   std::uint32_t lfsr_ = 0x2545F491U;
   // R estimator
   std::int32_t r_hat_ = 0;
-  fx::angle_q32 inj_ph_ = 0U;
+  std::uint32_t inj_k_ = 0U;  // the injection's phase, periods (mod its period)
   std::int32_t inj_now_ = 0, inj_prev_ = 0, h_f_ = 0, e_d_f_ = 0, i_d_f_ = 0, w_r_f_ = 0, w_rot_prev_ = 0;
   std::int32_t v_prev_d_ = 0, v_prev_q_ = 0, v_prev2_d_ = 0, v_prev2_q_ = 0, i_prev_d_ = 0, i_prev_q_ = 0, w_frame_prev_ = 0;
   bool have_prev_ = false;
