@@ -16,24 +16,26 @@
 // correlation with the dither); the observer runs beside it, fed what was applied. After it a
 // reference governor returns omega from 0 to omega*, and takes over while the law is current or
 // voltage limited. R_hat then follows the d voltage residual's correlation with the injection,
-// 1/L_hat the current innovation's correlation with the dither (second-order tracker).
+// 1/L_hat the current innovation's correlation with the dither (second-order tracker; updated
+// after the compare write, so a step's gc is of the gam the period before left).
 // I0 is the table's (hold_current_A at standstill); while the reference rests at 0 after a run
 // it rises to stop_hold_A (over 50 ms): the rotor held stiffer against the load at the final stop.
 // The dead-time compensation is given the predicted mean current less w_hat, an estimate of the
 // current measurement's offset (dt_offset_*): an offset w shifts a phase current's true zero
 // from the measured one, the compensation flips at the wrong instant and the innovation along
-// that phase near its zero carries the sign of w - w_hat (offset_step).
+// that phase near its zero carries the sign of w - w_hat (offset_step, after the compare write: a
+// step's compensation uses the w_hat of the period before).
 //
 // Formats (int32 unless said; value = raw * scale):
 //   a, b, x3, delta, d, x5, u3, theta_hat, nu_prev    as robust_law.h (nu as L_d nu, Q1.31 V pu)
 //   R_hat               Q1.31 of V_base / I_base (15.9 ohm), clamped to [r_min, r_max] R
 //   gam (= L_d / L_hat)  int64 Q16.48 (the tracker's resolution), used as Q3.29; clamped to
 //                        [1 / l_max, 1 / l_min]; gdot Ts the same format
-//   1 / gc, 1 / gam      Q3.29, one 32-bit division and one Newton step each (recip_q29); 1 / gam
-//                        computed after the compare write where gam changes (commit, the end of
-//                        the identification) and kept (rg_) for the next step and telemetry
+//   gc, 1 / gc, 1 / gam  Q3.29, computed after the compare write where gam changes (commit, the
+//                        end of the identification) for the next step (gc_, rgc_, rg_): 1 / gam
+//                        one 32-bit division and one Newton step (recip_q29), 1 / gc = l_margin / gam
 //   governor w_g, dw_g   Q15.16 rad/s, Q19.12 rad/s^2 (mechanical)
-//   injection phase      angle_q32
+//   injection phase      periods, modulo its cycle of f_pwm / r_inj_Hz periods (a table of it)
 //   R estimator filters  Q1.31 V pu, Q1.31 pu (current), Q15.16 rad/s
 //   identification sums  int64 (<= 2000 periods of Q1.31 values)
 //   w_hat                Q1.31 pu (law frame), clamped to +-dt_offset_max_A per axis
@@ -75,8 +77,9 @@ class AdaptLaw {
 
   // After the compare values are written: nu_prev from the APPLIED voltage (the requested nu when
   // not limited, else the inverse of v = v_ff + v_R + M nu to third order, |error| <= |H|^3 with
-  // |H| <= (R_hat - R_d) Ts / (2 L_ctrl) < 0.07), the frame, the R estimator, the governor, the
-  // identification. CALLED IN INTERRUPT CONTEXT.
+  // |H| <= (R_hat - R_d) Ts / (2 L_ctrl) < 0.07), the L tracker and the next gc, the offset
+  // estimate, the frame, the R estimator, the governor, the identification.
+  // CALLED IN INTERRUPT CONTEXT.
   void commit(foc::DQ v_applied_pu, bool limited);
 
   fx::angle_q32 theta_q32() const { return static_cast<fx::angle_q32>(theta_ >> 31U); }

@@ -114,8 +114,8 @@ set(HINF_ISR_TOTAL_MAX 1605 CACHE STRING "CI gate: maximum Cortex-M4 instruction
 set(HINF_ISR_CYCLES_MAX 3030 CACHE STRING "CI gate: maximum estimated STM32G431 cycles per whole ISR call (art_miss)")
 # robust_adapt (the design with the R and L estimators, its own STM32 image: hal/stm32g4/README.md)
 # is about twice as heavy: its own three gates, ADC -> compare, whole call, cycles (the same rule:
-# its measured maxima 2572, 3081, 7306 plus ~5 %).
-set(HINF_ISR_GATES_ROBUST_ADAPT "2715,3230,7630" CACHE STRING "CI gates of robust_adapt: ADC -> compare,whole call,cycles")
+# its measured maxima 2347, 2946, 6781 plus ~5 %).
+set(HINF_ISR_GATES_ROBUST_ADAPT "2465,3095,7120" CACHE STRING "CI gates of robust_adapt: ADC -> compare,whole call,cycles")
 # paper and robust below the shared gates: their own (measured maxima paper 1061, 1310, 2400;
 # robust 1240, 1530, 2613; plus ~5 %), so the work moved off their ADC -> compare path stays off.
 set(HINF_ISR_GATES_PAPER "1115,1375,2520" CACHE STRING "CI gates of paper: ADC -> compare,whole call,cycles")
