@@ -74,6 +74,24 @@ TEST(MotorLimits, RobustAdaptRefusesAMotorItsRClampCannotHoldAndNamesTheRange) {
   EXPECT_EQ(ok.rc, 0) << ok.err;
 }
 
+// The law's injection is a table over whole PWM periods: a frequency that does not divide the
+// PWM rate is refused by the tool, naming the key, instead of by the firmware build.
+TEST(MotorLimits, RobustAdaptRefusesAnInjectionFrequencyThatIsNotWholePeriods) {
+  std::ifstream in(src("config/designs/robust_adapt.toml"));
+  std::string text((std::istreambuf_iterator<char>(in)), {});
+  const std::string key = "r_inj_Hz = 200";
+  ASSERT_NE(text.find(key), std::string::npos);
+  text.replace(text.find(key), key.size(), "r_inj_Hz = 300");
+  std::string::size_type at = text.find("motor = \"../motors/");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, std::string("motor = \"../motors/").size(), "motor = \"" + src("config/motors/"));
+  const std::string f = (fs::path(::testing::TempDir()) / "adapt_300Hz.toml").string();
+  std::ofstream(f) << text;
+  const ToolRun r = tool(f + " -o " + (fs::path(::testing::TempDir()) / "img_300Hz").string() + " -q --no-dre");
+  EXPECT_EQ(r.rc, 4) << r.err;
+  EXPECT_NE(r.err.find("[adapt] r_inj_Hz = 300 must divide the board's PWM frequency 20000 Hz"), std::string::npos) << r.err;
+}
+
 TEST(TableImage, HeaderSizesAndCrcAsDocumented) {
   const std::string out = (fs::path(::testing::TempDir()) / "img_robust").string();
   const ToolRun r = tool(src("config/designs/robust.toml") + " -o " + out + " -q --no-dre");

@@ -80,9 +80,19 @@ std::string motor_range_error(const Motor& m, const hinf::config::Board& b) {
 
 std::string adapt_range_error(const Design& d, const hinf::config::Board& b) {
   if (!d.adapt.present) return "";
-  double r_max = 0.0;
-  for (const auto& [k, v] : d.adapt.constants)
+  double r_max = 0.0, inj_Hz = 0.0;
+  for (const auto& [k, v] : d.adapt.constants) {
     if (k == "r_max") r_max = v;
+    if (k == "r_inj_Hz") inj_Hz = v;
+  }
+  // the injection is a table over whole PWM periods (control/adapt_law.cpp kInj)
+  const double n_inj = b.f_pwm_Hz / inj_Hz;
+  if (!(inj_Hz > 0.0) || n_inj != std::round(n_inj) || n_inj < 8.0 || n_inj > 400.0) {
+    std::ostringstream o;
+    o << "design '" << d.name << "' (" << d.file << "): [adapt] r_inj_Hz = " << inj_Hz << " must divide the board's PWM frequency "
+      << b.f_pwm_Hz << " Hz into 8 .. 400 whole periods (the law's injection table; board '" << b.name << "')";
+    return o.str();
+  }
   const ctl::FeedforwardParams f = firmware_params(d.motor, b);
   // the law's R_hat clamp r_max R in Q1.31 of V_base / I_base (control/adapt_law.cpp)
   const double r_hi_ohm = 0.99 * f.v_base_V / f.i_base_A;
