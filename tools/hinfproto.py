@@ -91,7 +91,7 @@ COUNTER_NAMES = ["frames_ok", "rej_cobs", "rej_truncated", "rej_oversized", "rej
 TELEMETRY_LAYOUT = [
     ("period", "I"), ("i_d_uA", "i"), ("i_q_uA", "i"), ("v_d_mV", "i"), ("v_q_mV", "i"),
     ("omega_hat_mrad_s", "i"), ("omega_ref_mrad_s", "i"), ("theta_hat_q32", "I"), ("v_bus_mV", "i"),
-    ("state", "B"), ("fault", "B"), ("angle_err_urad", "i"),
+    ("state", "B"), ("fault", "B"), ("angle_err_urad", "i"), ("r_hat_mohm", "i"), ("l_hat_nH", "i"),
 ]
 TELEMETRY_FIELDS = [name for name, _ in TELEMETRY_LAYOUT]
 _TELEMETRY = struct.Struct("<" + "".join(code for _, code in TELEMETRY_LAYOUT))
@@ -105,13 +105,13 @@ _PARAM_SAVE = struct.Struct("<BII")
 PARAM_READ_ONLY, PARAM_ON_OFF, PARAM_IDLE_ONLY = 1, 2, 4
 TELEMETRY_BYTES = _TELEMETRY.size
 assert _FAULT.size == 32 and _PARAM_INFO.size == 48 and _PARAM_SET.size == 5 and _PARAM_SAVE.size == 9
-assert _TELEMETRY.size == 42 and _STATUS.size == 28 and _PARAMS.size == 44 and _INFO.size == 24
+assert _TELEMETRY.size == 50 and _STATUS.size == 28 and _PARAMS.size == 44 and _INFO.size == 24
 
 # Unit suffix of a telemetry field -> (suffix of its column, factor): i_d_uA -> i_d_A in A.
 _RPM_PER_MRAD_S = 60.0 / (2 * 3.141592653589793) / 1000.0
 TELEMETRY_UNITS = [
     ("_uA", "_A", 1e-6), ("_mV", "_V", 1e-3), ("_mrad_s", "_rpm", _RPM_PER_MRAD_S), ("_urad", "_rad", 1e-6),
-    ("_q32", "_rad", 2 * 3.141592653589793 / 2**32),
+    ("_q32", "_rad", 2 * 3.141592653589793 / 2**32), ("_mohm", "_ohm", 1e-3), ("_nH", "_H", 1e-9),
 ]
 # An i32 field at this value is unknown (angle_err_urad: only the emulator knows the angle).
 I32_UNKNOWN = -2**31

@@ -30,7 +30,11 @@ using proto::Msg;
 constexpr ctl::CoefBuild kPuToMicroamp = ctl::make_coef(pu::kIBase_A * 1e6 / 2147483648.0);
 constexpr ctl::CoefBuild kPuToMillivolt = ctl::make_coef(pu::kVBase_V * 1e3 / 2147483648.0);
 constexpr ctl::CoefBuild kQ16ToMilli = ctl::make_coef(1000.0 / 65536.0);
-static_assert(kPuToMicroamp.ok && kPuToMillivolt.ok && kQ16ToMilli.ok, "telemetry unit coefficients fit");
+// the law's estimates: R_hat (Q1.31 of V_base / I_base) -> mohm, L_hat / L_motor (Q3.29) -> nH
+constexpr ctl::CoefBuild kPuOhmToMilliohm = ctl::make_coef(pu::kVBase_V / pu::kIBase_A * 1e3 / 2147483648.0);
+constexpr ctl::CoefBuild kQ29ToNanohenry = ctl::make_coef(motor::L_H * 1e9 / 536870912.0);
+static_assert(kPuToMicroamp.ok && kPuToMillivolt.ok && kQ16ToMilli.ok && kPuOhmToMilliohm.ok && kQ29ToNanohenry.ok,
+              "telemetry unit coefficients fit");
 
 // mrad/s -> Q15.16 rad/s: round(v * 65536 / 1000), exact in int64 for |v| <= kMaxSpeed_mrad_s
 // (< 2^25, product < 2^41); the result |w| < 2^31 by the range check. Rounds half away from 0.
@@ -443,6 +447,10 @@ void frames_background() {
   p[36] = t.state;
   p[37] = t.fault;
   proto::put_i32(p + 38, proto::kAngleErrUnknown);
+  // the law's R and L estimates (robust_adapt), unknown for a law without them
+  const bool est = t.l_rel_q29 != 0;
+  proto::put_i32(p + 42, est ? ctl::apply(t.r_hat_pu, kPuOhmToMilliohm.c) : proto::kEstimateUnknown);
+  proto::put_i32(p + 46, est ? ctl::apply(t.l_rel_q29, kQ29ToNanohenry.c) : proto::kEstimateUnknown);
   send(Msg::telemetry, s.telemetry_seq++, p, sizeof p);
   proto::count_sat(s.telemetry_sent);
 }

@@ -34,6 +34,7 @@ struct TelemetrySnapshot {
   fx::angle_q32 theta_q32 = 0U;
   std::uint16_t v_bus_counts = 0U;
   std::uint8_t state = 0U, fault = 0U;
+  std::int32_t r_hat_pu = 0, l_rel_q29 = 0;  // the law's estimates (drive/record.h; 0: none)
   bool for_telemetry = false;  // latched by the telemetry countdown (else by a status request)
 };
 
@@ -144,6 +145,8 @@ inline void telemetry_isr(FramesState& s, const drive::PeriodRecord& r, std::int
   t.v_bus_counts = r.measured.v_bus_counts;
   t.state = state;
   t.fault = fault.load(std::memory_order_relaxed);
+  t.r_hat_pu = r.control.r_hat_pu;
+  t.l_rel_q29 = r.control.l_rel_q29;
   t.for_telemetry = due;
   s.snap_ready.store(true, std::memory_order_release);
 }

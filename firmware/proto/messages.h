@@ -64,7 +64,7 @@ inline constexpr std::size_t kInfoLen = 8U + 16U;     // u8 version, u8 pole_pai
 inline constexpr std::size_t kStatusLen = 28U;
 inline constexpr std::size_t kParamsLen = 44U;
 inline constexpr std::size_t kCountersLen = 4U * 14U;
-inline constexpr std::size_t kTelemetryLen = 42U;
+inline constexpr std::size_t kTelemetryLen = 50U;
 inline constexpr std::size_t kFaultLen = 32U;
 inline constexpr std::size_t kParamInfoReqLen = 1U, kParamSetReqLen = 5U;
 inline constexpr std::size_t kParamNameBytes = 20U, kParamUnitBytes = 8U;  // NUL-padded
@@ -81,6 +81,7 @@ inline constexpr std::uint16_t kMinTelemetryDecimation = 20U;
 // Telemetry angle error field when the sender does not know it (the firmware never does; the
 // emulator's bridge fills it in).
 inline constexpr std::int32_t kAngleErrUnknown = INT32_MIN;
+inline constexpr std::int32_t kEstimateUnknown = INT32_MIN;  // telemetry R_hat, L_hat: the law has none
 
 // Request payload length, or -1 for a type that is not a request.
 constexpr int request_length(std::uint8_t type) {

@@ -15,6 +15,7 @@
 #include "board/board_config.h"
 #include "fake_hal.h"
 #include "hal/hal.h"
+#include "motor/motor_config.h"
 #include "proto/messages.h"
 #include "proto/proto.h"
 
@@ -351,6 +352,8 @@ TEST_F(Frames, TelemetryAtTheConfiguredRateAndOff) {
     // the fake HAL's bus counts in volts (board file scale); 1 mV: the rounding to mV
     EXPECT_NEAR(proto::get_i32(f.payload + 32) * 1e-3, fake_hal::s().adc.v_bus_counts * hinf::board::bus_V_per_count, 1e-3);
     EXPECT_EQ(proto::get_i32(f.payload + 38), proto::kAngleErrUnknown);
+    EXPECT_EQ(proto::get_i32(f.payload + 42), proto::kEstimateUnknown) << "R_hat: the default design has none";
+    EXPECT_EQ(proto::get_i32(f.payload + 46), proto::kEstimateUnknown) << "L_hat";
   }
   // the main loop does not run: the ISR counts overruns instead of overwriting the snapshot
   isr(500);
@@ -379,6 +382,37 @@ TEST_F(Frames, TelemetryShowsTheRunningDrive) {
   EXPECT_EQ(proto::get_i32(last.payload + 24), 30000) << "reference reached 30 rad/s";
   // encoder standing still in the fake HAL: the telemetry speed estimate is 0
   EXPECT_EQ(proto::get_i32(last.payload + 20), 0);
+}
+
+// robust_adapt's running estimates in the frame: R_hat in mohm and L_hat in nH, from the start of
+// RUN (its identification starts from the motor file's values and the fake HAL's currents do not
+// move them far in 0.5 s: the bounds are its clamps, [r_min, r_max] R and [l_min, l_max] L).
+TEST_F(Frames, TelemetryCarriesTheLawsEstimates) {
+  const std::string lines = "design robust_adapt\nangle estimated\n";
+  push(Bytes(lines.begin(), lines.end()));
+  app::background();
+  take();
+  expect_ok(request(Msg::set_speed, 1, i32(30000)), Msg::set_speed, 1);
+  expect_ok(request(Msg::start, 2), Msg::start, 2);
+  expect_ok(request(Msg::set_telemetry, 3, u16(20)), Msg::set_telemetry, 3);
+  for (int k = 0; k < 10000; ++k) {
+    isr();
+    app::background();
+  }
+  // (the fake HAL's currents are no motor: the sensorless drive faults after a while; the frames
+  // sent while it ran carry the estimates)
+  int in_run = 0;
+  for (const proto::Frame& f : take().frames) {
+    if (f.payload[36] != static_cast<std::uint8_t>(DriveState::run)) continue;
+    // (the period that enters RUN is latched before the law's first step: no estimate yet)
+    if (in_run++ == 0 && proto::get_i32(f.payload + 42) == proto::kEstimateUnknown) continue;
+    const double r_ohm = proto::get_i32(f.payload + 42) * 1e-3, l_H = proto::get_i32(f.payload + 46) * 1e-9;
+    EXPECT_GE(r_ohm, 0.5 * hinf::motor::R_ohm);
+    EXPECT_LE(r_ohm, 2.5 * hinf::motor::R_ohm);
+    EXPECT_GE(l_H, 0.33 * hinf::motor::L_H);
+    EXPECT_LE(l_H, 3.0 * hinf::motor::L_H);
+  }
+  EXPECT_GE(in_run, 10) << "telemetry frames while the drive ran";
 }
 
 }  // namespace

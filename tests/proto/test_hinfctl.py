@@ -4,7 +4,7 @@
 usage: test_hinfctl.py
   1. telemetry by field name: the CSV columns, unit conversions, the unknown angle error, a
      longer frame (a firmware with one more field) read for the fields hinfproto knows;
-  2. the frame size on the wire (51 bytes for the 42-byte telemetry payload) and the serial
+  2. the frame size on the wire (59 bytes for the 50-byte telemetry payload) and the serial
      link's capacity: a rate above it warns on a serial port, not on a pty or TCP;
   3. every fault code of the firmware (firmware/drive/state.h) has a name in hinfproto;
   4. exit status 2 and a message (no traceback) for bad usage, no --port, a missing device.
@@ -58,16 +58,16 @@ def main():
         sys.exit(0 if help_ else 2)
     # 1. by name
     expect = ["t_s", "i_d_A", "i_q_A", "v_d_V", "v_q_V", "omega_hat_rpm", "omega_ref_rpm", "theta_hat_rad", "v_bus_V",
-              "state", "fault", "angle_err_rad"]
+              "state", "fault", "angle_err_rad", "r_hat_ohm", "l_hat_H"]
     if hp.telemetry_columns() != expect:
         fail("telemetry columns %s" % hp.telemetry_columns())
     raw = {"period": 40000, "i_d_uA": -1500, "i_q_uA": 250000, "v_d_mV": -120, "v_q_mV": 4500,
            "omega_hat_mrad_s": 104720, "omega_ref_mrad_s": 104720, "theta_hat_q32": 2**31, "v_bus_mV": 48000,
-           "state": 3, "fault": 0, "angle_err_urad": hp.I32_UNKNOWN}
+           "state": 3, "fault": 0, "angle_err_urad": hp.I32_UNKNOWN, "r_hat_mohm": 4300, "l_hat_nH": 3590000}
     p = hp.pack_telemetry(raw)
     row = hp.telemetry_row(hp.unpack_telemetry(p), 20000.0)
     checks = {"t_s": 2.0, "i_d_A": -1.5e-3, "i_q_A": 0.25, "v_d_V": -0.12, "v_q_V": 4.5, "omega_hat_rpm": 1000.0,
-              "theta_hat_rad": 3.141592653589793, "v_bus_V": 48.0}
+              "theta_hat_rad": 3.141592653589793, "v_bus_V": 48.0, "r_hat_ohm": 4.3, "l_hat_H": 3.59e-3}
     for k, v in checks.items():
         if abs(row[k] - v) > 1e-3 * max(1.0, abs(v)):  # 104720 mrad/s is 1000.0 rpm to 3e-6
             fail("%s = %r, expected %r" % (k, row[k], v))
@@ -87,15 +87,15 @@ def main():
             ["speed", "current", "voltage", None, "angle"]:
         fail("plot panels by unit")
 
-    # 2. wire size and the link's capacity: 51 bytes, 115200 / 10 / 51 = 225.9 frames/s
-    if hp.wire_bytes(hp.TELEMETRY_BYTES) != 51 or len(hp.encode_frame(hp.TELEMETRY, 0, p)) != 51:
+    # 2. wire size and the link's capacity: 59 bytes, 115200 / 10 / 59 = 195.3 frames/s
+    if hp.wire_bytes(hp.TELEMETRY_BYTES) != 59 or len(hp.encode_frame(hp.TELEMETRY, 0, p)) != 59:
         fail("telemetry frame on the wire: %d bytes" % hp.wire_bytes(hp.TELEMETRY_BYTES))
     if hp.wire_bytes(hp.MAX_PAYLOAD) != 73:
         fail("largest frame %d bytes, firmware/proto says 73" % hp.wire_bytes(hp.MAX_PAYLOAD))
     dec, w = warning_of(FakeLink(True), 500)
-    if dec != 40 or "about 226 frames/s" not in w or "--rate 225" not in w:
+    if dec != 40 or "about 195 frames/s" not in w or "--rate 195" not in w:
         fail("500 frames/s on 115200 baud: decimation %d, warning %r" % (dec, w))
-    for link, rate in ((FakeLink(True), 200), (FakeLink(True, "/dev/pts/3"), 500), (FakeLink(False, "tcp:1:2"), 1000)):
+    for link, rate in ((FakeLink(True), 150), (FakeLink(True, "/dev/pts/3"), 500), (FakeLink(False, "tcp:1:2"), 1000)):
         _, w = warning_of(link, rate)
         if w:
             fail("unexpected warning for %s at %g frames/s: %s" % (link.port, rate, w))
@@ -124,7 +124,7 @@ def main():
     r = subprocess.run(ctl + ["--help"], capture_output=True, text=True, timeout=30)
     if r.returncode != 0 or "Exit status" not in r.stdout:
         fail("hinfctl --help: exit %d" % r.returncode)
-    print("ok: telemetry by name, 51-byte frames (225 frames/s at 115200 baud), %d fault names, usage errors exit 2"
+    print("ok: telemetry by name, 59-byte frames (195 frames/s at 115200 baud), %d fault names, usage errors exit 2"
           % len(hp.FAULT_TEXT))
 
 
