@@ -367,7 +367,8 @@ TEST_F(Frames, TelemetryAtTheConfiguredRateAndOff) {
   EXPECT_TRUE(take().frames.empty()) << "telemetry off";
 }
 
-TEST_F(Frames, TelemetryShowsTheRunningDrive) {
+// start at 30 rad/s with telemetry every 20 periods, run 10000 periods: what was sent
+Rx run_with_telemetry() {
   expect_ok(request(Msg::set_speed, 1, i32(30000)), Msg::set_speed, 1);
   expect_ok(request(Msg::start, 2), Msg::start, 2);
   expect_ok(request(Msg::set_telemetry, 3, u16(20)), Msg::set_telemetry, 3);
@@ -375,7 +376,11 @@ TEST_F(Frames, TelemetryShowsTheRunningDrive) {
     isr();
     app::background();
   }
-  const Rx r = take();
+  return take();
+}
+
+TEST_F(Frames, TelemetryShowsTheRunningDrive) {
+  const Rx r = run_with_telemetry();
   ASSERT_GE(r.frames.size(), 400U);
   const proto::Frame& last = r.frames.back();
   EXPECT_EQ(last.payload[36], static_cast<std::uint8_t>(DriveState::run));
@@ -392,17 +397,10 @@ TEST_F(Frames, TelemetryCarriesTheLawsEstimates) {
   push(Bytes(lines.begin(), lines.end()));
   app::background();
   take();
-  expect_ok(request(Msg::set_speed, 1, i32(30000)), Msg::set_speed, 1);
-  expect_ok(request(Msg::start, 2), Msg::start, 2);
-  expect_ok(request(Msg::set_telemetry, 3, u16(20)), Msg::set_telemetry, 3);
-  for (int k = 0; k < 10000; ++k) {
-    isr();
-    app::background();
-  }
   // (the fake HAL's currents are no motor: the sensorless drive faults after a while; the frames
   // sent while it ran carry the estimates)
   int in_run = 0;
-  for (const proto::Frame& f : take().frames) {
+  for (const proto::Frame& f : run_with_telemetry().frames) {
     if (f.payload[36] != static_cast<std::uint8_t>(DriveState::run)) continue;
     // (the period that enters RUN is latched before the law's first step: no estimate yet)
     if (in_run++ == 0 && proto::get_i32(f.payload + 42) == proto::kEstimateUnknown) continue;
