@@ -8,6 +8,7 @@
 #include "app/app_state.h"
 #include "app/frames.h"
 #include "app/hal_power.h"
+#include "app/unit_coefs.h"
 #include "drive/step.h"
 #include "hal/hal.h"
 #include "units/per_unit.h"
@@ -28,12 +29,6 @@ std::int32_t to_unit(std::int32_t x) {
   static_assert(C.shift > 30U && C.m < (1 << 30) && C.m > -(1 << 30), "|coefficient| < 1");
   return static_cast<std::int32_t>(fx::rshift_round(std::int64_t{x} * C.m, C.shift));
 }
-// Probe units.
-constexpr ctl::Coef kPuToMicroamp = ctl::make_coef(pu::kIBase_A * 1e6 / 2147483648.0).c;
-constexpr ctl::Coef kPuToMillivolt = ctl::make_coef(pu::kVBase_V * 1e3 / 2147483648.0).c;
-constexpr ctl::Coef kQ16ToMilli = ctl::make_coef(1000.0 / 65536.0).c;
-constexpr ctl::Coef kPuOhmToMilliohm = ctl::make_coef(pu::kVBase_V / pu::kIBase_A * 1e3 / 2147483648.0).c;
-constexpr ctl::Coef kQ29ToNanohenry = ctl::make_coef(motor::L_H * 1e9 / 536870912.0).c;
 
 // Read ADC: the injected results, the encoder (angle source `true` only: a sensorless run never
 // reads the sensor), the PWM full scale. CALLED IN INTERRUPT CONTEXT.

@@ -11,6 +11,7 @@
 #include "app/identify.h"
 #include "app/protect.h"
 #include "app/text_line.h"
+#include "app/unit_coefs.h"
 #include "control/feedforward.h"
 #include "drive/setpoint.h"
 #include "hal/hal.h"
@@ -25,16 +26,8 @@ namespace hal = hinf::hal;
 using proto::ErrorCode;
 using proto::Msg;
 
-// Unit conversions of the telemetry (main loop): x * c rounded to nearest, saturated to int32
-// (ctl::apply). pu -> uA, pu -> mV, Q16 rad/s -> mrad/s.
-constexpr ctl::CoefBuild kPuToMicroamp = ctl::make_coef(pu::kIBase_A * 1e6 / 2147483648.0);
-constexpr ctl::CoefBuild kPuToMillivolt = ctl::make_coef(pu::kVBase_V * 1e3 / 2147483648.0);
-constexpr ctl::CoefBuild kQ16ToMilli = ctl::make_coef(1000.0 / 65536.0);
-// the law's estimates: R_hat (Q1.31 of V_base / I_base) -> mohm, L_hat / L_motor (Q3.29) -> nH
-constexpr ctl::CoefBuild kPuOhmToMilliohm = ctl::make_coef(pu::kVBase_V / pu::kIBase_A * 1e3 / 2147483648.0);
-constexpr ctl::CoefBuild kQ29ToNanohenry = ctl::make_coef(motor::L_H * 1e9 / 536870912.0);
-static_assert(kPuToMicroamp.ok && kPuToMillivolt.ok && kQ16ToMilli.ok && kPuOhmToMilliohm.ok && kQ29ToNanohenry.ok,
-              "telemetry unit coefficients fit");
+// Unit conversions of the telemetry (main loop, app/unit_coefs.h): x * c rounded to nearest,
+// saturated to int32 (ctl::apply).
 
 // mrad/s -> Q15.16 rad/s: round(v * 65536 / 1000), exact in int64 for |v| <= kMaxSpeed_mrad_s
 // (< 2^25, product < 2^41); the result |w| < 2^31 by the range check. Rounds half away from 0.
@@ -43,7 +36,7 @@ std::int32_t mrad_to_Q16(std::int32_t v) {
   return static_cast<std::int32_t>(p >= 0 ? (p + 500) / 1000 : -((-p + 500) / 1000));
 }
 static_assert(std::int64_t{proto::kMaxSpeed_mrad_s} * 65536 / 1000 < 2147483647LL, "speed range fits Q15.16");
-std::int32_t Q16_to_mrad(std::int32_t w) { return ctl::apply(w, kQ16ToMilli.c); }
+std::int32_t Q16_to_mrad(std::int32_t w) { return ctl::apply(w, kQ16ToMilli); }
 
 // Motor constants in integer units for the params reply (compile time, rounded).
 constexpr std::uint32_t micro(double v) { return static_cast<std::uint32_t>(v * 1e6 + 0.5); }
@@ -187,7 +180,7 @@ void send_counters(std::uint8_t seq) {
 
 std::int32_t bus_mV(std::uint16_t counts) {
   // counts -> pu is the shift of the ISR (exact, < 2^31), then pu -> mV
-  return ctl::apply(static_cast<std::int32_t>(std::uint32_t{counts} << pu::kAdcToQ31Shift), kPuToMillivolt.c);
+  return ctl::apply(static_cast<std::int32_t>(std::uint32_t{counts} << pu::kAdcToQ31Shift), kPuToMillivolt);
 }
 
 // The fault payload (get_fault reply and fault_event): the latched code now and the snapshot of
@@ -201,7 +194,7 @@ void fault_payload(std::uint8_t* p) {
   p[3] = 0U;
   proto::put_i32(p + 4, s.detail);
   proto::put_u32(p + 8, s.n);
-  for (int k = 0; k < 3; ++k) proto::put_i32(p + 12 + 4 * k, ctl::apply(s.i_pu[k], kPuToMicroamp.c));
+  for (int k = 0; k < 3; ++k) proto::put_i32(p + 12 + 4 * k, ctl::apply(s.i_pu[k], kPuToMicroamp));
   proto::put_i32(p + 24, bus_mV(s.v_bus_counts));
   proto::put_i32(p + 28, Q16_to_mrad(s.omega_Q16));
 }
@@ -436,10 +429,10 @@ void frames_background() {
   const TelemetrySnapshot& t = s.latest;
   std::uint8_t p[proto::kTelemetryLen] = {};
   proto::put_u32(p + 0, t.period);
-  proto::put_i32(p + 4, ctl::apply(t.i_d_pu, kPuToMicroamp.c));
-  proto::put_i32(p + 8, ctl::apply(t.i_q_pu, kPuToMicroamp.c));
-  proto::put_i32(p + 12, ctl::apply(t.v_d_pu, kPuToMillivolt.c));
-  proto::put_i32(p + 16, ctl::apply(t.v_q_pu, kPuToMillivolt.c));
+  proto::put_i32(p + 4, ctl::apply(t.i_d_pu, kPuToMicroamp));
+  proto::put_i32(p + 8, ctl::apply(t.i_q_pu, kPuToMicroamp));
+  proto::put_i32(p + 12, ctl::apply(t.v_d_pu, kPuToMillivolt));
+  proto::put_i32(p + 16, ctl::apply(t.v_q_pu, kPuToMillivolt));
   proto::put_i32(p + 20, Q16_to_mrad(t.w_hat_Q16));
   proto::put_i32(p + 24, Q16_to_mrad(t.w_ref_Q16));
   proto::put_u32(p + 28, t.theta_q32);
@@ -449,8 +442,8 @@ void frames_background() {
   proto::put_i32(p + 38, proto::kAngleErrUnknown);
   // the law's R and L estimates (robust_adapt), unknown for a law without them
   const bool est = t.l_rel_q29 != 0;
-  proto::put_i32(p + 42, est ? ctl::apply(t.r_hat_pu, kPuOhmToMilliohm.c) : proto::kEstimateUnknown);
-  proto::put_i32(p + 46, est ? ctl::apply(t.l_rel_q29, kQ29ToNanohenry.c) : proto::kEstimateUnknown);
+  proto::put_i32(p + 42, est ? ctl::apply(t.r_hat_pu, kPuOhmToMilliohm) : proto::kEstimateUnknown);
+  proto::put_i32(p + 46, est ? ctl::apply(t.l_rel_q29, kQ29ToNanohenry) : proto::kEstimateUnknown);
   send(Msg::telemetry, s.telemetry_seq++, p, sizeof p);
   proto::count_sat(s.telemetry_sent);
 }
